@@ -1,0 +1,2 @@
+//! The Loopy host emulator (work in progress: see issue 4).
+#![forbid(unsafe_code)]
