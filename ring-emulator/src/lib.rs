@@ -1,2 +1,3 @@
 //! The Loopy host emulator (work in progress: see issue 4).
 #![forbid(unsafe_code)]
+pub mod link;

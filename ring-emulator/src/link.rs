@@ -1,0 +1,519 @@
+//! Simulated serial lines: the neighbour links and the servo buses.
+//!
+//! A [`Uart`] is one direction of a serial line. It carries exactly the bytes
+//! it is given, each arriving at the far end after its wire time (10 bits per
+//! byte: start, 8 data, stop) plus a fixed latency. A byte cannot start before
+//! the previous one finished, so a sender that outpaces the baud rate builds a
+//! queue, as on a real UART, and a full receive FIFO loses bytes.
+//!
+//! Faults are seeded and reproducible: independent bit flips, byte drops, and
+//! a cut between two instants (every byte sent while the line is cut is lost).
+//!
+//! Time is in integer nanoseconds of robot time so that long runs do not
+//! drift.
+
+use std::collections::VecDeque;
+use std::fmt;
+
+/// Nanoseconds of robot time.
+pub type Nanos = u64;
+
+/// Bits on the wire per byte: start bit, 8 data bits, stop bit.
+pub const BITS_PER_BYTE: u64 = 10;
+
+/// Largest burst kept as one record; longer writes are split.
+const BURST_CAPACITY: usize = 64;
+
+/// How one direction of a serial line behaves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LineConfig {
+    /// Baud rate in bits per second.
+    pub baud: u32,
+    /// Fixed delay added to every byte, in nanoseconds (transceivers, cable).
+    pub latency_ns: Nanos,
+    /// Probability that any one bit arrives flipped.
+    pub bit_flip_rate: f64,
+    /// Probability that any one byte is lost.
+    pub drop_rate: f64,
+    /// The line is cut (everything sent is lost) for `t0 <= t < t1`.
+    pub cut: Option<(Nanos, Nanos)>,
+    /// Bytes the receiver buffers before it loses new ones.
+    pub rx_capacity: usize,
+}
+
+impl LineConfig {
+    /// A clean line at `baud` with no latency and no faults.
+    pub fn clean(baud: u32) -> Self {
+        LineConfig {
+            baud,
+            latency_ns: 0,
+            bit_flip_rate: 0.0,
+            drop_rate: 0.0,
+            cut: None,
+            rx_capacity: 4096,
+        }
+    }
+
+    /// Checks that the numbers describe a real line.
+    pub fn validate(&self) -> Result<(), LinkError> {
+        if self.baud == 0 {
+            return Err(LinkError::ZeroBaud);
+        }
+        for (name, rate) in [
+            ("bit-flip rate", self.bit_flip_rate),
+            ("drop rate", self.drop_rate),
+        ] {
+            if !(0.0..=1.0).contains(&rate) {
+                return Err(LinkError::BadRate { name, rate });
+            }
+        }
+        if let Some((t0, t1)) = self.cut {
+            if t1 < t0 {
+                return Err(LinkError::BadCut { t0, t1 });
+            }
+        }
+        if self.rx_capacity == 0 {
+            return Err(LinkError::ZeroCapacity);
+        }
+        Ok(())
+    }
+
+    /// Wire time of one byte, in nanoseconds (rounded up).
+    pub fn byte_time_ns(&self) -> Nanos {
+        (BITS_PER_BYTE * 1_000_000_000).div_ceil(u64::from(self.baud.max(1)))
+    }
+
+    fn is_cut(&self, t: Nanos) -> bool {
+        self.cut.is_some_and(|(t0, t1)| t0 <= t && t < t1)
+    }
+}
+
+/// A line configuration that cannot be simulated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinkError {
+    /// The baud rate is zero.
+    ZeroBaud,
+    /// A probability outside 0..=1.
+    BadRate {
+        /// Which rate.
+        name: &'static str,
+        /// The rejected value.
+        rate: f64,
+    },
+    /// A cut that ends before it starts.
+    BadCut {
+        /// Start of the cut, ns.
+        t0: Nanos,
+        /// End of the cut, ns.
+        t1: Nanos,
+    },
+    /// A receive buffer of zero bytes.
+    ZeroCapacity,
+}
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LinkError::ZeroBaud => write!(f, "the baud rate must be positive"),
+            LinkError::BadRate { name, rate } => {
+                write!(f, "the {name} must be a probability in 0..=1, got {rate}")
+            }
+            LinkError::BadCut { t0, t1 } => {
+                write!(
+                    f,
+                    "a link cut must end after it starts (t0 = {t0} ns, t1 = {t1} ns)"
+                )
+            }
+            LinkError::ZeroCapacity => write!(f, "the receive buffer must hold at least one byte"),
+        }
+    }
+}
+
+impl std::error::Error for LinkError {}
+
+/// What a line did to the bytes it was given.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LineStats {
+    /// Bytes handed to the line.
+    pub bytes_sent: u64,
+    /// Bytes that reached the receiver.
+    pub bytes_delivered: u64,
+    /// Bits flipped by noise.
+    pub bits_flipped: u64,
+    /// Bytes lost to noise.
+    pub bytes_dropped: u64,
+    /// Bytes lost because the line was cut.
+    pub bytes_cut: u64,
+    /// Bytes lost because the receive buffer was full.
+    pub bytes_overrun: u64,
+}
+
+impl LineStats {
+    /// Every byte that did not arrive, whatever the cause.
+    pub fn bytes_lost(&self) -> u64 {
+        self.bytes_dropped + self.bytes_cut + self.bytes_overrun
+    }
+
+    /// Adds another line's counters to these.
+    pub fn add(&mut self, other: &LineStats) {
+        self.bytes_sent += other.bytes_sent;
+        self.bytes_delivered += other.bytes_delivered;
+        self.bits_flipped += other.bits_flipped;
+        self.bytes_dropped += other.bytes_dropped;
+        self.bytes_cut += other.bytes_cut;
+        self.bytes_overrun += other.bytes_overrun;
+    }
+}
+
+/// Bytes in flight whose arrival times are evenly spaced.
+#[derive(Clone, Debug)]
+struct Burst {
+    /// Arrival time of `bytes[0]` at the receiver.
+    first_arrival: Nanos,
+    bytes: [u8; BURST_CAPACITY],
+    len: usize,
+    /// Bytes of this burst already handed to the receiver.
+    delivered: usize,
+}
+
+/// One direction of a simulated serial line.
+#[derive(Clone, Debug)]
+pub struct Uart {
+    config: LineConfig,
+    byte_ns: Nanos,
+    /// When the transmitter finishes the last queued byte.
+    line_free_at: Nanos,
+    in_flight: VecDeque<Burst>,
+    queued: usize,
+    rng: fastrand::Rng,
+    stats: LineStats,
+}
+
+impl Uart {
+    /// A line with the given behaviour; `seed` makes its faults reproducible.
+    pub fn new(config: LineConfig, seed: u64) -> Result<Self, LinkError> {
+        config.validate()?;
+        Ok(Uart {
+            byte_ns: config.byte_time_ns(),
+            config,
+            line_free_at: 0,
+            in_flight: VecDeque::new(),
+            queued: 0,
+            rng: fastrand::Rng::with_seed(seed),
+            stats: LineStats::default(),
+        })
+    }
+
+    /// The line's configuration.
+    pub fn config(&self) -> &LineConfig {
+        &self.config
+    }
+
+    /// Changes the fault settings (rates and cut) from now on.
+    pub fn set_faults(
+        &mut self,
+        bit_flip_rate: f64,
+        drop_rate: f64,
+        cut: Option<(Nanos, Nanos)>,
+    ) -> Result<(), LinkError> {
+        let next = LineConfig {
+            bit_flip_rate,
+            drop_rate,
+            cut,
+            ..self.config
+        };
+        next.validate()?;
+        self.config = next;
+        Ok(())
+    }
+
+    /// Counters since the line was made.
+    pub fn stats(&self) -> LineStats {
+        self.stats
+    }
+
+    /// When the transmitter will have sent everything queued so far.
+    pub fn idle_at(&self) -> Nanos {
+        self.line_free_at
+    }
+
+    /// Bytes queued or in flight, not yet delivered.
+    pub fn pending(&self) -> usize {
+        self.queued
+    }
+
+    /// Hands `bytes` to the transmitter at time `now`.
+    pub fn send(&mut self, now: Nanos, bytes: &[u8]) {
+        let mut start = self.line_free_at.max(now);
+        for chunk in bytes.chunks(BURST_CAPACITY) {
+            self.send_chunk(start, chunk);
+            start += self.byte_ns * chunk.len() as u64;
+        }
+        self.line_free_at = start;
+    }
+
+    fn send_chunk(&mut self, start: Nanos, chunk: &[u8]) {
+        self.stats.bytes_sent += chunk.len() as u64;
+        let mut burst: Option<Burst> = None;
+        for (i, &byte) in chunk.iter().enumerate() {
+            let tx_start = start + self.byte_ns * i as u64;
+            let arrival = tx_start + self.byte_ns + self.config.latency_ns;
+            let lost = if self.config.is_cut(tx_start) {
+                self.stats.bytes_cut += 1;
+                true
+            } else if self.config.drop_rate > 0.0 && self.rng.f64() < self.config.drop_rate {
+                self.stats.bytes_dropped += 1;
+                true
+            } else {
+                false
+            };
+            if lost {
+                // A lost byte still used its wire time: close the burst so the
+                // bytes after it keep their true arrival times.
+                if let Some(b) = burst.take() {
+                    self.push_burst(b);
+                }
+                continue;
+            }
+            let byte = self.corrupt(byte);
+            let b = burst.get_or_insert(Burst {
+                first_arrival: arrival,
+                bytes: [0; BURST_CAPACITY],
+                len: 0,
+                delivered: 0,
+            });
+            b.bytes[b.len] = byte;
+            b.len += 1;
+        }
+        if let Some(b) = burst {
+            self.push_burst(b);
+        }
+    }
+
+    fn corrupt(&mut self, mut byte: u8) -> u8 {
+        let p = self.config.bit_flip_rate;
+        if p > 0.0 {
+            for bit in 0..8 {
+                if self.rng.f64() < p {
+                    byte ^= 1 << bit;
+                    self.stats.bits_flipped += 1;
+                }
+            }
+        }
+        byte
+    }
+
+    fn push_burst(&mut self, burst: Burst) {
+        let room = self.config.rx_capacity.saturating_sub(self.queued);
+        let mut burst = burst;
+        if burst.len > room {
+            self.stats.bytes_overrun += (burst.len - room) as u64;
+            burst.len = room;
+        }
+        if burst.len > 0 {
+            self.queued += burst.len;
+            self.in_flight.push_back(burst);
+        }
+    }
+
+    /// Hands every byte that has arrived by `now` to `sink`, in order, in as
+    /// few slices as possible.
+    pub fn deliver(&mut self, now: Nanos, mut sink: impl FnMut(&[u8])) {
+        while let Some(front) = self.in_flight.front_mut() {
+            if front.first_arrival > now {
+                break;
+            }
+            let arrived = ((now - front.first_arrival) / self.byte_ns + 1) as usize;
+            let upto = arrived.min(front.len);
+            if upto > front.delivered {
+                sink(&front.bytes[front.delivered..upto]);
+                let n = upto - front.delivered;
+                self.stats.bytes_delivered += n as u64;
+                self.queued -= n;
+                front.delivered = upto;
+            }
+            if front.delivered == front.len {
+                self.in_flight.pop_front();
+            } else {
+                break;
+            }
+        }
+    }
+
+    /// Arrival time of the next undelivered byte, if any.
+    pub fn next_arrival(&self) -> Option<Nanos> {
+        self.in_flight
+            .front()
+            .map(|b| b.first_arrival + self.byte_ns * b.delivered as u64)
+    }
+
+    /// Drops everything in flight (the far end lost power).
+    pub fn flush(&mut self) {
+        self.in_flight.clear();
+        self.queued = 0;
+    }
+}
+
+/// A full-duplex line between two ends, `a` and `b`.
+#[derive(Clone, Debug)]
+pub struct DuplexLink {
+    /// Bytes from end a to end b.
+    pub a_to_b: Uart,
+    /// Bytes from end b to end a.
+    pub b_to_a: Uart,
+}
+
+impl DuplexLink {
+    /// Two independent directions with the same behaviour and distinct seeds.
+    pub fn new(config: LineConfig, seed: u64) -> Result<Self, LinkError> {
+        Ok(DuplexLink {
+            a_to_b: Uart::new(config, seed)?,
+            b_to_a: Uart::new(config, seed ^ 0x9E37_79B9_7F4A_7C15)?,
+        })
+    }
+
+    /// Both directions' counters added.
+    pub fn stats(&self) -> LineStats {
+        let mut s = self.a_to_b.stats();
+        s.add(&self.b_to_a.stats());
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn collect(uart: &mut Uart, now: Nanos) -> Vec<u8> {
+        let mut out = Vec::new();
+        uart.deliver(now, |b| out.extend_from_slice(b));
+        out
+    }
+
+    #[test]
+    fn bytes_arrive_after_their_wire_time() {
+        let mut u = Uart::new(LineConfig::clean(1_000_000), 1).unwrap();
+        assert_eq!(u.config().byte_time_ns(), 10_000);
+        u.send(0, &[1, 2, 3]);
+        assert!(collect(&mut u, 9_999).is_empty());
+        assert_eq!(collect(&mut u, 10_000), vec![1]);
+        assert_eq!(collect(&mut u, 29_999), vec![2]);
+        assert_eq!(collect(&mut u, 30_000), vec![3]);
+        assert_eq!(u.pending(), 0);
+        assert_eq!(u.stats().bytes_delivered, 3);
+    }
+
+    #[test]
+    fn a_fast_sender_queues_behind_the_baud_rate() {
+        let mut u = Uart::new(LineConfig::clean(1_000_000), 1).unwrap();
+        u.send(0, &[0; 10]);
+        u.send(0, &[7; 10]);
+        assert_eq!(u.idle_at(), 200_000);
+        assert_eq!(collect(&mut u, 100_000).len(), 10);
+        let rest = collect(&mut u, 200_000);
+        assert_eq!(rest, vec![7; 10]);
+    }
+
+    #[test]
+    fn latency_delays_every_byte() {
+        let cfg = LineConfig {
+            latency_ns: 5_000,
+            ..LineConfig::clean(1_000_000)
+        };
+        let mut u = Uart::new(cfg, 1).unwrap();
+        u.send(0, &[9]);
+        assert!(collect(&mut u, 14_999).is_empty());
+        assert_eq!(collect(&mut u, 15_000), vec![9]);
+    }
+
+    #[test]
+    fn long_writes_are_split_but_kept_in_order() {
+        let mut u = Uart::new(LineConfig::clean(4_000_000), 1).unwrap();
+        let data: Vec<u8> = (0..=255).collect();
+        u.send(0, &data);
+        assert_eq!(collect(&mut u, u64::MAX / 2), data);
+    }
+
+    #[test]
+    fn a_cut_loses_what_is_sent_during_it_only() {
+        let cfg = LineConfig {
+            cut: Some((100_000, 200_000)),
+            ..LineConfig::clean(1_000_000)
+        };
+        let mut u = Uart::new(cfg, 1).unwrap();
+        u.send(0, &[1]);
+        u.send(150_000, &[2]);
+        u.send(250_000, &[3]);
+        assert_eq!(collect(&mut u, 1_000_000), vec![1, 3]);
+        assert_eq!(u.stats().bytes_cut, 1);
+    }
+
+    #[test]
+    fn faults_are_seeded_and_counted() {
+        let cfg = LineConfig {
+            bit_flip_rate: 0.01,
+            drop_rate: 0.01,
+            rx_capacity: 1 << 20,
+            ..LineConfig::clean(1_000_000)
+        };
+        let data = vec![0u8; 10_000];
+        let run = |seed| {
+            let mut u = Uart::new(cfg, seed).unwrap();
+            u.send(0, &data);
+            (collect(&mut u, u64::MAX / 2), u.stats())
+        };
+        let (a, sa) = run(7);
+        let (b, sb) = run(7);
+        assert_eq!(a, b);
+        assert_eq!(sa, sb);
+        assert!(sa.bytes_dropped > 50 && sa.bytes_dropped < 200, "{sa:?}");
+        assert!(sa.bits_flipped > 500 && sa.bits_flipped < 1100, "{sa:?}");
+        assert_eq!(a.len() as u64, 10_000 - sa.bytes_dropped);
+        let ones: u32 = a.iter().map(|b| b.count_ones()).sum();
+        assert_eq!(u64::from(ones), sa.bits_flipped);
+    }
+
+    #[test]
+    fn a_dropped_byte_keeps_the_timing_of_the_rest() {
+        let cfg = LineConfig {
+            drop_rate: 1.0,
+            ..LineConfig::clean(1_000_000)
+        };
+        let mut u = Uart::new(cfg, 3).unwrap();
+        u.send(0, &[1, 2]);
+        u.set_faults(0.0, 0.0, None).unwrap();
+        u.send(0, &[3]);
+        // Byte 3 waits for the two lost bytes' wire time.
+        assert!(collect(&mut u, 29_999).is_empty());
+        assert_eq!(collect(&mut u, 30_000), vec![3]);
+    }
+
+    #[test]
+    fn a_full_receiver_overruns() {
+        let cfg = LineConfig {
+            rx_capacity: 4,
+            ..LineConfig::clean(1_000_000)
+        };
+        let mut u = Uart::new(cfg, 1).unwrap();
+        u.send(0, &[1, 2, 3, 4, 5, 6]);
+        assert_eq!(u.stats().bytes_overrun, 2);
+        assert_eq!(collect(&mut u, 1_000_000), vec![1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn bad_configs_explain_themselves() {
+        let bad = LineConfig {
+            drop_rate: 1.5,
+            ..LineConfig::clean(1_000_000)
+        };
+        let e = Uart::new(bad, 0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the drop rate must be a probability in 0..=1, got 1.5"
+        );
+        assert_eq!(
+            Uart::new(LineConfig::clean(0), 0).unwrap_err(),
+            LinkError::ZeroBaud
+        );
+    }
+}
