@@ -1,3 +1,36 @@
-//! The Loopy cell (work in progress: see issue 2).
+//! The Loopy cell: the paper's morphogen update, the neighbour wire format and
+//! the per-tick state machine of one cell of the ring.
+//!
+//! The crate does no I/O: bytes from the two neighbour UARTs go in, frames for
+//! both neighbours and the joint's goal position come out. The same code runs
+//! on the microcontroller, in the host emulator and in QEMU.
+//!
+//! | module | holds |
+//! |---|---|
+//! | [`params`] | [`Params`], presets, validation (explicit-Euler bounds) |
+//! | [`model`] | the update `step` (equations Qad, Qid, Qpd, time_update) and the ring kernel |
+//! | [`dispersion`] | linear stability of the rest state per ring mode |
+//! | [`angle`] | joint angle, Dynamixel goal ticks, joint limits |
+//! | [`wire`] | the neighbour frame, COBS framing, CRC, streaming decoder |
+//! | [`cell`] | the tick state machine: lockstep or free-running, timeouts, reboots |
+//! | [`rng`] | a tiny seeded PRNG for the initial noise |
+//!
+//! The update uses only `+ - * /` on `f32`, so host and target give
+//! bit-identical results. `libm` is used only by [`dispersion`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod angle;
+pub mod cell;
+pub mod dispersion;
+pub mod model;
+pub mod params;
+pub mod rng;
+pub mod wire;
+
+pub use angle::{command, joint_angle, ticks_to_rad, AngleCommand, JointLimits};
+pub use cell::{Cell, CellConfig, NeighbourStatus, Side, SyncMode, TickOutput, WireBuf};
+pub use model::{rest_state, step, step_ring, ModelError, Morphogens};
+pub use params::{ParamError, Params, Preset};
+pub use wire::{Flags, Frame, FrameDecoder, WireError, WireStats, MAX_WIRE_LEN};

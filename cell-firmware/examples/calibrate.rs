@@ -1,0 +1,93 @@
+//! Nonlinear calibration runs: a ring settles from noisy rest and the lobes
+//! (maxima of q_act around the ring) are counted.
+//!
+//! `cargo run --release -p cell-firmware --example calibrate -- [time] [seeds]`
+//! runs the paper's sweeps (gamma_act 0.4/0.9/1.0/1.3 at beta 225, beta
+//! 100/225/300/500 at gamma_act 1.0) for a few gamma_inh, s and noise sizes.
+use cell_firmware::dispersion::analyze;
+use cell_firmware::model::{count_lobes, rest_state, step_ring};
+use cell_firmware::rng::SplitMix64;
+use cell_firmware::{Params, Preset};
+
+/// Settles a ring and returns (lobes, activator range).
+fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32) {
+    let n = p.cells as usize;
+    let r = rest_state(p);
+    let mut a = vec![0.0f32; n];
+    let mut i = vec![0.0f32; n];
+    let mut q = vec![r.pas; n];
+    for c in 0..n {
+        let mut g = SplitMix64::for_cell(seed, c as u16);
+        a[c] = r.act + noise * g.next_signed_unit();
+        i[c] = r.inh + noise * g.next_signed_unit();
+    }
+    let (mut a2, mut i2, mut q2) = (a.clone(), i.clone(), q.clone());
+    let steps = (time / p.dt) as usize;
+    for _ in 0..steps {
+        step_ring(&a, &i, &q, &mut a2, &mut i2, &mut q2, p).unwrap();
+        std::mem::swap(&mut a, &mut a2);
+        std::mem::swap(&mut i, &mut i2);
+        std::mem::swap(&mut q, &mut q2);
+    }
+    let lo = a.iter().cloned().fold(f32::INFINITY, f32::min);
+    let hi = a.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    (count_lobes(&a, 1e-3), hi - lo)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let time: f32 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200.0);
+    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
+    let gis: Vec<f32> = args
+        .get(3)
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![500.0]);
+    let ss: Vec<f32> = args
+        .get(4)
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![1.0]);
+    let noises: Vec<f32> = args
+        .get(5)
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![0.01]);
+    let vs: Vec<f32> = args
+        .get(6)
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![0.0, 1.0]);
+    let base = Preset::Calibrated.params(36);
+    let cases: [(f32, f32); 8] = [
+        (0.4, 225.0),
+        (0.9, 225.0),
+        (1.0, 225.0),
+        (1.3, 225.0),
+        (1.0, 100.0),
+        (1.0, 300.0),
+        (1.0, 500.0),
+        (1.3, 300.0),
+    ];
+    println!("time {time}, seeds {seeds}");
+    for &gi in &gis {
+        for &s in &ss {
+            for &noise in &noises {
+                for &v in &vs {
+                    println!("== gamma_inh {gi} s {s} noise {noise} v {v}");
+                    for &(ga, beta) in &cases {
+                        let p = Params { gamma_act: ga, beta, gamma_inh: gi, s, v, ..base };
+                        let lin = analyze(&p);
+                        let mut counts = Vec::new();
+                        let mut amp = 0.0;
+                        for seed in 0..seeds {
+                            let (l, a) = settle(&p, time, seed, noise);
+                            counts.push(l);
+                            amp += a / seeds as f32;
+                        }
+                        println!(
+                            "gamma_act {ga:4} beta {beta:5}: linear {:?} band {:?} | nonlinear lobes {:?} mean act range {amp:.3}",
+                            lin.lobes, lin.band, counts
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

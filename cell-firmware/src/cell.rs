@@ -1,0 +1,560 @@
+//! The per-tick state machine of one cell.
+//!
+//! The caller feeds the bytes that arrived on each neighbour UART
+//! ([`Cell::receive`]) and calls [`Cell::tick`] at its control rate; each tick
+//! yields the bytes to send each way and the joint's goal.
+//!
+//! # Lockstep (default)
+//!
+//! A cell advances from step t to t+1 only once it holds both neighbours'
+//! step-t states, so a ring of cells computes exactly what a centralized
+//! loop of [`step`] computes. A neighbour is then at most one step ahead or
+//! behind. Each tick the cell sends its current state both ways, so a lost
+//! frame is replaced a tick later. It keeps its previous state too: when a
+//! neighbour was last heard one step behind, the cell first sends that
+//! neighbour its previous-step frame, which the neighbour needs to catch up.
+//!
+//! A neighbour silent for more than `neighbour_timeout_ticks` ticks is taken
+//! as a zero-flux mirror (its state is the cell's own), so a dead neighbour
+//! never deadlocks the ring.
+//!
+//! A neighbour heard more than one step ahead (after a cut link heals, or
+//! when this cell rebooted) cannot be caught up with: the cell adopts that
+//! step number, keeping its state, and can answer older requests with the
+//! state it held when it jumped. A rebooted cell (step 0, fresh initial
+//! state, `just_rebooted` set) first waits until it has heard both sides (or
+//! a side timed out), then adopts a step within one of both neighbours, so
+//! neither of them stalls.
+//!
+//! # Free-running
+//!
+//! The cell advances every tick with the latest state heard from each side,
+//! held until the timeout, then mirrored.
+
+use crate::angle::{command, joint_angle, AngleCommand, JointLimits};
+use crate::model::{rest_state, step, Morphogens};
+use crate::params::{ParamError, Params};
+use crate::rng::SplitMix64;
+use crate::wire::{Flags, Frame, FrameDecoder, WireStats, MAX_WIRE_LEN};
+
+/// How a cell paces its steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SyncMode {
+    /// Advance only with both neighbours' states of the same step.
+    Lockstep,
+    /// Advance every tick with the latest neighbour states.
+    FreeRunning,
+}
+
+/// A neighbour link: left is cell m-1, right is cell m+1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// Towards cell m-1.
+    Left,
+    /// Towards cell m+1.
+    Right,
+}
+
+impl Side {
+    fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+}
+
+/// Configuration of one cell.
+#[derive(Clone, Copy, Debug)]
+pub struct CellConfig {
+    /// The cell's position in the ring (mixed into the noise seed).
+    pub id: u16,
+    /// Model parameters.
+    pub params: Params,
+    /// Lockstep or free-running.
+    pub mode: SyncMode,
+    /// Ticks without a frame from a side after which that side is mirrored.
+    pub neighbour_timeout_ticks: u32,
+    /// Ring-wide noise seed.
+    pub seed: u64,
+    /// Amplitude of the uniform initial noise on q_act and q_inh.
+    pub noise: f32,
+    /// Joint limits of the angle command.
+    pub limits: JointLimits,
+}
+
+/// Default amplitude of the initial noise.
+pub const DEFAULT_NOISE: f32 = 0.01;
+/// Default neighbour timeout in ticks.
+pub const DEFAULT_TIMEOUT_TICKS: u32 = 50;
+
+impl CellConfig {
+    /// Lockstep, a 50-tick timeout, seed 0, noise 0.01, default joint limits.
+    pub fn new(id: u16, params: Params) -> Self {
+        CellConfig {
+            id,
+            params,
+            mode: SyncMode::Lockstep,
+            neighbour_timeout_ticks: DEFAULT_TIMEOUT_TICKS,
+            seed: 0,
+            noise: DEFAULT_NOISE,
+            limits: JointLimits::default(),
+        }
+    }
+
+    /// The initial state of this cell: rest plus seeded noise on q_act and
+    /// q_inh, q_pas = 2 pi / N.
+    pub fn initial_state(&self) -> Morphogens {
+        let mut r = rest_state(&self.params);
+        let mut g = SplitMix64::for_cell(self.seed, self.id);
+        r.act += self.noise * g.next_signed_unit();
+        r.inh += self.noise * g.next_signed_unit();
+        r
+    }
+}
+
+/// Bytes to send on one link this tick (up to two frames).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WireBuf {
+    buf: [u8; 2 * MAX_WIRE_LEN],
+    len: usize,
+}
+
+impl WireBuf {
+    const fn new() -> Self {
+        WireBuf {
+            buf: [0; 2 * MAX_WIRE_LEN],
+            len: 0,
+        }
+    }
+
+    fn push(&mut self, frame: &Frame) {
+        if self.len + MAX_WIRE_LEN <= self.buf.len() {
+            let mut one = [0u8; MAX_WIRE_LEN];
+            let n = frame.encode(&mut one);
+            self.buf[self.len..self.len + n].copy_from_slice(&one[..n]);
+            self.len += n;
+        }
+    }
+
+    /// The bytes, ready for the UART.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.buf[..self.len]
+    }
+
+    /// Number of bytes.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when there is nothing to send.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// What a cell knows of one neighbour at a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NeighbourStatus {
+    /// Heard within the timeout.
+    Live,
+    /// Silent past the timeout: mirrored (its state taken as the cell's own).
+    Mirrored,
+}
+
+/// The result of one tick.
+#[derive(Clone, Copy, Debug)]
+pub struct TickOutput {
+    /// Bytes for the left UART.
+    pub to_left: WireBuf,
+    /// Bytes for the right UART.
+    pub to_right: WireBuf,
+    /// True when the cell advanced one step this tick.
+    pub advanced: bool,
+    /// The step number after this tick.
+    pub step: u32,
+    /// The joint goal for the current state.
+    pub command: AngleCommand,
+    /// Left neighbour status.
+    pub left: NeighbourStatus,
+    /// Right neighbour status.
+    pub right: NeighbourStatus,
+}
+
+/// Frames remembered per side (distinct steps, newest first).
+const HISTORY: usize = 3;
+
+#[derive(Clone, Debug)]
+struct Link {
+    decoder: FrameDecoder,
+    history: [Option<(u32, Morphogens)>; HISTORY],
+    /// Last frame received, in arrival order.
+    last: Option<Frame>,
+    /// Ticks since the last good frame.
+    silent: u32,
+}
+
+impl Link {
+    fn new() -> Self {
+        Link {
+            decoder: FrameDecoder::new(),
+            history: [None; HISTORY],
+            last: None,
+            silent: 0,
+        }
+    }
+
+    fn forget(&mut self) {
+        self.decoder.reset();
+        self.history = [None; HISTORY];
+        self.last = None;
+        self.silent = 0;
+    }
+
+    fn on_frame(&mut self, f: Frame) {
+        self.silent = 0;
+        self.last = Some(f);
+        if let Some(slot) = self
+            .history
+            .iter_mut()
+            .find(|h| matches!(h, Some((s, _)) if *s == f.step))
+        {
+            *slot = Some((f.step, f.state));
+            return;
+        }
+        self.history.rotate_right(1);
+        self.history[0] = Some((f.step, f.state));
+    }
+
+    fn state_at(&self, step: u32) -> Option<Morphogens> {
+        self.history
+            .iter()
+            .flatten()
+            .find(|(s, _)| *s == step)
+            .map(|(_, m)| *m)
+    }
+
+    fn timed_out(&self, timeout: u32) -> bool {
+        self.silent > timeout
+    }
+}
+
+/// One Loopy cell.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    config: CellConfig,
+    cur: Morphogens,
+    prev: Morphogens,
+    step: u32,
+    torque_on: bool,
+    just_rebooted: bool,
+    /// Rebooted and not yet placed: waiting to hear both sides.
+    joining: bool,
+    /// The step and state at the last jump: requests for any step up to it
+    /// are answered with that state.
+    jump: Option<(u32, Morphogens)>,
+    links: [Link; 2],
+}
+
+impl Cell {
+    /// A cell at step 0 in its initial state, torque on.
+    pub fn new(config: CellConfig) -> Result<Cell, ParamError> {
+        config.params.validate()?;
+        let s = config.initial_state();
+        Ok(Cell {
+            config,
+            cur: s,
+            prev: s,
+            step: 0,
+            torque_on: true,
+            just_rebooted: false,
+            joining: false,
+            jump: None,
+            links: [Link::new(), Link::new()],
+        })
+    }
+
+    /// Feeds the bytes that arrived on one side's UART, in any chunking.
+    pub fn receive(&mut self, side: Side, bytes: &[u8]) {
+        let link = &mut self.links[side.index()];
+        for &b in bytes {
+            if let Some(Ok(f)) = link.decoder.push(b) {
+                link.on_frame(f);
+            }
+        }
+    }
+
+    /// One control tick: maybe advance, then produce frames and the goal.
+    pub fn tick(&mut self) -> TickOutput {
+        let timeout = self.config.neighbour_timeout_ticks;
+        let live = [
+            !self.links[0].timed_out(timeout),
+            !self.links[1].timed_out(timeout),
+        ];
+        let heard: [Option<u32>; 2] = core::array::from_fn(|i| {
+            if live[i] {
+                self.links[i].last.map(|f| f.step)
+            } else {
+                None
+            }
+        });
+        let [hl, hr] = heard;
+        let mut advanced = false;
+        match self.config.mode {
+            SyncMode::Lockstep => {
+                if self.joining {
+                    // Place the cell once each side is heard or given up on.
+                    if (hl.is_some() || !live[0]) && (hr.is_some() || !live[1]) {
+                        self.joining = false;
+                        if let Some(to) = Self::choose_step(hl, hr) {
+                            self.jump_to(to);
+                        }
+                    }
+                } else if hl.max(hr).is_some_and(|h| h > self.step.saturating_add(1)) {
+                    if let Some(to) = Self::choose_step(hl, hr) {
+                        self.jump_to(to);
+                    }
+                }
+                if !self.joining {
+                    let t = self.step;
+                    let side = |i: usize| {
+                        if live[i] {
+                            self.links[i].state_at(t)
+                        } else {
+                            Some(self.cur)
+                        }
+                    };
+                    if let (Some(l), Some(r)) = (side(0), side(1)) {
+                        self.advance(l, r);
+                        advanced = true;
+                    }
+                }
+            }
+            SyncMode::FreeRunning => {
+                self.joining = false;
+                let side = |i: usize| match self.links[i].last {
+                    Some(f) if live[i] => f.state,
+                    _ => self.cur,
+                };
+                let (l, r) = (side(0), side(1));
+                self.advance(l, r);
+                advanced = true;
+            }
+        }
+        let mut out = [WireBuf::new(), WireBuf::new()];
+        if !self.joining {
+            for (i, buf) in out.iter_mut().enumerate() {
+                if self.config.mode == SyncMode::Lockstep {
+                    if let Some(h) = heard[i].filter(|h| *h < self.step) {
+                        if let Some(state) = self.state_at(h) {
+                            buf.push(&self.frame(h, state));
+                        }
+                    }
+                }
+                buf.push(&self.frame(self.step, self.cur));
+            }
+        }
+        for link in &mut self.links {
+            link.silent = link.silent.saturating_add(1);
+        }
+        let [to_left, to_right] = out;
+        let status = |l: bool| {
+            if l {
+                NeighbourStatus::Live
+            } else {
+                NeighbourStatus::Mirrored
+            }
+        };
+        TickOutput {
+            to_left,
+            to_right,
+            advanced,
+            step: self.step,
+            command: command(joint_angle(self.cur), &self.config.limits),
+            left: status(live[0]),
+            right: status(live[1]),
+        }
+    }
+
+    /// A step within one of both heard neighbours where possible, else the
+    /// newest heard.
+    fn choose_step(l: Option<u32>, r: Option<u32>) -> Option<u32> {
+        match (l, r) {
+            (Some(a), Some(b)) => {
+                let (lo, hi) = (a.min(b), a.max(b));
+                Some(if hi - lo == 2 { lo + 1 } else { hi })
+            }
+            (a, b) => a.or(b),
+        }
+    }
+
+    fn jump_to(&mut self, to: u32) {
+        self.step = to;
+        self.prev = self.cur;
+        self.jump = Some((to, self.cur));
+    }
+
+    fn advance(&mut self, left: Morphogens, right: Morphogens) {
+        let next = step(self.cur, left, right, &self.config.params);
+        self.prev = self.cur;
+        self.cur = next;
+        self.step = self.step.wrapping_add(1);
+        self.just_rebooted = false;
+        if let Some((j, _)) = self.jump {
+            if self.step > j.saturating_add(1) {
+                self.jump = None;
+            }
+        }
+    }
+
+    /// This cell's state at step `q`, if it still has it.
+    fn state_at(&self, q: u32) -> Option<Morphogens> {
+        if q == self.step {
+            Some(self.cur)
+        } else if q.wrapping_add(1) == self.step {
+            Some(self.prev)
+        } else {
+            match self.jump {
+                Some((j, s)) if q <= j => Some(s),
+                _ => None,
+            }
+        }
+    }
+
+    fn frame(&self, step: u32, state: Morphogens) -> Frame {
+        Frame {
+            step,
+            state,
+            flags: Flags {
+                torque_on: self.torque_on,
+                just_rebooted: self.just_rebooted,
+            },
+        }
+    }
+
+    /// The current morphogens.
+    pub fn state(&self) -> Morphogens {
+        self.cur
+    }
+
+    /// The current step number.
+    pub fn step_number(&self) -> u32 {
+        self.step
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CellConfig {
+        &self.config
+    }
+
+    /// Replaces the parameters (a live step change in an experiment). The
+    /// state is kept; invalid parameters are rejected and nothing changes.
+    pub fn set_params(&mut self, p: Params) -> Result<(), ParamError> {
+        p.validate()?;
+        self.config.params = p;
+        Ok(())
+    }
+
+    /// Sets the actuator's torque state, reported in the frame flags.
+    pub fn set_torque(&mut self, on: bool) {
+        self.torque_on = on;
+    }
+
+    /// The torque state last set.
+    pub fn torque_on(&self) -> bool {
+        self.torque_on
+    }
+
+    /// True from a reboot until the cell's first step after it.
+    pub fn just_rebooted(&self) -> bool {
+        self.just_rebooted
+    }
+
+    /// Loses all state, as a power cycle: step 0, fresh initial state,
+    /// partial frames and neighbour history dropped, `just_rebooted` set. In
+    /// lockstep the cell then waits to hear its neighbours and adopts their
+    /// step. The torque state is the experiment's and is kept.
+    pub fn reboot(&mut self) {
+        let s = self.config.initial_state();
+        self.cur = s;
+        self.prev = s;
+        self.step = 0;
+        self.jump = None;
+        self.just_rebooted = true;
+        self.joining = self.config.mode == SyncMode::Lockstep;
+        for link in &mut self.links {
+            link.forget();
+        }
+    }
+
+    /// Decoder counters of one side.
+    pub fn link_stats(&self, side: Side) -> WireStats {
+        self.links[side.index()].decoder.stats()
+    }
+
+    /// The last frame heard from one side, if any since the last reboot.
+    pub fn last_heard(&self, side: Side) -> Option<Frame> {
+        self.links[side.index()].last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Preset;
+
+    fn pair_ring(n: usize) -> std::vec::Vec<Cell> {
+        let p = Preset::Calibrated3Lobes.params(n as u16);
+        (0..n)
+            .map(|i| Cell::new(CellConfig::new(i as u16, p)).unwrap())
+            .collect()
+    }
+
+    fn round(cells: &mut [Cell]) {
+        let n = cells.len();
+        let outs: std::vec::Vec<TickOutput> = cells.iter_mut().map(|c| c.tick()).collect();
+        for (i, o) in outs.iter().enumerate() {
+            cells[(i + n - 1) % n].receive(Side::Right, o.to_left.as_bytes());
+            cells[(i + 1) % n].receive(Side::Left, o.to_right.as_bytes());
+        }
+    }
+
+    #[test]
+    fn lone_cell_mirrors_after_timeout() {
+        let mut c = pair_ring(3).remove(0);
+        for _ in 0..=DEFAULT_TIMEOUT_TICKS {
+            assert!(!c.tick().advanced);
+        }
+        let o = c.tick();
+        assert!(o.advanced);
+        assert_eq!(o.left, NeighbourStatus::Mirrored);
+        assert_eq!(o.to_left.len(), MAX_WIRE_LEN);
+    }
+
+    #[test]
+    fn ring_advances_once_per_round() {
+        let mut cells = pair_ring(5);
+        for _ in 0..11 {
+            round(&mut cells);
+        }
+        assert!(cells.iter().all(|c| c.step_number() == 10));
+    }
+
+    #[test]
+    fn invalid_params_rejected() {
+        let mut p = Preset::Calibrated.params(36);
+        p.dt = 1.0;
+        assert!(Cell::new(CellConfig::new(0, p)).is_err());
+        let mut c = pair_ring(3).remove(0);
+        assert!(c.set_params(p).is_err());
+        assert_eq!(c.config().params, Preset::Calibrated3Lobes.params(3));
+    }
+
+    #[test]
+    fn choose_step_stays_within_one() {
+        assert_eq!(Cell::choose_step(Some(5), Some(7)), Some(6));
+        assert_eq!(Cell::choose_step(Some(5), Some(6)), Some(6));
+        assert_eq!(Cell::choose_step(None, Some(6)), Some(6));
+        assert_eq!(Cell::choose_step(None, None), None);
+    }
+}

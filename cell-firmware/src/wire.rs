@@ -1,0 +1,341 @@
+//! The neighbour wire format: one frame per state, COBS-framed, CRC-checked.
+//!
+//! Payload (22 bytes, little-endian):
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 0 | format version ([`VERSION`]) |
+//! | 1..5 | step number, `u32` |
+//! | 5..9 | q_act, `f32` |
+//! | 9..13 | q_inh, `f32` |
+//! | 13..17 | q_pas, `f32` |
+//! | 17 | flags: bit 0 torque on, bit 1 just rebooted, others zero |
+//! | 18..22 | CRC-32 (ISO-HDLC) of bytes 0..18 |
+//!
+//! On the wire the payload is COBS-encoded (23 bytes, as it is shorter than
+//! 254) and followed by a `0x00` delimiter: [`MAX_WIRE_LEN`] = 24 bytes. A
+//! receiver resyncs at the next `0x00` after any garbage.
+
+use crate::model::Morphogens;
+use core::fmt;
+use crc::{Crc, CRC_32_ISO_HDLC};
+
+/// The format version this crate writes and accepts.
+pub const VERSION: u8 = 1;
+/// Payload length before COBS encoding.
+pub const PAYLOAD_LEN: usize = 22;
+/// Bytes on the wire for one frame, COBS overhead and the `0x00` delimiter included.
+pub const MAX_WIRE_LEN: usize = cobs::max_encoding_length(PAYLOAD_LEN) + 1;
+
+const _: () = assert!(MAX_WIRE_LEN <= 24);
+
+const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+const FLAG_TORQUE: u8 = 1;
+const FLAG_REBOOTED: u8 = 2;
+
+/// Frame flags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Flags {
+    /// The sender's actuator has torque enabled.
+    pub torque_on: bool,
+    /// The sender lost its state (rebooted) and has not advanced since.
+    pub just_rebooted: bool,
+}
+
+/// One neighbour message: the sender's state at one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    /// The step number `state` belongs to.
+    pub step: u32,
+    /// The morphogens at that step.
+    pub state: Morphogens,
+    /// Sender flags.
+    pub flags: Flags,
+}
+
+/// Why received bytes gave no frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WireError {
+    /// Bad COBS, a frame of the wrong length, or too many bytes before a delimiter.
+    Framing,
+    /// The CRC does not match.
+    Crc,
+    /// An unknown format version (carried).
+    Version(u8),
+    /// A non-finite morphogen or reserved flag bits set.
+    BadValue,
+}
+
+impl fmt::Display for WireError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WireError::Framing => write!(f, "framing error"),
+            WireError::Crc => write!(f, "CRC mismatch"),
+            WireError::Version(v) => write!(f, "unknown frame version {v} (expected {VERSION})"),
+            WireError::BadValue => write!(f, "frame holds a non-finite value or reserved flags"),
+        }
+    }
+}
+
+impl core::error::Error for WireError {}
+
+/// Counters of a decoder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct WireStats {
+    /// Frames decoded and accepted.
+    pub frames_ok: u32,
+    /// Frames whose CRC did not match.
+    pub crc_errors: u32,
+    /// Bad COBS, wrong length or overlong runs without delimiter.
+    pub framing_errors: u32,
+    /// Frames with non-finite values or reserved flags.
+    pub bad_values: u32,
+    /// Frames of another format version.
+    pub version_errors: u32,
+}
+
+impl Frame {
+    /// Writes the 22-byte payload (version, fields, CRC).
+    pub fn emit(&self, payload: &mut [u8; PAYLOAD_LEN]) {
+        payload[0] = VERSION;
+        payload[1..5].copy_from_slice(&self.step.to_le_bytes());
+        payload[5..9].copy_from_slice(&self.state.act.to_le_bytes());
+        payload[9..13].copy_from_slice(&self.state.inh.to_le_bytes());
+        payload[13..17].copy_from_slice(&self.state.pas.to_le_bytes());
+        let mut flags = 0;
+        if self.flags.torque_on {
+            flags |= FLAG_TORQUE;
+        }
+        if self.flags.just_rebooted {
+            flags |= FLAG_REBOOTED;
+        }
+        payload[17] = flags;
+        let crc = CRC32.checksum(&payload[..18]);
+        payload[18..22].copy_from_slice(&crc.to_le_bytes());
+    }
+
+    /// Checks and reads a decoded payload.
+    pub fn parse(payload: &[u8]) -> Result<Frame, WireError> {
+        if payload.len() != PAYLOAD_LEN {
+            return Err(WireError::Framing);
+        }
+        let word = |i: usize| [payload[i], payload[i + 1], payload[i + 2], payload[i + 3]];
+        if CRC32.checksum(&payload[..18]) != u32::from_le_bytes(word(18)) {
+            return Err(WireError::Crc);
+        }
+        if payload[0] != VERSION {
+            return Err(WireError::Version(payload[0]));
+        }
+        let state = Morphogens {
+            act: f32::from_le_bytes(word(5)),
+            inh: f32::from_le_bytes(word(9)),
+            pas: f32::from_le_bytes(word(13)),
+        };
+        let flags = payload[17];
+        if !(state.act.is_finite() && state.inh.is_finite() && state.pas.is_finite())
+            || flags & !(FLAG_TORQUE | FLAG_REBOOTED) != 0
+        {
+            return Err(WireError::BadValue);
+        }
+        Ok(Frame {
+            step: u32::from_le_bytes(word(1)),
+            state,
+            flags: Flags {
+                torque_on: flags & FLAG_TORQUE != 0,
+                just_rebooted: flags & FLAG_REBOOTED != 0,
+            },
+        })
+    }
+
+    /// Encodes the frame for the wire (COBS plus the `0x00` delimiter) and
+    /// returns the number of bytes used (at most [`MAX_WIRE_LEN`]).
+    pub fn encode(&self, out: &mut [u8; MAX_WIRE_LEN]) -> usize {
+        let mut payload = [0u8; PAYLOAD_LEN];
+        self.emit(&mut payload);
+        // The buffer is sized for the worst case, so this cannot fail.
+        let n = cobs::try_encode(&payload, &mut out[..MAX_WIRE_LEN - 1]).unwrap_or(0);
+        out[n] = 0;
+        n + 1
+    }
+}
+
+/// Streaming decoder: bytes in (any chunking), frames out. Resyncs on
+/// `0x00`, never panics, counts what it rejects.
+#[derive(Clone, Debug)]
+pub struct FrameDecoder {
+    buf: [u8; MAX_WIRE_LEN],
+    len: usize,
+    /// Too many bytes without a delimiter: drop until the next `0x00`.
+    overrun: bool,
+    stats: WireStats,
+}
+
+impl Default for FrameDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FrameDecoder {
+    /// An empty decoder.
+    pub const fn new() -> Self {
+        FrameDecoder {
+            buf: [0; MAX_WIRE_LEN],
+            len: 0,
+            overrun: false,
+            stats: WireStats {
+                frames_ok: 0,
+                crc_errors: 0,
+                framing_errors: 0,
+                bad_values: 0,
+                version_errors: 0,
+            },
+        }
+    }
+
+    /// Drops any partial frame (the counters stay).
+    pub fn reset(&mut self) {
+        self.len = 0;
+        self.overrun = false;
+    }
+
+    /// Feeds one byte; returns a result when the byte ends a frame.
+    /// Empty frames (two delimiters in a row) yield nothing.
+    pub fn push(&mut self, byte: u8) -> Option<Result<Frame, WireError>> {
+        if byte != 0 {
+            if self.overrun {
+                return None;
+            }
+            if self.len == self.buf.len() {
+                self.overrun = true;
+                self.len = 0;
+                self.stats.framing_errors = self.stats.framing_errors.wrapping_add(1);
+                return Some(Err(WireError::Framing));
+            }
+            self.buf[self.len] = byte;
+            self.len += 1;
+            return None;
+        }
+        let len = core::mem::replace(&mut self.len, 0);
+        if core::mem::replace(&mut self.overrun, false) || len == 0 {
+            return None;
+        }
+        let result = match cobs::decode_in_place(&mut self.buf[..len]) {
+            Ok(n) => Frame::parse(&self.buf[..n]),
+            Err(_) => Err(WireError::Framing),
+        };
+        let s = &mut self.stats;
+        let counter = match result {
+            Ok(_) => &mut s.frames_ok,
+            Err(WireError::Framing) => &mut s.framing_errors,
+            Err(WireError::Crc) => &mut s.crc_errors,
+            Err(WireError::Version(_)) => &mut s.version_errors,
+            Err(WireError::BadValue) => &mut s.bad_values,
+        };
+        *counter = counter.wrapping_add(1);
+        Some(result)
+    }
+
+    /// Feeds a chunk of bytes and calls `on_frame` for each good frame
+    /// (errors are counted in [`FrameDecoder::stats`]).
+    pub fn feed(&mut self, bytes: &[u8], mut on_frame: impl FnMut(Frame)) {
+        for &b in bytes {
+            if let Some(Ok(frame)) = self.push(b) {
+                on_frame(frame);
+            }
+        }
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> WireStats {
+        self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame() -> Frame {
+        Frame {
+            step: 0x0102_0304,
+            state: Morphogens {
+                act: 0.1,
+                inh: -2.5,
+                pas: 0.0,
+            },
+            flags: Flags {
+                torque_on: true,
+                just_rebooted: false,
+            },
+        }
+    }
+
+    fn decode_all(bytes: &[u8]) -> (std::vec::Vec<Frame>, WireStats) {
+        let mut d = FrameDecoder::new();
+        let mut v = std::vec::Vec::new();
+        d.feed(bytes, |f| v.push(f));
+        (v, d.stats())
+    }
+
+    #[test]
+    fn round_trip_and_length() {
+        let mut out = [0u8; MAX_WIRE_LEN];
+        let n = frame().encode(&mut out);
+        assert_eq!(n, 24);
+        assert_eq!(out[n - 1], 0);
+        assert!(out[..n - 1].iter().all(|&b| b != 0));
+        let (v, s) = decode_all(&out[..n]);
+        assert_eq!(v, [frame()]);
+        assert_eq!(s.frames_ok, 1);
+    }
+
+    #[test]
+    fn counters_count() {
+        let mut out = [0u8; MAX_WIRE_LEN];
+        // Bad CRC: change a data byte in the payload and re-encode.
+        let mut payload = [0u8; PAYLOAD_LEN];
+        frame().emit(&mut payload);
+        payload[6] ^= 0x10;
+        let mut wire = std::vec::Vec::new();
+        let mut enc = [0u8; 32];
+        let n = cobs::encode(&payload, &mut enc);
+        wire.extend_from_slice(&enc[..n]);
+        wire.push(0);
+        // Wrong version with a good CRC.
+        frame().emit(&mut payload);
+        payload[0] = 9;
+        let crc = CRC32.checksum(&payload[..18]);
+        payload[18..22].copy_from_slice(&crc.to_le_bytes());
+        let n = cobs::encode(&payload, &mut enc);
+        wire.extend_from_slice(&enc[..n]);
+        wire.push(0);
+        // NaN with a good CRC.
+        let mut f = frame();
+        f.state.inh = f32::NAN;
+        let n = f.encode(&mut out);
+        wire.extend_from_slice(&out[..n]);
+        // Short frame, then an overlong run.
+        wire.extend_from_slice(&[3, 1, 2, 0]);
+        wire.extend_from_slice(&[7u8; 40]);
+        wire.push(0);
+        let n = frame().encode(&mut out);
+        wire.extend_from_slice(&out[..n]);
+        let (v, s) = decode_all(&wire);
+        assert_eq!(v, [frame()]);
+        assert_eq!(
+            s,
+            WireStats {
+                frames_ok: 1,
+                crc_errors: 1,
+                framing_errors: 2,
+                bad_values: 1,
+                version_errors: 1
+            }
+        );
+        assert_eq!(
+            WireError::Version(9).to_string(),
+            "unknown frame version 9 (expected 1)"
+        );
+    }
+}
