@@ -1,0 +1,765 @@
+//! The controller side: [`Bus`] sends instruction packets over any
+//! `embedded_io` transport and waits for status packets with deadlines
+//! computed from byte counts, baud rate, Return Delay Time and a margin.
+
+use core::convert::Infallible;
+
+use embedded_hal::digital::OutputPin;
+use embedded_io::{Error as _, ErrorKind, Read, Write};
+
+use crate::clock::{wire_time_us, Clock};
+use crate::decoder::Decoder;
+use crate::error::{BusError, ErrorByte};
+use crate::instruction::{BulkReadEntry, Instruction, CLEAR_MAGIC};
+use crate::packet::{self, code, PacketWriter, BROADCAST_ID, MAX_ID};
+use crate::status::FAST_HEADER_LEN;
+use crate::table::{model_by_number, ControlTableModel, Reg, Value};
+
+/// Bus timing and reply policy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BusConfig {
+    /// Baud rate of the line.
+    pub baud: u32,
+    /// Return Delay Time the servos are set to, in microseconds (item 9
+    /// times 2; factory default 500).
+    pub return_delay_us: u32,
+    /// Status Return Level the servos are set to (0, 1 or 2).
+    pub status_return_level: u8,
+    /// Extra time allowed per reply: USB adapter latency, OS scheduling.
+    /// With an FTDI adapter at latency_timer = 1, about 3 ms is enough.
+    pub margin_us: u32,
+}
+
+impl Default for BusConfig {
+    /// 57600 baud, 500 us return delay, level 2, 20 ms margin (covers an
+    /// FTDI adapter at its default 16 ms latency timer).
+    fn default() -> Self {
+        BusConfig {
+            baud: 57_600,
+            return_delay_us: 500,
+            status_return_level: 2,
+            margin_us: 20_000,
+        }
+    }
+}
+
+impl BusConfig {
+    /// Defaults at another baud rate.
+    pub fn with_baud(baud: u32) -> Self {
+        BusConfig {
+            baud,
+            ..Default::default()
+        }
+    }
+
+    /// Time allowed for one reply of `bytes` bytes.
+    pub fn reply_timeout_us(&self, bytes: usize) -> u64 {
+        u64::from(self.return_delay_us) + wire_time_us(bytes, self.baud) + u64::from(self.margin_us)
+    }
+}
+
+/// A direction pin that does nothing (for full auto-direction adapters).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoPin;
+
+impl embedded_hal::digital::ErrorType for NoPin {
+    type Error = Infallible;
+}
+
+impl OutputPin for NoPin {
+    fn set_low(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+    fn set_high(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+/// What a PING returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct PingInfo {
+    /// Servo ID.
+    pub id: u8,
+    /// Model Number.
+    pub model_number: u16,
+    /// Firmware Version.
+    pub firmware: u8,
+}
+
+impl PingInfo {
+    /// The model, if this crate knows it.
+    pub fn model(&self) -> Option<&'static ControlTableModel> {
+        model_by_number(self.model_number)
+    }
+}
+
+/// Per-device result of a multi-device read.
+pub type SlotResult = Result<(), BusError>;
+
+/// Largest number of devices in one sync/bulk instruction.
+pub const MAX_DEVICES: usize = MAX_ID as usize + 1;
+
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    id: u8,
+    off: usize,
+    len: usize,
+}
+
+type Slots = heapless::Vec<Slot, MAX_DEVICES>;
+
+/// Controller of one Dynamixel line. `N` bounds packet size both ways.
+#[derive(Debug)]
+pub struct Bus<T, C, P = NoPin, const N: usize = 1024> {
+    port: T,
+    clock: C,
+    pin: P,
+    cfg: BusConfig,
+    buf: [u8; N],
+    rx: Decoder<N>,
+    last_alert: bool,
+}
+
+fn io<E: embedded_io::Error>(e: E) -> BusError {
+    BusError::Io(e.kind())
+}
+
+impl<T: Read + Write, C: Clock> Bus<T, C, NoPin, 1024> {
+    /// A bus without direction pin.
+    pub fn new(port: T, clock: C, cfg: BusConfig) -> Self {
+        Bus {
+            port,
+            clock,
+            pin: NoPin,
+            cfg,
+            buf: [0; 1024],
+            rx: Decoder::new(),
+            last_alert: false,
+        }
+    }
+}
+
+impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
+    /// A bus with direction pin (high while sending) and buffer size `N`.
+    pub fn with_pin(port: T, clock: C, pin: P, cfg: BusConfig) -> Self {
+        Bus {
+            port,
+            clock,
+            pin,
+            cfg,
+            buf: [0; N],
+            rx: Decoder::new(),
+            last_alert: false,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &BusConfig {
+        &self.cfg
+    }
+
+    /// Change the configuration (e.g. after changing the servos' baud).
+    pub fn config_mut(&mut self) -> &mut BusConfig {
+        &mut self.cfg
+    }
+
+    /// The transport.
+    pub fn port(&self) -> &T {
+        &self.port
+    }
+
+    /// The transport, mutable.
+    pub fn port_mut(&mut self) -> &mut T {
+        &mut self.port
+    }
+
+    /// The clock.
+    pub fn clock(&self) -> &C {
+        &self.clock
+    }
+
+    /// Take the parts back.
+    pub fn into_parts(self) -> (T, C, P) {
+        (self.port, self.clock, self.pin)
+    }
+
+    /// Alert bit of the last status packet: read Hardware Error Status.
+    pub fn last_alert(&self) -> bool {
+        self.last_alert
+    }
+
+    // ---- plumbing ----
+
+    fn build(&mut self, id: u8, inst: &Instruction<'_>) -> Result<usize, BusError> {
+        Ok(inst.emit(id, &mut self.buf)?)
+    }
+
+    fn send(&mut self, len: usize) -> Result<(), BusError> {
+        self.rx.clear();
+        self.pin.set_high().map_err(|_| BusError::Pin)?;
+        let r = self
+            .port
+            .write_all(&self.buf[..len])
+            .and_then(|()| self.port.flush());
+        // Release the line even if the write failed.
+        let p = self.pin.set_low().map_err(|_| BusError::Pin);
+        r.map_err(io)?;
+        p
+    }
+
+    fn deadline(&self, bytes: usize) -> u64 {
+        self.clock.now_us() + self.cfg.reply_timeout_us(bytes)
+    }
+
+    /// Read what is available into `dst`; Ok(0) when nothing came.
+    fn read_some(port: &mut T, dst: &mut [u8]) -> Result<usize, BusError> {
+        if dst.is_empty() {
+            return Ok(0);
+        }
+        match port.read(dst) {
+            Ok(n) => Ok(n),
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => Ok(0),
+            Err(e) => Err(io(e)),
+        }
+    }
+
+    /// Next status packet before `deadline`; its parameters (after the
+    /// error byte) are copied to the start of `self.buf`.
+    fn wait_status(&mut self, deadline: u64) -> Result<(u8, ErrorByte, usize), BusError> {
+        loop {
+            match self.rx.decode() {
+                Ok(Some(f)) => {
+                    // Echoed instruction packets and fast replies are skipped.
+                    if f.instruction == code::STATUS && f.id != BROADCAST_ID {
+                        if let Some((&e, p)) = f.params.split_first() {
+                            let n = p.len().min(N);
+                            self.buf[..n].copy_from_slice(&p[..n]);
+                            return Ok((f.id, ErrorByte(e), p.len()));
+                        }
+                    }
+                    continue;
+                }
+                Ok(None) => {}
+                Err(e) => return Err(BusError::Decode(e)),
+            }
+            if self.clock.now_us() >= deadline {
+                return Err(BusError::Timeout);
+            }
+            let mut tmp = [0u8; 64];
+            let room = (N - self.rx.buffered()).min(tmp.len());
+            let n = Self::read_some(&mut self.port, &mut tmp[..room])?;
+            self.rx.push(&tmp[..n]);
+        }
+    }
+
+    /// Send and wait for the status of `id`; returns its data length.
+    fn transact(&mut self, id: u8, len: usize, reply_data: usize) -> Result<usize, BusError> {
+        self.send(len)?;
+        let deadline = self.deadline(11 + reply_data);
+        loop {
+            let (rid, e, n) = self.wait_status(deadline)?;
+            if rid != id {
+                // Someone else's late reply; keep waiting for ours.
+                continue;
+            }
+            self.last_alert = e.alert();
+            if let Some(error) = e.error() {
+                return Err(BusError::Status { id, error });
+            }
+            return Ok(n);
+        }
+    }
+
+    fn expects_reply(&self, id: u8, level: u8) -> bool {
+        id != BROADCAST_ID && self.cfg.status_return_level >= level
+    }
+
+    /// Send an instruction that is answered at level 2.
+    fn command(&mut self, id: u8, inst: Instruction<'_>) -> Result<(), BusError> {
+        let len = self.build(id, &inst)?;
+        if self.expects_reply(id, 2) {
+            self.transact(id, len, 0).map(|_| ())
+        } else {
+            self.send(len)
+        }
+    }
+
+    // ---- single device ----
+
+    /// PING one ID.
+    pub fn ping(&mut self, id: u8) -> Result<PingInfo, BusError> {
+        if id == BROADCAST_ID {
+            return Err(BusError::InvalidArgument);
+        }
+        let len = self.build(id, &Instruction::Ping)?;
+        let n = self.transact(id, len, 3)?;
+        if n != 3 {
+            return Err(BusError::WrongLength);
+        }
+        Ok(PingInfo {
+            id,
+            model_number: u16::from_le_bytes([self.buf[0], self.buf[1]]),
+            firmware: self.buf[2],
+        })
+    }
+
+    /// Model of `id` by PING (`None`: answered, but unknown model).
+    pub fn detect_model(&mut self, id: u8) -> Result<Option<&'static ControlTableModel>, BusError> {
+        Ok(self.ping(id)?.model())
+    }
+
+    /// Broadcast PING; fills `out` with the answers in arrival order and
+    /// returns how many. Waits for all 253 possible reply slots.
+    pub fn scan(&mut self, out: &mut [PingInfo]) -> Result<usize, BusError> {
+        let len = self.build(BROADCAST_ID, &Instruction::Ping)?;
+        self.send(len)?;
+        let per = u64::from(self.cfg.return_delay_us) + wire_time_us(14, self.cfg.baud);
+        let deadline = self.clock.now_us() + per * MAX_DEVICES as u64 + u64::from(self.cfg.margin_us);
+        let mut count = 0;
+        loop {
+            match self.wait_status(deadline) {
+                Ok((id, _, 3)) => {
+                    if let Some(slot) = out.get_mut(count) {
+                        *slot = PingInfo {
+                            id,
+                            model_number: u16::from_le_bytes([self.buf[0], self.buf[1]]),
+                            firmware: self.buf[2],
+                        };
+                        count += 1;
+                    }
+                }
+                Ok(_) | Err(BusError::Decode(_)) => {}
+                Err(BusError::Timeout) => return Ok(count),
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// READ `out.len()` bytes at `address`.
+    pub fn read_raw(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
+        if id == BROADCAST_ID {
+            return Err(BusError::InvalidArgument);
+        }
+        if self.cfg.status_return_level < 1 {
+            return Err(BusError::ReplyDisabled);
+        }
+        let length = u16::try_from(out.len()).map_err(|_| BusError::InvalidArgument)?;
+        if out.len() > N {
+            return Err(BusError::BufferTooSmall);
+        }
+        let len = self.build(id, &Instruction::Read { address, length })?;
+        let n = self.transact(id, len, out.len())?;
+        if n != out.len() {
+            return Err(BusError::WrongLength);
+        }
+        out.copy_from_slice(&self.buf[..n]);
+        Ok(())
+    }
+
+    /// READ a typed value.
+    pub fn read<V: Value>(&mut self, id: u8, address: u16) -> Result<V, BusError> {
+        let mut b = [0u8; 4];
+        self.read_raw(id, address, &mut b[..V::SIZE])?;
+        V::from_le(&b[..V::SIZE]).ok_or(BusError::WrongLength)
+    }
+
+    /// READ one byte.
+    pub fn read_u8(&mut self, id: u8, address: u16) -> Result<u8, BusError> {
+        self.read(id, address)
+    }
+    /// READ a u16.
+    pub fn read_u16(&mut self, id: u8, address: u16) -> Result<u16, BusError> {
+        self.read(id, address)
+    }
+    /// READ a u32.
+    pub fn read_u32(&mut self, id: u8, address: u16) -> Result<u32, BusError> {
+        self.read(id, address)
+    }
+    /// READ an i16 (e.g. Present Current).
+    pub fn read_i16(&mut self, id: u8, address: u16) -> Result<i16, BusError> {
+        self.read(id, address)
+    }
+    /// READ an i32 (e.g. Present Position, Present Velocity).
+    pub fn read_i32(&mut self, id: u8, address: u16) -> Result<i32, BusError> {
+        self.read(id, address)
+    }
+
+    /// READ a typed register.
+    pub fn get<V: Value>(&mut self, id: u8, reg: Reg<V>) -> Result<V, BusError> {
+        self.read(id, reg.address)
+    }
+
+    /// WRITE a typed register.
+    pub fn set<V: Value>(&mut self, id: u8, reg: Reg<V>, value: V) -> Result<(), BusError> {
+        self.write(id, reg.address, value)
+    }
+
+    /// WRITE raw bytes. Broadcast or level < 2: no reply awaited.
+    pub fn write_raw(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), BusError> {
+        self.command(id, Instruction::Write { address, data })
+    }
+
+    /// WRITE a typed value.
+    pub fn write<V: Value>(&mut self, id: u8, address: u16, value: V) -> Result<(), BusError> {
+        let b = value.to_le();
+        self.write_raw(id, address, &b[..V::SIZE])
+    }
+
+    /// WRITE one byte.
+    pub fn write_u8(&mut self, id: u8, address: u16, v: u8) -> Result<(), BusError> {
+        self.write(id, address, v)
+    }
+    /// WRITE a u16.
+    pub fn write_u16(&mut self, id: u8, address: u16, v: u16) -> Result<(), BusError> {
+        self.write(id, address, v)
+    }
+    /// WRITE a u32.
+    pub fn write_u32(&mut self, id: u8, address: u16, v: u32) -> Result<(), BusError> {
+        self.write(id, address, v)
+    }
+    /// WRITE an i16.
+    pub fn write_i16(&mut self, id: u8, address: u16, v: i16) -> Result<(), BusError> {
+        self.write(id, address, v)
+    }
+    /// WRITE an i32.
+    pub fn write_i32(&mut self, id: u8, address: u16, v: i32) -> Result<(), BusError> {
+        self.write(id, address, v)
+    }
+
+    /// REG_WRITE: stored by the servo until ACTION.
+    pub fn reg_write(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), BusError> {
+        self.command(id, Instruction::RegWrite { address, data })
+    }
+
+    /// ACTION (usually broadcast).
+    pub fn action(&mut self, id: u8) -> Result<(), BusError> {
+        self.command(id, Instruction::Action)
+    }
+
+    /// REBOOT.
+    pub fn reboot(&mut self, id: u8) -> Result<(), BusError> {
+        self.command(id, Instruction::Reboot)
+    }
+
+    /// FACTORY_RESET with option 0xFF (all), 0x01 (keep ID) or 0x02 (keep
+    /// ID and baud). Needs torque off.
+    pub fn factory_reset(&mut self, id: u8, option: u8) -> Result<(), BusError> {
+        self.command(id, Instruction::FactoryReset { option })
+    }
+
+    /// CLEAR the multi-turn count (`01 44 58 4C 22`).
+    pub fn clear(&mut self, id: u8) -> Result<(), BusError> {
+        self.command(
+            id,
+            Instruction::Clear {
+                option: 0x01,
+                data: &CLEAR_MAGIC,
+            },
+        )
+    }
+
+    /// CONTROL_TABLE_BACKUP: option 0x01 stores, 0x02 restores.
+    pub fn control_table_backup(&mut self, id: u8, option: u8) -> Result<(), BusError> {
+        self.command(id, Instruction::ControlTableBackup { option })
+    }
+
+    // ---- multi device ----
+
+    /// SYNC_WRITE `length` bytes per device: `data` holds `ids.len()`
+    /// records of `length` bytes in ID order. No reply.
+    pub fn sync_write_raw(&mut self, address: u16, length: u16, ids: &[u8], data: &[u8]) -> Result<(), BusError> {
+        let l = usize::from(length);
+        if l == 0 || ids.is_empty() || data.len() != ids.len() * l {
+            return Err(BusError::InvalidArgument);
+        }
+        let mut w = PacketWriter::new(&mut self.buf, BROADCAST_ID, code::SYNC_WRITE)?;
+        w.push_u16(address);
+        w.push_u16(length);
+        for (id, d) in ids.iter().zip(data.chunks_exact(l)) {
+            w.push(*id);
+            w.extend(d);
+        }
+        let len = w.finish()?;
+        self.send(len)
+    }
+
+    /// SYNC_WRITE typed values, e.g. goal positions.
+    pub fn sync_write<V: Value>(&mut self, address: u16, values: &[(u8, V)]) -> Result<(), BusError> {
+        if values.is_empty() {
+            return Err(BusError::InvalidArgument);
+        }
+        let mut w = PacketWriter::new(&mut self.buf, BROADCAST_ID, code::SYNC_WRITE)?;
+        w.push_u16(address);
+        w.push_u16(V::SIZE as u16);
+        for (id, v) in values {
+            w.push(*id);
+            w.extend(&v.to_le()[..V::SIZE]);
+        }
+        let len = w.finish()?;
+        self.send(len)
+    }
+
+    /// BULK_WRITE `(id, address, data)` records. No reply.
+    pub fn bulk_write(&mut self, records: &[(u8, u16, &[u8])]) -> Result<(), BusError> {
+        if records.is_empty() {
+            return Err(BusError::InvalidArgument);
+        }
+        let mut w = PacketWriter::new(&mut self.buf, BROADCAST_ID, code::BULK_WRITE)?;
+        for (id, a, d) in records {
+            let l = u16::try_from(d.len()).map_err(|_| BusError::InvalidArgument)?;
+            w.push(*id);
+            w.push_u16(*a);
+            w.push_u16(l);
+            w.extend(d);
+        }
+        let len = w.finish()?;
+        self.send(len)
+    }
+
+    fn sync_slots(ids: &[u8], length: u16, data: &[u8], results: &[SlotResult]) -> Result<Slots, BusError> {
+        let l = usize::from(length);
+        if ids.is_empty() || l == 0 || results.len() < ids.len() {
+            return Err(BusError::InvalidArgument);
+        }
+        if data.len() < ids.len() * l {
+            return Err(BusError::BufferTooSmall);
+        }
+        let mut s = Slots::new();
+        for (i, &id) in ids.iter().enumerate() {
+            s.push(Slot { id, off: i * l, len: l })
+                .map_err(|_| BusError::InvalidArgument)?;
+        }
+        Ok(s)
+    }
+
+    fn bulk_slots(entries: &[BulkReadEntry], data: &[u8], results: &[SlotResult]) -> Result<Slots, BusError> {
+        if entries.is_empty() || results.len() < entries.len() {
+            return Err(BusError::InvalidArgument);
+        }
+        let mut s = Slots::new();
+        let mut off = 0;
+        for e in entries {
+            let len = usize::from(e.length);
+            s.push(Slot { id: e.id, off, len })
+                .map_err(|_| BusError::InvalidArgument)?;
+            off += len;
+        }
+        if data.len() < off {
+            return Err(BusError::BufferTooSmall);
+        }
+        Ok(s)
+    }
+
+    /// Collect one status packet per slot, in order. A missing or damaged
+    /// reply fails only its own slot.
+    fn collect(&mut self, slots: &Slots, data: &mut [u8], results: &mut [SlotResult]) {
+        for r in results.iter_mut().take(slots.len()) {
+            *r = Err(BusError::Timeout);
+        }
+        let mut cursor = 0;
+        let mut deadline = slots.first().map(|s| self.deadline(11 + s.len)).unwrap_or(0);
+        while cursor < slots.len() {
+            let pending = |id: u8| (cursor..slots.len()).find(|&p| slots[p].id == id);
+            match self.wait_status(deadline) {
+                Ok((id, e, n)) => {
+                    let Some(p) = pending(id) else { continue };
+                    let s = slots[p];
+                    self.last_alert = e.alert();
+                    results[p] = match e.error() {
+                        Some(error) => Err(BusError::Status { id, error }),
+                        None if n != s.len => Err(BusError::WrongLength),
+                        None => {
+                            data[s.off..s.off + s.len].copy_from_slice(&self.buf[..s.len]);
+                            Ok(())
+                        }
+                    };
+                    cursor = p + 1;
+                }
+                Err(BusError::Decode(e)) => {
+                    let p = match e {
+                        crate::DecodeError::Crc { id } => pending(id).unwrap_or(cursor),
+                        _ => cursor,
+                    };
+                    results[p] = Err(BusError::Decode(e));
+                    cursor = p + 1;
+                }
+                Err(e) => {
+                    // Timeout (that slot is missing) or transport error.
+                    results[cursor] = Err(e);
+                    cursor += 1;
+                }
+            }
+            if let Some(s) = slots.get(cursor) {
+                deadline = self.deadline(11 + s.len);
+            }
+        }
+    }
+
+    /// SYNC_READ `length` bytes from each of `ids`. `data` gets
+    /// `ids.len() * length` bytes in ID order; `results[i]` says whether
+    /// `ids[i]` answered. Returns how many did.
+    pub fn sync_read_raw(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        data: &mut [u8],
+        results: &mut [SlotResult],
+    ) -> Result<usize, BusError> {
+        if self.cfg.status_return_level < 1 {
+            return Err(BusError::ReplyDisabled);
+        }
+        let slots = Self::sync_slots(ids, length, data, results)?;
+        let len = self.build(BROADCAST_ID, &Instruction::SyncRead { address, length, ids })?;
+        self.send(len)?;
+        self.collect(&slots, data, results);
+        Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
+    }
+
+    /// SYNC_READ typed values; `out[i]` is the value of `ids[i]` or why not.
+    pub fn sync_read<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>]) -> Result<usize, BusError> {
+        self.typed(address, ids, out, false)
+    }
+
+    /// FAST_SYNC_READ typed values; one combined reply.
+    pub fn fast_sync_read<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>]) -> Result<usize, BusError> {
+        self.typed(address, ids, out, true)
+    }
+
+    fn typed<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>], fast: bool) -> Result<usize, BusError> {
+        if out.len() < ids.len() || ids.len() > MAX_DEVICES {
+            return Err(BusError::InvalidArgument);
+        }
+        let mut data = [0u8; MAX_DEVICES * 4];
+        let mut res = [Ok(()); MAX_DEVICES];
+        let n = ids.len();
+        let l = V::SIZE as u16;
+        let ok = if fast {
+            self.fast_sync_read_raw(address, l, ids, &mut data[..n * V::SIZE], &mut res[..n])?
+        } else {
+            self.sync_read_raw(address, l, ids, &mut data[..n * V::SIZE], &mut res[..n])?
+        };
+        for (i, o) in out.iter_mut().take(n).enumerate() {
+            *o = res[i].and_then(|()| V::from_le(&data[i * V::SIZE..(i + 1) * V::SIZE]).ok_or(BusError::WrongLength));
+        }
+        Ok(ok)
+    }
+
+    /// BULK_READ: each entry its own address and length; `data` gets the
+    /// replies back to back in entry order.
+    pub fn bulk_read_raw(&mut self, entries: &[BulkReadEntry], data: &mut [u8], results: &mut [SlotResult]) -> Result<usize, BusError> {
+        if self.cfg.status_return_level < 1 {
+            return Err(BusError::ReplyDisabled);
+        }
+        let slots = Self::bulk_slots(entries, data, results)?;
+        let len = self.bulk_read_packet(code::BULK_READ, entries)?;
+        self.send(len)?;
+        self.collect(&slots, data, results);
+        Ok(results.iter().take(entries.len()).filter(|r| r.is_ok()).count())
+    }
+
+    fn bulk_read_packet(&mut self, inst: u8, entries: &[BulkReadEntry]) -> Result<usize, BusError> {
+        let mut w = PacketWriter::new(&mut self.buf, BROADCAST_ID, inst)?;
+        for e in entries {
+            w.push(e.id);
+            w.push_u16(e.address);
+            w.push_u16(e.length);
+        }
+        Ok(w.finish()?)
+    }
+
+    /// FAST_SYNC_READ raw: like [`Bus::sync_read_raw`], one combined reply.
+    pub fn fast_sync_read_raw(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        data: &mut [u8],
+        results: &mut [SlotResult],
+    ) -> Result<usize, BusError> {
+        if self.cfg.status_return_level < 1 {
+            return Err(BusError::ReplyDisabled);
+        }
+        let slots = Self::sync_slots(ids, length, data, results)?;
+        let len = self.build(BROADCAST_ID, &Instruction::FastSyncRead { address, length, ids })?;
+        self.send(len)?;
+        self.fast_collect(&slots, data, results)?;
+        Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
+    }
+
+    /// FAST_BULK_READ raw: like [`Bus::bulk_read_raw`], one combined reply.
+    pub fn fast_bulk_read_raw(&mut self, entries: &[BulkReadEntry], data: &mut [u8], results: &mut [SlotResult]) -> Result<usize, BusError> {
+        if self.cfg.status_return_level < 1 {
+            return Err(BusError::ReplyDisabled);
+        }
+        let slots = Self::bulk_slots(entries, data, results)?;
+        let len = self.bulk_read_packet(code::FAST_BULK_READ, entries)?;
+        self.send(len)?;
+        self.fast_collect(&slots, data, results)?;
+        Ok(results.iter().take(entries.len()).filter(|r| r.is_ok()).count())
+    }
+
+    /// Receive a fast reply into `self.buf` and walk its slots by ID, so a
+    /// missing device fails only its own slot.
+    fn fast_collect(&mut self, slots: &Slots, data: &mut [u8], results: &mut [SlotResult]) -> Result<(), BusError> {
+        let total = FAST_HEADER_LEN + slots.iter().map(|s| s.len + 4).sum::<usize>();
+        if total > N {
+            return Err(BusError::BufferTooSmall);
+        }
+        let deadline = self.deadline(total);
+        let mut have = 0;
+        loop {
+            if parse_fast(&self.buf[..have], slots, data, results, &mut self.last_alert) {
+                return Ok(());
+            }
+            if self.clock.now_us() >= deadline || have == N {
+                return Ok(());
+            }
+            have += Self::read_some(&mut self.port, &mut self.buf[have..])?;
+        }
+    }
+}
+
+/// Parse a (possibly partial) fast reply; true once every slot is known.
+fn parse_fast(buf: &[u8], slots: &Slots, data: &mut [u8], results: &mut [SlotResult], alert: &mut bool) -> bool {
+    for r in results.iter_mut().take(slots.len()) {
+        *r = Err(BusError::Timeout);
+    }
+    // Skip an echoed instruction or noise: find `FF FF FD 00 FE .. .. 55`.
+    let Some(start) = buf
+        .windows(FAST_HEADER_LEN)
+        .position(|w| w[..5] == [0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID] && w[7] == code::STATUS)
+    else {
+        return false;
+    };
+    let b = &buf[start..];
+    let mut crc = packet::crc16(&b[..FAST_HEADER_LEN]);
+    let mut prev: &[u8] = &[];
+    let mut pos = FAST_HEADER_LEN;
+    let mut cursor = 0;
+    while cursor < slots.len() {
+        let (Some(&e), Some(&id)) = (b.get(pos), b.get(pos + 1)) else { break };
+        let Some(p) = (cursor..slots.len()).find(|&p| slots[p].id == id) else { break };
+        let s = slots[p];
+        let (Some(body), Some(cb)) = (b.get(pos..pos + 2 + s.len), b.get(pos + 2 + s.len..pos + 4 + s.len)) else {
+            break;
+        };
+        let got = u16::from_le_bytes([cb[0], cb[1]]);
+        let want = packet::crc16_update(packet::crc16_update(crc, prev), body);
+        let eb = ErrorByte(e);
+        results[p] = if want != got {
+            Err(BusError::Decode(crate::DecodeError::Crc { id }))
+        } else if let Some(error) = eb.error() {
+            Err(BusError::Status { id, error })
+        } else {
+            *alert = eb.alert();
+            data[s.off..s.off + s.len].copy_from_slice(&body[2..]);
+            Ok(())
+        };
+        crc = got;
+        prev = cb;
+        pos += 4 + s.len;
+        cursor = p + 1;
+    }
+    cursor == slots.len()
+}
