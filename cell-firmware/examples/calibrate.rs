@@ -9,8 +9,8 @@ use cell_firmware::model::{count_lobes, rest_state, step_ring};
 use cell_firmware::rng::SplitMix64;
 use cell_firmware::{Params, Preset};
 
-/// Settles a ring and returns (lobes, activator range).
-fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32) {
+/// Settles a ring and returns (lobes, activator range, smallest joint angle).
+fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32, f32) {
     let n = p.cells as usize;
     let r = rest_state(p);
     let mut a = vec![0.0f32; n];
@@ -31,7 +31,8 @@ fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32) {
     }
     let lo = a.iter().cloned().fold(f32::INFINITY, f32::min);
     let hi = a.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-    (count_lobes(&a, 1e-3), hi - lo)
+    let theta_min = (0..n).map(|c| a[c] + q[c]).fold(f32::INFINITY, f32::min);
+    (count_lobes(&a, 1e-3), hi - lo, theta_min)
 }
 
 fn main() {
@@ -54,17 +55,21 @@ fn main() {
         .get(6)
         .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
         .unwrap_or(vec![0.0, 1.0]);
+    let list = |i: usize, d: &[f32]| -> Vec<f32> {
+        args.get(i)
+            .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+            .unwrap_or(d.to_vec())
+    };
     let base = Preset::Calibrated.params(36);
-    let cases: [(f32, f32); 8] = [
-        (0.4, 225.0),
-        (0.9, 225.0),
-        (1.0, 225.0),
-        (1.3, 225.0),
-        (1.0, 100.0),
-        (1.0, 300.0),
-        (1.0, 500.0),
-        (1.3, 300.0),
-    ];
+    let mut cases: Vec<(f32, f32)> = Vec::new();
+    for ga in list(7, &[0.4, 0.9, 1.0, 1.3]) {
+        cases.push((ga, 225.0));
+    }
+    for ga in list(9, &[1.0]) {
+        for beta in list(8, &[100.0, 300.0, 500.0]) {
+            cases.push((ga, beta));
+        }
+    }
     println!("time {time}, seeds {seeds}");
     for &gi in &gis {
         for &s in &ss {
@@ -76,13 +81,15 @@ fn main() {
                         let lin = analyze(&p);
                         let mut counts = Vec::new();
                         let mut amp = 0.0;
+                        let mut tmin = 0.0;
                         for seed in 0..seeds {
-                            let (l, a) = settle(&p, time, seed, noise);
+                            let (l, a, t) = settle(&p, time, seed, noise);
                             counts.push(l);
                             amp += a / seeds as f32;
+                            tmin += t / seeds as f32;
                         }
                         println!(
-                            "gamma_act {ga:4} beta {beta:5}: linear {:?} band {:?} | nonlinear lobes {:?} mean act range {amp:.3}",
+                            "gamma_act {ga:4} beta {beta:5}: linear {:?} band {:?} | nonlinear lobes {:?} mean act range {amp:.3} mean min theta {tmin:.3}",
                             lin.lobes, lin.band, counts
                         );
                     }

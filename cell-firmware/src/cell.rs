@@ -24,7 +24,9 @@
 //! state it held when it jumped. A rebooted cell (step 0, fresh initial
 //! state, `just_rebooted` set) first waits until it has heard both sides (or
 //! a side timed out), then adopts a step within one of both neighbours, so
-//! neither of them stalls.
+//! neither of them stalls. While it waits it sends its state with step
+//! [`UNPLACED_STEP`] and `just_rebooted`, so that two adjacent rebooted
+//! cells do not wait on each other.
 //!
 //! # Free-running
 //!
@@ -181,6 +183,10 @@ pub struct TickOutput {
     pub right: NeighbourStatus,
 }
 
+/// The step a rebooted cell sends (with `just_rebooted`) before it knows
+/// its step: it tells the neighbours it is alive and waiting to be placed.
+pub const UNPLACED_STEP: u32 = u32::MAX;
+
 /// Frames remembered per side (distinct steps, newest first).
 const HISTORY: usize = 3;
 
@@ -188,8 +194,10 @@ const HISTORY: usize = 3;
 struct Link {
     decoder: FrameDecoder,
     history: [Option<(u32, Morphogens)>; HISTORY],
-    /// Last frame received, in arrival order.
+    /// Last frame received, in arrival order (unplaced frames excluded).
     last: Option<Frame>,
+    /// The last frame said the peer rebooted and is not yet placed.
+    peer_joining: bool,
     /// Ticks since the last good frame.
     silent: u32,
 }
@@ -200,6 +208,7 @@ impl Link {
             decoder: FrameDecoder::new(),
             history: [None; HISTORY],
             last: None,
+            peer_joining: false,
             silent: 0,
         }
     }
@@ -208,11 +217,16 @@ impl Link {
         self.decoder.reset();
         self.history = [None; HISTORY];
         self.last = None;
+        self.peer_joining = false;
         self.silent = 0;
     }
 
     fn on_frame(&mut self, f: Frame) {
         self.silent = 0;
+        self.peer_joining = f.step == UNPLACED_STEP && f.flags.just_rebooted;
+        if self.peer_joining {
+            return;
+        }
         self.last = Some(f);
         if let Some(slot) = self
             .history
@@ -292,7 +306,7 @@ impl Cell {
             !self.links[1].timed_out(timeout),
         ];
         let heard: [Option<u32>; 2] = core::array::from_fn(|i| {
-            if live[i] {
+            if live[i] && !self.links[i].peer_joining {
                 self.links[i].last.map(|f| f.step)
             } else {
                 None
@@ -303,8 +317,12 @@ impl Cell {
         match self.config.mode {
             SyncMode::Lockstep => {
                 if self.joining {
-                    // Place the cell once each side is heard or given up on.
-                    if (hl.is_some() || !live[0]) && (hr.is_some() || !live[1]) {
+                    // Place the cell once each side is heard, is itself
+                    // waiting to be placed, or is given up on.
+                    let ready = |i: usize, h: Option<u32>| {
+                        h.is_some() || self.links[i].peer_joining || !live[i]
+                    };
+                    if ready(0, hl) && ready(1, hr) {
                         self.joining = false;
                         if let Some(to) = Self::choose_step(hl, hr) {
                             self.jump_to(to);
@@ -342,7 +360,12 @@ impl Cell {
             }
         }
         let mut out = [WireBuf::new(), WireBuf::new()];
-        if !self.joining {
+        if self.joining {
+            let f = self.frame(UNPLACED_STEP, self.cur);
+            for buf in &mut out {
+                buf.push(&f);
+            }
+        } else {
             for (i, buf) in out.iter_mut().enumerate() {
                 if self.config.mode == SyncMode::Lockstep {
                     if let Some(h) = heard[i].filter(|h| *h < self.step) {

@@ -159,14 +159,22 @@ impl Frame {
     }
 }
 
-/// Streaming decoder: bytes in (any chunking), frames out. Resyncs on
-/// `0x00`, never panics, counts what it rejects.
+/// Length of one COBS-encoded payload, delimiter excluded. COBS adds exactly
+/// one byte to any input shorter than 254 bytes, so every frame is this long.
+pub const ENCODED_LEN: usize = PAYLOAD_LEN + 1;
+
+/// Streaming decoder: bytes in (any chunking), frames out. Never panics and
+/// counts what it rejects.
+///
+/// Every good frame is exactly [`ENCODED_LEN`] bytes followed by `0x00`, so
+/// the decoder keeps a window of the last [`ENCODED_LEN`] non-zero bytes and
+/// decodes it at each `0x00`. Garbage before a frame, even garbage with no
+/// delimiter of its own, is then skipped and the frame still decodes.
 #[derive(Clone, Debug)]
 pub struct FrameDecoder {
-    buf: [u8; MAX_WIRE_LEN],
-    len: usize,
-    /// Too many bytes without a delimiter: drop until the next `0x00`.
-    overrun: bool,
+    window: [u8; ENCODED_LEN],
+    /// Non-zero bytes since the last delimiter (saturating).
+    run: usize,
     stats: WireStats,
 }
 
@@ -180,9 +188,8 @@ impl FrameDecoder {
     /// An empty decoder.
     pub const fn new() -> Self {
         FrameDecoder {
-            buf: [0; MAX_WIRE_LEN],
-            len: 0,
-            overrun: false,
+            window: [0; ENCODED_LEN],
+            run: 0,
             stats: WireStats {
                 frames_ok: 0,
                 crc_errors: 0,
@@ -195,36 +202,39 @@ impl FrameDecoder {
 
     /// Drops any partial frame (the counters stay).
     pub fn reset(&mut self) {
-        self.len = 0;
-        self.overrun = false;
+        self.run = 0;
     }
 
-    /// Feeds one byte; returns a result when the byte ends a frame.
-    /// Empty frames (two delimiters in a row) yield nothing.
+    /// Feeds one byte; returns a result when the byte is a delimiter that
+    /// ends a non-empty run. Two delimiters in a row yield nothing.
     pub fn push(&mut self, byte: u8) -> Option<Result<Frame, WireError>> {
         if byte != 0 {
-            if self.overrun {
-                return None;
+            if self.run < ENCODED_LEN {
+                self.window[self.run] = byte;
+            } else {
+                self.window.copy_within(1.., 0);
+                self.window[ENCODED_LEN - 1] = byte;
             }
-            if self.len == self.buf.len() {
-                self.overrun = true;
-                self.len = 0;
-                self.stats.framing_errors = self.stats.framing_errors.wrapping_add(1);
+            self.run = self.run.saturating_add(1);
+            return None;
+        }
+        let run = core::mem::replace(&mut self.run, 0);
+        if run == 0 {
+            return None;
+        }
+        let s = &mut self.stats;
+        if run != ENCODED_LEN {
+            // Too short is a broken frame; too long is garbage before one.
+            s.framing_errors = s.framing_errors.wrapping_add(1);
+            if run < ENCODED_LEN {
                 return Some(Err(WireError::Framing));
             }
-            self.buf[self.len] = byte;
-            self.len += 1;
-            return None;
         }
-        let len = core::mem::replace(&mut self.len, 0);
-        if core::mem::replace(&mut self.overrun, false) || len == 0 {
-            return None;
-        }
-        let result = match cobs::decode_in_place(&mut self.buf[..len]) {
-            Ok(n) => Frame::parse(&self.buf[..n]),
+        let mut payload = [0u8; ENCODED_LEN];
+        let result = match cobs::decode(&self.window, &mut payload) {
+            Ok(report) => Frame::parse(&payload[..report.frame_size()]),
             Err(_) => Err(WireError::Framing),
         };
-        let s = &mut self.stats;
         let counter = match result {
             Ok(_) => &mut s.frames_ok,
             Err(WireError::Framing) => &mut s.framing_errors,
@@ -315,10 +325,9 @@ mod tests {
         f.state.inh = f32::NAN;
         let n = f.encode(&mut out);
         wire.extend_from_slice(&out[..n]);
-        // Short frame, then an overlong run.
+        // Short frame; then garbage with no delimiter right before a good frame.
         wire.extend_from_slice(&[3, 1, 2, 0]);
         wire.extend_from_slice(&[7u8; 40]);
-        wire.push(0);
         let n = frame().encode(&mut out);
         wire.extend_from_slice(&out[..n]);
         let (v, s) = decode_all(&wire);

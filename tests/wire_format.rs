@@ -1,0 +1,156 @@
+//! The neighbour wire format: round trip, corruption, resync, counters.
+use cell_firmware::wire::{ENCODED_LEN, PAYLOAD_LEN};
+use cell_firmware::{Flags, Frame, FrameDecoder, Morphogens, WireError, MAX_WIRE_LEN};
+use proptest::prelude::*;
+
+fn finite() -> impl Strategy<Value = f32> {
+    any::<u32>().prop_map(f32::from_bits).prop_filter("finite", |x| x.is_finite())
+}
+
+fn frame() -> impl Strategy<Value = Frame> {
+    (any::<u32>(), finite(), finite(), finite(), any::<bool>(), any::<bool>()).prop_map(
+        |(step, act, inh, pas, torque_on, just_rebooted)| Frame {
+            step,
+            state: Morphogens { act, inh, pas },
+            flags: Flags { torque_on, just_rebooted },
+        },
+    )
+}
+
+fn encode(f: &Frame) -> Vec<u8> {
+    let mut out = [0u8; MAX_WIRE_LEN];
+    let n = f.encode(&mut out);
+    out[..n].to_vec()
+}
+
+fn decode(bytes: &[u8]) -> (Vec<Frame>, FrameDecoder) {
+    let mut d = FrameDecoder::new();
+    let mut v = Vec::new();
+    d.feed(bytes, |f| v.push(f));
+    (v, d)
+}
+
+/// Frames compared by bits, so -0.0 and 0.0 differ.
+fn same(a: &Frame, b: &Frame) -> bool {
+    a.step == b.step
+        && a.flags == b.flags
+        && a.state.act.to_bits() == b.state.act.to_bits()
+        && a.state.inh.to_bits() == b.state.inh.to_bits()
+        && a.state.pas.to_bits() == b.state.pas.to_bits()
+}
+
+#[test]
+fn sizes() {
+    assert_eq!(PAYLOAD_LEN, 22);
+    assert_eq!(ENCODED_LEN, 23);
+    assert_eq!(MAX_WIRE_LEN, 24);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn round_trip_in_any_chunking(frames in prop::collection::vec(frame(), 1..6), cuts in prop::collection::vec(any::<usize>(), 0..10)) {
+        let wire: Vec<u8> = frames.iter().flat_map(encode).collect();
+        prop_assert!(wire.len() <= frames.len() * MAX_WIRE_LEN);
+        let mut points: Vec<usize> = cuts.iter().map(|c| c % (wire.len() + 1)).collect();
+        points.push(0);
+        points.push(wire.len());
+        points.sort_unstable();
+        let mut d = FrameDecoder::new();
+        let mut got = Vec::new();
+        for w in points.windows(2) {
+            d.feed(&wire[w[0]..w[1]], |f| got.push(f));
+        }
+        prop_assert_eq!(got.len(), frames.len());
+        for (a, b) in got.iter().zip(&frames) {
+            prop_assert!(same(a, b));
+        }
+        prop_assert_eq!(d.stats().frames_ok as usize, frames.len());
+        prop_assert_eq!(d.stats().crc_errors + d.stats().framing_errors, 0);
+    }
+
+    /// Every single-bit flip of an encoded frame (delimiter included) is rejected.
+    #[test]
+    fn every_single_bit_flip_is_rejected(f in frame()) {
+        let wire = encode(&f);
+        for bit in 0..wire.len() * 8 {
+            let mut bad = wire.clone();
+            bad[bit / 8] ^= 1 << (bit % 8);
+            let (got, _) = decode(&bad);
+            prop_assert!(got.is_empty(), "flip of bit {} gave {:?}", bit, got);
+        }
+    }
+
+    /// Garbage between frames is skipped and the next good frame decodes.
+    #[test]
+    fn garbage_is_skipped(a in frame(), b in frame(), garbage in prop::collection::vec(any::<u8>(), 0..100)) {
+        let mut wire = encode(&a);
+        wire.extend_from_slice(&garbage);
+        wire.extend(encode(&b));
+        let (got, _) = decode(&wire);
+        prop_assert!(got.len() >= 2);
+        prop_assert!(same(&got[0], &a));
+        prop_assert!(same(got.last().unwrap(), &b));
+    }
+
+    /// Arbitrary bytes never panic the decoder and yield only finite states.
+    #[test]
+    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        let mut d = FrameDecoder::new();
+        for &b in &bytes {
+            if let Some(Ok(f)) = d.push(b) {
+                prop_assert!(f.state.act.is_finite() && f.state.inh.is_finite() && f.state.pas.is_finite());
+            }
+        }
+    }
+}
+
+#[test]
+fn non_finite_values_are_rejected_and_counted() {
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        for field in 0..3 {
+            let mut s = Morphogens { act: 0.1, inh: 0.1, pas: 0.17 };
+            match field {
+                0 => s.act = bad,
+                1 => s.inh = bad,
+                _ => s.pas = bad,
+            }
+            let f = Frame { step: 7, state: s, flags: Flags::default() };
+            let mut d = FrameDecoder::new();
+            let mut results = Vec::new();
+            for b in encode(&f) {
+                if let Some(r) = d.push(b) {
+                    results.push(r);
+                }
+            }
+            assert_eq!(results, vec![Err(WireError::BadValue)]);
+            assert_eq!(d.stats().bad_values, 1);
+            assert_eq!(d.stats().frames_ok, 0);
+        }
+    }
+}
+
+#[test]
+fn counters_count_crc_and_framing_errors() {
+    let f = Frame { step: 1, state: Morphogens { act: 0.5, inh: 0.25, pas: 0.125 }, flags: Flags::default() };
+    let good = encode(&f);
+    let mut wire = Vec::new();
+    // A data byte flipped (same length, bad CRC).
+    let mut bad = good.clone();
+    bad[10] ^= 0x40;
+    assert_ne!(bad[10], 0);
+    wire.extend_from_slice(&bad);
+    // A truncated frame.
+    wire.extend_from_slice(&good[..10]);
+    wire.push(0);
+    wire.extend_from_slice(&good);
+    let (got, d) = decode(&wire);
+    assert_eq!(got, vec![f]);
+    let s = d.stats();
+    // The flip is a CRC error if byte 10 is data, a framing error if it is a
+    // COBS code byte; the truncated frame is a framing error.
+    assert_eq!(s.frames_ok, 1);
+    assert_eq!(s.crc_errors + s.framing_errors, 2, "{s:?}");
+    assert!(s.framing_errors >= 1, "{s:?}");
+}
