@@ -1,3 +1,5 @@
 //! The Loopy host emulator (work in progress: see issue 4).
 #![forbid(unsafe_code)]
 pub mod link;
+pub mod body;
+pub mod metrics;

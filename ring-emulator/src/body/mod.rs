@@ -1,0 +1,576 @@
+//! Quasi-static body mechanics of the Loopy ring on the floor
+//! (`shared/reference/physics.md`).
+//!
+//! # Conventions
+//! - `N` cells indexed in counter-clockwise (CCW) order. Cell `i` sits at joint
+//!   `i`; link `i` joins joint `i` to joint `i + 1 (mod N)`, so joint `i` sits
+//!   between link `i - 1` and link `i`.
+//! - `theta[i]` is the exterior (turning) angle at joint `i` in radians, the
+//!   heading of link `i` minus that of link `i - 1`; positive = CCW. The ring
+//!   starts as a regular N-gon (`theta_i = 2 pi / N`), which fixes the winding
+//!   `sum theta = 2 pi` for good.
+//! - SI units: metres, seconds, newtons, N m. Positions are world coordinates
+//!   of the cells (= joints); the initial ring is a regular polygon centred
+//!   on the origin, see [`Body::circle`].
+//!
+//! # Models
+//! - [`ServoModel::Stiff`] (default): the shape is the nearest closed shape to
+//!   the goals (Gauss-Newton/SQP projection, physics.md), i.e. the static
+//!   equilibrium of equal linear torsional springs. The floor then decides the
+//!   rigid motion: [`Friction::Viscous`] uses the exact weighted Procrustes
+//!   (Kabsch) fit of the new shape onto the previous world points (zero net
+//!   force and torque; the centroid never moves), [`Friction::Coulomb`] uses
+//!   IRLS on the same fit (minimum friction work; the ring can translate).
+//!   Large goal changes are subdivided (at most `max_goal_step` rad per
+//!   substep) with linearly interpolated goals. If any servo is disabled the
+//!   step uses the compliant model below with `torque_limit = inf`, since a
+//!   limp joint has no stiffness to project with.
+//! - [`ServoModel::TorqueLimited`]: compliant servos,
+//!   `tau = clamp(k (goal - theta), +-torque_limit)`, limp joints `tau = 0`,
+//!   a one-sided joint-limit spring at `|theta| = joint_limit`, in reduced
+//!   coordinates (rigid pose + joint angles with the closure constraint; see
+//!   `compliant.rs`), linearly implicit, at most `max_substep` s per substep.
+//!   As `k` grows it converges to the stiff projection.
+//!
+//! No heap allocation happens in [`Body::step`]; all buffers live in [`Body`].
+
+mod compliant;
+mod friction;
+mod shape;
+
+pub use friction::{procrustes, Rigid};
+pub use shape::exterior_angles_from_points;
+
+use core::f64::consts::{PI, TAU};
+use nalgebra::Point2;
+
+/// Isotropic ground friction law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Friction {
+    /// Force `-c l v` on each cell (`c` = [`BodyConfig::viscous_coeff`]).
+    #[default]
+    Viscous,
+    /// Force `-f v/|v|` on each moving cell (`f` = [`BodyConfig::coulomb_force`]).
+    Coulomb,
+}
+
+/// How the servos hold their goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ServoModel {
+    /// Nearest closed shape to the goals (infinitely stiff equal servos).
+    #[default]
+    Stiff,
+    /// Compliant servos with stiffness and a torque limit.
+    TorqueLimited,
+}
+
+/// Parameters of the body. All fields are public; call [`BodyConfig::validate`]
+/// (done by [`Body::circle`]) after changing them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyConfig {
+    /// Link length = cell pitch, m. Default 0.1 m (an XM430-sized cell).
+    pub link_length: f64,
+    /// Ground friction law. Default viscous.
+    pub friction: Friction,
+    /// Servo model. Default stiff.
+    pub servo: ServoModel,
+    /// Servo stiffness k, N m/rad. Default 5 N m/rad: with the 1.5 N m limit
+    /// the linear zone is +-0.3 rad, three times the ~0.1 rad closure offset.
+    pub stiffness: f64,
+    /// Servo torque limit, N m. Default 1.5 N m (the lab's clip; an
+    /// XM430-W210 stalls at about 3.0 N m at 12 V).
+    pub torque_limit: f64,
+    /// Internal damping of an enabled servo, N m s/rad (compliant model
+    /// only). Default 0.6 = stall torque / no-load speed of an XM430-W210 at
+    /// 12 V (3.0 N m / 4.8 rad/s): the back-EMF torque-speed slope.
+    pub servo_damping: f64,
+    /// Viscous coefficient c, N s/m per metre of link (per cell: c * l).
+    /// Default 100, i.e. 10 N s/m per 0.1 m cell: a cell at 5 cm/s feels 0.5 N,
+    /// the same as the Coulomb default.
+    pub viscous_coeff: f64,
+    /// Coulomb friction force per cell (mu * normal load), N. Default 0.5 N,
+    /// so that torque_limit = 30 x friction x link length (physics.md).
+    pub coulomb_force: f64,
+    /// Speed below which Coulomb friction is regularised (IRLS floor), m/s.
+    /// Default 1e-4 m/s.
+    pub coulomb_eps_speed: f64,
+    /// IRLS solves per compliant substep under Coulomb friction. Default 2.
+    pub coulomb_iterations: usize,
+    /// Joint-angle limit, rad (keeps free links from folding through each
+    /// other). Default 2.2 rad.
+    pub joint_limit: f64,
+    /// Stiffness of the joint-limit spring, N m/rad. Default 20.
+    pub limit_stiffness: f64,
+    /// Largest compliant substep, s. Default 0.01 s.
+    pub max_substep: f64,
+    /// Largest goal change per stiff substep, rad. Default 0.05 rad.
+    pub max_goal_step: f64,
+}
+
+impl Default for BodyConfig {
+    fn default() -> Self {
+        BodyConfig {
+            link_length: 0.1,
+            friction: Friction::Viscous,
+            servo: ServoModel::Stiff,
+            stiffness: 5.0,
+            torque_limit: 1.5,
+            servo_damping: 0.6,
+            viscous_coeff: 100.0,
+            coulomb_force: 0.5,
+            coulomb_eps_speed: 1e-4,
+            coulomb_iterations: 2,
+            joint_limit: 2.2,
+            limit_stiffness: 20.0,
+            max_substep: 0.01,
+            max_goal_step: 0.05,
+        }
+    }
+}
+
+/// Errors of the body model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BodyError {
+    /// A configuration value is out of range; names the field.
+    InvalidConfig(&'static str),
+    /// Fewer than 3 cells.
+    TooFewCells(usize),
+    /// A slice passed to [`Body::step`] has the wrong length.
+    LengthMismatch { expected: usize, got: usize },
+    /// A goal or dt is NaN or infinite, or dt <= 0.
+    NonFinite,
+    /// The linear system became singular (degenerate shape).
+    Singular,
+}
+
+impl core::fmt::Display for BodyError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            BodyError::InvalidConfig(field) => write!(f, "invalid body config: {field}"),
+            BodyError::TooFewCells(n) => write!(f, "a ring needs at least 3 cells, got {n}"),
+            BodyError::LengthMismatch { expected, got } => {
+                write!(f, "expected {expected} values, got {got}")
+            }
+            BodyError::NonFinite => write!(f, "goal or dt is not finite (or dt <= 0)"),
+            BodyError::Singular => write!(f, "degenerate ring shape: singular friction system"),
+        }
+    }
+}
+
+impl std::error::Error for BodyError {}
+
+impl BodyConfig {
+    /// Check every field is finite and in range.
+    pub fn validate(&self) -> Result<(), BodyError> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !pos(self.link_length) {
+            return Err(BodyError::InvalidConfig("link_length must be > 0"));
+        }
+        if !pos(self.stiffness) {
+            return Err(BodyError::InvalidConfig("stiffness must be > 0"));
+        }
+        if !pos(self.torque_limit) {
+            return Err(BodyError::InvalidConfig("torque_limit must be > 0"));
+        }
+        if !(self.servo_damping.is_finite() && self.servo_damping >= 0.0) {
+            return Err(BodyError::InvalidConfig("servo_damping must be >= 0"));
+        }
+        if !pos(self.viscous_coeff) {
+            return Err(BodyError::InvalidConfig("viscous_coeff must be > 0"));
+        }
+        if !pos(self.coulomb_force) {
+            return Err(BodyError::InvalidConfig("coulomb_force must be > 0"));
+        }
+        if !pos(self.coulomb_eps_speed) {
+            return Err(BodyError::InvalidConfig("coulomb_eps_speed must be > 0"));
+        }
+        if self.coulomb_iterations == 0 {
+            return Err(BodyError::InvalidConfig("coulomb_iterations must be >= 1"));
+        }
+        if !(pos(self.joint_limit) && self.joint_limit < PI) {
+            return Err(BodyError::InvalidConfig("joint_limit must be in (0, pi)"));
+        }
+        if !(self.limit_stiffness.is_finite() && self.limit_stiffness >= 0.0) {
+            return Err(BodyError::InvalidConfig("limit_stiffness must be >= 0"));
+        }
+        if !pos(self.max_substep) {
+            return Err(BodyError::InvalidConfig("max_substep must be > 0"));
+        }
+        if !pos(self.max_goal_step) {
+            return Err(BodyError::InvalidConfig("max_goal_step must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// What one [`Body::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// Internal substeps taken.
+    pub substeps: usize,
+    /// Largest number of projection (stiff) or IRLS iterations in a substep.
+    pub iterations: usize,
+    /// Closure residual after the step (rad or m, max norm).
+    pub closure_residual: f64,
+    /// Joints at their torque limit.
+    pub saturated: usize,
+}
+
+/// The ring on the floor. See the module docs for conventions and models.
+#[derive(Debug, Clone)]
+pub struct Body {
+    n: usize,
+    cfg: BodyConfig,
+    theta: Vec<f64>,
+    theta_old: Vec<f64>,
+    pos: Vec<Point2<f64>>,
+    world: Vec<[f64; 2]>,
+    vel: Vec<f64>,
+    torque: Vec<f64>,
+    sat: Vec<bool>,
+    last_goal: Vec<f64>,
+    have_last_goal: bool,
+    goal_buf: Vec<f64>,
+    sub_goal: Vec<f64>,
+    inv_w: Vec<f64>,
+    local: Vec<[f64; 2]>,
+    heads: Vec<f64>,
+    wbuf: Vec<f64>,
+    speeds: Vec<f64>,
+    proj: shape::Projector,
+    comp: compliant::Compliant,
+    offset: f64,
+}
+
+impl Body {
+    /// A regular N-gon of side `link_length`, centred on the origin, with
+    /// link 0 heading along +x (cell 0 at the bottom-left of the bottom edge).
+    /// All joint angles `2 pi / N`, at rest.
+    pub fn circle(n: usize, config: BodyConfig) -> Result<Body, BodyError> {
+        config.validate()?;
+        if n < 3 {
+            return Err(BodyError::TooFewCells(n));
+        }
+        let l = config.link_length;
+        let theta = vec![TAU / n as f64; n];
+        let mut local = vec![[0.0; 2]; n + 1];
+        let mut heads = vec![0.0; n];
+        let r = l / (2.0 * (PI / n as f64).sin());
+        let apothem = r * (PI / n as f64).cos();
+        shape::forward(&theta, l, -l / 2.0, -apothem, 0.0, &mut local, &mut heads);
+        let world: Vec<[f64; 2]> = local[..n].to_vec();
+        let pos = world.iter().map(|p| Point2::new(p[0], p[1])).collect();
+        Ok(Body {
+            n,
+            theta_old: theta.clone(),
+            last_goal: theta.clone(),
+            goal_buf: theta.clone(),
+            sub_goal: theta.clone(),
+            theta,
+            pos,
+            world,
+            vel: vec![0.0; n],
+            torque: vec![0.0; n],
+            sat: vec![false; n],
+            have_last_goal: false,
+            inv_w: vec![1.0; n],
+            local,
+            heads,
+            wbuf: vec![0.0; n],
+            speeds: vec![0.0; n],
+            proj: shape::Projector::new(n),
+            comp: compliant::Compliant::new(n),
+            offset: 0.0,
+            cfg: config,
+        })
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Always false (a ring has at least 3 cells).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &BodyConfig {
+        &self.cfg
+    }
+
+    /// World positions of the cells (m).
+    pub fn positions(&self) -> &[Point2<f64>] {
+        &self.pos
+    }
+
+    /// Present joint angles (rad).
+    pub fn joint_angles(&self) -> &[f64] {
+        &self.theta
+    }
+
+    /// Joint rates over the last step (rad/s).
+    pub fn joint_velocities(&self) -> &[f64] {
+        &self.vel
+    }
+
+    /// Torque each servo exerts (N m), clamped to the torque limit: in the
+    /// stiff model the spring torque `k (goal - theta)` of the equilibrium,
+    /// in the compliant model the applied torque (0 when limp; the joint-limit
+    /// reaction is not included).
+    pub fn joint_torques(&self) -> &[f64] {
+        &self.torque
+    }
+
+    /// Joints whose spring torque `k |goal - theta|` exceeds the torque limit
+    /// (the servo's overload condition).
+    pub fn saturated(&self) -> &[bool] {
+        &self.sat
+    }
+
+    /// Closure offset of the last step: mean of `goal - theta` (rad). About
+    /// 0.1 rad on a 36-cell ring at rest, since the goals do not close.
+    pub fn closure_offset(&self) -> f64 {
+        self.offset
+    }
+
+    /// Advance the body by `dt` seconds towards the servo `goals` (rad, one
+    /// per joint). `enabled[i] == false` means Torque Enable = 0: the joint is
+    /// limp and moves only when its neighbours push it, against friction.
+    pub fn step(
+        &mut self,
+        goals: &[f64],
+        enabled: &[bool],
+        dt: f64,
+    ) -> Result<StepReport, BodyError> {
+        let n = self.n;
+        if goals.len() != n {
+            return Err(BodyError::LengthMismatch {
+                expected: n,
+                got: goals.len(),
+            });
+        }
+        if enabled.len() != n {
+            return Err(BodyError::LengthMismatch {
+                expected: n,
+                got: enabled.len(),
+            });
+        }
+        if !(dt.is_finite() && dt > 0.0) || goals.iter().any(|g| !g.is_finite()) {
+            return Err(BodyError::NonFinite);
+        }
+        let lim = self.cfg.joint_limit;
+        for i in 0..n {
+            self.goal_buf[i] = goals[i].clamp(-lim, lim);
+        }
+        self.theta_old.copy_from_slice(&self.theta);
+        let all_enabled = enabled.iter().all(|&e| e);
+        let mut report = match (self.cfg.servo, all_enabled) {
+            (ServoModel::Stiff, true) => self.stiff_step()?,
+            (ServoModel::Stiff, false) => self.compliant_step(enabled, dt, f64::INFINITY)?,
+            (ServoModel::TorqueLimited, _) => {
+                let t = self.cfg.torque_limit;
+                self.compliant_step(enabled, dt, t)?
+            }
+        };
+        self.last_goal.copy_from_slice(&self.goal_buf);
+        self.have_last_goal = true;
+        let k = self.cfg.stiffness;
+        let tl = self.cfg.torque_limit;
+        let mut off = 0.0;
+        let mut nsat = 0;
+        for i in 0..n {
+            self.vel[i] = (self.theta[i] - self.theta_old[i]) / dt;
+            off += goals[i] - self.theta[i];
+            if self.cfg.servo == ServoModel::Stiff && all_enabled {
+                let t = k * (self.goal_buf[i] - self.theta[i]);
+                self.sat[i] = t.abs() > tl;
+                self.torque[i] = t.clamp(-tl, tl);
+            } else {
+                self.sat[i] = self.comp.sat[i];
+                self.torque[i] = if enabled[i] {
+                    (k * (self.goal_buf[i] - self.theta[i])).clamp(-tl, tl)
+                } else {
+                    0.0
+                };
+            }
+            nsat += self.sat[i] as usize;
+        }
+        self.offset = off / n as f64;
+        for i in 0..n {
+            self.pos[i] = Point2::new(self.world[i][0], self.world[i][1]);
+        }
+        report.saturated = nsat;
+        Ok(report)
+    }
+
+    fn stiff_step(&mut self) -> Result<StepReport, BodyError> {
+        let n = self.n;
+        let l = self.cfg.link_length;
+        if !self.have_last_goal {
+            self.last_goal.copy_from_slice(&self.theta);
+        }
+        let mut dmax: f64 = 0.0;
+        for i in 0..n {
+            dmax = dmax.max((self.goal_buf[i] - self.last_goal[i]).abs());
+        }
+        let subs = ((dmax / self.cfg.max_goal_step).ceil() as usize).clamp(1, 10_000);
+        let mut rep = StepReport {
+            substeps: subs,
+            ..Default::default()
+        };
+        for s in 1..=subs {
+            let f = s as f64 / subs as f64;
+            for i in 0..n {
+                self.sub_goal[i] = self.last_goal[i] + f * (self.goal_buf[i] - self.last_goal[i]);
+            }
+            let (it, res) =
+                self.proj
+                    .project(&mut self.theta, &self.sub_goal, &self.inv_w, l, 1e-13, 30);
+            rep.closure_residual = res;
+            rep.iterations = rep.iterations.max(it);
+            shape::forward(
+                &self.theta,
+                l,
+                0.0,
+                0.0,
+                0.0,
+                &mut self.local,
+                &mut self.heads,
+            );
+            let rig = match self.cfg.friction {
+                Friction::Viscous => friction::procrustes(&self.local[..n], &self.world, None),
+                Friction::Coulomb => {
+                    let (rig, it) = friction::coulomb_irls(
+                        &self.local[..n],
+                        &self.world,
+                        None,
+                        1e-9 * l,
+                        1e-12 * l,
+                        100,
+                        &mut self.wbuf,
+                    );
+                    rep.iterations = rep.iterations.max(it);
+                    rig
+                }
+            };
+            for i in 0..n {
+                self.world[i] = rig.apply(self.local[i]);
+            }
+        }
+        Ok(rep)
+    }
+
+    fn compliant_step(
+        &mut self,
+        enabled: &[bool],
+        dt: f64,
+        tau_max: f64,
+    ) -> Result<StepReport, BodyError> {
+        let n = self.n;
+        let l = self.cfg.link_length;
+        let subs = ((dt / self.cfg.max_substep).ceil() as usize).clamp(1, 1_000_000);
+        let h = dt / subs as f64;
+        let mut rep = StepReport {
+            substeps: subs,
+            ..Default::default()
+        };
+        let coulomb = self.cfg.friction == Friction::Coulomb;
+        for _ in 0..subs {
+            // Pose of the chain from the world points.
+            let (x0, y0) = (self.world[0][0], self.world[0][1]);
+            let mut phi0 = (self.world[1][1] - y0).atan2(self.world[1][0] - x0);
+            shape::forward(
+                &self.theta,
+                l,
+                x0,
+                y0,
+                phi0,
+                &mut self.local,
+                &mut self.heads,
+            );
+            let sp = compliant::ServoParams {
+                goal: &self.goal_buf,
+                enabled,
+                stiffness: self.cfg.stiffness,
+                torque_limit: tau_max,
+                joint_limit: self.cfg.joint_limit,
+                limit_stiffness: self.cfg.limit_stiffness,
+                damping: self.cfg.servo_damping,
+            };
+            self.comp.torques(&self.theta, &sp);
+            let iters = if coulomb {
+                self.cfg.coulomb_iterations
+            } else {
+                1
+            };
+            for it in 0..iters {
+                if coulomb {
+                    let f = self.cfg.coulomb_force;
+                    let eps = self.cfg.coulomb_eps_speed;
+                    for p in 0..n {
+                        self.comp.c[p] = f / self.speeds[p].max(eps);
+                    }
+                } else {
+                    let c = self.cfg.viscous_coeff * l;
+                    for p in 0..n {
+                        self.comp.c[p] = c;
+                    }
+                }
+                self.comp
+                    .solve(&self.local, h, 1.0)
+                    .map_err(|_| BodyError::Singular)?;
+                if coulomb {
+                    self.comp.cell_speeds(&mut self.speeds);
+                }
+                rep.iterations = rep.iterations.max(it + 1);
+            }
+            // Integrate.
+            let z = self.compliant_z();
+            let (vx, vy, om) = (z[0], z[1], z[2]);
+            let mut dsum = 0.0;
+            for j in 1..n {
+                let d = h * self.comp_z(2 + j);
+                self.theta[j] += d;
+                dsum += d;
+            }
+            self.theta[0] -= dsum;
+            phi0 += h * om;
+            shape::forward(
+                &self.theta,
+                l,
+                x0 + h * vx,
+                y0 + h * vy,
+                phi0,
+                &mut self.local,
+                &mut self.heads,
+            );
+            if self
+                .local
+                .iter()
+                .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+            {
+                return Err(BodyError::Singular);
+            }
+            self.world.copy_from_slice(&self.local[..n]);
+        }
+        let c = [
+            self.local[n][0] - self.local[0][0],
+            self.local[n][1] - self.local[0][1],
+        ];
+        rep.closure_residual = c[0].abs().max(c[1].abs());
+        Ok(rep)
+    }
+
+    fn compliant_z(&self) -> [f64; 3] {
+        [self.comp_z(0), self.comp_z(1), self.comp_z(2)]
+    }
+
+    fn comp_z(&self, i: usize) -> f64 {
+        self.comp.z_at(i)
+    }
+}
+
+#[cfg(test)]
+mod tests;
