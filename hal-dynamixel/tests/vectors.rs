@@ -1,0 +1,221 @@
+//! Every vector of dynamixel.md, byte-exact in both directions.
+
+use hal_dynamixel::decoder::Decoder;
+use hal_dynamixel::instruction::{BulkReadEntries, Instruction, SyncWriteRecords, CLEAR_MAGIC};
+use hal_dynamixel::packet::{self, code, Packet};
+use hal_dynamixel::status::{self, Status};
+use hal_dynamixel::{ErrorByte, Frame};
+
+fn hex(s: &str) -> Vec<u8> {
+    s.split_whitespace()
+        .map(|b| u8::from_str_radix(b, 16).unwrap())
+        .collect()
+}
+
+fn decode_one(bytes: &[u8]) -> (u8, u8, Vec<u8>) {
+    // Byte by byte, to exercise the streaming path too.
+    let mut d = Decoder::<1024>::new();
+    let mut out = Vec::new();
+    for &b in bytes {
+        d.feed(&[b], |r| {
+            let f = r.unwrap();
+            out.push((f.id, f.instruction, f.params.to_vec()));
+        });
+    }
+    assert_eq!(out.len(), 1);
+    out.pop().unwrap()
+}
+
+fn check_inst(vector: &str, id: u8, inst: Instruction<'_>) {
+    let want = hex(vector);
+    let mut buf = [0u8; 256];
+    let n = inst.emit(id, &mut buf).unwrap();
+    assert_eq!(&buf[..n], &want[..], "encode {inst:?}");
+    let (rid, code, params) = decode_one(&want);
+    assert_eq!(rid, id);
+    let parsed = Instruction::parse(code, &params).unwrap();
+    assert_eq!(parsed, inst, "decode");
+    let p = Packet::new_checked(&want[..]).unwrap();
+    assert_eq!(p.total_len(), want.len());
+    assert_eq!(p.id(), id);
+}
+
+fn check_status(vector: &str, id: u8, err: u8, params: &[u8]) {
+    let want = hex(vector);
+    let s = Status { id, error: ErrorByte(err), params };
+    let mut buf = [0u8; 256];
+    let n = s.emit(&mut buf).unwrap();
+    assert_eq!(&buf[..n], &want[..]);
+    let (rid, c, p) = decode_one(&want);
+    let f = Frame { id: rid, instruction: c, params: &p };
+    assert_eq!(Status::from_frame(&f).unwrap(), s);
+}
+
+#[test]
+fn crc_check_value() {
+    assert_eq!(packet::crc16(b"123456789"), 0xFEE8);
+}
+
+#[test]
+fn ping_and_reply() {
+    check_inst("FF FF FD 00 01 03 00 01 19 4E", 1, Instruction::Ping);
+    check_status("FF FF FD 00 01 07 00 55 00 06 04 26 65 5D", 1, 0, &[0x06, 0x04, 0x26]);
+    check_inst("FF FF FD 00 FE 03 00 01 31 42", 0xFE, Instruction::Ping);
+}
+
+#[test]
+fn read_write() {
+    check_inst(
+        "FF FF FD 00 01 07 00 02 84 00 04 00 1D 15",
+        1,
+        Instruction::Read { address: 132, length: 4 },
+    );
+    check_status("FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0", 1, 0, &166u32.to_le_bytes());
+    check_inst(
+        "FF FF FD 00 01 09 00 03 74 00 00 02 00 00 CA 89",
+        1,
+        Instruction::Write { address: 116, data: &512u32.to_le_bytes() },
+    );
+    check_status("FF FF FD 00 01 04 00 55 00 A1 0C", 1, 0, &[]);
+}
+
+#[test]
+fn control_instructions() {
+    check_inst("FF FF FD 00 01 03 00 08 2F 4E", 1, Instruction::Reboot);
+    check_inst("FF FF FD 00 01 03 00 05 02 CE", 1, Instruction::Action);
+    check_inst("FF FF FD 00 01 04 00 06 01 A1 E6", 1, Instruction::FactoryReset { option: 1 });
+    check_inst(
+        "FF FF FD 00 01 08 00 10 01 44 58 4C 22 B1 DC",
+        1,
+        Instruction::Clear { option: 1, data: &CLEAR_MAGIC },
+    );
+}
+
+#[test]
+fn sync_and_bulk() {
+    check_inst(
+        "FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA",
+        0xFE,
+        Instruction::SyncRead { address: 132, length: 4, ids: &[1, 2] },
+    );
+    let data = [1, 0x96, 0, 0, 0, 2, 0xAA, 0, 0, 0];
+    check_inst(
+        "FF FF FD 00 FE 11 00 83 74 00 04 00 01 96 00 00 00 02 AA 00 00 00 82 87",
+        0xFE,
+        Instruction::SyncWrite { address: 116, length: 4, data: &data },
+    );
+    let recs: Vec<_> = SyncWriteRecords::new(&data, 4).collect();
+    assert_eq!(recs, vec![(1, &data[1..5]), (2, &data[6..10])]);
+    let entries = [1, 0x90, 0, 2, 0, 2, 0x92, 0, 1, 0];
+    check_inst(
+        "FF FF FD 00 FE 0D 00 92 01 90 00 02 00 02 92 00 01 00 1A 05",
+        0xFE,
+        Instruction::BulkRead { entries: &entries },
+    );
+    let e: Vec<_> = BulkReadEntries::new(&entries).map(|e| (e.id, e.address, e.length)).collect();
+    assert_eq!(e, vec![(1, 144, 2), (2, 146, 1)]);
+    check_inst(
+        "FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2",
+        0xFE,
+        Instruction::FastSyncRead { address: 132, length: 4, ids: &[3, 7, 4] },
+    );
+}
+
+const FAST_REPLY: &str =
+    "FF FF FD 00 FE 19 00 55 00 03 A6 00 00 00 84 08 00 07 1F 08 00 00 16 CA 00 04 FF 03 00 00 D1 9E";
+
+#[test]
+fn fast_sync_read_reply_encode() {
+    let want = hex(FAST_REPLY);
+    let mut buf = vec![0u8; 64];
+    let head = status::fast_reply_header(3, 12).unwrap();
+    buf[..8].copy_from_slice(&head);
+    let mut pos = 8;
+    let mut crc = packet::crc16(&head);
+    for (id, v) in [(3u8, 166u32), (7, 2079), (4, 1023)] {
+        let (n, c) = status::emit_fast_slot(crc, ErrorByte(0), id, &v.to_le_bytes(), &mut buf[pos..]).unwrap();
+        pos += n;
+        crc = packet::crc16_update(c, &c.to_le_bytes());
+    }
+    assert_eq!(&buf[..pos], &want[..]);
+    // The running CRCs as in the vector.
+    assert_eq!(&want[14..16], &[0x84, 0x08]);
+    assert_eq!(&want[22..24], &[0x16, 0xCA]);
+}
+
+#[test]
+fn fast_sync_read_reply_decode() {
+    let want = hex(FAST_REPLY);
+    // A plain decoder accepts it as one status packet from 0xFE, unstuffed.
+    let (id, c, params) = decode_one(&want);
+    assert_eq!((id, c), (0xFE, code::STATUS));
+    assert_eq!(params.len(), 22); // last slot CRC is the packet CRC
+    let mut slots = Vec::new();
+    let n = status::parse_fast_reply(&want, |_| Some(4), |s| {
+        slots.push((s.id, u32::from_le_bytes(s.data.try_into().unwrap()), s.crc_ok, s.error))
+    });
+    assert_eq!(n, 3);
+    assert_eq!(
+        slots,
+        vec![(3, 166, true, ErrorByte(0)), (7, 2079, true, ErrorByte(0)), (4, 1023, true, ErrorByte(0))]
+    );
+    // A damaged middle slot fails alone.
+    let mut bad = want.clone();
+    bad[19] ^= 1;
+    let mut oks = Vec::new();
+    status::parse_fast_reply(&bad, |_| Some(4), |s| oks.push(s.crc_ok));
+    assert_eq!(oks, vec![true, false, true]);
+}
+
+#[test]
+fn stuffed_write() {
+    let v = "FF FF FD 00 01 0A 00 03 74 00 FF FF FD FD 00 21 E7";
+    check_inst(v, 1, Instruction::Write { address: 116, data: &[0xFF, 0xFF, 0xFD, 0x00] });
+    let p = Packet::new_checked(hex(v)).unwrap();
+    assert_eq!(p.params_raw(), &[0x74, 0x00, 0xFF, 0xFF, 0xFD, 0xFD, 0x00]);
+}
+
+#[test]
+fn stuffing_after_three_ff() {
+    // Velocity -1 then a byte 0xFD: FF FF FF FF FD -> the last FF FF FD
+    // must be followed by a stuffing FD.
+    let data = [0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0x01];
+    let mut buf = [0u8; 64];
+    let n = Instruction::Write { address: 128, data: &data }.emit(1, &mut buf).unwrap();
+    assert_eq!(&buf[8..n - 2], &[0x80, 0x00, 0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0xFD, 0x01]);
+    let (_, c, params) = decode_one(&buf[..n]);
+    assert_eq!(Instruction::parse(c, &params).unwrap(), Instruction::Write { address: 128, data: &data });
+    let mut out = [0u8; 16];
+    let k = packet::stuff(&[0xFF, 0xFF, 0xFF, 0xFD], &mut out).unwrap();
+    assert_eq!(&out[..k], &[0xFF, 0xFF, 0xFF, 0xFD, 0xFD]);
+    let mut back = out;
+    assert_eq!(packet::unstuff_in_place(&mut back[..k]).unwrap(), 4);
+    assert_eq!(&back[..4], &[0xFF, 0xFF, 0xFF, 0xFD]);
+    // FD after stuffing: FF FF FD FD -> FF FF FD FD FD.
+    let k = packet::stuff(&[0xFF, 0xFF, 0xFD, 0xFD], &mut out).unwrap();
+    assert_eq!(&out[..k], &[0xFF, 0xFF, 0xFD, 0xFD, 0xFD]);
+}
+
+#[test]
+fn control_table_backup_restore_crc() {
+    // The e-manual's restore example has a CRC typo; the real CRC is 9E F5.
+    let mut buf = [0u8; 32];
+    let n = Instruction::ControlTableBackup { option: 2 }.emit(1, &mut buf).unwrap();
+    assert_eq!(&buf[n - 2..n], &[0x9E, 0xF5]);
+}
+
+#[test]
+fn decoder_resyncs_after_garbage_and_crc_error() {
+    let mut stream = hex("00 FF 12 FF FF FD");
+    let mut bad = hex("FF FF FD 00 01 03 00 01 19 4F");
+    stream.append(&mut bad);
+    stream.extend(hex("FF FF FD 00 01 03 00 01 19 4E"));
+    stream.extend(hex("FF FF"));
+    let mut d = Decoder::<64>::new();
+    let mut got = Vec::new();
+    for chunk in stream.chunks(3) {
+        d.feed(chunk, |r| got.push(r.map(|f| (f.id, f.instruction))));
+    }
+    assert_eq!(got, vec![Err(hal_dynamixel::DecodeError::Crc { id: 1 }), Ok((1, 1))]);
+    assert_eq!(d.buffered(), 2);
+}
