@@ -1,9 +1,13 @@
 //! N `Cell`s exchange frames through byte buffers. In lockstep their states
 //! equal, bit for bit, a centralized ring loop calling `step`; cuts and
 //! reboots never deadlock the ring.
+// Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
+#![allow(clippy::needless_range_loop)]
 use cell_firmware::model::step_cells;
 use cell_firmware::rng::SplitMix64;
-use cell_firmware::{Cell, CellConfig, Morphogens, NeighbourStatus, Preset, Side, SyncMode, TickOutput};
+use cell_firmware::{
+    Cell, CellConfig, Morphogens, NeighbourStatus, Preset, Side, SyncMode, TickOutput,
+};
 use std::collections::VecDeque;
 
 const N: usize = 36;
@@ -52,10 +56,19 @@ impl Ring {
     }
 
     fn initial_states(&self) -> Vec<Morphogens> {
-        self.cells.iter().map(|c| c.config().initial_state()).collect()
+        self.cells
+            .iter()
+            .map(|c| c.config().initial_state())
+            .collect()
     }
 
-    fn deliver(rng: &mut SplitMix64, chunky: bool, q: &mut VecDeque<u8>, cell: &mut Cell, side: Side) {
+    fn deliver(
+        rng: &mut SplitMix64,
+        chunky: bool,
+        q: &mut VecDeque<u8>,
+        cell: &mut Cell,
+        side: Side,
+    ) {
         let take = if chunky && !q.is_empty() {
             // Keep up to a quarter of the bytes for the next round.
             let keep = (rng.next_u64() % (q.len() as u64 / 4 + 1)) as usize;
@@ -66,7 +79,11 @@ impl Ring {
         let bytes: Vec<u8> = q.drain(..take).collect();
         let mut rest = &bytes[..];
         while !rest.is_empty() {
-            let n = if chunky { 1 + (rng.next_u64() % 9) as usize } else { rest.len() };
+            let n = if chunky {
+                1 + (rng.next_u64() % 9) as usize
+            } else {
+                rest.len()
+            };
             let n = n.min(rest.len());
             cell.receive(side, &rest[..n]);
             rest = &rest[n..];
@@ -94,8 +111,20 @@ impl Ring {
                 self.to_left[i].clear();
             }
             let (rng, chunky) = (&mut self.rng, self.chunky);
-            Self::deliver(rng, chunky, &mut self.to_right[i], &mut self.cells[r], Side::Left);
-            Self::deliver(rng, chunky, &mut self.to_left[i], &mut self.cells[l], Side::Right);
+            Self::deliver(
+                rng,
+                chunky,
+                &mut self.to_right[i],
+                &mut self.cells[r],
+                Side::Left,
+            );
+            Self::deliver(
+                rng,
+                chunky,
+                &mut self.to_left[i],
+                &mut self.cells[l],
+                Side::Right,
+            );
         }
     }
 
@@ -129,7 +158,10 @@ fn run_to_target(ring: &mut Ring, max_rounds: usize) -> Vec<Morphogens> {
             break;
         }
     }
-    at_target.into_iter().map(|s| s.expect("cell never reached the target step")).collect()
+    at_target
+        .into_iter()
+        .map(|s| s.expect("cell never reached the target step"))
+        .collect()
 }
 
 #[test]
@@ -145,7 +177,10 @@ fn lockstep_ring_equals_centralized_loop() {
     for c in &ring.cells {
         for side in [Side::Left, Side::Right] {
             let s = c.link_stats(side);
-            assert_eq!(s.crc_errors + s.framing_errors + s.bad_values + s.version_errors, 0);
+            assert_eq!(
+                s.crc_errors + s.framing_errors + s.bad_values + s.version_errors,
+                0
+            );
         }
     }
     // The run formed the 3-lobe pattern.
@@ -181,7 +216,10 @@ fn cut_neighbour_does_not_deadlock() {
     for i in 0..12 {
         // Each cell loses at most the timeout (and a little ring-wide slack).
         let gained = after[i] - before[i];
-        assert!(gained as usize >= rounds - 2 * timeout as usize - 12, "cell {i} gained only {gained}");
+        assert!(
+            gained as usize >= rounds - 2 * timeout as usize - 12,
+            "cell {i} gained only {gained}"
+        );
     }
     let out4 = ring.last[4].unwrap();
     let out6 = ring.last[6].unwrap();
@@ -189,7 +227,10 @@ fn cut_neighbour_does_not_deadlock() {
     assert_eq!(out6.left, NeighbourStatus::Mirrored);
     assert_eq!(out4.left, NeighbourStatus::Live);
     let out5 = ring.last[5].unwrap();
-    assert_eq!((out5.left, out5.right), (NeighbourStatus::Mirrored, NeighbourStatus::Mirrored));
+    assert_eq!(
+        (out5.left, out5.right),
+        (NeighbourStatus::Mirrored, NeighbourStatus::Mirrored)
+    );
     // Heal the cut: the ring resynchronises and runs in lockstep again.
     ring.cut[5] = false;
     for _ in 0..100 {
@@ -198,15 +239,25 @@ fn cut_neighbour_does_not_deadlock() {
     let s = ring.steps();
     for i in 0..12 {
         let d = s[i].abs_diff(s[(i + 1) % 12]);
-        assert!(d <= 1, "cells {i} and {} are {d} steps apart: {s:?}", (i + 1) % 12);
+        assert!(
+            d <= 1,
+            "cells {i} and {} are {d} steps apart: {s:?}",
+            (i + 1) % 12
+        );
         let o = ring.last[i].unwrap();
-        assert_eq!((o.left, o.right), (NeighbourStatus::Live, NeighbourStatus::Live));
+        assert_eq!(
+            (o.left, o.right),
+            (NeighbourStatus::Live, NeighbourStatus::Live)
+        );
     }
     let s2 = {
         ring.round();
         ring.steps()
     };
-    assert!(s2.iter().zip(&s).all(|(a, b)| a > b), "ring stalled after healing");
+    assert!(
+        s2.iter().zip(&s).all(|(a, b)| a > b),
+        "ring stalled after healing"
+    );
 }
 
 #[test]
@@ -227,7 +278,11 @@ fn rebooted_cell_rejoins_without_stalling_neighbours() {
             if !o.advanced {
                 idle[i] += 1;
             }
-            assert_eq!((o.left, o.right), (NeighbourStatus::Live, NeighbourStatus::Live), "cell {i}");
+            assert_eq!(
+                (o.left, o.right),
+                (NeighbourStatus::Live, NeighbourStatus::Live),
+                "cell {i}"
+            );
         }
     }
     // The reboot costs a tick or two, far less than the timeout.
@@ -248,7 +303,11 @@ fn rebooted_cell_rejoins_without_stalling_neighbours() {
         for i in 0..N {
             let o = ring.last[i].unwrap();
             idle[i] += u32::from(!o.advanced);
-            assert_eq!((o.left, o.right), (NeighbourStatus::Live, NeighbourStatus::Live), "cell {i}");
+            assert_eq!(
+                (o.left, o.right),
+                (NeighbourStatus::Live, NeighbourStatus::Live),
+                "cell {i}"
+            );
         }
     }
     assert!(idle.iter().all(|&t| t <= 3), "idle ticks {idle:?}");
@@ -275,7 +334,10 @@ fn rebooted_cell_rejoins_under_random_chunking() {
     for i in 0..N {
         assert!(s[i].abs_diff(s[(i + 1) % N]) <= 1, "{s:?}");
         let o = ring.last[i].unwrap();
-        assert_eq!((o.left, o.right), (NeighbourStatus::Live, NeighbourStatus::Live));
+        assert_eq!(
+            (o.left, o.right),
+            (NeighbourStatus::Live, NeighbourStatus::Live)
+        );
     }
     // Chunked delivery runs at about one step per two rounds; all moved on.
     assert!(s.iter().all(|&x| x > before + 50), "before {before}: {s:?}");

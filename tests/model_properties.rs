@@ -1,8 +1,10 @@
 //! Properties of the morphogen update on a ring: locality, conservation of
 //! the passive morphogen, the central difference's phase speed, and the ring
 //! kernel's bit-identity with the per-cell step.
+// Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
+#![allow(clippy::needless_range_loop)]
 use cell_firmware::model::{count_lobes, step_cells, step_ring};
-use cell_firmware::{rest_state, step, CellConfig, Morphogens, Params, Preset};
+use cell_firmware::{step, CellConfig, Morphogens, Params, Preset};
 use proptest::prelude::*;
 
 fn bits(m: Morphogens) -> [u32; 3] {
@@ -35,7 +37,11 @@ fn params() -> impl Strategy<Value = Params> {
 }
 
 fn morphogens() -> impl Strategy<Value = Morphogens> {
-    (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(act, inh, pas)| Morphogens { act, inh, pas })
+    (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(act, inh, pas)| Morphogens {
+        act,
+        inh,
+        pas,
+    })
 }
 
 fn ring(min: usize, max: usize) -> impl Strategy<Value = Vec<Morphogens>> {
@@ -144,9 +150,21 @@ proptest! {
 fn ring_kernel_bit_identical_at_three_cells() {
     let p = Preset::Calibrated3Lobes.params(3);
     let cur = [
-        Morphogens { act: 0.3, inh: -0.2, pas: 1.0 },
-        Morphogens { act: -0.7, inh: 0.1, pas: 0.5 },
-        Morphogens { act: 0.05, inh: 0.4, pas: -1.0 },
+        Morphogens {
+            act: 0.3,
+            inh: -0.2,
+            pas: 1.0,
+        },
+        Morphogens {
+            act: -0.7,
+            inh: 0.1,
+            pas: 0.5,
+        },
+        Morphogens {
+            act: 0.05,
+            inh: 0.4,
+            pas: -1.0,
+        },
     ];
     let mut next = [Morphogens::default(); 3];
     step_cells(&cur, &mut next, &p).unwrap();
@@ -154,7 +172,10 @@ fn ring_kernel_bit_identical_at_three_cells() {
     let (mut na, mut ni, mut nq) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
     step_ring(&a, &i, &q, &mut na, &mut ni, &mut nq, &p).unwrap();
     for c in 0..3 {
-        assert_eq!(bits(next[c]), [na[c].to_bits(), ni[c].to_bits(), nq[c].to_bits()]);
+        assert_eq!(
+            bits(next[c]),
+            [na[c].to_bits(), ni[c].to_bits(), nq[c].to_bits()]
+        );
     }
 }
 
@@ -183,7 +204,12 @@ fn mode_phase(x: &[f32], k: usize) -> f64 {
 /// here) and a slight amplitude growth that does not affect the phase.
 #[test]
 fn transport_phase_speed_is_the_central_difference_one() {
-    for &(k, n, v, s) in &[(3usize, 36u16, 1.0f32, 1.0f32), (3, 36, -2.0, 0.75), (1, 36, 1.0, 1.0), (5, 20, 0.5, 1.0)] {
+    for &(k, n, v, s) in &[
+        (3usize, 36u16, 1.0f32, 1.0f32),
+        (3, 36, -2.0, 0.75),
+        (1, 36, 1.0, 1.0),
+        (5, 20, 0.5, 1.0),
+    ] {
         let p = Params {
             gamma_act: 0.0,
             gamma_inh: 0.0,
@@ -197,7 +223,11 @@ fn transport_phase_speed_is_the_central_difference_one() {
         };
         let theta = std::f64::consts::TAU * k as f64 / n as f64;
         let mut cur: Vec<Morphogens> = (0..n as usize)
-            .map(|m| Morphogens { act: 0.0, inh: 0.0, pas: (theta * m as f64).cos() as f32 })
+            .map(|m| Morphogens {
+                act: 0.0,
+                inh: 0.0,
+                pas: (theta * m as f64).cos() as f32,
+            })
             .collect();
         let steps = 2000;
         let phase0 = mode_phase(&cur.iter().map(|c| c.pas).collect::<Vec<_>>(), k);
@@ -227,33 +257,75 @@ fn transport_phase_speed_is_the_central_difference_one() {
     }
 }
 
-#[test]
-fn calibrated_three_lobe_preset_settles_to_three_lobes() {
-    let p = Preset::Calibrated3Lobes.params(36);
+/// Settles a preset's ring from the cells' default initial states (seed 0)
+/// for `time` units with the ring kernel; returns q_act.
+fn settle(preset: Preset, time: f32) -> Vec<f32> {
+    let p = preset.params(36);
     let n = p.cells as usize;
-    let init: Vec<Morphogens> = (0..n).map(|i| CellConfig::new(i as u16, p).initial_state()).collect();
+    let init: Vec<Morphogens> = (0..n)
+        .map(|i| CellConfig::new(i as u16, p).initial_state())
+        .collect();
     let mut act: Vec<f32> = init.iter().map(|c| c.act).collect();
     let mut inh: Vec<f32> = init.iter().map(|c| c.inh).collect();
     let mut pas: Vec<f32> = init.iter().map(|c| c.pas).collect();
     let (mut na, mut ni, mut np) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    // 400 time units; the pattern is fully grown well before.
-    for _ in 0..(400.0 / p.dt) as usize {
+    for _ in 0..(time / p.dt) as usize {
         step_ring(&act, &inh, &pas, &mut na, &mut ni, &mut np, &p).unwrap();
         std::mem::swap(&mut act, &mut na);
         std::mem::swap(&mut inh, &mut ni);
         std::mem::swap(&mut pas, &mut np);
     }
+    act
+}
+
+fn range(x: &[f32]) -> f32 {
+    x.iter().cloned().fold(f32::NEG_INFINITY, f32::max)
+        - x.iter().cloned().fold(f32::INFINITY, f32::min)
+}
+
+#[test]
+fn calibrated_three_lobe_preset_settles_to_three_lobes() {
+    let act = settle(Preset::Calibrated3Lobes, 500.0);
     assert_eq!(count_lobes(&act, 1e-3), 3, "act {act:?}");
-    let rest = rest_state(&p);
-    let range = act.iter().cloned().fold(f32::NEG_INFINITY, f32::max) - act.iter().cloned().fold(f32::INFINITY, f32::min);
-    assert!(range > 0.3, "pattern amplitude {range}, rest {rest:?}");
+    assert!(range(&act) > 0.3, "pattern amplitude {}", range(&act));
+}
+
+/// The nonlinear counts the calibration documents, for the default seed.
+#[test]
+fn experiment_presets_settle_to_their_morphology() {
+    for (preset, lobes) in [
+        (Preset::Calibrated, 3),
+        (Preset::Calibrated4Lobes, 4),
+        (Preset::Calibrated5Lobes, 5),
+        (Preset::CalibratedLargeLobes, 4),
+        (Preset::CalibratedConvex, 3),
+        (Preset::CalibratedCircle, 0),
+    ] {
+        let act = settle(preset, 500.0);
+        assert_eq!(
+            count_lobes(&act, 1e-3),
+            lobes,
+            "{}: act {act:?}",
+            preset.name()
+        );
+    }
+    // Lobe size falls with beta: large > moderate > convex.
+    let large = range(&settle(Preset::CalibratedLargeLobes, 500.0));
+    let moderate = range(&settle(Preset::Calibrated, 500.0));
+    let convex = range(&settle(Preset::CalibratedConvex, 500.0));
+    assert!(
+        large > moderate && moderate > convex && convex > 0.1,
+        "{large} {moderate} {convex}"
+    );
 }
 
 #[test]
 fn paper_preset_relaxes_to_a_circle() {
     let p = Preset::Paper.params(36);
     let n = p.cells as usize;
-    let init: Vec<Morphogens> = (0..n).map(|i| CellConfig::new(i as u16, p).initial_state()).collect();
+    let init: Vec<Morphogens> = (0..n)
+        .map(|i| CellConfig::new(i as u16, p).initial_state())
+        .collect();
     let end = run(&init, &p, (250.0 / p.dt) as usize);
     let act: Vec<f32> = end.iter().map(|c| c.act).collect();
     assert_eq!(count_lobes(&act, 1e-3), 0);

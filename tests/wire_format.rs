@@ -4,17 +4,28 @@ use cell_firmware::{Flags, Frame, FrameDecoder, Morphogens, WireError, MAX_WIRE_
 use proptest::prelude::*;
 
 fn finite() -> impl Strategy<Value = f32> {
-    any::<u32>().prop_map(f32::from_bits).prop_filter("finite", |x| x.is_finite())
+    any::<u32>()
+        .prop_map(f32::from_bits)
+        .prop_filter("finite", |x| x.is_finite())
 }
 
 fn frame() -> impl Strategy<Value = Frame> {
-    (any::<u32>(), finite(), finite(), finite(), any::<bool>(), any::<bool>()).prop_map(
-        |(step, act, inh, pas, torque_on, just_rebooted)| Frame {
+    (
+        any::<u32>(),
+        finite(),
+        finite(),
+        finite(),
+        any::<bool>(),
+        any::<bool>(),
+    )
+        .prop_map(|(step, act, inh, pas, torque_on, just_rebooted)| Frame {
             step,
             state: Morphogens { act, inh, pas },
-            flags: Flags { torque_on, just_rebooted },
-        },
-    )
+            flags: Flags {
+                torque_on,
+                just_rebooted,
+            },
+        })
 }
 
 fn encode(f: &Frame) -> Vec<u8> {
@@ -110,13 +121,21 @@ proptest! {
 fn non_finite_values_are_rejected_and_counted() {
     for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
         for field in 0..3 {
-            let mut s = Morphogens { act: 0.1, inh: 0.1, pas: 0.17 };
+            let mut s = Morphogens {
+                act: 0.1,
+                inh: 0.1,
+                pas: 0.17,
+            };
             match field {
                 0 => s.act = bad,
                 1 => s.inh = bad,
                 _ => s.pas = bad,
             }
-            let f = Frame { step: 7, state: s, flags: Flags::default() };
+            let f = Frame {
+                step: 7,
+                state: s,
+                flags: Flags::default(),
+            };
             let mut d = FrameDecoder::new();
             let mut results = Vec::new();
             for b in encode(&f) {
@@ -133,7 +152,15 @@ fn non_finite_values_are_rejected_and_counted() {
 
 #[test]
 fn counters_count_crc_and_framing_errors() {
-    let f = Frame { step: 1, state: Morphogens { act: 0.5, inh: 0.25, pas: 0.125 }, flags: Flags::default() };
+    let f = Frame {
+        step: 1,
+        state: Morphogens {
+            act: 0.5,
+            inh: 0.25,
+            pas: 0.125,
+        },
+        flags: Flags::default(),
+    };
     let good = encode(&f);
     let mut wire = Vec::new();
     // A data byte flipped (same length, bad CRC).

@@ -77,7 +77,14 @@ fn main() {
                 for &v in &vs {
                     println!("== gamma_inh {gi} s {s} noise {noise} v {v}");
                     for &(ga, beta) in &cases {
-                        let p = Params { gamma_act: ga, beta, gamma_inh: gi, s, v, ..base };
+                        let p = Params {
+                            gamma_act: ga,
+                            beta,
+                            gamma_inh: gi,
+                            s,
+                            v,
+                            ..base
+                        };
                         let lin = analyze(&p);
                         let mut counts = Vec::new();
                         let mut amp = 0.0;

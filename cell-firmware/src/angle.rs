@@ -106,7 +106,10 @@ mod tests {
 
     #[test]
     fn clamps_are_flagged() {
-        let l = JointLimits { min_rad: -1.0, max_rad: 0.5 };
+        let l = JointLimits {
+            min_rad: -1.0,
+            max_rad: 0.5,
+        };
         let c = command(3.0, &l);
         assert!(c.clamped);
         assert_eq!(c.theta, 0.5);
@@ -116,7 +119,10 @@ mod tests {
         let c = command(f32::NAN, &l);
         assert!(c.clamped && c.ticks == 2048);
         // Limits wider than the servo: clamped to its range, never wrapped.
-        let wide = JointLimits { min_rad: -10.0, max_rad: 10.0 };
+        let wide = JointLimits {
+            min_rad: -10.0,
+            max_rad: 10.0,
+        };
         assert_eq!(command(4.0, &wide).ticks, 4095);
         assert!(command(4.0, &wide).clamped);
         assert_eq!(command(-4.0, &wide).ticks, 0);

@@ -91,7 +91,11 @@ pub fn analyze(p: &Params) -> Report {
         fastest,
         band,
         unstable_modes: unstable,
-        lobes: if fastest.1 > 0.0 { Some(fastest.0) } else { None },
+        lobes: if fastest.1 > 0.0 {
+            Some(fastest.0)
+        } else {
+            None
+        },
     }
 }
 
@@ -116,21 +120,50 @@ mod tests {
         };
         let r = analyze(&p);
         assert_eq!(r.lobes, Some(3), "{r:?}");
-        assert_eq!(r.band, Some((2, 4)));
+        assert_eq!(r.band, Some((2, 3)));
         assert_eq!(analyze(&Preset::Calibrated3Lobes.params(36)).lobes, Some(3));
     }
 
     #[test]
     fn calibration_table_linear() {
         // calibration.md's table for gamma_inh = 500, s = 1.
-        let c = Preset::Calibrated.params(36);
-        let lobes = |ga: f32, beta: f32| analyze(&Params { gamma_act: ga, beta, ..c }).lobes;
+        let c = Params {
+            s: 1.0,
+            ..Preset::Calibrated.params(36)
+        };
+        let lobes = |ga: f32, beta: f32| {
+            analyze(&Params {
+                gamma_act: ga,
+                beta,
+                ..c
+            })
+            .lobes
+        };
         assert_eq!(lobes(1.0, 225.0), Some(4));
         assert_eq!(lobes(0.9, 225.0), Some(4));
         assert_eq!(lobes(0.4, 225.0), Some(7));
         assert_eq!(lobes(1.0, 100.0), Some(4));
         assert_eq!(lobes(1.0, 300.0), Some(3));
         assert_eq!(lobes(1.0, 500.0), None);
+    }
+
+    #[test]
+    fn chosen_calibration_linear() {
+        // calibration.md: s = 0.75 gives 6, 4, 3, 3 for gamma_act 0.4, 0.9,
+        // 1.0, 1.3 and 4, 3, none for beta 100, 300, 500.
+        let c = Preset::Calibrated.params(36);
+        let lobes = |ga: f32, beta: f32| {
+            analyze(&Params {
+                gamma_act: ga,
+                beta,
+                ..c
+            })
+            .lobes
+        };
+        let got = [0.4, 0.9, 1.0, 1.3].map(|ga| lobes(ga, 225.0));
+        assert_eq!(got, [Some(6), Some(4), Some(3), Some(3)]);
+        let got = [100.0, 300.0, 500.0].map(|b| lobes(1.0, b));
+        assert_eq!(got, [Some(4), Some(3), None]);
     }
 
     #[test]

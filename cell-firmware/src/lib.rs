@@ -30,7 +30,9 @@ pub mod rng;
 pub mod wire;
 
 pub use angle::{command, joint_angle, ticks_to_rad, AngleCommand, JointLimits};
-pub use cell::{Cell, CellConfig, NeighbourStatus, Side, SyncMode, TickOutput, WireBuf, UNPLACED_STEP};
+pub use cell::{
+    Cell, CellConfig, NeighbourStatus, Side, SyncMode, TickOutput, WireBuf, UNPLACED_STEP,
+};
 pub use model::{rest_state, step, step_ring, ModelError, Morphogens};
 pub use params::{ParamError, Params, Preset};
 pub use wire::{Flags, Frame, FrameDecoder, WireError, WireStats, MAX_WIRE_LEN};

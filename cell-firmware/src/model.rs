@@ -88,9 +88,8 @@ fn act_next(c: Coef, l: f32, m: f32, r: f32, inh: f32) -> f32 {
 
 #[inline(always)]
 fn inh_next(c: Coef, l: f32, m: f32, r: f32, act: f32) -> f32 {
-    let qdot = c.v * ((r - l) / c.two_s)
-        + c.gi * ((l - 2.0 * m + r) / c.two_s)
-        + c.beta * (act - m);
+    let qdot =
+        c.v * ((r - l) / c.two_s) + c.gi * ((l - 2.0 * m + r) / c.two_s) + c.beta * (act - m);
     qdot * c.dt + m
 }
 
@@ -198,7 +197,11 @@ pub fn step_ring(
 
 /// One step of a ring held as an array of cells, calling [`step`] per cell:
 /// the centralized reference loop.
-pub fn step_cells(cur: &[Morphogens], next: &mut [Morphogens], p: &Params) -> Result<(), ModelError> {
+pub fn step_cells(
+    cur: &[Morphogens],
+    next: &mut [Morphogens],
+    p: &Params,
+) -> Result<(), ModelError> {
     let n = cur.len();
     if next.len() != n {
         return Err(ModelError::LengthMismatch);
@@ -227,7 +230,8 @@ pub fn count_lobes(values: &[f32], min_amplitude: f32) -> usize {
         lo = lo.min(x);
         hi = hi.max(x);
     }
-    if !(hi - lo >= min_amplitude) {
+    let range = hi - lo;
+    if range.is_nan() || range < min_amplitude {
         return 0;
     }
     // A maximum: strictly above the left, not below the right (plateaus once).
@@ -269,25 +273,60 @@ mod tests {
             dt: 0.5,
             cells: 3,
         };
-        let own = Morphogens { act: 0.5, inh: 0.25, pas: 1.0 };
+        let own = Morphogens {
+            act: 0.5,
+            inh: 0.25,
+            pas: 1.0,
+        };
         let left = Morphogens::default();
-        let right = Morphogens { act: 1.0, inh: 0.5, pas: 2.0 };
+        let right = Morphogens {
+            act: 1.0,
+            inh: 0.5,
+            pas: 2.0,
+        };
         let n = step(own, left, right, &p);
-        assert_eq!(n, Morphogens { act: 0.9375, inh: 0.875, pas: 1.5 });
+        assert_eq!(
+            n,
+            Morphogens {
+                act: 0.9375,
+                inh: 0.875,
+                pas: 1.5
+            }
+        );
 
         // Diffusion alone, uneven neighbours: v = 0, alpha = 0, beta = 0.
         // own = (0,0,0), left = (1, 2, 4), right = (3, 2, 0)
         // act: gamma_act*(1 - 0 + 3)/2 = 2; reaction 0; next = 2*0.5 = 1
         // inh: 2*(2 + 2)/2 = 4; next = 2
         // pas: 3*(4 + 0)/2 = 6; next = 3
-        let p2 = Params { v: 0.0, alpha: 0.0, beta: 0.0, ..p };
+        let p2 = Params {
+            v: 0.0,
+            alpha: 0.0,
+            beta: 0.0,
+            ..p
+        };
         let n = step(
             Morphogens::default(),
-            Morphogens { act: 1.0, inh: 2.0, pas: 4.0 },
-            Morphogens { act: 3.0, inh: 2.0, pas: 0.0 },
+            Morphogens {
+                act: 1.0,
+                inh: 2.0,
+                pas: 4.0,
+            },
+            Morphogens {
+                act: 3.0,
+                inh: 2.0,
+                pas: 0.0,
+            },
             &p2,
         );
-        assert_eq!(n, Morphogens { act: 1.0, inh: 2.0, pas: 3.0 });
+        assert_eq!(
+            n,
+            Morphogens {
+                act: 1.0,
+                inh: 2.0,
+                pas: 3.0
+            }
+        );
     }
 
     #[test]

@@ -11,12 +11,33 @@
 //!
 //! # Calibration
 //!
-//! [`Preset::Calibrated`] changes only the inhibitor diffusion,
-//! gamma_inh = 500 (everything else as printed, s = 1). It was chosen with
-//! nonlinear runs of a 36-cell ring (`examples/calibrate.rs`), not with
-//! linear theory alone; see `cell-firmware/README.md` for the measured lobe
-//! counts. The experiment presets vary gamma_act and beta on top of it as the
-//! paper's experiments do.
+//! [`Preset::Calibrated`] changes two values: gamma_inh = 500 (from 100) and
+//! s = 0.75 (from 1); everything else is as printed. Since the paper's
+//! stencils divide by 2s, s = 0.75 is the same as s = 1 with every gamma and
+//! v scaled by 4/3. It was chosen with nonlinear runs of a 36-cell ring
+//! (`examples/calibrate.rs`: settle 500 time units from rest plus uniform
+//! noise of 0.01, v = 1, 20 seeds, count the maxima of q_act), not with
+//! linear theory alone. Lobes counted (seeds giving that count, of 20):
+//!
+//! | gamma_act, beta | paper | gamma_inh = 500, s = 0.75 |
+//! |---|---|---|
+//! | 0.4, 225 | 5 | 5: 10, 6: 9, 7: 1 |
+//! | 0.5, 225 | - | 5: 12, 6: 5, 4: 3 |
+//! | 0.85, 225 | - | 4: 15, 3: 5 |
+//! | 0.9, 225 | 4 | 4: 11, 3: 9 |
+//! | 1.0, 225 | 3 (rotation experiments) | 3: 20 |
+//! | 1.3, 225 | 3 | 3: 19, 2: 1 |
+//! | 1.0, 100 | large lobes | 3-4 lobes, q_act range 1.21 |
+//! | 1.0, 300 | convex | 3 weak lobes, q_act range 0.51 (0.74 at beta 225) |
+//! | 1.0, 500 | circle | no lobes (also at beta 400) |
+//!
+//! The single change gamma_inh = 500 with s = 1 (calibration.md's start)
+//! gives 7 lobes at gamma_act = 0.4 and 4 at gamma_act = 1.0, so it matches
+//! the table less well. The price of s = 0.75 is the transport speed in
+//! cells: omega_mc = 2 pi v / (N s) is 4/3 of the s = 1 value for the same v.
+//! The counts depend on the start (the paper reports hysteresis too): the
+//! experiment presets use the gamma_act that gives the wanted count most
+//! often, which differs from the paper's value for 4 and 5 lobes.
 //!
 //! gamma_pas is not stated in the paper. A uniform q_pas stays uniform under
 //! diffusion and transport, so it matters only after a disturbance (a cell
@@ -217,7 +238,7 @@ impl Params {
             return Err(ParamError::TooFewCells(self.cells));
         }
         let (max_dt, bound) = self.stability_bound();
-        if !(self.dt <= max_dt) {
+        if max_dt.is_nan() || self.dt > max_dt {
             return Err(ParamError::DtTooLarge {
                 dt: self.dt,
                 max_dt,
@@ -326,13 +347,14 @@ pub enum Preset {
     /// beta = 225, alpha = 0.001, v = 1.0, s = 1, dt = 5e-4, and
     /// gamma_pas = 1.0 (not stated in the paper). Forms no pattern.
     Paper,
-    /// The calibration: as [`Preset::Paper`] but gamma_inh = 500.
+    /// The calibration: as [`Preset::Paper`] but gamma_inh = 500 and
+    /// s = 0.75. Gives 3 lobes at the paper's gamma_act = 1.0.
     Calibrated,
-    /// Calibrated, lobe count experiment, 3 lobes (gamma_act = 1.3).
+    /// Calibrated, lobe count experiment, 3 lobes: gamma_act = 1.3 (as in the paper).
     Calibrated3Lobes,
-    /// Calibrated, lobe count experiment, 4 lobes (gamma_act = 0.9).
+    /// Calibrated, lobe count experiment, 4 lobes: gamma_act = 0.85 (paper: 0.9).
     Calibrated4Lobes,
-    /// Calibrated, lobe count experiment, 5 lobes (gamma_act = 0.4 in the paper).
+    /// Calibrated, lobe count experiment, 5 lobes: gamma_act = 0.5 (paper: 0.4).
     Calibrated5Lobes,
     /// Calibrated, lobe size experiment, large lobes (beta = 100).
     CalibratedLargeLobes,
@@ -342,8 +364,10 @@ pub enum Preset {
     CalibratedCircle,
 }
 
-/// The calibration's inhibitor diffusion (the one change from the paper).
+/// The calibration's inhibitor diffusion (paper: 100).
 pub const CALIBRATED_GAMMA_INH: f32 = 500.0;
+/// The calibration's grid spacing (paper: 1).
+pub const CALIBRATED_S: f32 = 0.75;
 
 impl Preset {
     /// Every preset, in documentation order.
@@ -380,9 +404,15 @@ impl Preset {
     /// One line on what the preset is for.
     pub fn description(self) -> &'static str {
         match self {
-            Preset::Paper => "the paper's printed values verbatim (gamma_pas = 1 assumed); forms no pattern",
-            Preset::Calibrated => "paper values with gamma_inh = 500, the calibration that forms patterns",
-            Preset::Calibrated3Lobes => "calibrated, gamma_act = 1.3: 3 lobes (the paper's rotation experiments)",
+            Preset::Paper => {
+                "the paper's printed values verbatim (gamma_pas = 1 assumed); forms no pattern"
+            }
+            Preset::Calibrated => {
+                "paper values with gamma_inh = 500, the calibration that forms patterns"
+            }
+            Preset::Calibrated3Lobes => {
+                "calibrated, gamma_act = 1.3: 3 lobes (the paper's rotation experiments)"
+            }
             Preset::Calibrated4Lobes => "calibrated, gamma_act = 0.9: 4 lobes",
             Preset::Calibrated5Lobes => "calibrated, gamma_act for 5 lobes",
             Preset::CalibratedLargeLobes => "calibrated, beta = 100: large lobes",
@@ -406,6 +436,7 @@ impl Preset {
         };
         let calibrated = Params {
             gamma_inh: CALIBRATED_GAMMA_INH,
+            s: CALIBRATED_S,
             ..paper
         };
         match self {
@@ -416,11 +447,11 @@ impl Preset {
                 ..calibrated
             },
             Preset::Calibrated4Lobes => Params {
-                gamma_act: 0.9,
+                gamma_act: 0.85,
                 ..calibrated
             },
             Preset::Calibrated5Lobes => Params {
-                gamma_act: 0.4,
+                gamma_act: 0.5,
                 ..calibrated
             },
             Preset::CalibratedLargeLobes => Params {
@@ -464,20 +495,26 @@ mod tests {
 
     #[test]
     fn max_dt_matches_inhibitor_bound() {
-        // 2 / (225 + 2 * 500 / 1) = 2 / 1225 = 1.6327e-3
+        // 2 / (225 + 2 * 500 / 0.75) = 2 / 1558.33 = 1.2834e-3
         let p = Preset::Calibrated.params(36);
-        assert!((p.max_stable_dt() - 2.0 / 1225.0).abs() < 1e-9);
+        assert!((p.max_stable_dt() - 2.0 / (225.0 + 1000.0 / 0.75)).abs() < 1e-9);
     }
 
     #[test]
     fn validation_errors() {
-        let ok = Preset::Calibrated.params(36);
+        let ok = Params {
+            s: 1.0,
+            ..Preset::Calibrated.params(36)
+        };
         let mut p = ok;
         p.alpha = f32::NAN;
         assert_eq!(p.validate(), Err(ParamError::NonFinite("alpha")));
         let mut p = ok;
         p.gamma_pas = -1.0;
-        assert_eq!(p.validate(), Err(ParamError::NegativeDiffusion("gamma_pas")));
+        assert_eq!(
+            p.validate(),
+            Err(ParamError::NegativeDiffusion("gamma_pas"))
+        );
         let mut p = ok;
         p.s = 0.0;
         assert_eq!(p.validate(), Err(ParamError::NonPositiveSpacing));
@@ -539,6 +576,7 @@ mod tests {
     fn set_by_name() {
         let mut p = Preset::Paper.params(36);
         p.set("gamma_inh", 500.0).unwrap();
+        p.set("s", 0.75).unwrap();
         assert_eq!(p, Preset::Calibrated.params(36));
         p.set("cells", 12.0).unwrap();
         assert_eq!(p.cells, 12);
