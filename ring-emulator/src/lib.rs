@@ -3,3 +3,4 @@
 pub mod link;
 pub mod body;
 pub mod metrics;
+pub mod output;

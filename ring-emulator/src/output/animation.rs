@@ -1,0 +1,469 @@
+//! A self-contained HTML page that plays the ring (no external scripts, no
+//! network): an inline `<canvas>` and a little JavaScript.
+//!
+//! Cells are drawn as circles coloured by a per-cell value (joint angle or a
+//! morphogen), links as lines, cell 0 highlighted with a red ring, and the
+//! centroid's path as a grey trail. Controls: play/pause, a speed slider and
+//! a time scrubber. The page title shows the run's preset and physics model.
+//!
+//! Size: frames are decimated to at most [`Animation::max_frames`] (600 by
+//! default) and coordinates are stored as integers on a grid of about
+//! 1/5000 of the ring's extent, so a 36-cell run is a few hundred kB.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::error::OutputError;
+
+/// The frames and labels of an animation.
+///
+/// Fill it with [`push`](Self::push) while the run goes: it keeps at most
+/// `2 * max_frames` frames in memory by dropping every other frame and
+/// doubling its sampling stride when full, so memory stays bounded however
+/// long the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Animation {
+    /// Main title, e.g. `"Loopy: 36 cells, preset calibrated (fidelity)"`.
+    pub title: String,
+    /// Second line, e.g. the physics model.
+    pub subtitle: String,
+    /// Legend for the cell colours, e.g. `"joint angle θ (rad)"`.
+    pub color_label: String,
+    /// Robot time of each frame, s.
+    pub times: Vec<f64>,
+    /// World position of each cell per frame, m.
+    pub frames: Vec<Vec<[f64; 2]>>,
+    /// Colour value of each cell per frame (any unit); empty for a single
+    /// colour. If not empty, one row per frame.
+    pub values: Vec<Vec<f64>>,
+    /// Most frames written to the page (evenly decimated).
+    pub max_frames: usize,
+    stride: usize,
+    seen: usize,
+}
+
+impl Animation {
+    /// An empty animation with the default 600 frames.
+    pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Self {
+        Animation {
+            title: title.into(),
+            subtitle: subtitle.into(),
+            color_label: "joint angle θ (rad)".into(),
+            times: Vec::new(),
+            frames: Vec::new(),
+            values: Vec::new(),
+            max_frames: 600,
+            stride: 1,
+            seen: 0,
+        }
+    }
+
+    /// Offers one sample; keeps it if it falls on the current stride.
+    /// `values` may be empty (then no colour values are kept at all).
+    pub fn push(&mut self, t: f64, positions: &[[f64; 2]], values: &[f64]) {
+        let keep = self.seen % self.stride == 0;
+        self.seen += 1;
+        if !keep {
+            return;
+        }
+        self.times.push(t);
+        self.frames.push(positions.to_vec());
+        if !values.is_empty() {
+            self.values.push(values.to_vec());
+        }
+        let cap = 2 * self.max_frames.max(2);
+        if self.frames.len() >= cap {
+            keep_even(&mut self.times);
+            keep_even(&mut self.frames);
+            keep_even(&mut self.values);
+            self.stride *= 2;
+        }
+    }
+}
+
+/// Keeps the elements at even indices.
+fn keep_even<T>(v: &mut Vec<T>) {
+    let mut i = 0;
+    v.retain(|_| {
+        i += 1;
+        (i - 1) % 2 == 0
+    });
+}
+
+/// Writes `anim` as one self-contained HTML file.
+pub fn write_html(path: impl AsRef<Path>, anim: &Animation) -> Result<(), OutputError> {
+    let path = path.as_ref();
+    let html = to_html(anim).map_err(|m| OutputError::data(path, m))?;
+    super::dir::write_file(path, html.as_bytes())
+}
+
+/// The page as a string (what [`write_html`] writes).
+pub fn to_html(anim: &Animation) -> Result<String, String> {
+    let n_frames = anim.frames.len();
+    if n_frames == 0 {
+        return Err("no frames to animate".into());
+    }
+    if anim.times.len() != n_frames {
+        return Err(format!(
+            "{} times for {n_frames} frames",
+            anim.times.len()
+        ));
+    }
+    let cells = anim.frames[0].len();
+    if cells == 0 || anim.frames.iter().any(|f| f.len() != cells) {
+        return Err("every frame needs the same, non-zero number of cells".into());
+    }
+    let has_values = !anim.values.is_empty();
+    if has_values && (anim.values.len() != n_frames || anim.values.iter().any(|v| v.len() != cells))
+    {
+        return Err("values need one row of one value per cell for every frame".into());
+    }
+
+    // Evenly spaced frame indices, first and last included.
+    let max = anim.max_frames.max(2);
+    let idx: Vec<usize> = if n_frames <= max {
+        (0..n_frames).collect()
+    } else {
+        let mut v: Vec<usize> = (0..max)
+            .map(|k| ((k as f64) * (n_frames - 1) as f64 / (max - 1) as f64).round() as usize)
+            .collect();
+        v.dedup();
+        v
+    };
+
+    // Quantisation grid.
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for &i in &idx {
+        for p in &anim.frames[i] {
+            if p[0].is_finite() && p[1].is_finite() {
+                x0 = x0.min(p[0]);
+                x1 = x1.max(p[0]);
+                y0 = y0.min(p[1]);
+                y1 = y1.max(p[1]);
+            }
+        }
+    }
+    if !x0.is_finite() {
+        return Err("no finite positions".into());
+    }
+    let extent = (x1 - x0).max(y1 - y0).max(1e-9);
+    let q = 10f64.powf((extent / 5000.0).log10().floor());
+    let (v0, v1) = if has_values {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for &i in &idx {
+            for &v in &anim.values[i] {
+                if v.is_finite() {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) }
+    } else {
+        (0.0, 1.0)
+    };
+
+    let mut data = String::with_capacity(idx.len() * cells * 12 + 1024);
+    data.push_str("{\"cells\":");
+    let _ = write!(data, "{cells},\"q\":{q:e},\"x0\":{x0},\"y0\":{y0},");
+    let _ = write!(data, "\"v0\":{},\"v1\":{},", js_num(v0), js_num(v1));
+    data.push_str("\"t\":[");
+    for (k, &i) in idx.iter().enumerate() {
+        if k > 0 {
+            data.push(',');
+        }
+        let t = anim.times[i];
+        let _ = write!(data, "{}", js_num((t * 1000.0).round() / 1000.0));
+    }
+    // Positions: per frame a flat list x0,y0,x1,y1,... in grid units from
+    // (x0, y0); a missing (non-finite) coordinate is null.
+    data.push_str("],\"p\":[");
+    for (k, &i) in idx.iter().enumerate() {
+        if k > 0 {
+            data.push(',');
+        }
+        data.push('[');
+        for (c, p) in anim.frames[i].iter().enumerate() {
+            if c > 0 {
+                data.push(',');
+            }
+            for (d, (&v, o)) in p.iter().zip([x0, y0]).enumerate() {
+                if d > 0 {
+                    data.push(',');
+                }
+                if v.is_finite() {
+                    let _ = write!(data, "{}", ((v - o) / q).round() as i64);
+                } else {
+                    data.push_str("null");
+                }
+            }
+        }
+        data.push(']');
+    }
+    // Values: per frame one integer 0..255 per cell on [v0, v1], -1 = none.
+    data.push_str("],\"v\":[");
+    if has_values {
+        for (k, &i) in idx.iter().enumerate() {
+            if k > 0 {
+                data.push(',');
+            }
+            data.push('[');
+            for (c, &v) in anim.values[i].iter().enumerate() {
+                if c > 0 {
+                    data.push(',');
+                }
+                let u = if !v.is_finite() {
+                    -1
+                } else if v1 > v0 {
+                    (((v - v0) / (v1 - v0)) * 255.0).round() as i64
+                } else {
+                    128
+                };
+                let _ = write!(data, "{u}");
+            }
+            data.push(']');
+        }
+    }
+    data.push_str("]}");
+
+    let title = html_escape(&anim.title);
+    let subtitle = html_escape(&anim.subtitle);
+    let meta = format!(
+        "{{\"title\":{},\"subtitle\":{},\"label\":{}}}",
+        js_str(&anim.title),
+        js_str(&anim.subtitle),
+        js_str(&anim.color_label)
+    );
+    let page = TEMPLATE
+        .replace("@@TITLE@@", &title)
+        .replace("@@SUBTITLE@@", &subtitle)
+        .replace("@@META@@", &meta)
+        .replace("@@DATA@@", &data);
+    Ok(page)
+}
+
+fn js_num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        "null".into()
+    }
+}
+
+/// A JSON string literal safe inside `<script>`.
+fn js_str(s: &str) -> String {
+    serde_json::to_string(s)
+        .unwrap_or_else(|_| "\"\"".into())
+        .replace("</", "<\\/")
+        .replace("<!--", "<\\!--")
+}
+
+fn html_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for ch in s.chars() {
+        match ch {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&#39;"),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+const TEMPLATE: &str = r##"<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>@@TITLE@@ (@@SUBTITLE@@)</title>
+<style>
+body { font-family: "DejaVu Sans", Verdana, sans-serif; margin: 16px; color: #222; background: #fff; }
+h1 { font-size: 18px; margin: 0 0 2px 0; }
+.sub { font-size: 13px; color: #555; margin-bottom: 8px; }
+canvas { border: 1px solid #ccc; max-width: 100%; background: #fff; }
+.ctl { margin: 8px 0; font-size: 13px; display: flex; gap: 12px; align-items: center; flex-wrap: wrap; }
+button { font-size: 13px; padding: 3px 12px; }
+#scrub { width: 360px; }
+</style>
+</head>
+<body>
+<h1>@@TITLE@@</h1>
+<div class="sub">@@SUBTITLE@@</div>
+<canvas id="cv" width="760" height="760"></canvas>
+<div class="ctl">
+<button id="play">Pause</button>
+<label>speed <input id="speed" type="range" min="-3" max="5" step="0.5" value="0"></label>
+<span id="speedlbl"></span>
+<label>time <input id="scrub" type="range" min="0" max="0" step="1" value="0"></label>
+</div>
+<script>
+"use strict";
+const META = @@META@@;
+const D = @@DATA@@;
+(function () {
+  const cv = document.getElementById("cv"), ctx = cv.getContext("2d");
+  const N = D.cells, F = D.t.length, q = D.q;
+  const X = (f, c) => D.p[f][2 * c], Y = (f, c) => D.p[f][2 * c + 1];
+  // Bounds over all frames, in grid units.
+  let xa = Infinity, xb = -Infinity, ya = Infinity, yb = -Infinity;
+  const cx = [], cy = [];
+  for (let f = 0; f < F; f++) {
+    let sx = 0, sy = 0, k = 0;
+    for (let c = 0; c < N; c++) {
+      const x = X(f, c), y = Y(f, c);
+      if (x === null || y === null) continue;
+      xa = Math.min(xa, x); xb = Math.max(xb, x); ya = Math.min(ya, y); yb = Math.max(yb, y);
+      sx += x; sy += y; k++;
+    }
+    cx.push(k ? sx / k : null); cy.push(k ? sy / k : null);
+  }
+  // Mean link length of the first frame sets the cell radius.
+  let L = 0;
+  for (let c = 0; c < N; c++) {
+    const d = (c + 1) % N;
+    L += Math.hypot(X(0, d) - X(0, c), Y(0, d) - Y(0, c)) / N;
+  }
+  const pad = Math.max(L, 1), W = cv.width, H = cv.height, legendH = 46;
+  const s = Math.min((W - 40) / (xb - xa + 2 * pad), (H - 40 - legendH) / (yb - ya + 2 * pad));
+  const ox = W / 2 - s * (xa + xb) / 2, oy = (H - legendH) / 2 + s * (ya + yb) / 2;
+  const px = x => ox + s * x, py = y => oy - s * y;
+  const r = Math.max(2.5, Math.min(0.3 * L * s, 14));
+  const STOPS = [[68,1,84],[71,44,122],[59,81,139],[44,113,142],[33,144,141],[39,173,129],[92,200,99],[170,220,50],[253,231,37]];
+  function vir(u) {
+    if (u < 0) return "rgb(190,190,190)";
+    const x = Math.min(Math.max(u / 255, 0), 1) * (STOPS.length - 1);
+    const i = Math.min(Math.floor(x), STOPS.length - 2), t = x - i, a = STOPS[i], b = STOPS[i + 1];
+    return "rgb(" + [0, 1, 2].map(j => Math.round(a[j] + (b[j] - a[j]) * t)).join(",") + ")";
+  }
+  const fmt = v => (v === null ? "n/a" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toPrecision(3));
+  function draw(f) {
+    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H);
+    // Scale bar: one link.
+    ctx.strokeStyle = "#444"; ctx.lineWidth = 2; ctx.beginPath();
+    ctx.moveTo(20, H - legendH - 12); ctx.lineTo(20 + L * s, H - legendH - 12); ctx.stroke();
+    ctx.fillStyle = "#444"; ctx.font = "12px sans-serif";
+    ctx.fillText((L * q).toPrecision(3) + " m", 24 + L * s, H - legendH - 8);
+    // Centroid trail.
+    ctx.strokeStyle = "#999"; ctx.lineWidth = 1.5; ctx.beginPath();
+    let started = false;
+    for (let k = 0; k <= f; k++) {
+      if (cx[k] === null) continue;
+      if (!started) { ctx.moveTo(px(cx[k]), py(cy[k])); started = true; } else ctx.lineTo(px(cx[k]), py(cy[k]));
+    }
+    ctx.stroke();
+    // Links.
+    ctx.strokeStyle = "#555"; ctx.lineWidth = 2; ctx.beginPath();
+    for (let c = 0; c < N; c++) {
+      const d = (c + 1) % N;
+      if (X(f, c) === null || X(f, d) === null) continue;
+      ctx.moveTo(px(X(f, c)), py(Y(f, c))); ctx.lineTo(px(X(f, d)), py(Y(f, d)));
+    }
+    ctx.stroke();
+    // Cells.
+    for (let c = N - 1; c >= 0; c--) {
+      if (X(f, c) === null) continue;
+      ctx.beginPath(); ctx.arc(px(X(f, c)), py(Y(f, c)), c === 0 ? r * 1.35 : r, 0, 2 * Math.PI);
+      ctx.fillStyle = D.v.length ? vir(D.v[f][c]) : "#3a7bd5"; ctx.fill();
+      ctx.lineWidth = c === 0 ? 3 : 1; ctx.strokeStyle = c === 0 ? "#d62728" : "#333"; ctx.stroke();
+    }
+    if (cx[f] !== null) { ctx.fillStyle = "#000"; ctx.fillRect(px(cx[f]) - 2, py(cy[f]) - 2, 4, 4); }
+    // Labels.
+    ctx.fillStyle = "#222"; ctx.font = "15px sans-serif";
+    ctx.fillText("t = " + D.t[f].toFixed(1) + " s", 14, 22);
+    ctx.font = "12px sans-serif"; ctx.fillStyle = "#555";
+    ctx.fillText("red ring: cell 0   grey: centroid path", 14, 40);
+    if (D.v.length) {
+      const x0 = 20, w = W - 240, y0 = H - 30;
+      for (let i = 0; i < w; i++) { ctx.fillStyle = vir(255 * i / (w - 1)); ctx.fillRect(x0 + i, y0, 1, 12); }
+      ctx.fillStyle = "#222"; ctx.font = "12px sans-serif";
+      ctx.fillText(fmt(D.v0), x0, y0 - 4);
+      const hi = fmt(D.v1); ctx.fillText(hi, x0 + w - ctx.measureText(hi).width, y0 - 4);
+      ctx.fillText(META.label, x0 + w + 10, y0 + 11);
+    }
+  }
+  const play = document.getElementById("play"), speed = document.getElementById("speed");
+  const speedlbl = document.getElementById("speedlbl"), scrub = document.getElementById("scrub");
+  scrub.max = String(F - 1);
+  const T0 = D.t[0], T1 = D.t[F - 1], base = Math.max((T1 - T0) / 30, 1e-9);
+  let playing = F > 1, tnow = T0, f = 0, last = null;
+  function rate() { return base * Math.pow(2, Number(speed.value)); }
+  function showRate() { speedlbl.textContent = rate().toPrecision(3) + " robot s per s"; }
+  function frameAt(t) {
+    let lo = 0, hi = F - 1;
+    while (lo < hi) { const m = (lo + hi + 1) >> 1; if (D.t[m] <= t) lo = m; else hi = m - 1; }
+    return lo;
+  }
+  function tick(ts) {
+    if (last !== null && playing) {
+      tnow += rate() * (ts - last) / 1000;
+      if (tnow > T1) tnow = T0;
+      f = frameAt(tnow); scrub.value = String(f); draw(f);
+    }
+    last = ts; requestAnimationFrame(tick);
+  }
+  play.onclick = () => { playing = !playing; play.textContent = playing ? "Pause" : "Play"; };
+  speed.oninput = showRate;
+  scrub.oninput = () => { f = Number(scrub.value); tnow = D.t[f]; draw(f); };
+  if (!playing) play.textContent = "Play";
+  showRate(); draw(0); requestAnimationFrame(tick);
+})();
+</script>
+</body>
+</html>
+"##;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(n: usize, t: f64) -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|i| {
+                let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64 + 0.1 * t;
+                [0.6 * a.cos() + 0.01 * t, 0.6 * a.sin()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn html_has_data_and_no_urls() {
+        let mut a = Animation::new("Loopy <36 cells> preset calibrated", "viscous friction");
+        for k in 0..5000 {
+            let t = k as f64 * 0.1;
+            let th: Vec<f64> = (0..36).map(|i| (i as f64 + t).sin()).collect();
+            a.push(t, &ring(36, t), &th);
+        }
+        assert!(a.frames.len() <= 1200, "bounded memory: {}", a.frames.len());
+        let dir = crate::output::plot::test_util::tmpdir("anim");
+        let p = dir.join("animation.html");
+        write_html(&p, &a).unwrap();
+        let html = std::fs::read_to_string(&p).unwrap();
+        assert!(!html.to_lowercase().contains("http"), "no external URLs");
+        assert!(!html.contains("<script src"));
+        assert!(html.contains("<canvas"));
+        assert!(html.contains("const D = {\"cells\":36,"));
+        assert!(html.contains("&lt;36 cells&gt;"), "title escaped");
+        assert!(html.contains("viscous friction"));
+        // 600 frames of 72 coordinates each.
+        let p_start = html.find("\"p\":[").unwrap();
+        let p_end = html.find("],\"v\":[").unwrap();
+        let frames = html[p_start..p_end].split("],[").count();
+        assert_eq!(frames, 600);
+        assert!(html.len() < 2_000_000, "size {}", html.len());
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let a = Animation::new("x", "y");
+        assert!(to_html(&a).is_err());
+        let mut b = Animation::new("x", "y");
+        b.push(0.0, &ring(3, 0.0), &[]);
+        b.push(1.0, &ring(4, 0.0), &[]);
+        assert!(to_html(&b).is_err());
+    }
+}

@@ -1,0 +1,286 @@
+//! Angular velocities against time (the paper's main time-series figure).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::{colors, font, padded_range, render, same_len, with_caption, DrawResult, Rgb};
+use crate::output::error::OutputError;
+
+/// One angular velocity over time, with an optional ±σ band.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OmegaSeries {
+    /// rad/s, CCW positive, one per time sample; NaN leaves a gap.
+    pub values: Vec<f64>,
+    /// Standard deviation (e.g. across cells), rad/s, one per sample.
+    /// Drawn as a shaded band values ± sigma.
+    pub sigma: Option<Vec<f64>>,
+}
+
+impl OmegaSeries {
+    /// A series without band.
+    pub fn new(values: Vec<f64>) -> Self {
+        OmegaSeries {
+            values,
+            sigma: None,
+        }
+    }
+
+    /// A series with a ±σ band.
+    pub fn with_sigma(values: Vec<f64>, sigma: Vec<f64>) -> Self {
+        OmegaSeries {
+            values,
+            sigma: Some(sigma),
+        }
+    }
+}
+
+/// A time window of an experiment step, shaded grey and labelled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepWindow {
+    /// Start, s of robot time.
+    pub t0: f64,
+    /// End, s.
+    pub t1: f64,
+    /// Label at the top of the window, e.g. `"v = -2"`.
+    pub label: String,
+}
+
+/// Everything [`omega_png`] draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OmegaPlot {
+    /// Title, e.g. `"36 cells, preset calibrated, v = 1 (fidelity)"`.
+    pub title: String,
+    /// Caption naming the physics model, e.g. from
+    /// [`PhysicsInfo::describe`](crate::output::PhysicsInfo::describe).
+    pub caption: String,
+    /// Sample times, s of robot time.
+    pub t: Vec<f64>,
+    /// Pattern along the chain (gold).
+    pub omega_mc: OmegaSeries,
+    /// Pattern in the environment (blue).
+    pub omega_me: OmegaSeries,
+    /// Cells in the environment (green).
+    pub omega_ce: OmegaSeries,
+    /// The analytic omega_mc per sample (rad/s), drawn dashed; may change
+    /// between steps. Empty for none.
+    pub omega_mc_analytic: Vec<f64>,
+    /// Label of the analytic line in the legend.
+    pub analytic_label: String,
+    /// Step windows to shade; empty for none.
+    pub steps: Vec<StepWindow>,
+    /// Figure size in pixels.
+    pub size: (u32, u32),
+}
+
+impl Default for OmegaPlot {
+    fn default() -> Self {
+        OmegaPlot {
+            title: String::new(),
+            caption: String::new(),
+            t: Vec::new(),
+            omega_mc: OmegaSeries::default(),
+            omega_me: OmegaSeries::default(),
+            omega_ce: OmegaSeries::default(),
+            omega_mc_analytic: Vec::new(),
+            analytic_label: "ω_mc analytic 2πv/(Ns)".into(),
+            steps: Vec::new(),
+            size: (1100, 600),
+        }
+    }
+}
+
+/// Writes the angular-velocity figure to `path` as PNG. Series that are
+/// empty are left out; non-empty series must have one value per sample.
+pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputError> {
+    let path = path.as_ref();
+    let n = plot.t.len();
+    if n < 2 {
+        return Err(OutputError::data(path, "need at least two time samples"));
+    }
+    let named = [
+        ("ω_mc (pattern along chain)", &plot.omega_mc, colors::OMEGA_MC),
+        ("ω_me (pattern in environment)", &plot.omega_me, colors::OMEGA_ME),
+        ("ω_ce (cells in environment)", &plot.omega_ce, colors::OMEGA_CE),
+    ];
+    for (name, s, _) in &named {
+        if !s.values.is_empty() {
+            same_len(path, name, n, s.values.len())?;
+        }
+        if let Some(sig) = &s.sigma {
+            same_len(path, name, n, sig.len())?;
+        }
+    }
+    if !plot.omega_mc_analytic.is_empty() {
+        same_len(path, "analytic omega_mc", n, plot.omega_mc_analytic.len())?;
+    }
+
+    let (t0, t1) = padded_range(plot.t.iter().copied(), 0.0);
+    let mut ys: Vec<f64> = Vec::new();
+    for (_, s, _) in &named {
+        match &s.sigma {
+            Some(sig) => {
+                for (v, d) in s.values.iter().zip(sig) {
+                    ys.push(v + d.abs());
+                    ys.push(v - d.abs());
+                }
+            }
+            None => ys.extend(s.values.iter().copied()),
+        }
+    }
+    ys.extend(plot.omega_mc_analytic.iter().copied());
+    ys.push(0.0);
+    let (y0, mut y1) = padded_range(ys, 0.06);
+    if !plot.steps.is_empty() {
+        // Head room for the step labels.
+        y1 += 0.08 * (y1 - y0);
+    }
+
+    render(path, plot.size, |root| -> DrawResult {
+        let (area, _) = with_caption(root, &plot.caption)?;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(&plot.title, font(22.0))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(78)
+            .build_cartesian_2d(t0..t1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("robot time t (s)")
+            .y_desc("angular velocity ω (rad/s, CCW +)")
+            .axis_desc_style(font(17.0))
+            .label_style(font(14.0))
+            .x_label_formatter(&super::tick)
+            .y_label_formatter(&super::tick)
+            .draw()?;
+
+        // Step windows, alternately shaded, with labels.
+        for (i, w) in plot.steps.iter().enumerate() {
+            let shade = if i % 2 == 0 {
+                RGBColor(228, 228, 228)
+            } else {
+                RGBColor(244, 244, 244)
+            };
+            let (a, b) = (w.t0.max(t0), w.t1.min(t1));
+            if b > a {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b, y1)],
+                    shade.filled(),
+                )))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    w.label.clone(),
+                    (a + 0.01 * (t1 - t0), y1 - 0.015 * (y1 - y0)),
+                    font(14.0).color(&RGBColor(60, 60, 60)),
+                )))?;
+            }
+        }
+
+        // Zero line.
+        chart.draw_series(LineSeries::new(
+            [(t0, 0.0), (t1, 0.0)],
+            RGBColor(150, 150, 150).stroke_width(1),
+        ))?;
+
+        // Bands first, so every line sits on top of every band.
+        for (_, s, c) in &named {
+            if let Some(sig) = &s.sigma {
+                for poly in band_polygons(&plot.t, &s.values, sig) {
+                    chart.draw_series(std::iter::once(Polygon::new(
+                        poly,
+                        c.pc().mix(0.22).filled(),
+                    )))?;
+                }
+            }
+        }
+
+        if !plot.omega_mc_analytic.is_empty() {
+            let c = darker(colors::OMEGA_MC);
+            let mut first = true;
+            for run in super::finite_runs(&plot.t, &plot.omega_mc_analytic) {
+                let anno =
+                    chart.draw_series(DashedLineSeries::new(run, 9, 6, c.stroke_width(2)))?;
+                if first {
+                    anno.label(plot.analytic_label.clone())
+                        .legend(move |(x, y)| {
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (8, 0)], c.stroke_width(2))
+                                + PathElement::new(vec![(13, 0), (21, 0)], c.stroke_width(2))
+                        });
+                    first = false;
+                }
+            }
+        }
+
+        for (name, s, c) in &named {
+            if s.values.is_empty() {
+                continue;
+            }
+            let col = c.pc();
+            let label = if s.sigma.is_some() {
+                format!("{name} ± σ")
+            } else {
+                name.to_string()
+            };
+            let mut first = true;
+            for run in super::finite_runs(&plot.t, &s.values) {
+                let anno = chart.draw_series(LineSeries::new(run, col.stroke_width(2)))?;
+                if first {
+                    let band = s.sigma.is_some();
+                    anno.label(label.clone()).legend(move |(x, y)| {
+                        let h = if band { 6 } else { 0 };
+                        EmptyElement::at((x, y))
+                            + Rectangle::new([(0, -h), (22, h)], col.mix(0.25).filled())
+                            + PathElement::new(vec![(0, 0), (22, 0)], col.stroke_width(2))
+                    });
+                    first = false;
+                }
+            }
+        }
+
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(120, 120, 120))
+            .label_font(font(15.0))
+            .legend_area_size(28)
+            .draw()?;
+        Ok(())
+    })
+}
+
+fn darker(c: Rgb) -> RGBColor {
+    RGBColor(
+        (c.0 as f64 * 0.7) as u8,
+        (c.1 as f64 * 0.7) as u8,
+        (c.2 as f64 * 0.7) as u8,
+    )
+}
+
+/// Closed polygons value+sigma forward, value-sigma backward, one per run
+/// of finite samples.
+fn band_polygons(t: &[f64], v: &[f64], sig: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut upper: Vec<(f64, f64)> = Vec::new();
+    let mut lower: Vec<(f64, f64)> = Vec::new();
+    let mut flush = |upper: &mut Vec<(f64, f64)>, lower: &mut Vec<(f64, f64)>| {
+        if upper.len() >= 2 {
+            let mut p = std::mem::take(upper);
+            p.extend(lower.drain(..).rev());
+            out.push(p);
+        }
+        upper.clear();
+        lower.clear();
+    };
+    for ((&t, &v), &s) in t.iter().zip(v).zip(sig) {
+        if t.is_finite() && v.is_finite() && s.is_finite() {
+            upper.push((t, v + s.abs()));
+            lower.push((t, v - s.abs()));
+        } else {
+            flush(&mut upper, &mut lower);
+        }
+    }
+    flush(&mut upper, &mut lower);
+    out
+}

@@ -1,0 +1,235 @@
+//! `summary.json`: the stable, documented result of one run.
+//!
+//! The schema is versioned by [`Summary::schema_version`] (currently
+//! [`SCHEMA_VERSION`] = 1). Keys appear in the order of the struct fields
+//! below, and that order is part of the schema. Readers should ignore keys
+//! they do not know, so that a later version may add keys at the end.
+//!
+//! Floating-point values that are not finite (NaN, ±inf: e.g. an omega that
+//! could not be measured) are written as JSON `null` and read back as NaN.
+//!
+//! Example:
+//!
+//! ```json
+//! {
+//!   "cells": 36,
+//!   "preset": "calibrated-3-lobe",
+//!   "params": { "beta": 225.0, "v": 1.0 },
+//!   "seconds": 600.0,
+//!   "mode": "fidelity",
+//!   "lobes": 3,
+//!   "omega_mc_analytic": 0.1745,
+//!   "omega_mc_discrete": 0.1667,
+//!   "omega_mc": 0.1660,
+//!   "omega_me": 0.0210,
+//!   "omega_ce": -0.0123,
+//!   "turning_distance": 0.04,
+//!   "real_time_factor": 350.0,
+//!   "link_errors": { "crc": 0, "framing": 0, "bad_values": 0, "dropped_bytes": 0, "timeouts": 0 },
+//!   "physics": { "friction": "viscous", "servo": "compliant", "link_length_m": 0.1 },
+//!   "closure_offset_rad": 0.0,
+//!   "schema_version": 1
+//! }
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::error::OutputError;
+
+/// The version of the `summary.json` schema written by this crate.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The value of [`Summary::mode`] for a run where every byte goes through
+/// the simulated links and servo buses.
+pub const MODE_FIDELITY: &str = "fidelity";
+/// The value of [`Summary::mode`] for direct neighbour exchange.
+pub const MODE_FAST: &str = "fast";
+
+/// The result of one run, as written to `summary.json`.
+///
+/// Angular velocities are in rad/s of robot time, counter-clockwise positive
+/// (seen from above, x right, y up), measured about the ring's centroid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Number of cells in the ring (N).
+    pub cells: u32,
+    /// Name of the parameter preset the run started from (e.g. `"paper"`).
+    pub preset: String,
+    /// Every model parameter actually used, by name (e.g. `beta`,
+    /// `gamma_act`, `v`, `s`, `dt`), after presets and `--param` overrides.
+    /// Units are those of the cell model (dimensionless morphogen units;
+    /// `dt` in morphogen time units). Sorted by name.
+    #[serde(with = "nullable_map")]
+    pub params: BTreeMap<String, f64>,
+    /// Robot time simulated, in seconds.
+    #[serde(with = "nullable")]
+    pub seconds: f64,
+    /// `"fidelity"` (every byte through links and servo buses) or `"fast"`
+    /// (direct neighbour exchange). See [`MODE_FIDELITY`], [`MODE_FAST`].
+    pub mode: String,
+    /// Number of lobes of the final shape (dominant mode of the joint-angle
+    /// pattern), 0 for no pattern.
+    pub lobes: u32,
+    /// The paper's continuum pattern speed along the chain, 2*pi*v/(N*s),
+    /// in rad/s. Positive for v > 0.
+    #[serde(with = "nullable")]
+    pub omega_mc_analytic: f64,
+    /// The central difference's phase speed for the dominant mode k,
+    /// v*sin(2*pi*k/N)/(k*s), in rad/s. What the discrete model should give.
+    #[serde(with = "nullable")]
+    pub omega_mc_discrete: f64,
+    /// Measured speed of the morphogen pattern along the chain (morphology
+    /// relative to the cells), rad/s, positive when the pattern moves towards
+    /// higher cell indices.
+    #[serde(with = "nullable")]
+    pub omega_mc: f64,
+    /// Measured rotation of the lobe pattern in the environment (morphology
+    /// relative to the environment), rad/s, CCW positive.
+    #[serde(with = "nullable")]
+    pub omega_me: f64,
+    /// Measured rotation of the cells in the environment (mean unwrapped
+    /// polar angle of the cells about the centroid), rad/s, CCW positive.
+    #[serde(with = "nullable")]
+    pub omega_ce: f64,
+    /// Turning-function distance (Arkin et al.) of the final shape from the
+    /// reference shape, in radians (L2 norm of the turning-function
+    /// difference over unit perimeter); 0 means the same shape.
+    #[serde(with = "nullable")]
+    pub turning_distance: f64,
+    /// Robot seconds simulated per wall-clock second (higher is faster).
+    #[serde(with = "nullable")]
+    pub real_time_factor: f64,
+    /// Error counters summed over every link and servo bus of the run.
+    pub link_errors: LinkErrors,
+    /// The body-mechanics model that produced the motion.
+    pub physics: PhysicsInfo,
+    /// How far the commanded joint angles were from closing the loop, in
+    /// radians: sum of the goal angles minus 2*pi, at the end of the run.
+    /// The body takes the nearest closed shape; 0 means an exactly closable
+    /// command.
+    #[serde(with = "nullable")]
+    pub closure_offset_rad: f64,
+    /// Version of this schema, [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Free-form remarks (warnings, calibration notes). Omitted when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+}
+
+/// Error counters, summed over all neighbour links and servo buses.
+/// All are event counts (dimensionless), zero in a clean `fast` run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkErrors {
+    /// Frames rejected for a wrong CRC.
+    pub crc: u64,
+    /// Frames rejected for bad framing (COBS / packet structure, length).
+    pub framing: u64,
+    /// Frames with a valid CRC but values outside the allowed range
+    /// (e.g. non-finite morphogen values).
+    pub bad_values: u64,
+    /// Bytes lost on the wire (injected drops and discarded garbage).
+    pub dropped_bytes: u64,
+    /// Neighbour or servo timeouts (a reply or frame that did not arrive).
+    pub timeouts: u64,
+}
+
+/// The physics model of the run, named in figure captions too.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsInfo {
+    /// Ground friction model: `"viscous"` (isotropic viscous, the default)
+    /// or `"coulomb"` (isotropic Coulomb).
+    pub friction: String,
+    /// Servo model, e.g. `"compliant"` (torque-limited springs) or
+    /// `"rigid"` (closest closed shape to the goal angles).
+    pub servo: String,
+    /// Physical length of one link (joint to joint), in metres.
+    #[serde(with = "nullable")]
+    pub link_length_m: f64,
+}
+
+impl PhysicsInfo {
+    /// A one-line description for figure captions and titles, e.g.
+    /// `"viscous friction, compliant servos, link 0.100 m"`.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} friction, {} servos, link {:.3} m",
+            self.friction, self.servo, self.link_length_m
+        )
+    }
+}
+
+impl Summary {
+    /// Pretty JSON with a trailing newline, exactly what `summary.json` holds.
+    pub fn to_json_pretty(&self) -> String {
+        // Serialising plain data with string keys cannot fail.
+        let mut s = serde_json::to_string_pretty(self).expect("summary serialises");
+        s.push('\n');
+        s
+    }
+
+    /// Parses `summary.json` text.
+    pub fn from_json(text: &str) -> Result<Summary, serde_json::Error> {
+        serde_json::from_str(text)
+    }
+
+    /// Reads a `summary.json` file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Summary, OutputError> {
+        let path = path.as_ref();
+        let text =
+            std::fs::read_to_string(path).map_err(|e| OutputError::io("read", path, e))?;
+        Summary::from_json(&text).map_err(|source| OutputError::Json {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Writes `summary.json` text to `path` (not atomically; use
+    /// [`OutputDir::write_json`](super::OutputDir::write_json) in runs).
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<(), OutputError> {
+        super::dir::write_file(path.as_ref(), self.to_json_pretty().as_bytes())
+    }
+}
+
+/// f64 that is written as `null` when not finite and read back as NaN.
+mod nullable {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// The same for the values of a map.
+mod nullable_map {
+    use std::collections::BTreeMap;
+
+    use serde::ser::SerializeMap;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(m: &BTreeMap<String, f64>, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(m.len()))?;
+        for (k, v) in m {
+            let v = if v.is_finite() { Some(*v) } else { None };
+            map.serialize_entry(k, &v)?;
+        }
+        map.end()
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+        let m = BTreeMap::<String, Option<f64>>::deserialize(d)?;
+        Ok(m.into_iter()
+            .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+            .collect())
+    }
+}
