@@ -546,6 +546,47 @@ impl Body {
                 &mut self.local,
                 &mut self.heads,
             );
+            // Closure correction: minimal-norm change of theta_1..N-1 (theta_0
+            // compensates, keeping the winding) that closes the chain, two
+            // Gauss-Newton iterations. Removes the O(h^2) drift of the
+            // linearised step.
+            let (x1, y1) = (x0 + h * vx, y0 + h * vy);
+            for _ in 0..2 {
+                let (cx, cy) = (self.local[n][0] - x1, self.local[n][1] - y1);
+                let (ex, ey) = (self.local[n][0], self.local[n][1]);
+                let (mut a00, mut a01, mut a11) = (0.0, 0.0, 0.0);
+                for j in 1..n {
+                    let gx = -(ey - self.local[j][1]);
+                    let gy = ex - self.local[j][0];
+                    a00 += gx * gx;
+                    a01 += gx * gy;
+                    a11 += gy * gy;
+                }
+                let det = a00 * a11 - a01 * a01;
+                if !(det.abs() > 0.0) {
+                    break;
+                }
+                let m0 = (a11 * cx - a01 * cy) / det;
+                let m1 = (-a01 * cx + a00 * cy) / det;
+                let mut dsum = 0.0;
+                for j in 1..n {
+                    let gx = -(ey - self.local[j][1]);
+                    let gy = ex - self.local[j][0];
+                    let d = -(gx * m0 + gy * m1);
+                    self.theta[j] += d;
+                    dsum += d;
+                }
+                self.theta[0] -= dsum;
+                shape::forward(
+                    &self.theta,
+                    l,
+                    x1,
+                    y1,
+                    phi0,
+                    &mut self.local,
+                    &mut self.heads,
+                );
+            }
             if self
                 .local
                 .iter()

@@ -26,7 +26,8 @@ pub(super) fn rotation_per_period(cfg: BodyConfig, amp: f64, steps: usize, perio
     let mut b = Body::circle(n, cfg).unwrap();
     let mut g = vec![0.0; n];
     let en = vec![true; n];
-    let dt = period / steps as f64;
+    // A negative period reverses the wave.
+    let dt = period.abs() / steps as f64;
     let w = TAU / period;
     let mut start = Vec::new();
     for s in 1..=(2 * steps) {
@@ -40,41 +41,367 @@ pub(super) fn rotation_per_period(cfg: BodyConfig, amp: f64, steps: usize, perio
     procrustes(&start, &end, None).angle
 }
 
-#[test]
-fn wave_rotation_print() {
-    let cfg = BodyConfig {
+fn unit(servo: ServoModel, friction: Friction) -> BodyConfig {
+    BodyConfig {
         link_length: 1.0,
+        servo,
+        friction,
         ..Default::default()
-    };
-    for steps in [50, 200, 1000] {
-        let r = rotation_per_period(cfg.clone(), 0.25, steps, 10.0);
-        eprintln!("stiff viscous steps {steps}: {} deg", r.to_degrees());
     }
-    let r2 = rotation_per_period(cfg.clone(), 0.125, 200, 10.0);
-    eprintln!("amp 0.125: {} deg", r2.to_degrees());
-    let cc = BodyConfig {
-        link_length: 1.0,
-        friction: Friction::Coulomb,
-        ..Default::default()
-    };
-    let r = rotation_per_period(cc, 0.25, 200, 10.0);
-    eprintln!("stiff coulomb: {} deg", r.to_degrees());
-    for k in [5.0, 50.0, 500.0] {
-        let c = BodyConfig {
-            link_length: 1.0,
-            servo: ServoModel::TorqueLimited,
-            stiffness: k,
-            torque_limit: 1e9,
-            viscous_coeff: 1.0,
-            ..Default::default()
-        };
-        let r = rotation_per_period(c, 0.25, 1000, 10.0);
-        eprintln!("compliant k {k}: {} deg", r.to_degrees());
+}
+
+fn pts(b: &Body) -> Vec<[f64; 2]> {
+    b.positions().iter().map(|p| [p.x, p.y]).collect()
+}
+
+#[test]
+fn projection_closes_and_keeps_closed_goals() {
+    let n = 36;
+    let mut proj = shape::Projector::new(n);
+    let inv_w = vec![1.0; n];
+    // Goals with the 0.1 rad excess and a 3-lobe pattern.
+    let mut goal = vec![0.0; n];
+    wave_goals(n, 0.4, 3.0, 0.3, &mut goal);
+    for g in goal.iter_mut() {
+        *g += 0.1;
+    }
+    let mut th = vec![TAU / n as f64; n];
+    let (it, res) = proj.project(&mut th, &goal, &inv_w, 0.1, 1e-13, 50);
+    assert!(res < 1e-10, "residual {res} after {it} iterations");
+    let off: f64 = goal.iter().zip(&th).map(|(g, t)| g - t).sum::<f64>() / n as f64;
+    assert!((off - 0.1).abs() < 1e-3, "offset {off}");
+    // Projecting the closed result again (from another start) returns it.
+    let closed = th.clone();
+    let mut th2 = vec![TAU / n as f64; n];
+    let (_, res2) = proj.project(&mut th2, &closed, &inv_w, 0.1, 1e-14, 50);
+    assert!(res2 < 1e-10);
+    for (a, b) in th2.iter().zip(&closed) {
+        assert!((a - b).abs() < 1e-10);
+    }
+    // Warm start from the solution converges in very few iterations.
+    let mut th3 = closed.clone();
+    let (it3, _) = proj.project(&mut th3, &goal, &inv_w, 0.1, 1e-13, 50);
+    assert!(it3 <= 3, "{it3}");
+}
+
+#[test]
+fn closure_offset_is_reported() {
+    let n = 36;
+    let mut b = Body::circle(n, BodyConfig::default()).unwrap();
+    let g = vec![TAU / n as f64 + 0.1; n];
+    let r = b.step(&g, &vec![true; n], 0.01).unwrap();
+    assert!((b.closure_offset() - 0.1).abs() < 1e-9);
+    assert!(r.closure_residual < 1e-10);
+    // Uniform excess: the shape stays the regular polygon.
+    for t in b.joint_angles() {
+        assert!((t - TAU / n as f64).abs() < 1e-9);
     }
 }
 
 #[test]
-fn debug_limp() {
+fn viscous_step_has_zero_net_force_and_torque() {
+    let n = 36;
+    let mut b = Body::circle(n, unit(ServoModel::Stiff, Friction::Viscous)).unwrap();
+    let en = vec![true; n];
+    let mut g = vec![0.0; n];
+    let c0 = crate::metrics::centroid(b.positions());
+    for s in 1..=40 {
+        let old = pts(&b);
+        wave_goals(n, 0.3, 3.0, 0.05 * s as f64, &mut g);
+        b.step(&g, &en, 0.01).unwrap();
+        let new = pts(&b);
+        let c = crate::metrics::centroid(b.positions());
+        let (mut fx, mut fy, mut tq, mut scale) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            // Friction force on cell i is -c * displacement / dt.
+            let (dx, dy) = (new[i][0] - old[i][0], new[i][1] - old[i][1]);
+            let (rx, ry) = (new[i][0] - c.x, new[i][1] - c.y);
+            fx += dx;
+            fy += dy;
+            tq += rx * dy - ry * dx;
+            scale += (dx * dx + dy * dy).sqrt() * (rx * rx + ry * ry).sqrt();
+        }
+        assert!(scale > 1e-6);
+        assert!(fx.abs() < 1e-12 && fy.abs() < 1e-12, "{fx} {fy}");
+        assert!(
+            tq.abs() < 1e-12 * scale.max(1.0),
+            "torque {tq} (scale {scale})"
+        );
+        assert!((c - c0).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn travelling_wave_rotates_cells_backwards() {
+    // physics.md: 36 unit links, 4 lobes, amplitude 0.25 rad: -0.883 deg per
+    // wave period in the reference prototype. The pattern
+    // cos(2 pi 4 i/N - w t) travels towards increasing index (CCW along the
+    // cells), and the cells turn clockwise (negative).
+    let cfg = unit(ServoModel::Stiff, Friction::Viscous);
+    let r = rotation_per_period(cfg.clone(), 0.25, 200, 10.0).to_degrees();
+    assert!((r + 0.883).abs() < 0.015, "{r} deg per period");
+    // Reversed wave: reversed rotation.
+    let rr = rotation_per_period(cfg.clone(), 0.25, 200, -10.0).to_degrees();
+    assert!((rr + r).abs() < 1e-3, "{rr} vs {r}");
+    // Rotation ~ amplitude^2.
+    let r2 = rotation_per_period(cfg, 0.125, 200, 10.0).to_degrees();
+    let ratio = r / r2;
+    assert!((ratio - 4.0).abs() < 0.25, "ratio {ratio}");
+}
+
+#[test]
+fn rotation_is_nearly_step_size_independent() {
+    let cfg = unit(ServoModel::Stiff, Friction::Viscous);
+    let a = rotation_per_period(cfg.clone(), 0.25, 50, 10.0);
+    let b = rotation_per_period(cfg, 0.25, 500, 10.0);
+    assert!((a / b - 1.0).abs() < 0.01, "{a} {b}");
+}
+
+#[test]
+fn metrics_see_opposite_rotation_and_frame_identity() {
+    use crate::metrics::{Tracker, TrackerConfig};
+    let n = 36;
+    let mut b = Body::circle(n, unit(ServoModel::Stiff, Friction::Viscous)).unwrap();
+    let en = vec![true; n];
+    let mut g = vec![0.0; n];
+    let period = 10.0;
+    let steps = 200;
+    let dt = period / steps as f64;
+    let mut tr = Tracker::new(n, TrackerConfig::default()).unwrap();
+    for s in 1..=(3 * steps) {
+        let t = s as f64 * dt;
+        wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
+        b.step(&g, &en, dt).unwrap();
+        if s == steps {
+            tr.push(t, b.positions()).unwrap();
+            tr.start_window();
+        } else if s > steps {
+            tr.push(t, b.positions()).unwrap();
+        }
+    }
+    let w = tr.window_summary().unwrap();
+    let expect_mc = TAU / period / 3.0;
+    assert!(w.omega_mc > 0.0 && w.omega_ce < 0.0, "{w:?}");
+    assert!((w.omega_mc - expect_mc).abs() < 0.02 * expect_mc, "{w:?}");
+    let sum = w.omega_mc + w.omega_ce;
+    assert!((w.omega_me - sum).abs() < 0.1 * w.omega_mc.abs(), "{w:?}");
+    assert_eq!(tr.last().lobes, 3);
+}
+
+#[test]
+fn compliant_converges_to_stiff() {
+    let stiff = rotation_per_period(unit(ServoModel::Stiff, Friction::Viscous), 0.25, 500, 10.0);
+    let mut prev_err = f64::MAX;
+    for k in [5.0, 50.0, 500.0] {
+        let c = BodyConfig {
+            stiffness: k,
+            torque_limit: 1e9,
+            viscous_coeff: 1.0,
+            servo_damping: 0.0,
+            ..unit(ServoModel::TorqueLimited, Friction::Viscous)
+        };
+        let r = rotation_per_period(c, 0.25, 500, 10.0);
+        let err = (r - stiff).abs();
+        assert!(err < prev_err, "k {k}: {r} vs stiff {stiff}");
+        prev_err = err;
+    }
+    assert!(prev_err < 0.01 * stiff.abs(), "{prev_err}");
+    // Static goals: the compliant shape settles on the projection.
+    let n = 36;
+    let mut g = vec![0.0; n];
+    wave_goals(n, 0.3, 3.0, 0.0, &mut g);
+    for v in g.iter_mut() {
+        *v += 0.1;
+    }
+    let en = vec![true; n];
+    let mut s = Body::circle(n, unit(ServoModel::Stiff, Friction::Viscous)).unwrap();
+    s.step(&g, &en, 0.01).unwrap();
+    let c = BodyConfig {
+        stiffness: 1e4,
+        torque_limit: 1e9,
+        viscous_coeff: 1.0,
+        ..unit(ServoModel::TorqueLimited, Friction::Viscous)
+    };
+    let mut b = Body::circle(n, c).unwrap();
+    for _ in 0..200 {
+        b.step(&g, &en, 0.01).unwrap();
+    }
+    for (a, e) in b.joint_angles().iter().zip(s.joint_angles()) {
+        assert!((a - e).abs() < 1e-6, "{a} {e}");
+    }
+}
+
+#[test]
+fn all_limp_nothing_moves() {
+    let n = 36;
+    for fr in [Friction::Viscous, Friction::Coulomb] {
+        for servo in [ServoModel::Stiff, ServoModel::TorqueLimited] {
+            let mut b = Body::circle(
+                n,
+                BodyConfig {
+                    servo,
+                    friction: fr,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let before = pts(&b);
+            let mut g = vec![0.0; n];
+            wave_goals(n, 0.4, 3.0, 0.0, &mut g);
+            for _ in 0..20 {
+                b.step(&g, &vec![false; n], 0.01).unwrap();
+            }
+            for (p, q) in pts(&b).iter().zip(&before) {
+                assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+            }
+            assert!(b.joint_torques().iter().all(|t| *t == 0.0));
+        }
+    }
+}
+
+#[test]
+fn limp_joint_is_pushed_by_neighbours() {
+    let n = 36;
+    for servo in [ServoModel::Stiff, ServoModel::TorqueLimited] {
+        let mut b = Body::circle(
+            n,
+            BodyConfig {
+                servo,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let mut en = vec![true; n];
+        en[5] = false;
+        let mut g = vec![0.0; n];
+        for s in 1..=300 {
+            wave_goals(n, 0.4, 3.0, 0.02 * s as f64, &mut g);
+            b.step(&g, &en, 0.01).unwrap();
+        }
+        let th = b.joint_angles();
+        assert!(
+            (th[5] - TAU / n as f64).abs() > 1e-3,
+            "limp joint never moved"
+        );
+        assert_eq!(b.joint_torques()[5], 0.0);
+        assert!(th.iter().all(|t| t.abs() <= 2.2 + 0.05));
+    }
+}
+
+#[test]
+fn torque_saturation_is_reported() {
+    let n = 36;
+    let mut b = Body::circle(
+        n,
+        BodyConfig {
+            servo: ServoModel::TorqueLimited,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut g = vec![TAU / n as f64 + 0.1; n];
+    g[7] += 1.0; // 1.0 rad error x 5 N m/rad > 1.5 N m
+    b.step(&g, &vec![true; n], 0.01).unwrap();
+    assert!(b.saturated()[7]);
+    assert!((b.joint_torques()[7] - 1.5).abs() < 1e-12);
+    assert!(!b.saturated()[20]);
+    // The stiff model reports it too (spring torque over the limit): goals
+    // 0.4 rad over the closed ring on every joint.
+    let mut s = Body::circle(n, BodyConfig::default()).unwrap();
+    let g = vec![TAU / n as f64 + 0.4; n];
+    let r = s.step(&g, &vec![true; n], 0.01).unwrap();
+    assert!(s.saturated().iter().all(|&x| x) && r.saturated == n);
+    assert!(s.joint_torques().iter().all(|t| (t - 1.5).abs() < 1e-12));
+}
+
+#[test]
+fn coulomb_wave_rotates_and_irls_converges() {
+    let n = 36;
+    let cfg = unit(ServoModel::Stiff, Friction::Coulomb);
+    let r = rotation_per_period(cfg.clone(), 0.25, 200, 10.0);
+    assert!(r < -1e-3, "{}", r.to_degrees());
+    let mut b = Body::circle(n, cfg).unwrap();
+    let mut g = vec![0.0; n];
+    for s in 1..=100 {
+        wave_goals(n, 0.25, 4.0, 0.05 * s as f64, &mut g);
+        let rep = b.step(&g, &vec![true; n], 0.01).unwrap();
+        assert!(rep.iterations < 100, "IRLS did not converge: {rep:?}");
+    }
+    // Torque-limited Coulomb also rotates the same way.
+    let c = BodyConfig {
+        stiffness: 500.0,
+        torque_limit: 1e9,
+        coulomb_iterations: 3,
+        ..unit(ServoModel::TorqueLimited, Friction::Coulomb)
+    };
+    let rc = rotation_per_period(c, 0.25, 500, 10.0);
+    assert!(
+        rc < 0.0 && (rc / r - 1.0).abs() < 0.2,
+        "{} vs {}",
+        rc.to_degrees(),
+        r.to_degrees()
+    );
+}
+
+#[test]
+fn coulomb_irls_minimises_friction_work() {
+    // The IRLS rigid motion is a minimum of sum |R s + t - x|: perturbing it
+    // does not lower the objective.
+    let n = 24;
+    let x: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let a = TAU * i as f64 / n as f64;
+            [
+                (1.0 + 0.2 * (3.0 * a).cos()) * a.cos(),
+                (1.0 + 0.2 * (3.0 * a).cos()) * a.sin(),
+            ]
+        })
+        .collect();
+    let s: Vec<[f64; 2]> = x
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            [
+                p[0] + 0.01 * (i as f64).sin(),
+                p[1] + 0.01 * (2.0 * i as f64).cos(),
+            ]
+        })
+        .collect();
+    let mut w = vec![0.0; n];
+    let (rig, it) = friction::coulomb_irls(&s, &x, None, 1e-12, 1e-14, 500, &mut w);
+    assert!(it < 500);
+    let cost = |r: &Rigid| -> f64 {
+        s.iter()
+            .zip(&x)
+            .map(|(a, b)| {
+                let y = r.apply(*a);
+                ((y[0] - b[0]).powi(2) + (y[1] - b[1]).powi(2)).sqrt()
+            })
+            .sum()
+    };
+    let c0 = cost(&rig);
+    for d in [
+        [1e-5, 0.0, 0.0],
+        [0.0, 1e-5, 0.0],
+        [0.0, 0.0, 1e-5],
+        [-1e-5, 0.0, 0.0],
+        [0.0, 0.0, -1e-5],
+    ] {
+        let ang = rig.angle + d[2];
+        let (sn, cs) = ang.sin_cos();
+        let r2 = Rigid {
+            angle: ang,
+            cos: cs,
+            sin: sn,
+            tx: rig.tx + d[0],
+            ty: rig.ty + d[1],
+        };
+        assert!(cost(&r2) >= c0 - 1e-12);
+    }
+}
+
+#[test]
+fn compliant_default_is_stable_at_10ms_with_limp_cells() {
     let n = 36;
     for fr in [Friction::Viscous, Friction::Coulomb] {
         let cfg = BodyConfig {
@@ -88,28 +415,52 @@ fn debug_limp() {
         for e in en.iter_mut().take(12) {
             *e = false;
         }
-        for s in 0..2000 {
+        for s in 0..1500 {
             let t = s as f64 * 0.01;
             for (i, gg) in g.iter_mut().enumerate() {
                 *gg =
                     TAU / n as f64 + 0.1 + 0.3 * (TAU * 3.0 * i as f64 / n as f64 - 0.5 * t).cos();
             }
-            match b.step(&g, &en, 0.01) {
-                Ok(r) => {
-                    if s % 200 == 0 {
-                        eprintln!(
-                            "{fr:?} {s} {:?} th0 {:.3} maxth {:.3}",
-                            r,
-                            b.joint_angles()[0],
-                            b.joint_angles().iter().fold(0.0f64, |m, v| m.max(v.abs()))
-                        );
-                    }
-                }
-                Err(e) => {
-                    eprintln!("{fr:?} step {s}: {e:?} {:?}", b.joint_angles());
-                    break;
-                }
-            }
+            let r = b.step(&g, &en, 0.01).unwrap();
+            assert!(r.closure_residual < 1e-9, "{r:?}");
+        }
+        assert!(b.joint_angles().iter().all(|t| t.abs() < 2.3));
+        for i in 0..n {
+            let d = (b.positions()[(i + 1) % n] - b.positions()[i]).norm();
+            assert!((d - 0.1).abs() < 1e-9);
         }
     }
+}
+
+#[test]
+fn bad_inputs_are_rejected() {
+    assert!(matches!(
+        Body::circle(2, BodyConfig::default()),
+        Err(BodyError::TooFewCells(2))
+    ));
+    let bad = BodyConfig {
+        link_length: -1.0,
+        ..Default::default()
+    };
+    assert!(matches!(bad.validate(), Err(BodyError::InvalidConfig(_))));
+    let bad = BodyConfig {
+        joint_limit: 4.0,
+        ..Default::default()
+    };
+    assert!(bad.validate().is_err());
+    assert!(BodyConfig::default().validate().is_ok());
+    let mut b = Body::circle(8, BodyConfig::default()).unwrap();
+    let g = vec![TAU / 8.0; 8];
+    assert!(matches!(
+        b.step(&g[..7], &[true; 8], 0.01),
+        Err(BodyError::LengthMismatch {
+            expected: 8,
+            got: 7
+        })
+    ));
+    assert!(b.step(&g, &[true; 7], 0.01).is_err());
+    assert_eq!(b.step(&g, &[true; 8], 0.0), Err(BodyError::NonFinite));
+    let mut gn = g.clone();
+    gn[2] = f64::NAN;
+    assert_eq!(b.step(&gn, &[true; 8], 0.01), Err(BodyError::NonFinite));
 }
