@@ -39,6 +39,7 @@ pub struct Animation {
     /// Most frames written to the page (evenly decimated).
     pub max_frames: usize,
     stride: usize,
+    /// Samples still to skip before the next kept one.
     seen: usize,
 }
 
@@ -61,11 +62,12 @@ impl Animation {
     /// Offers one sample; keeps it if it falls on the current stride.
     /// `values` may be empty (then no colour values are kept at all).
     pub fn push(&mut self, t: f64, positions: &[[f64; 2]], values: &[f64]) {
-        let keep = self.seen % self.stride == 0;
-        self.seen += 1;
-        if !keep {
+        // `seen` counts down the samples to skip before the next kept one.
+        if self.seen > 0 {
+            self.seen -= 1;
             return;
         }
+        self.seen = self.stride - 1;
         self.times.push(t);
         self.frames.push(positions.to_vec());
         if !values.is_empty() {
@@ -77,6 +79,9 @@ impl Animation {
             keep_even(&mut self.frames);
             keep_even(&mut self.values);
             self.stride *= 2;
+            // The frame just pushed sat at an odd index (cap is even) and
+            // was dropped, so the next kept sample is half a new stride on.
+            self.seen = self.stride / 2 - 1;
         }
     }
 }
@@ -104,10 +109,7 @@ pub fn to_html(anim: &Animation) -> Result<String, String> {
         return Err("no frames to animate".into());
     }
     if anim.times.len() != n_frames {
-        return Err(format!(
-            "{} times for {n_frames} frames",
-            anim.times.len()
-        ));
+        return Err(format!("{} times for {n_frames} frames", anim.times.len()));
     }
     let cells = anim.frames[0].len();
     if cells == 0 || anim.frames.iter().any(|f| f.len() != cells) {
@@ -132,7 +134,12 @@ pub fn to_html(anim: &Animation) -> Result<String, String> {
     };
 
     // Quantisation grid.
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &i in &idx {
         for p in &anim.frames[i] {
             if p[0].is_finite() && p[1].is_finite() {
@@ -159,7 +166,11 @@ pub fn to_html(anim: &Animation) -> Result<String, String> {
                 }
             }
         }
-        if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) }
+        if lo.is_finite() {
+            (lo, hi)
+        } else {
+            (0.0, 1.0)
+        }
     } else {
         (0.0, 1.0)
     };
@@ -455,6 +466,19 @@ mod tests {
         assert_eq!(frames, 600);
         assert!(html.len() < 2_000_000, "size {}", html.len());
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn push_keeps_even_spacing() {
+        let mut a = Animation::new("x", "y");
+        a.max_frames = 4;
+        for k in 0..100 {
+            a.push(k as f64, &ring(3, 0.0), &[]);
+        }
+        let d: Vec<f64> = a.times.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(d.iter().all(|&x| x == d[0]), "{:?}", a.times);
+        assert_eq!(a.times[0], 0.0);
+        assert!(a.frames.len() < 8 && a.frames.len() >= 4);
     }
 
     #[test]

@@ -26,7 +26,15 @@ pub const PARTIAL_SUFFIX: &str = ".partial";
 /// The file whose presence marks a complete run; renamed last on commit.
 pub const SUMMARY_FILE: &str = "summary.json";
 
-/// An output directory with atomic commit. See the [module docs](self).
+/// An output directory with atomic commit.
+///
+/// Every file is first written as `<name>.partial` and renamed to `<name>`
+/// by [`commit`](Self::commit). Dropped uncommitted (an error was returned,
+/// or a panic unwinds), it removes its partial files and the directories it
+/// created if they are left empty; files of an earlier run stay untouched.
+/// On commit `summary.json` is renamed last and an older one is removed
+/// first, so `summary.json` only ever sits beside a complete set of files
+/// from the same run.
 #[derive(Debug)]
 pub struct OutputDir {
     root: PathBuf,
@@ -125,8 +133,10 @@ impl OutputDir {
         value: &T,
     ) -> Result<(), OutputError> {
         let p = self.partial_path(name)?;
-        let mut text = serde_json::to_string_pretty(value)
-            .map_err(|source| OutputError::Json { path: p.clone(), source })?;
+        let mut text = serde_json::to_string_pretty(value).map_err(|source| OutputError::Json {
+            path: p.clone(),
+            source,
+        })?;
         text.push('\n');
         fs::write(&p, text).map_err(|e| OutputError::io("write", &p, e))
     }

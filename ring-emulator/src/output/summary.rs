@@ -178,8 +178,7 @@ impl Summary {
     /// Reads a `summary.json` file.
     pub fn read(path: impl AsRef<Path>) -> Result<Summary, OutputError> {
         let path = path.as_ref();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| OutputError::io("read", path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| OutputError::io("read", path, e))?;
         Summary::from_json(&text).map_err(|source| OutputError::Json {
             path: path.to_path_buf(),
             source,

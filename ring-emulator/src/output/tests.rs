@@ -6,7 +6,10 @@ use std::fs;
 use std::path::Path;
 
 use super::plot::test_util::{assert_png, tmpdir};
-use super::plot::{self, colors, Heatmap, LinePlot, OmegaPlot, OmegaSeries, PathPlot, RightAxis, Series, StepWindow};
+use super::plot::{
+    self, colors, Heatmap, LinePlot, OmegaPlot, OmegaSeries, PathPlot, RightAxis, Series,
+    StepWindow,
+};
 use super::*;
 
 fn sample_summary() -> Summary {
@@ -163,7 +166,10 @@ fn output_dir_commit_renames() {
         .collect();
     names.sort();
     assert_eq!(names, ["omega.png", "summary.json", "trace.csv"]);
-    assert_eq!(Summary::read(root.join("summary.json")).unwrap(), sample_summary());
+    assert_eq!(
+        Summary::read(root.join("summary.json")).unwrap(),
+        sample_summary()
+    );
     fs::remove_dir_all(base).unwrap();
 }
 
@@ -223,7 +229,10 @@ fn output_dir_errors_name_the_path() {
     assert!(e.to_string().contains("plain-file"), "{e}");
     let e = OutputDir::create(file.join("sub")).unwrap_err();
     assert!(e.to_string().contains("plain-file"), "{e}");
-    assert!(e.to_string().starts_with("cannot create output directory"), "{e}");
+    assert!(
+        e.to_string().starts_with("cannot create output directory"),
+        "{e}"
+    );
 
     let mut d = OutputDir::create(base.join("o")).unwrap();
     for bad in ["", "a/b", "..", "x.partial"] {
@@ -250,7 +259,9 @@ fn trace_header_and_round_trip() {
         let pos: Vec<[f64; 2]> = (0..3)
             .map(|i| [(t + i as f64).cos() / 3.0, -(t * i as f64).sin() * 1e-7])
             .collect();
-        let th: Vec<f64> = (0..3).map(|i| 2.0 * PI / 3.0 + 0.01 * (t + i as f64)).collect();
+        let th: Vec<f64> = (0..3)
+            .map(|i| 2.0 * PI / 3.0 + 0.01 * (t + i as f64))
+            .collect();
         w.push(t, &pos, &th).unwrap();
         rows.push((t, pos, th));
     }
@@ -308,12 +319,30 @@ fn done(dir: &Path, keep: bool) {
 fn synthetic_omega() -> OmegaPlot {
     let n = 900;
     let t: Vec<f64> = (0..n).map(|i| i as f64).collect();
-    let v_of = |t: f64| if t < 300.0 { -1.0 } else if t < 600.0 { 0.0 } else { 1.0 };
+    let v_of = |t: f64| {
+        if t < 300.0 {
+            -1.0
+        } else if t < 600.0 {
+            0.0
+        } else {
+            1.0
+        }
+    };
     let wobble = |t: f64, a: f64| a * (t / 17.0).sin();
-    let mc: Vec<f64> = t.iter().map(|&t| 0.1667 * v_of(t) + wobble(t, 0.004)).collect();
-    let ce: Vec<f64> = t.iter().map(|&t| -0.0123 * v_of(t) + wobble(t, 0.002)).collect();
+    let mc: Vec<f64> = t
+        .iter()
+        .map(|&t| 0.1667 * v_of(t) + wobble(t, 0.004))
+        .collect();
+    let ce: Vec<f64> = t
+        .iter()
+        .map(|&t| -0.0123 * v_of(t) + wobble(t, 0.002))
+        .collect();
     let me: Vec<f64> = mc.iter().zip(&ce).map(|(a, b)| a + b).collect();
-    let sig = |s: f64| t.iter().map(|&t| s * (1.0 + 0.5 * (t / 40.0).cos())).collect::<Vec<_>>();
+    let sig = |s: f64| {
+        t.iter()
+            .map(|&t| s * (1.0 + 0.5 * (t / 40.0).cos()))
+            .collect::<Vec<_>>()
+    };
     OmegaPlot {
         title: "wave speed: 36 cells, preset calibrated (fast)".into(),
         caption: "physics: viscous friction, compliant servos, link 0.100 m".into(),
@@ -322,9 +351,21 @@ fn synthetic_omega() -> OmegaPlot {
         omega_ce: OmegaSeries::with_sigma(ce, sig(0.006)),
         omega_mc_analytic: t.iter().map(|&t| 2.0 * PI * v_of(t) / 36.0).collect(),
         steps: vec![
-            StepWindow { t0: 0.0, t1: 300.0, label: "v = -1".into() },
-            StepWindow { t0: 300.0, t1: 600.0, label: "v = 0".into() },
-            StepWindow { t0: 600.0, t1: 900.0, label: "v = 1".into() },
+            StepWindow {
+                t0: 0.0,
+                t1: 300.0,
+                label: "v = -1".into(),
+            },
+            StepWindow {
+                t0: 300.0,
+                t1: 600.0,
+                label: "v = 0".into(),
+            },
+            StepWindow {
+                t0: 600.0,
+                t1: 900.0,
+                label: "v = 1".into(),
+            },
         ],
         t,
         ..OmegaPlot::default()
@@ -358,7 +399,12 @@ fn line_png_fits_and_right_axis() {
     let (dir, keep) = figure_dir("line");
     let v = vec![-2.0, -1.0, 0.0, 1.0, 2.0];
     let mk = |label: &str, k: f64, c| {
-        let mut s = Series::new(label, v.clone(), v.iter().map(|x| k * x + 0.001 * x * x).collect(), c);
+        let mut s = Series::new(
+            label,
+            v.clone(),
+            v.iter().map(|x| k * x + 0.001 * x * x).collect(),
+            c,
+        );
         s.y_err = Some(vec![0.01, 0.008, 0.005, 0.008, 0.012]);
         s.fit = true;
         s.line = false;
@@ -383,9 +429,19 @@ fn line_png_fits_and_right_axis() {
     let failed: Vec<f64> = (0..=36).map(|k| k as f64).collect();
     let ce: Vec<f64> = failed.iter().map(|k| -0.0123 * (1.0 - k / 36.0)).collect();
     let td: Vec<f64> = failed.iter().map(|k| 0.02 + 0.5 * k / 36.0).collect();
-    let mut seq = Series::new("ω_ce sequential", failed.clone(), ce.clone(), colors::OMEGA_CE);
+    let mut seq = Series::new(
+        "ω_ce sequential",
+        failed.clone(),
+        ce.clone(),
+        colors::OMEGA_CE,
+    );
     seq.y_err = Some(vec![0.001; 37]);
-    let mut rnd = Series::new("ω_ce random", failed.clone(), ce.iter().map(|x| x * 0.8).collect(), colors::PALETTE[3]);
+    let mut rnd = Series::new(
+        "ω_ce random",
+        failed.clone(),
+        ce.iter().map(|x| x * 0.8).collect(),
+        colors::PALETTE[3],
+    );
     rnd.dashed = true;
     let mut tds = Series::new("turning distance", failed.clone(), td, colors::PALETTE[7]);
     tds.markers = false;
@@ -448,14 +504,29 @@ fn heatmap_png_writes_png() {
     let gammas = vec![0.4, 0.9, 1.3];
     let values: Vec<Vec<f64>> = gammas
         .iter()
-        .map(|g| betas.iter().map(|b| (g * 0.5) * (1.0 - b / 600.0)).collect())
+        .map(|g| {
+            betas
+                .iter()
+                .map(|b| (g * 0.5) * (1.0 - b / 600.0))
+                .collect()
+        })
         .collect();
     let mut values = values;
     values[0][3] = f64::NAN;
     let labels = gammas
         .iter()
         .enumerate()
-        .map(|(r, _)| (0..4).map(|c| if r == 0 && c == 3 { "–".into() } else { format!("{}", r + 2) }).collect())
+        .map(|(r, _)| {
+            (0..4)
+                .map(|c| {
+                    if r == 0 && c == 3 {
+                        "–".into()
+                    } else {
+                        format!("{}", r + 2)
+                    }
+                })
+                .collect()
+        })
         .collect();
     let map = Heatmap {
         title: "morphology space: lobe count and amplitude".into(),

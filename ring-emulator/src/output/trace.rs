@@ -173,7 +173,7 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         None => return Err(fmt(1, "empty file, expected a trace header".into())),
     };
     let cols: Vec<&str> = head.trim_end().split(',').collect();
-    if cols.is_empty() || cols[0] != "t" || (cols.len() - 1) % 3 != 0 {
+    if cols.is_empty() || cols[0] != "t" || cols.len() % 3 != 1 {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));
     }
     let cells = (cols.len() - 1) / 3;

@@ -139,7 +139,12 @@ fn y_extent(series: &[Series]) -> Vec<f64> {
 pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputError> {
     let path = path.as_ref();
     let right_series: &[Series] = plot.right.as_ref().map_or(&[], |r| &r.series);
-    if plot.series.iter().chain(right_series).all(|s| s.xs.is_empty()) {
+    if plot
+        .series
+        .iter()
+        .chain(right_series)
+        .all(|s| s.xs.is_empty())
+    {
         return Err(OutputError::data(path, "no data to plot"));
     }
     for s in plot.series.iter().chain(right_series) {
@@ -206,14 +211,17 @@ pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputErr
             ($draw:ident, $s:expr, $suffix:expr) => {{
                 let s: &Series = $s;
                 let col = s.color.pc();
-                let pts: Vec<(f64, f64)> = s
-                    .xs
-                    .iter()
-                    .zip(&s.ys)
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .map(|(x, y)| (*x, *y))
-                    .collect();
-                let fit = if s.fit { linear_fit(&s.xs, &s.ys) } else { None };
+                let pts: Vec<(f64, f64)> =
+                    s.xs.iter()
+                        .zip(&s.ys)
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .map(|(x, y)| (*x, *y))
+                        .collect();
+                let fit = if s.fit {
+                    linear_fit(&s.xs, &s.ys)
+                } else {
+                    None
+                };
                 let label = match fit {
                     Some((a, _)) => format!("{}{}: slope {}", s.label, $suffix, fmt_num(a)),
                     None => format!("{}{}", s.label, $suffix),

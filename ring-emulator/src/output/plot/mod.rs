@@ -195,7 +195,11 @@ pub(crate) fn bar_title(area: &Area<'_>, label: &str) -> DrawResult {
     };
     for (k, l) in lines.iter().enumerate() {
         let y = 14 + 18 * k as i32;
-        area.draw(&Text::new(l.to_string(), (w as i32 / 2 - 20, y), style.clone()))?;
+        area.draw(&Text::new(
+            l.to_string(),
+            (w as i32 / 2 - 20, y),
+            style.clone(),
+        ))?;
     }
     Ok(())
 }

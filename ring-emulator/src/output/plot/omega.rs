@@ -99,9 +99,21 @@ pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputE
         return Err(OutputError::data(path, "need at least two time samples"));
     }
     let named = [
-        ("ω_mc (pattern along chain)", &plot.omega_mc, colors::OMEGA_MC),
-        ("ω_me (pattern in environment)", &plot.omega_me, colors::OMEGA_ME),
-        ("ω_ce (cells in environment)", &plot.omega_ce, colors::OMEGA_CE),
+        (
+            "ω_mc (pattern along chain)",
+            &plot.omega_mc,
+            colors::OMEGA_MC,
+        ),
+        (
+            "ω_me (pattern in environment)",
+            &plot.omega_me,
+            colors::OMEGA_ME,
+        ),
+        (
+            "ω_ce (cells in environment)",
+            &plot.omega_ce,
+            colors::OMEGA_CE,
+        ),
     ];
     for (name, s, _) in &named {
         if !s.values.is_empty() {

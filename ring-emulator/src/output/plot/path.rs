@@ -58,14 +58,8 @@ pub fn path_png(
     let idx: Vec<usize> = (0..xs.len()).step_by(step).collect();
 
     let ring = plot.ring.clone().unwrap_or_default();
-    let (mut xa, mut xb) = padded_range(
-        xs.iter().copied().chain(ring.iter().map(|p| p[0])),
-        0.06,
-    );
-    let (mut ya, mut yb) = padded_range(
-        ys.iter().copied().chain(ring.iter().map(|p| p[1])),
-        0.06,
-    );
+    let (mut xa, mut xb) = padded_range(xs.iter().copied().chain(ring.iter().map(|p| p[0])), 0.06);
+    let (mut ya, mut yb) = padded_range(ys.iter().copied().chain(ring.iter().map(|p| p[1])), 0.06);
     let (s0, s1) = padded_range(speeds.iter().copied(), 0.0);
 
     // Equal aspect: widen the narrower range to the plotting area's shape.
@@ -131,10 +125,7 @@ pub fn path_png(
             let ok = [xs[i], ys[i], xs[j], ys[j]].iter().all(|v| v.is_finite());
             ok.then(|| {
                 let c = viridis(norm(0.5 * (speeds[i] + speeds[j])));
-                PathElement::new(
-                    vec![(xs[i], ys[i]), (xs[j], ys[j])],
-                    c.pc().stroke_width(3),
-                )
+                PathElement::new(vec![(xs[i], ys[i]), (xs[j], ys[j])], c.pc().stroke_width(3))
             })
         }))?;
         let last = xs.len() - 1;
