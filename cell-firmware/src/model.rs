@@ -13,6 +13,8 @@
 //!
 //! Only `+ - * /` on `f32`, in one fixed order shared by [`step`] and
 //! [`step_ring`], so every platform and both functions give the same bits.
+//! The order is `((v (r - l) + gamma ((l - 2 m) + r)) / (2s) + reaction) dt + q`:
+//! transport and diffusion are summed before their common division by 2s.
 
 use crate::params::Params;
 use core::fmt;
@@ -78,24 +80,25 @@ impl Coef {
 }
 
 // The one place the arithmetic is written. Arguments: left, own, right.
+// Transport and diffusion share the one division by 2s: the paper's terms
+// v (r - l) / (2s) + gamma (l - 2m + r) / (2s), summed before dividing, which
+// halves the divisions (the kernel's bottleneck).
 #[inline(always)]
 fn act_next(c: Coef, l: f32, m: f32, r: f32, inh: f32) -> f32 {
-    let qdot = c.v * ((r - l) / c.two_s)
-        + c.ga * ((l - 2.0 * m + r) / c.two_s)
-        + (m - m * m * m - inh + c.alpha);
+    let qdot =
+        (c.v * (r - l) + c.ga * (l - 2.0 * m + r)) / c.two_s + (m - m * m * m - inh + c.alpha);
     qdot * c.dt + m
 }
 
 #[inline(always)]
 fn inh_next(c: Coef, l: f32, m: f32, r: f32, act: f32) -> f32 {
-    let qdot =
-        c.v * ((r - l) / c.two_s) + c.gi * ((l - 2.0 * m + r) / c.two_s) + c.beta * (act - m);
+    let qdot = (c.v * (r - l) + c.gi * (l - 2.0 * m + r)) / c.two_s + c.beta * (act - m);
     qdot * c.dt + m
 }
 
 #[inline(always)]
 fn pas_next(c: Coef, l: f32, m: f32, r: f32) -> f32 {
-    let qdot = c.v * ((r - l) / c.two_s) + c.gp * ((l - 2.0 * m + r) / c.two_s);
+    let qdot = (c.v * (r - l) + c.gp * (l - 2.0 * m + r)) / c.two_s;
     qdot * c.dt + m
 }
 
