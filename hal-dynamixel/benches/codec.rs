@@ -31,7 +31,9 @@ fn encode_sync_write(goals: &[i32; 36], buf: &mut [u8]) -> usize {
 fn decode_sync_write(dec: &mut Decoder<1024>, bytes: &[u8], out: &mut [i32; 36]) {
     dec.feed(bytes, |r| {
         let f = r.unwrap();
-        if let Ok(Instruction::SyncWrite { length, data, .. }) = Instruction::parse(f.instruction, f.params) {
+        if let Ok(Instruction::SyncWrite { length, data, .. }) =
+            Instruction::parse(f.instruction, f.params)
+        {
             for (id, d) in SyncWriteRecords::new(data, length) {
                 out[usize::from(id) % 36] = i32::from_le_bytes(d.try_into().unwrap());
             }
@@ -45,7 +47,14 @@ fn encode_fast_reply(pos: &[i32; 36], buf: &mut [u8]) -> usize {
     let mut crc = packet::crc16(&head);
     let mut at = 8;
     for (id, p) in pos.iter().enumerate() {
-        let (n, c) = emit_fast_slot(crc, ErrorByte(0), id as u8, &p.to_le_bytes(), &mut buf[at..]).unwrap();
+        let (n, c) = emit_fast_slot(
+            crc,
+            ErrorByte(0),
+            id as u8,
+            &p.to_le_bytes(),
+            &mut buf[at..],
+        )
+        .unwrap();
         at += n;
         crc = packet::crc16_update(c, &c.to_le_bytes());
     }
@@ -54,12 +63,16 @@ fn encode_fast_reply(pos: &[i32; 36], buf: &mut [u8]) -> usize {
 
 fn decode_fast_reply(bytes: &[u8], out: &mut [i32; 36]) -> usize {
     let mut ok = 0;
-    parse_fast_reply(bytes, |_| Some(4), |s| {
-        if s.crc_ok {
-            out[usize::from(s.id) % 36] = i32::from_le_bytes(s.data.try_into().unwrap());
-            ok += 1;
-        }
-    });
+    parse_fast_reply(
+        bytes,
+        |_| Some(4),
+        |s| {
+            if s.crc_ok {
+                out[usize::from(s.id) % 36] = i32::from_le_bytes(s.data.try_into().unwrap());
+                ok += 1;
+            }
+        },
+    );
     ok
 }
 
@@ -67,9 +80,13 @@ fn wire_bytes() -> (usize, usize, usize) {
     let mut buf = [0u8; 1024];
     let sw = encode_sync_write(&[2048; 36], &mut buf);
     let ids: Vec<u8> = (0..SERVOS).collect();
-    let fr = Instruction::FastSyncRead { address: addr::PRESENT_POSITION, length: 4, ids: &ids }
-        .emit(BROADCAST_ID, &mut buf)
-        .unwrap();
+    let fr = Instruction::FastSyncRead {
+        address: addr::PRESENT_POSITION,
+        length: 4,
+        ids: &ids,
+    }
+    .emit(BROADCAST_ID, &mut buf)
+    .unwrap();
     let rep = encode_fast_reply(&[2048; 36], &mut buf);
     (sw, fr, rep)
 }
@@ -118,7 +135,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function("sim_cycle_bus_plus_36_devices", |b| {
         b.iter(|| {
             bus.sync_write(addr::GOAL_POSITION, &goal_list).unwrap();
-            black_box(bus.fast_sync_read(addr::PRESENT_POSITION, &ids, &mut res).unwrap())
+            black_box(
+                bus.fast_sync_read(addr::PRESENT_POSITION, &ids, &mut res)
+                    .unwrap(),
+            )
         })
     });
 }

@@ -43,9 +43,14 @@ fn main() {
     found.sort_by_key(|p| p.id);
     for p in found {
         let name = p.model().map(|m| m.name).unwrap_or("unknown model");
-        println!("ID {:3}  model {:5} ({name})  firmware {}", p.id, p.model_number, p.firmware);
+        println!(
+            "ID {:3}  model {:5} ({name})  firmware {}",
+            p.id, p.model_number, p.firmware
+        );
     }
     if n == 0 {
-        println!("none found: check baud rate, power, and the adapter's latency timer (see README)");
+        println!(
+            "none found: check baud rate, power, and the adapter's latency timer (see README)"
+        );
     }
 }

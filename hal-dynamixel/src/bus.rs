@@ -314,7 +314,8 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let len = self.build(BROADCAST_ID, &Instruction::Ping)?;
         self.send(len)?;
         let per = u64::from(self.cfg.return_delay_us) + wire_time_us(14, self.cfg.baud);
-        let deadline = self.clock.now_us() + per * MAX_DEVICES as u64 + u64::from(self.cfg.margin_us);
+        let deadline =
+            self.clock.now_us() + per * MAX_DEVICES as u64 + u64::from(self.cfg.margin_us);
         let mut count = 0;
         loop {
             match self.wait_status(deadline) {
@@ -467,7 +468,13 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
 
     /// SYNC_WRITE `length` bytes per device: `data` holds `ids.len()`
     /// records of `length` bytes in ID order. No reply.
-    pub fn sync_write_raw(&mut self, address: u16, length: u16, ids: &[u8], data: &[u8]) -> Result<(), BusError> {
+    pub fn sync_write_raw(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        data: &[u8],
+    ) -> Result<(), BusError> {
         let l = usize::from(length);
         if l == 0 || ids.is_empty() || data.len() != ids.len() * l {
             return Err(BusError::InvalidArgument);
@@ -484,7 +491,11 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
     }
 
     /// SYNC_WRITE typed values, e.g. goal positions.
-    pub fn sync_write<V: Value>(&mut self, address: u16, values: &[(u8, V)]) -> Result<(), BusError> {
+    pub fn sync_write<V: Value>(
+        &mut self,
+        address: u16,
+        values: &[(u8, V)],
+    ) -> Result<(), BusError> {
         if values.is_empty() {
             return Err(BusError::InvalidArgument);
         }
@@ -516,7 +527,12 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         self.send(len)
     }
 
-    fn sync_slots(ids: &[u8], length: u16, data: &[u8], results: &[SlotResult]) -> Result<Slots, BusError> {
+    fn sync_slots(
+        ids: &[u8],
+        length: u16,
+        data: &[u8],
+        results: &[SlotResult],
+    ) -> Result<Slots, BusError> {
         let l = usize::from(length);
         if ids.is_empty() || l == 0 || results.len() < ids.len() {
             return Err(BusError::InvalidArgument);
@@ -526,13 +542,21 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         }
         let mut s = Slots::new();
         for (i, &id) in ids.iter().enumerate() {
-            s.push(Slot { id, off: i * l, len: l })
-                .map_err(|_| BusError::InvalidArgument)?;
+            s.push(Slot {
+                id,
+                off: i * l,
+                len: l,
+            })
+            .map_err(|_| BusError::InvalidArgument)?;
         }
         Ok(s)
     }
 
-    fn bulk_slots(entries: &[BulkReadEntry], data: &[u8], results: &[SlotResult]) -> Result<Slots, BusError> {
+    fn bulk_slots(
+        entries: &[BulkReadEntry],
+        data: &[u8],
+        results: &[SlotResult],
+    ) -> Result<Slots, BusError> {
         if entries.is_empty() || results.len() < entries.len() {
             return Err(BusError::InvalidArgument);
         }
@@ -557,7 +581,10 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             *r = Err(BusError::Timeout);
         }
         let mut cursor = 0;
-        let mut deadline = slots.first().map(|s| self.deadline(11 + s.len)).unwrap_or(0);
+        let mut deadline = slots
+            .first()
+            .map(|s| self.deadline(11 + s.len))
+            .unwrap_or(0);
         while cursor < slots.len() {
             let pending = |id: u8| (cursor..slots.len()).find(|&p| slots[p].id == id);
             match self.wait_status(deadline) {
@@ -610,23 +637,46 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             return Err(BusError::ReplyDisabled);
         }
         let slots = Self::sync_slots(ids, length, data, results)?;
-        let len = self.build(BROADCAST_ID, &Instruction::SyncRead { address, length, ids })?;
+        let len = self.build(
+            BROADCAST_ID,
+            &Instruction::SyncRead {
+                address,
+                length,
+                ids,
+            },
+        )?;
         self.send(len)?;
         self.collect(&slots, data, results);
         Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
     }
 
     /// SYNC_READ typed values; `out[i]` is the value of `ids[i]` or why not.
-    pub fn sync_read<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>]) -> Result<usize, BusError> {
+    pub fn sync_read<V: Value>(
+        &mut self,
+        address: u16,
+        ids: &[u8],
+        out: &mut [Result<V, BusError>],
+    ) -> Result<usize, BusError> {
         self.typed(address, ids, out, false)
     }
 
     /// FAST_SYNC_READ typed values; one combined reply.
-    pub fn fast_sync_read<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>]) -> Result<usize, BusError> {
+    pub fn fast_sync_read<V: Value>(
+        &mut self,
+        address: u16,
+        ids: &[u8],
+        out: &mut [Result<V, BusError>],
+    ) -> Result<usize, BusError> {
         self.typed(address, ids, out, true)
     }
 
-    fn typed<V: Value>(&mut self, address: u16, ids: &[u8], out: &mut [Result<V, BusError>], fast: bool) -> Result<usize, BusError> {
+    fn typed<V: Value>(
+        &mut self,
+        address: u16,
+        ids: &[u8],
+        out: &mut [Result<V, BusError>],
+        fast: bool,
+    ) -> Result<usize, BusError> {
         if out.len() < ids.len() || ids.len() > MAX_DEVICES {
             return Err(BusError::InvalidArgument);
         }
@@ -640,14 +690,21 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             self.sync_read_raw(address, l, ids, &mut data[..n * V::SIZE], &mut res[..n])?
         };
         for (i, o) in out.iter_mut().take(n).enumerate() {
-            *o = res[i].and_then(|()| V::from_le(&data[i * V::SIZE..(i + 1) * V::SIZE]).ok_or(BusError::WrongLength));
+            *o = res[i].and_then(|()| {
+                V::from_le(&data[i * V::SIZE..(i + 1) * V::SIZE]).ok_or(BusError::WrongLength)
+            });
         }
         Ok(ok)
     }
 
     /// BULK_READ: each entry its own address and length; `data` gets the
     /// replies back to back in entry order.
-    pub fn bulk_read_raw(&mut self, entries: &[BulkReadEntry], data: &mut [u8], results: &mut [SlotResult]) -> Result<usize, BusError> {
+    pub fn bulk_read_raw(
+        &mut self,
+        entries: &[BulkReadEntry],
+        data: &mut [u8],
+        results: &mut [SlotResult],
+    ) -> Result<usize, BusError> {
         if self.cfg.status_return_level < 1 {
             return Err(BusError::ReplyDisabled);
         }
@@ -655,7 +712,11 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let len = self.bulk_read_packet(code::BULK_READ, entries)?;
         self.send(len)?;
         self.collect(&slots, data, results);
-        Ok(results.iter().take(entries.len()).filter(|r| r.is_ok()).count())
+        Ok(results
+            .iter()
+            .take(entries.len())
+            .filter(|r| r.is_ok())
+            .count())
     }
 
     fn bulk_read_packet(&mut self, inst: u8, entries: &[BulkReadEntry]) -> Result<usize, BusError> {
@@ -681,14 +742,26 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             return Err(BusError::ReplyDisabled);
         }
         let slots = Self::sync_slots(ids, length, data, results)?;
-        let len = self.build(BROADCAST_ID, &Instruction::FastSyncRead { address, length, ids })?;
+        let len = self.build(
+            BROADCAST_ID,
+            &Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            },
+        )?;
         self.send(len)?;
         self.fast_collect(&slots, data, results)?;
         Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
     }
 
     /// FAST_BULK_READ raw: like [`Bus::bulk_read_raw`], one combined reply.
-    pub fn fast_bulk_read_raw(&mut self, entries: &[BulkReadEntry], data: &mut [u8], results: &mut [SlotResult]) -> Result<usize, BusError> {
+    pub fn fast_bulk_read_raw(
+        &mut self,
+        entries: &[BulkReadEntry],
+        data: &mut [u8],
+        results: &mut [SlotResult],
+    ) -> Result<usize, BusError> {
         if self.cfg.status_return_level < 1 {
             return Err(BusError::ReplyDisabled);
         }
@@ -696,12 +769,21 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let len = self.bulk_read_packet(code::FAST_BULK_READ, entries)?;
         self.send(len)?;
         self.fast_collect(&slots, data, results)?;
-        Ok(results.iter().take(entries.len()).filter(|r| r.is_ok()).count())
+        Ok(results
+            .iter()
+            .take(entries.len())
+            .filter(|r| r.is_ok())
+            .count())
     }
 
     /// Receive a fast reply into `self.buf` and walk its slots by ID, so a
     /// missing device fails only its own slot.
-    fn fast_collect(&mut self, slots: &Slots, data: &mut [u8], results: &mut [SlotResult]) -> Result<(), BusError> {
+    fn fast_collect(
+        &mut self,
+        slots: &Slots,
+        data: &mut [u8],
+        results: &mut [SlotResult],
+    ) -> Result<(), BusError> {
         let total = FAST_HEADER_LEN + slots.iter().map(|s| s.len + 4).sum::<usize>();
         if total > N {
             return Err(BusError::BufferTooSmall);
@@ -709,7 +791,13 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let deadline = self.deadline(total);
         let mut have = 0;
         loop {
-            if parse_fast(&self.buf[..have], slots, data, results, &mut self.last_alert) {
+            if parse_fast(
+                &self.buf[..have],
+                slots,
+                data,
+                results,
+                &mut self.last_alert,
+            ) {
                 return Ok(());
             }
             if self.clock.now_us() >= deadline || have == N {
@@ -721,7 +809,13 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
 }
 
 /// Parse a (possibly partial) fast reply; true once every slot is known.
-fn parse_fast(buf: &[u8], slots: &Slots, data: &mut [u8], results: &mut [SlotResult], alert: &mut bool) -> bool {
+fn parse_fast(
+    buf: &[u8],
+    slots: &Slots,
+    data: &mut [u8],
+    results: &mut [SlotResult],
+    alert: &mut bool,
+) -> bool {
     for r in results.iter_mut().take(slots.len()) {
         *r = Err(BusError::Timeout);
     }
@@ -738,10 +832,17 @@ fn parse_fast(buf: &[u8], slots: &Slots, data: &mut [u8], results: &mut [SlotRes
     let mut pos = FAST_HEADER_LEN;
     let mut cursor = 0;
     while cursor < slots.len() {
-        let (Some(&e), Some(&id)) = (b.get(pos), b.get(pos + 1)) else { break };
-        let Some(p) = (cursor..slots.len()).find(|&p| slots[p].id == id) else { break };
+        let (Some(&e), Some(&id)) = (b.get(pos), b.get(pos + 1)) else {
+            break;
+        };
+        let Some(p) = (cursor..slots.len()).find(|&p| slots[p].id == id) else {
+            break;
+        };
         let s = slots[p];
-        let (Some(body), Some(cb)) = (b.get(pos..pos + 2 + s.len), b.get(pos + 2 + s.len..pos + 4 + s.len)) else {
+        let (Some(body), Some(cb)) = (
+            b.get(pos..pos + 2 + s.len),
+            b.get(pos + 2 + s.len..pos + 4 + s.len),
+        ) else {
             break;
         };
         let got = u16::from_le_bytes([cb[0], cb[1]]);

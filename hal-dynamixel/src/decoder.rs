@@ -37,7 +37,11 @@ pub fn decode(buf: &[u8], max_len: usize) -> Scan {
     loop {
         let rest = match buf.get(i..) {
             Some(r) => r,
-            None => return Scan::NeedMore { keep_from: buf.len() },
+            None => {
+                return Scan::NeedMore {
+                    keep_from: buf.len(),
+                }
+            }
         };
         // Find the header, or the longest suffix that may start one.
         let pos = rest.windows(4).position(|w| w == HEADER);

@@ -44,16 +44,21 @@ fn status_error(e: ParseError) -> StatusError {
 }
 
 impl State {
+    // Hot 1-byte items are read directly, without the item lookup.
     fn id(&self) -> u8 {
-        self.table.value_at(addr::ID) as u8
+        self.table.byte(addr::ID)
     }
 
     fn srl(&self) -> u8 {
-        self.table.value_at(addr::STATUS_RETURN_LEVEL) as u8
+        self.table.byte(addr::STATUS_RETURN_LEVEL)
+    }
+
+    fn delay_us(&self) -> u32 {
+        u32::from(self.table.byte(addr::RETURN_DELAY_TIME)) * 2
     }
 
     fn error_byte(&self, e: Option<StatusError>) -> ErrorByte {
-        ErrorByte::new(e, self.table.value_at(addr::HARDWARE_ERROR_STATUS) != 0)
+        ErrorByte::new(e, self.table.byte(addr::HARDWARE_ERROR_STATUS) != 0)
     }
 
     fn send(&self, id: u8, e: Option<StatusError>, params: &[u8], reply: &mut impl FnMut(&[u8])) {
@@ -175,7 +180,8 @@ impl State {
                     Err(StatusError::ResultFail)
                 } else {
                     let p = self.table.value_at(addr::PRESENT_POSITION);
-                    self.table.set_item_at(addr::PRESENT_POSITION, p.rem_euclid(4096));
+                    self.table
+                        .set_item_at(addr::PRESENT_POSITION, p.rem_euclid(4096));
                     Ok(())
                 };
                 self.ack(my, ours, r, reply);
@@ -197,7 +203,11 @@ impl State {
                             Some(b) => {
                                 // Restore the settings (EEPROM and RAM items).
                                 let model = self.table.model();
-                                for item in model.items.iter().filter(|i| i.access == crate::table::Access::RW) {
+                                for item in model
+                                    .items
+                                    .iter()
+                                    .filter(|i| i.access == crate::table::Access::RW)
+                                {
                                     let a = usize::from(item.address);
                                     let v = item.decode(b.get(a..).unwrap_or(&[]));
                                     self.table.set_item(item, v);
@@ -211,13 +221,22 @@ impl State {
                 };
                 self.ack(my, ours, r, reply);
             }
-            Instruction::SyncRead { address, length, ids } => {
+            Instruction::SyncRead {
+                address,
+                length,
+                ids,
+            } => {
                 if ids.contains(&my) {
                     self.read_reply(my, address, length, reply);
                 }
             }
-            Instruction::SyncWrite { address, length, data } => {
-                if let Some((_, d)) = SyncWriteRecords::new(data, length).find(|(id, _)| *id == my) {
+            Instruction::SyncWrite {
+                address,
+                length,
+                data,
+            } => {
+                if let Some((_, d)) = SyncWriteRecords::new(data, length).find(|(id, _)| *id == my)
+                {
                     let _ = self.table.write(address, d);
                 }
             }
@@ -237,7 +256,9 @@ impl State {
                     let list = FastList::new(&inst);
                     if list.first() == Some(my) {
                         let mut buf = [0u8; DEVICE_TX];
-                        if let Some(n) = fast_reply_into(core::slice::from_ref(self), &list, &mut buf) {
+                        if let Some(n) =
+                            fast_reply_into(core::slice::from_ref(self), &list, &mut buf)
+                        {
                             reply(&buf[..n]);
                         }
                     }
@@ -248,14 +269,22 @@ impl State {
 
     fn ping_data(&self) -> [u8; 3] {
         let m = self.table.model().model_number.to_le_bytes();
-        [m[0], m[1], self.table.value_at(addr::FIRMWARE_VERSION) as u8]
+        [
+            m[0],
+            m[1],
+            self.table.value_at(addr::FIRMWARE_VERSION) as u8,
+        ]
     }
 }
 
 /// The ID list of a fast read with each ID's address and length.
 #[derive(Debug, Clone, Copy)]
 enum FastList<'a> {
-    Sync { address: u16, length: u16, ids: &'a [u8] },
+    Sync {
+        address: u16,
+        length: u16,
+        ids: &'a [u8],
+    },
     Bulk(&'a [u8]),
     None,
 }
@@ -263,7 +292,15 @@ enum FastList<'a> {
 impl<'a> FastList<'a> {
     fn new(inst: &Instruction<'a>) -> Self {
         match *inst {
-            Instruction::FastSyncRead { address, length, ids } => FastList::Sync { address, length, ids },
+            Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            } => FastList::Sync {
+                address,
+                length,
+                ids,
+            },
             Instruction::FastBulkRead { entries } => FastList::Bulk(entries),
             _ => FastList::None,
         }
@@ -271,8 +308,15 @@ impl<'a> FastList<'a> {
 
     fn iter(&self) -> impl Iterator<Item = (u8, u16, u16)> + 'a {
         let (sync, bulk) = match *self {
-            FastList::Sync { address, length, ids } => (Some(ids.iter().map(move |&id| (id, address, length))), None),
-            FastList::Bulk(e) => (None, Some(BulkReadEntries::new(e).map(|e| (e.id, e.address, e.length)))),
+            FastList::Sync {
+                address,
+                length,
+                ids,
+            } => (Some(ids.iter().map(move |&id| (id, address, length))), None),
+            FastList::Bulk(e) => (
+                None,
+                Some(BulkReadEntries::new(e).map(|e| (e.id, e.address, e.length))),
+            ),
             FastList::None => (None, None),
         };
         sync.into_iter().flatten().chain(bulk.into_iter().flatten())
@@ -286,7 +330,9 @@ impl<'a> FastList<'a> {
 /// Emit a complete fast reply from `states` into `buf` (used by a lone
 /// device that is the only slot it knows of).
 fn fast_reply_into(states: &[State], list: &FastList<'_>, buf: &mut [u8]) -> Option<usize> {
-    let (slots, data) = list.iter().fold((0usize, 0usize), |(s, d), e| (s + 1, d + usize::from(e.2)));
+    let (slots, data) = list
+        .iter()
+        .fold((0usize, 0usize), |(s, d), e| (s + 1, d + usize::from(e.2)));
     let head = fast_reply_header(slots, data).ok()?;
     buf.get_mut(..FAST_HEADER_LEN)?.copy_from_slice(&head);
     let mut crc = crate::packet::crc16(&head);
@@ -349,7 +395,7 @@ impl Device {
 
     /// Return Delay Time in microseconds (item 9 times 2).
     pub fn return_delay_us(&self) -> u32 {
-        self.st.table.value_at(addr::RETURN_DELAY_TIME) as u32 * 2
+        self.st.delay_us()
     }
 
     /// Status Return Level (item 68).
@@ -404,7 +450,9 @@ impl Device {
 
     /// Set Present Current (126; Present Load on XL430).
     pub fn set_present_current(&mut self, c: i16) {
-        self.st.table.set_item_at(addr::PRESENT_CURRENT, i32::from(c));
+        self.st
+            .table
+            .set_item_at(addr::PRESENT_CURRENT, i32::from(c));
     }
 
     /// Set Moving (122).
@@ -415,7 +463,9 @@ impl Device {
     /// Set Hardware Error Status (70). Nonzero sets the alert bit on later
     /// statuses; bits also in Shutdown (63) turn torque off, as on servos.
     pub fn set_hardware_error(&mut self, bits: u8) {
-        self.st.table.set_item_at(addr::HARDWARE_ERROR_STATUS, i32::from(bits));
+        self.st
+            .table
+            .set_item_at(addr::HARDWARE_ERROR_STATUS, i32::from(bits));
         if i32::from(bits) & self.st.table.value_at(63) != 0 {
             self.st.table.set_item_at(addr::TORQUE_ENABLE, 0);
         }
@@ -445,7 +495,13 @@ impl Device {
     /// Emit this device's Fast Sync/Bulk Read slot (`ERR ID data CRC`)
     /// after bytes whose running CRC is `crc`. Returns bytes written and
     /// the new running CRC.
-    pub fn fast_slot(&self, address: u16, length: u16, crc: u16, out: &mut [u8]) -> Option<(usize, u16)> {
+    pub fn fast_slot(
+        &self,
+        address: u16,
+        length: u16,
+        crc: u16,
+        out: &mut [u8],
+    ) -> Option<(usize, u16)> {
         self.st.fast_slot(address, length, crc, out)
     }
 }
@@ -545,9 +601,19 @@ impl<const N: usize> DeviceBus<N> {
         self.rx.feed(bytes, |r| match r {
             Ok(frame) => Self::dispatch(devs, &frame, reply),
             Err(DecodeError::Crc { id }) => {
-                if let Some(s) = devs.iter().map(|d| &d.st).find(|s| s.id() == id && !s.silent) {
-                    let d = s.table.value_at(addr::RETURN_DELAY_TIME) as u32 * 2;
-                    s.ack(id, true, Err(StatusError::Crc), &mut |b| reply(Reply { id, bytes: b, delay_us: d }));
+                if let Some(s) = devs
+                    .iter()
+                    .map(|d| &d.st)
+                    .find(|s| s.id() == id && !s.silent)
+                {
+                    let d = s.delay_us();
+                    s.ack(id, true, Err(StatusError::Crc), &mut |b| {
+                        reply(Reply {
+                            id,
+                            bytes: b,
+                            delay_us: d,
+                        })
+                    });
                 }
             }
             Err(_) => {}
@@ -563,8 +629,14 @@ impl<const N: usize> DeviceBus<N> {
         let one = |d: &mut Device, reply: &mut dyn FnMut(Reply<'_>)| {
             let s = &mut d.st;
             let id = s.id();
-            let d = s.table.value_at(addr::RETURN_DELAY_TIME) as u32 * 2;
-            s.handle(frame, &mut |b: &[u8]| reply(Reply { id, bytes: b, delay_us: d }));
+            let d = s.delay_us();
+            s.handle(frame, &mut |b: &[u8]| {
+                reply(Reply {
+                    id,
+                    bytes: b,
+                    delay_us: d,
+                })
+            });
         };
         let inst = Instruction::parse(frame.instruction, frame.params);
         match inst {
@@ -585,8 +657,8 @@ impl<const N: usize> DeviceBus<N> {
             Ok(ref i @ (Instruction::FastSyncRead { .. } | Instruction::FastBulkRead { .. })) => {
                 Self::fast(devs, &FastList::new(i), reply);
             }
-            _ if frame.id == BROADCAST_ID => {
-                // Broadcast PING answers come in ID order; others are silent.
+            Ok(Instruction::Ping) if frame.id == BROADCAST_ID => {
+                // Broadcast PING answers come in ID order.
                 for id in 0..=crate::packet::MAX_ID {
                     for s in devs.iter_mut().filter(|s| s.id() == id) {
                         one(s, reply);
@@ -602,22 +674,36 @@ impl<const N: usize> DeviceBus<N> {
     }
 
     fn fast(devs: &[Device], list: &FastList<'_>, reply: &mut impl FnMut(Reply<'_>)) {
-        let (slots, data) = list.iter().fold((0usize, 0usize), |(s, d), e| (s + 1, d + usize::from(e.2)));
-        let Ok(head) = fast_reply_header(slots, data) else { return };
+        let (slots, data) = list
+            .iter()
+            .fold((0usize, 0usize), |(s, d), e| (s + 1, d + usize::from(e.2)));
+        let Ok(head) = fast_reply_header(slots, data) else {
+            return;
+        };
         let mut crc = crate::packet::crc16(&head);
         let mut first = true;
         let mut buf = [0u8; DEVICE_TX + FAST_HEADER_LEN];
         for (id, a, l) in list.iter() {
-            let Some(s) = devs.iter().map(|d| &d.st).find(|s| s.id() == id && !s.silent && s.srl() >= 1) else {
+            let Some(s) = devs
+                .iter()
+                .map(|d| &d.st)
+                .find(|s| s.id() == id && !s.silent && s.srl() >= 1)
+            else {
                 continue;
             };
             let start = if first { FAST_HEADER_LEN } else { 0 };
             if first {
                 buf[..FAST_HEADER_LEN].copy_from_slice(&head);
             }
-            let Some((n, c)) = s.fast_slot(a, l, crc, &mut buf[start..]) else { return };
-            let delay = if first { s.table.value_at(addr::RETURN_DELAY_TIME) as u32 * 2 } else { 0 };
-            reply(Reply { id, bytes: &buf[..start + n], delay_us: delay });
+            let Some((n, c)) = s.fast_slot(a, l, crc, &mut buf[start..]) else {
+                return;
+            };
+            let delay = if first { s.delay_us() } else { 0 };
+            reply(Reply {
+                id,
+                bytes: &buf[..start + n],
+                delay_us: delay,
+            });
             // The next slot's CRC covers this slot's CRC field as well.
             crc = crate::packet::crc16_update(c, &c.to_le_bytes());
             first = false;

@@ -220,7 +220,13 @@ impl<'a> Instruction<'a> {
 
     /// Parse an instruction code and its unstuffed parameters.
     pub fn parse(inst: u8, p: &'a [u8]) -> Result<Self, ParseError> {
-        let exact = |n: usize| if p.len() == n { Ok(()) } else { Err(ParseError::Length) };
+        let exact = |n: usize| {
+            if p.len() == n {
+                Ok(())
+            } else {
+                Err(ParseError::Length)
+            }
+        };
         let addr = || le16(p, 0).ok_or(ParseError::Length);
         let tail = || p.get(2..).ok_or(ParseError::Length);
         Ok(match inst {

@@ -350,9 +350,7 @@ pub struct Frame<'a> {
 pub fn decode_in_place(buf: &mut [u8]) -> Result<(Frame<'_>, usize), DecodeError> {
     let p = Packet::new_checked(&buf[..])?;
     let (id, inst, total, fast) = (p.id(), p.instruction(), p.total_len(), p.is_fast_reply());
-    let params = buf
-        .get_mut(8..total - 2)
-        .ok_or(DecodeError::Length)?;
+    let params = buf.get_mut(8..total - 2).ok_or(DecodeError::Length)?;
     let n = if fast {
         params.len()
     } else {

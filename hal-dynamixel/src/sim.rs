@@ -140,7 +140,10 @@ impl<'a, const N: usize> SimPort<'a, N> {
         let done = start + wire_time_us(bytes.len(), self.baud);
         self.line_free_at = done;
         let mut n = 0;
-        let corrupt = self.corrupt.take().map(|i| i.min(bytes.len().saturating_sub(1)));
+        let corrupt = self
+            .corrupt
+            .take()
+            .map(|i| i.min(bytes.len().saturating_sub(1)));
         for (i, &b) in bytes.iter().enumerate() {
             let b = if corrupt == Some(i) { b ^ 0x5A } else { b };
             if self.rx.push_back(b).is_ok() {

@@ -42,12 +42,24 @@ pub const FAST_HEADER_LEN: usize = PREFIX_LEN + 1;
 
 /// The header of a fast reply whose slots hold `data_total` data bytes in
 /// `slots` slots. Returns the 8 header bytes.
-pub fn fast_reply_header(slots: usize, data_total: usize) -> Result<[u8; FAST_HEADER_LEN], EncodeError> {
+pub fn fast_reply_header(
+    slots: usize,
+    data_total: usize,
+) -> Result<[u8; FAST_HEADER_LEN], EncodeError> {
     // LEN = 0x55 + per slot (ERR, ID, CRC) + data.
     let len = 1 + slots * 4 + data_total;
     let len = u16::try_from(len).map_err(|_| EncodeError::TooLong)?;
     let l = len.to_le_bytes();
-    Ok([0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID, l[0], l[1], code::STATUS])
+    Ok([
+        0xFF,
+        0xFF,
+        0xFD,
+        0x00,
+        BROADCAST_ID,
+        l[0],
+        l[1],
+        code::STATUS,
+    ])
 }
 
 /// Emit one fast-reply slot `ERR ID data CRC` after bytes whose running

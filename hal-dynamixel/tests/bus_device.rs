@@ -16,7 +16,10 @@ fn bus_with<'a>(time: &'a Cell<u64>, ids: &[u8]) -> Bus<SimPort<'a, 40>, SimCloc
     }
     let port = SimPort::new(devs, time, BAUD);
     let clock = port.clock();
-    let cfg = BusConfig { margin_us: 1000, ..BusConfig::with_baud(BAUD) };
+    let cfg = BusConfig {
+        margin_us: 1000,
+        ..BusConfig::with_baud(BAUD)
+    };
     Bus::new(port, clock, cfg)
 }
 
@@ -75,11 +78,17 @@ fn read_write_typed_and_signed() {
     let mut data = [0u8; 16];
     data[..4].copy_from_slice(&(-1i32).to_le_bytes()); // goal velocity 104
     data[4..8].copy_from_slice(&253u32.to_le_bytes()); // profile acceleration 108: FF FF FF FF FD
-    data[12..16].copy_from_slice(&0x00_0A_FFFDu32.to_le_bytes()); // goal position 116 = ..FD FF 0A
+    data[12..16].copy_from_slice(&0x000A_FFFD_u32.to_le_bytes()); // goal position 116 = ..FD FF 0A
     data[8..12].copy_from_slice(&0xFFFF_u32.to_le_bytes()); // profile velocity 112
     let _ = bus.write_raw(1, 104, &data);
     // Profile velocity 65535 is out of range: nothing applied.
-    assert_eq!(bus.write_raw(1, 104, &data), Err(BusError::Status { id: 1, error: StatusError::DataRange }));
+    assert_eq!(
+        bus.write_raw(1, 104, &data),
+        Err(BusError::Status {
+            id: 1,
+            error: StatusError::DataRange
+        })
+    );
     data[8..12].copy_from_slice(&0x7FFF_u32.to_le_bytes());
     bus.write_raw(1, 104, &data).unwrap();
     assert_eq!(bus.read_i32(1, 104).unwrap(), -1);
@@ -95,25 +104,44 @@ fn errors_are_protocol2_numbers() {
         Err(BusError::Status { id: 1, error })
     }
     // Read-only item.
-    assert_eq!(bus.write_u16(1, addr::MODEL_NUMBER, 1), e(StatusError::Access));
+    assert_eq!(
+        bus.write_u16(1, addr::MODEL_NUMBER, 1),
+        e(StatusError::Access)
+    );
     // Beyond the table / too long.
     assert_eq!(bus.read_u8(1, 600), e(StatusError::Access));
     let mut big = [0u8; 200];
     assert_eq!(bus.read_raw(1, 100, &mut big), e(StatusError::DataLength));
     // Half an item.
-    assert_eq!(bus.write_u16(1, addr::GOAL_POSITION, 5), e(StatusError::DataLength));
+    assert_eq!(
+        bus.write_u16(1, addr::GOAL_POSITION, 5),
+        e(StatusError::DataLength)
+    );
     // Out of range and beyond the position limits.
     assert_eq!(bus.write_u8(1, addr::ID, 253), e(StatusError::DataRange));
-    assert_eq!(bus.write_i32(1, addr::GOAL_POSITION, 5000), e(StatusError::DataLimit));
+    assert_eq!(
+        bus.write_i32(1, addr::GOAL_POSITION, 5000),
+        e(StatusError::DataLimit)
+    );
     // EEPROM with torque on.
     bus.write_u8(1, addr::TORQUE_ENABLE, 1).unwrap();
-    assert_eq!(bus.write_u8(1, addr::RETURN_DELAY_TIME, 0), e(StatusError::Access));
+    assert_eq!(
+        bus.write_u8(1, addr::RETURN_DELAY_TIME, 0),
+        e(StatusError::Access)
+    );
     assert_eq!(bus.factory_reset(1, 0x01), e(StatusError::Access));
     // ACTION without REG_WRITE.
     assert_eq!(bus.action(1), e(StatusError::Instruction));
     // Hardware alert is reported apart from the error number.
-    bus.port_mut().devices_mut().device_mut(1).unwrap().set_hardware_error(0x04);
-    assert!(!bus.port().devices().device(1).unwrap().torque_enabled(), "overheat shuts torque off");
+    bus.port_mut()
+        .devices_mut()
+        .device_mut(1)
+        .unwrap()
+        .set_hardware_error(0x04);
+    assert!(
+        !bus.port().devices().device(1).unwrap().torque_enabled(),
+        "overheat shuts torque off"
+    );
     assert_eq!(bus.read_u8(1, addr::HARDWARE_ERROR_STATUS).unwrap(), 0x04);
     assert!(bus.last_alert());
     bus.reboot(1).unwrap();
@@ -125,8 +153,10 @@ fn errors_are_protocol2_numbers() {
 fn reg_write_action_reboot_reset_clear_backup() {
     let t = Cell::new(0);
     let mut bus = bus_with(&t, &[1, 2]);
-    bus.reg_write(1, addr::GOAL_POSITION, &100i32.to_le_bytes()).unwrap();
-    bus.reg_write(2, addr::GOAL_POSITION, &200i32.to_le_bytes()).unwrap();
+    bus.reg_write(1, addr::GOAL_POSITION, &100i32.to_le_bytes())
+        .unwrap();
+    bus.reg_write(2, addr::GOAL_POSITION, &200i32.to_le_bytes())
+        .unwrap();
     assert_eq!(bus.read_u8(1, 69).unwrap(), 1);
     assert_eq!(bus.port().devices().device(1).unwrap().goal_position(), 0);
     bus.action(0xFE).unwrap();
@@ -152,11 +182,25 @@ fn reg_write_action_reboot_reset_clear_backup() {
     bus.factory_reset(1, 0x01).unwrap();
     assert_eq!(bus.get(1, regs::BAUD_RATE).unwrap(), 1);
     // CLEAR the multi-turn count.
-    bus.port_mut().devices_mut().device_mut(2).unwrap().set_present_position(4096 * 3 + 17);
+    bus.port_mut()
+        .devices_mut()
+        .device_mut(2)
+        .unwrap()
+        .set_present_position(4096 * 3 + 17);
     bus.clear(2).unwrap();
     assert_eq!(bus.get(2, regs::PRESENT_POSITION).unwrap(), 17);
-    bus.port_mut().devices_mut().device_mut(2).unwrap().set_moving(true);
-    assert_eq!(bus.clear(2), Err(BusError::Status { id: 2, error: StatusError::ResultFail }));
+    bus.port_mut()
+        .devices_mut()
+        .device_mut(2)
+        .unwrap()
+        .set_moving(true);
+    assert_eq!(
+        bus.clear(2),
+        Err(BusError::Status {
+            id: 2,
+            error: StatusError::ResultFail
+        })
+    );
     // ID change answers from the old ID, then the new ID is live.
     bus.write_u8(2, addr::ID, 7).unwrap();
     assert_eq!(bus.ping(7).unwrap().id, 7);
@@ -176,7 +220,10 @@ fn sync_and_bulk_with_a_missing_servo() {
     let goals: Vec<(u8, i32)> = ids.iter().map(|&i| (i, 2048 + i32::from(i))).collect();
     bus.sync_write(addr::GOAL_POSITION, &goals).unwrap();
     for &i in &ids {
-        assert_eq!(bus.port().devices().device(i).unwrap().goal_position(), 2048 + i32::from(i));
+        assert_eq!(
+            bus.port().devices().device(i).unwrap().goal_position(),
+            2048 + i32::from(i)
+        );
     }
     bus.sync_write_raw(addr::LED, 1, &[3, 4], &[1, 1]).unwrap();
     assert_eq!(bus.get(4, regs::LED).unwrap(), 1);
@@ -185,9 +232,11 @@ fn sync_and_bulk_with_a_missing_servo() {
     for fast in [false, true] {
         let mut out = [Ok(0i32); 36];
         let n = if fast {
-            bus.fast_sync_read(addr::PRESENT_POSITION, &ids, &mut out).unwrap()
+            bus.fast_sync_read(addr::PRESENT_POSITION, &ids, &mut out)
+                .unwrap()
         } else {
-            bus.sync_read(addr::PRESENT_POSITION, &ids, &mut out).unwrap()
+            bus.sync_read(addr::PRESENT_POSITION, &ids, &mut out)
+                .unwrap()
         };
         assert_eq!(n, 34, "fast={fast}");
         for (i, r) in out.iter().enumerate() {
@@ -200,19 +249,40 @@ fn sync_and_bulk_with_a_missing_servo() {
     }
     bus.port_mut().set_silent(0, false);
     // Bulk read and write, fast bulk read.
-    bus.bulk_write(&[(1, addr::LED, &[1]), (2, addr::GOAL_POSITION, &77i32.to_le_bytes())]).unwrap();
+    bus.bulk_write(&[
+        (1, addr::LED, &[1]),
+        (2, addr::GOAL_POSITION, &77i32.to_le_bytes()),
+    ])
+    .unwrap();
     assert_eq!(bus.get(2, regs::GOAL_POSITION).unwrap(), 77);
     let entries = [
-        BulkReadEntry { id: 1, address: addr::LED, length: 1 },
-        BulkReadEntry { id: 7, address: addr::LED, length: 1 },
-        BulkReadEntry { id: 2, address: addr::GOAL_POSITION, length: 4 },
-        BulkReadEntry { id: 3, address: addr::MODEL_NUMBER, length: 2 },
+        BulkReadEntry {
+            id: 1,
+            address: addr::LED,
+            length: 1,
+        },
+        BulkReadEntry {
+            id: 7,
+            address: addr::LED,
+            length: 1,
+        },
+        BulkReadEntry {
+            id: 2,
+            address: addr::GOAL_POSITION,
+            length: 4,
+        },
+        BulkReadEntry {
+            id: 3,
+            address: addr::MODEL_NUMBER,
+            length: 2,
+        },
     ];
     for fast in [false, true] {
         let mut data = [0u8; 8];
         let mut res: [SlotResult; 4] = [Ok(()); 4];
         let n = if fast {
-            bus.fast_bulk_read_raw(&entries, &mut data, &mut res).unwrap()
+            bus.fast_bulk_read_raw(&entries, &mut data, &mut res)
+                .unwrap()
         } else {
             bus.bulk_read_raw(&entries, &mut data, &mut res).unwrap()
         };
@@ -230,20 +300,35 @@ fn corrupted_reply_then_retry() {
     let mut bus = bus_with(&t, &[1, 2, 3]);
     bus.port_mut().corrupt_next_reply(Some(9));
     let r = bus.read_u16(1, addr::MODEL_NUMBER);
-    assert!(matches!(r, Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { .. })) | Err(BusError::Timeout)), "{r:?}");
+    assert!(
+        matches!(
+            r,
+            Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { .. })) | Err(BusError::Timeout)
+        ),
+        "{r:?}"
+    );
     assert_eq!(bus.read_u16(1, addr::MODEL_NUMBER).unwrap(), 1030);
     // In a sync read only the damaged slot fails.
     bus.port_mut().corrupt_next_reply(Some(10));
     let mut out = [Ok(0u16); 3];
-    bus.sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out).unwrap();
-    assert_eq!(out[0], Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { id: 1 })));
+    bus.sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out)
+        .unwrap();
+    assert_eq!(
+        out[0],
+        Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { id: 1 }))
+    );
     assert_eq!(&out[1..], &[Ok(1030), Ok(1030)]);
     // And in a fast sync read.
     bus.port_mut().corrupt_next_reply(Some(10));
-    bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out).unwrap();
-    assert_eq!(out[0], Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { id: 1 })));
+    bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out)
+        .unwrap();
+    assert_eq!(
+        out[0],
+        Err(BusError::Decode(hal_dynamixel::DecodeError::Crc { id: 1 }))
+    );
     assert_eq!(&out[1..], &[Ok(1030), Ok(1030)]);
-    bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out).unwrap();
+    bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2, 3], &mut out)
+        .unwrap();
     assert_eq!(out, [Ok(1030); 3]);
 }
 
@@ -298,6 +383,14 @@ fn echo_of_own_packets_is_ignored() {
     bus.port_mut().set_echo(true);
     assert_eq!(bus.ping(1).unwrap().id, 1);
     let mut out = [Ok(0u16); 2];
-    assert_eq!(bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2], &mut out).unwrap(), 2);
-    assert_eq!(bus.sync_read(addr::MODEL_NUMBER, &[2, 1], &mut out).unwrap(), 2);
+    assert_eq!(
+        bus.fast_sync_read(addr::MODEL_NUMBER, &[1, 2], &mut out)
+            .unwrap(),
+        2
+    );
+    assert_eq!(
+        bus.sync_read(addr::MODEL_NUMBER, &[2, 1], &mut out)
+            .unwrap(),
+        2
+    );
 }

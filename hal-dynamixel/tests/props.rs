@@ -43,13 +43,32 @@ impl Owned {
             code::WRITE => Instruction::Write { address, data },
             code::REG_WRITE => Instruction::RegWrite { address, data },
             code::ACTION => Instruction::Action,
-            code::FACTORY_RESET => Instruction::FactoryReset { option: self.option },
+            code::FACTORY_RESET => Instruction::FactoryReset {
+                option: self.option,
+            },
             code::REBOOT => Instruction::Reboot,
-            code::CLEAR => Instruction::Clear { option: self.option, data },
-            code::CONTROL_TABLE_BACKUP => Instruction::ControlTableBackup { option: self.option },
-            code::SYNC_READ => Instruction::SyncRead { address, length, ids: data },
-            code::FAST_SYNC_READ => Instruction::FastSyncRead { address, length, ids: data },
-            code::SYNC_WRITE => Instruction::SyncWrite { address, length, data },
+            code::CLEAR => Instruction::Clear {
+                option: self.option,
+                data,
+            },
+            code::CONTROL_TABLE_BACKUP => Instruction::ControlTableBackup {
+                option: self.option,
+            },
+            code::SYNC_READ => Instruction::SyncRead {
+                address,
+                length,
+                ids: data,
+            },
+            code::FAST_SYNC_READ => Instruction::FastSyncRead {
+                address,
+                length,
+                ids: data,
+            },
+            code::SYNC_WRITE => Instruction::SyncWrite {
+                address,
+                length,
+                data,
+            },
             code::BULK_READ => Instruction::BulkRead { entries: data },
             code::FAST_BULK_READ => Instruction::FastBulkRead { entries: data },
             _ => Instruction::BulkWrite { data },
@@ -75,8 +94,15 @@ fn instruction() -> impl Strategy<Value = Owned> {
         code::FAST_BULK_READ,
         code::BULK_WRITE,
     ]);
-    (codes, any::<u16>(), 1u16..8, any::<u8>(), bytes(60), 1usize..6).prop_map(
-        |(code, address, length, option, mut data, n)| {
+    (
+        codes,
+        any::<u16>(),
+        1u16..8,
+        any::<u8>(),
+        bytes(60),
+        1usize..6,
+    )
+        .prop_map(|(code, address, length, option, mut data, n)| {
             // Shape the data so the packet is well formed for its instruction.
             match code {
                 code::SYNC_READ | code::FAST_SYNC_READ => data.push(1),
@@ -96,9 +122,14 @@ fn instruction() -> impl Strategy<Value = Owned> {
                 }
                 _ => {}
             }
-            Owned { code, address, length, option, data }
-        },
-    )
+            Owned {
+                code,
+                address,
+                length,
+                option,
+                data,
+            }
+        })
 }
 
 fn decode_all(bytes: &[u8], chunk: usize) -> Vec<(u8, u8, Vec<u8>)> {

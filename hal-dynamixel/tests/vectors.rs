@@ -42,12 +42,20 @@ fn check_inst(vector: &str, id: u8, inst: Instruction<'_>) {
 
 fn check_status(vector: &str, id: u8, err: u8, params: &[u8]) {
     let want = hex(vector);
-    let s = Status { id, error: ErrorByte(err), params };
+    let s = Status {
+        id,
+        error: ErrorByte(err),
+        params,
+    };
     let mut buf = [0u8; 256];
     let n = s.emit(&mut buf).unwrap();
     assert_eq!(&buf[..n], &want[..]);
     let (rid, c, p) = decode_one(&want);
-    let f = Frame { id: rid, instruction: c, params: &p };
+    let f = Frame {
+        id: rid,
+        instruction: c,
+        params: &p,
+    };
     assert_eq!(Status::from_frame(&f).unwrap(), s);
 }
 
@@ -59,7 +67,12 @@ fn crc_check_value() {
 #[test]
 fn ping_and_reply() {
     check_inst("FF FF FD 00 01 03 00 01 19 4E", 1, Instruction::Ping);
-    check_status("FF FF FD 00 01 07 00 55 00 06 04 26 65 5D", 1, 0, &[0x06, 0x04, 0x26]);
+    check_status(
+        "FF FF FD 00 01 07 00 55 00 06 04 26 65 5D",
+        1,
+        0,
+        &[0x06, 0x04, 0x26],
+    );
     check_inst("FF FF FD 00 FE 03 00 01 31 42", 0xFE, Instruction::Ping);
 }
 
@@ -68,13 +81,24 @@ fn read_write() {
     check_inst(
         "FF FF FD 00 01 07 00 02 84 00 04 00 1D 15",
         1,
-        Instruction::Read { address: 132, length: 4 },
+        Instruction::Read {
+            address: 132,
+            length: 4,
+        },
     );
-    check_status("FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0", 1, 0, &166u32.to_le_bytes());
+    check_status(
+        "FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0",
+        1,
+        0,
+        &166u32.to_le_bytes(),
+    );
     check_inst(
         "FF FF FD 00 01 09 00 03 74 00 00 02 00 00 CA 89",
         1,
-        Instruction::Write { address: 116, data: &512u32.to_le_bytes() },
+        Instruction::Write {
+            address: 116,
+            data: &512u32.to_le_bytes(),
+        },
     );
     check_status("FF FF FD 00 01 04 00 55 00 A1 0C", 1, 0, &[]);
 }
@@ -83,11 +107,18 @@ fn read_write() {
 fn control_instructions() {
     check_inst("FF FF FD 00 01 03 00 08 2F 4E", 1, Instruction::Reboot);
     check_inst("FF FF FD 00 01 03 00 05 02 CE", 1, Instruction::Action);
-    check_inst("FF FF FD 00 01 04 00 06 01 A1 E6", 1, Instruction::FactoryReset { option: 1 });
+    check_inst(
+        "FF FF FD 00 01 04 00 06 01 A1 E6",
+        1,
+        Instruction::FactoryReset { option: 1 },
+    );
     check_inst(
         "FF FF FD 00 01 08 00 10 01 44 58 4C 22 B1 DC",
         1,
-        Instruction::Clear { option: 1, data: &CLEAR_MAGIC },
+        Instruction::Clear {
+            option: 1,
+            data: &CLEAR_MAGIC,
+        },
     );
 }
 
@@ -96,13 +127,21 @@ fn sync_and_bulk() {
     check_inst(
         "FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA",
         0xFE,
-        Instruction::SyncRead { address: 132, length: 4, ids: &[1, 2] },
+        Instruction::SyncRead {
+            address: 132,
+            length: 4,
+            ids: &[1, 2],
+        },
     );
     let data = [1, 0x96, 0, 0, 0, 2, 0xAA, 0, 0, 0];
     check_inst(
         "FF FF FD 00 FE 11 00 83 74 00 04 00 01 96 00 00 00 02 AA 00 00 00 82 87",
         0xFE,
-        Instruction::SyncWrite { address: 116, length: 4, data: &data },
+        Instruction::SyncWrite {
+            address: 116,
+            length: 4,
+            data: &data,
+        },
     );
     let recs: Vec<_> = SyncWriteRecords::new(&data, 4).collect();
     assert_eq!(recs, vec![(1, &data[1..5]), (2, &data[6..10])]);
@@ -112,12 +151,18 @@ fn sync_and_bulk() {
         0xFE,
         Instruction::BulkRead { entries: &entries },
     );
-    let e: Vec<_> = BulkReadEntries::new(&entries).map(|e| (e.id, e.address, e.length)).collect();
+    let e: Vec<_> = BulkReadEntries::new(&entries)
+        .map(|e| (e.id, e.address, e.length))
+        .collect();
     assert_eq!(e, vec![(1, 144, 2), (2, 146, 1)]);
     check_inst(
         "FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2",
         0xFE,
-        Instruction::FastSyncRead { address: 132, length: 4, ids: &[3, 7, 4] },
+        Instruction::FastSyncRead {
+            address: 132,
+            length: 4,
+            ids: &[3, 7, 4],
+        },
     );
 }
 
@@ -127,13 +172,15 @@ const FAST_REPLY: &str =
 #[test]
 fn fast_sync_read_reply_encode() {
     let want = hex(FAST_REPLY);
-    let mut buf = vec![0u8; 64];
+    let mut buf = [0u8; 64];
     let head = status::fast_reply_header(3, 12).unwrap();
     buf[..8].copy_from_slice(&head);
     let mut pos = 8;
     let mut crc = packet::crc16(&head);
     for (id, v) in [(3u8, 166u32), (7, 2079), (4, 1023)] {
-        let (n, c) = status::emit_fast_slot(crc, ErrorByte(0), id, &v.to_le_bytes(), &mut buf[pos..]).unwrap();
+        let (n, c) =
+            status::emit_fast_slot(crc, ErrorByte(0), id, &v.to_le_bytes(), &mut buf[pos..])
+                .unwrap();
         pos += n;
         crc = packet::crc16_update(c, &c.to_le_bytes());
     }
@@ -151,13 +198,26 @@ fn fast_sync_read_reply_decode() {
     assert_eq!((id, c), (0xFE, code::STATUS));
     assert_eq!(params.len(), 22); // last slot CRC is the packet CRC
     let mut slots = Vec::new();
-    let n = status::parse_fast_reply(&want, |_| Some(4), |s| {
-        slots.push((s.id, u32::from_le_bytes(s.data.try_into().unwrap()), s.crc_ok, s.error))
-    });
+    let n = status::parse_fast_reply(
+        &want,
+        |_| Some(4),
+        |s| {
+            slots.push((
+                s.id,
+                u32::from_le_bytes(s.data.try_into().unwrap()),
+                s.crc_ok,
+                s.error,
+            ))
+        },
+    );
     assert_eq!(n, 3);
     assert_eq!(
         slots,
-        vec![(3, 166, true, ErrorByte(0)), (7, 2079, true, ErrorByte(0)), (4, 1023, true, ErrorByte(0))]
+        vec![
+            (3, 166, true, ErrorByte(0)),
+            (7, 2079, true, ErrorByte(0)),
+            (4, 1023, true, ErrorByte(0))
+        ]
     );
     // A damaged middle slot fails alone.
     let mut bad = want.clone();
@@ -170,7 +230,14 @@ fn fast_sync_read_reply_decode() {
 #[test]
 fn stuffed_write() {
     let v = "FF FF FD 00 01 0A 00 03 74 00 FF FF FD FD 00 21 E7";
-    check_inst(v, 1, Instruction::Write { address: 116, data: &[0xFF, 0xFF, 0xFD, 0x00] });
+    check_inst(
+        v,
+        1,
+        Instruction::Write {
+            address: 116,
+            data: &[0xFF, 0xFF, 0xFD, 0x00],
+        },
+    );
     let p = Packet::new_checked(hex(v)).unwrap();
     assert_eq!(p.params_raw(), &[0x74, 0x00, 0xFF, 0xFF, 0xFD, 0xFD, 0x00]);
 }
@@ -181,10 +248,24 @@ fn stuffing_after_three_ff() {
     // must be followed by a stuffing FD.
     let data = [0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0x01];
     let mut buf = [0u8; 64];
-    let n = Instruction::Write { address: 128, data: &data }.emit(1, &mut buf).unwrap();
-    assert_eq!(&buf[8..n - 2], &[0x80, 0x00, 0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0xFD, 0x01]);
+    let n = Instruction::Write {
+        address: 128,
+        data: &data,
+    }
+    .emit(1, &mut buf)
+    .unwrap();
+    assert_eq!(
+        &buf[8..n - 2],
+        &[0x80, 0x00, 0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0xFD, 0x01]
+    );
     let (_, c, params) = decode_one(&buf[..n]);
-    assert_eq!(Instruction::parse(c, &params).unwrap(), Instruction::Write { address: 128, data: &data });
+    assert_eq!(
+        Instruction::parse(c, &params).unwrap(),
+        Instruction::Write {
+            address: 128,
+            data: &data
+        }
+    );
     let mut out = [0u8; 16];
     let k = packet::stuff(&[0xFF, 0xFF, 0xFF, 0xFD], &mut out).unwrap();
     assert_eq!(&out[..k], &[0xFF, 0xFF, 0xFF, 0xFD, 0xFD]);
@@ -200,7 +281,9 @@ fn stuffing_after_three_ff() {
 fn control_table_backup_restore_crc() {
     // The e-manual's restore example has a CRC typo; the real CRC is 9E F5.
     let mut buf = [0u8; 32];
-    let n = Instruction::ControlTableBackup { option: 2 }.emit(1, &mut buf).unwrap();
+    let n = Instruction::ControlTableBackup { option: 2 }
+        .emit(1, &mut buf)
+        .unwrap();
     assert_eq!(&buf[n - 2..n], &[0x9E, 0xF5]);
 }
 
@@ -216,6 +299,9 @@ fn decoder_resyncs_after_garbage_and_crc_error() {
     for chunk in stream.chunks(3) {
         d.feed(chunk, |r| got.push(r.map(|f| (f.id, f.instruction))));
     }
-    assert_eq!(got, vec![Err(hal_dynamixel::DecodeError::Crc { id: 1 }), Ok((1, 1))]);
+    assert_eq!(
+        got,
+        vec![Err(hal_dynamixel::DecodeError::Crc { id: 1 }), Ok((1, 1))]
+    );
     assert_eq!(d.buffered(), 2);
 }

@@ -93,7 +93,14 @@ pub struct Item {
 
 impl Item {
     /// A read-write unsigned item.
-    pub const fn rw(name: &'static str, address: u16, size: u8, default: i32, min: i32, max: i32) -> Self {
+    pub const fn rw(
+        name: &'static str,
+        address: u16,
+        size: u8,
+        default: i32,
+        min: i32,
+        max: i32,
+    ) -> Self {
         Item {
             name,
             address,
@@ -425,7 +432,9 @@ impl ControlTable {
 
     /// All mapped bytes.
     pub fn bytes(&self) -> &[u8] {
-        self.bytes.get(..usize::from(self.model.size)).unwrap_or(&self.bytes)
+        self.bytes
+            .get(..usize::from(self.model.size))
+            .unwrap_or(&self.bytes)
     }
 
     /// Value of an item (signed per item).
@@ -478,6 +487,11 @@ impl ControlTable {
             return Err(StatusError::DataLength);
         }
         self.bytes.get(a..a + n).ok_or(StatusError::DataLength)
+    }
+
+    /// One raw byte (0 outside the table); for hot 1-byte items.
+    pub fn byte(&self, address: u16) -> u8 {
+        self.bytes.get(usize::from(address)).copied().unwrap_or(0)
     }
 
     /// Whether torque is on.

@@ -40,8 +40,12 @@ const ITEMS: &[Item] = &[
     Item::rw("Position P Gain", 84, 2, 400, 0, 16383),
     Item::rw("Feedforward 2nd Gain", 88, 2, 0, 0, 16383),
     Item::rw("Feedforward 1st Gain", 90, 2, 0, 0, 16383),
-    Item::rw("Bus Watchdog", 98, 1, 0, -1, 127).signed().unit(Unit::Millis20),
-    Item::rw("Goal PWM", 100, 2, 0, -885, 885).signed().unit(Unit::Pwm0113),
+    Item::rw("Bus Watchdog", 98, 1, 0, -1, 127)
+        .signed()
+        .unit(Unit::Millis20),
+    Item::rw("Goal PWM", 100, 2, 0, -885, 885)
+        .signed()
+        .unit(Unit::Pwm0113),
     Item::rw("Goal Current", 102, 2, 0, -1750, 1750)
         .signed()
         .unit(Unit::CentiMilliAmp(100)),
@@ -56,15 +60,21 @@ const ITEMS: &[Item] = &[
     Item::ro("Realtime Tick", 120, 2, 0).unit(Unit::Millis),
     Item::ro("Moving", 122, 1, 0),
     Item::ro("Moving Status", 123, 1, 0),
-    Item::ro("Present PWM", 124, 2, 0).signed().unit(Unit::Pwm0113),
+    Item::ro("Present PWM", 124, 2, 0)
+        .signed()
+        .unit(Unit::Pwm0113),
     Item::ro("Present Current", 126, 2, 0)
         .signed()
         .unit(Unit::CentiMilliAmp(100)),
-    Item::ro("Present Velocity", 128, 4, 0).signed().unit(Unit::Rpm0229),
+    Item::ro("Present Velocity", 128, 4, 0)
+        .signed()
+        .unit(Unit::Rpm0229),
     Item::ro("Present Position", 132, 4, 2048)
         .signed()
         .unit(Unit::PositionTick),
-    Item::ro("Velocity Trajectory", 136, 4, 0).signed().unit(Unit::Rpm0229),
+    Item::ro("Velocity Trajectory", 136, 4, 0)
+        .signed()
+        .unit(Unit::Rpm0229),
     Item::ro("Position Trajectory", 140, 4, 0)
         .signed()
         .unit(Unit::PositionTick),
