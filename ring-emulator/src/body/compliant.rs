@@ -54,7 +54,12 @@ pub struct Compliant {
     bb: Vec<f64>,
     pub tau: Vec<f64>,
     pub sat: Vec<bool>,
+    /// Friction coefficient of each sample point (N s/m), `kp` per link.
     pub c: Vec<f64>,
+    kp: usize,
+    frac: Vec<f64>,
+    sx: Vec<f64>,
+    sy: Vec<f64>,
 }
 
 /// Inputs that do not change within a step.
@@ -69,8 +74,11 @@ pub struct ServoParams<'a> {
 }
 
 impl Compliant {
-    pub fn new(n: usize) -> Self {
+    /// Workspace for `n` cells with friction sampled at the points
+    /// `p_m + frac[q] (p_{m+1} - p_m)` of every link `m`.
+    pub fn new(n: usize, frac: &[f64]) -> Self {
         let nz = n + 2;
+        let kp = frac.len();
         Compliant {
             n,
             nz,
@@ -92,7 +100,11 @@ impl Compliant {
             bb: vec![0.0; n],
             tau: vec![0.0; n],
             sat: vec![false; n],
-            c: vec![0.0; n],
+            c: vec![0.0; n * kp],
+            kp,
+            frac: frac.to_vec(),
+            sx: vec![0.0; n * kp],
+            sy: vec![0.0; n * kp],
         }
     }
 
@@ -130,8 +142,8 @@ impl Compliant {
 
     /// One linearly implicit substep. `pts` are the world joint positions of
     /// the chain (length N + 1, `pts[N]` the chain end, from forward
-    /// kinematics); `self.c` holds the friction coefficient of each cell
-    /// (N s/m). On success returns `z` (see the module docs).
+    /// kinematics); `self.c` holds the friction coefficient of each sample
+    /// point (N s/m). On success returns `z` (see the module docs).
     pub fn solve(&mut self, pts: &[[f64; 2]], dt: f64, beta: f64) -> Result<&[f64], ()> {
         let n = self.n;
         let nz = self.nz;
@@ -147,18 +159,32 @@ impl Compliant {
             self.px[i] = pts[i][0] - cx;
             self.py[i] = pts[i][1] - cy;
         }
-        // Suffix sums over cells p >= m.
+        // Suffix sums over the sample points of links m' >= m (a point on
+        // link m moves with joints 0..=m).
         self.s0[n] = 0.0;
         self.s1x[n] = 0.0;
         self.s1y[n] = 0.0;
         self.s2[n] = 0.0;
+        let kp = self.kp;
         for m in (0..n).rev() {
-            let c = self.c[m];
-            let (x, y) = (self.px[m], self.py[m]);
-            self.s0[m] = self.s0[m + 1] + c;
-            self.s1x[m] = self.s1x[m + 1] + c * x;
-            self.s1y[m] = self.s1y[m + 1] + c * y;
-            self.s2[m] = self.s2[m + 1] + c * (x * x + y * y);
+            let (mut a0, mut a1x, mut a1y, mut a2) = (0.0, 0.0, 0.0, 0.0);
+            let (dx, dy) = (self.px[m + 1] - self.px[m], self.py[m + 1] - self.py[m]);
+            for q in 0..kp {
+                let i = m * kp + q;
+                let f = self.frac[q];
+                let (x, y) = (self.px[m] + f * dx, self.py[m] + f * dy);
+                self.sx[i] = x;
+                self.sy[i] = y;
+                let c = self.c[i];
+                a0 += c;
+                a1x += c * x;
+                a1y += c * y;
+                a2 += c * (x * x + y * y);
+            }
+            self.s0[m] = self.s0[m + 1] + a0;
+            self.s1x[m] = self.s1x[m + 1] + a1x;
+            self.s1y[m] = self.s1y[m + 1] + a1y;
+            self.s2[m] = self.s2[m + 1] + a2;
         }
         let a = &mut self.a;
         // Lower triangle of M + dt K (row-major, a[r*nz + col], col <= r).
@@ -214,7 +240,7 @@ impl Compliant {
         // Same solution, but makes the matrix positive definite: the rate of
         // the last joint only moves the chain end p_N (not a cell), so M alone
         // is singular there when that joint is limp or saturated.
-        let rho = self.c[0];
+        let rho = self.s0[0] / n as f64;
         for r in 0..nz {
             let (gxr, gyr) = (self.gx[r], self.gy[r]);
             for col in 0..=r {
@@ -253,21 +279,24 @@ impl Compliant {
         self.z[i]
     }
 
-    /// Speeds |v_p| of the cells for a solved `z` (uses the centred
+    /// Speeds |v| of the friction sample points for a solved `z` (uses the
     /// coordinates of the last [`Compliant::solve`]); writes into `out`.
-    pub fn cell_speeds(&self, out: &mut [f64]) {
+    pub fn sample_speeds(&self, out: &mut [f64]) {
         let z = &self.z;
         let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
-        for p in 0..self.n {
-            sw += z[2 + p];
-            swx += z[2 + p] * self.px[p];
-            swy += z[2 + p] * self.py[p];
-            // v = V + R90 (sw * p_p - sum z_j p_j)
-            let ax = sw * self.px[p] - swx;
-            let ay = sw * self.py[p] - swy;
-            let vx = z[0] - ay;
-            let vy = z[1] + ax;
-            out[p] = (vx * vx + vy * vy).sqrt();
+        for m in 0..self.n {
+            sw += z[2 + m];
+            swx += z[2 + m] * self.px[m];
+            swy += z[2 + m] * self.py[m];
+            for q in 0..self.kp {
+                let i = m * self.kp + q;
+                // v = V + R90 (sw * x - sum_{j<=m} z_j p_j)
+                let ax = sw * self.sx[i] - swx;
+                let ay = sw * self.sy[i] - swy;
+                let vx = z[0] - ay;
+                let vy = z[1] + ax;
+                out[i] = (vx * vx + vy * vy).sqrt();
+            }
         }
     }
 }

@@ -84,6 +84,12 @@ pub struct BodyConfig {
     /// only). Default 0.6 = stall torque / no-load speed of an XM430-W210 at
     /// 12 V (3.0 N m / 4.8 rad/s): the back-EMF torque-speed slope.
     pub servo_damping: f64,
+    /// Where the floor acts: 0 = at the cells (joints) only; K >= 1 = at K
+    /// points per link (midpoint rule, uniform load along the links). The
+    /// friction of a link is split evenly over its points. Default 4: the
+    /// load of a cell is spread along its link, and it reproduces physics.md's
+    /// reference rotation (-0.883 deg per period; -0.878 at the joints only).
+    pub friction_points_per_link: usize,
     /// Viscous coefficient c, N s/m per metre of link (per cell: c * l).
     /// Default 100, i.e. 10 N s/m per 0.1 m cell: a cell at 5 cm/s feels 0.5 N,
     /// the same as the Coulomb default.
@@ -116,6 +122,7 @@ impl Default for BodyConfig {
             stiffness: 5.0,
             torque_limit: 1.5,
             servo_damping: 0.6,
+            friction_points_per_link: 4,
             viscous_coeff: 100.0,
             coulomb_force: 0.5,
             coulomb_eps_speed: 1e-4,
@@ -184,6 +191,11 @@ impl BodyConfig {
         if !pos(self.coulomb_eps_speed) {
             return Err(BodyError::InvalidConfig("coulomb_eps_speed must be > 0"));
         }
+        if self.friction_points_per_link > 64 {
+            return Err(BodyError::InvalidConfig(
+                "friction_points_per_link must be <= 64",
+            ));
+        }
         if self.coulomb_iterations == 0 {
             return Err(BodyError::InvalidConfig("coulomb_iterations must be >= 1"));
         }
@@ -237,6 +249,9 @@ pub struct Body {
     heads: Vec<f64>,
     wbuf: Vec<f64>,
     speeds: Vec<f64>,
+    frac: Vec<f64>,
+    samp_local: Vec<[f64; 2]>,
+    samp_world: Vec<[f64; 2]>,
     proj: shape::Projector,
     comp: compliant::Compliant,
     offset: f64,
@@ -259,6 +274,11 @@ impl Body {
         let apothem = r * (PI / n as f64).cos();
         shape::forward(&theta, l, -l / 2.0, -apothem, 0.0, &mut local, &mut heads);
         let world: Vec<[f64; 2]> = local[..n].to_vec();
+        let frac: Vec<f64> = match config.friction_points_per_link {
+            0 => vec![0.0],
+            k => (0..k).map(|q| (q as f64 + 0.5) / k as f64).collect(),
+        };
+        let kp = frac.len();
         let pos = world.iter().map(|p| Point2::new(p[0], p[1])).collect();
         Ok(Body {
             n,
@@ -276,10 +296,13 @@ impl Body {
             inv_w: vec![1.0; n],
             local,
             heads,
-            wbuf: vec![0.0; n],
-            speeds: vec![0.0; n],
+            wbuf: vec![0.0; n * kp],
+            speeds: vec![0.0; n * kp],
+            samp_local: vec![[0.0; 2]; n * kp],
+            samp_world: vec![[0.0; 2]; n * kp],
             proj: shape::Projector::new(n),
-            comp: compliant::Compliant::new(n),
+            comp: compliant::Compliant::new(n, &frac),
+            frac,
             offset: 0.0,
             cfg: config,
         })
@@ -439,12 +462,16 @@ impl Body {
                 &mut self.local,
                 &mut self.heads,
             );
+            // Friction sample points of the new shape (local) and of the
+            // previous world shape (the closing link ends at joint 0).
+            sample_points(&self.local[..n], &self.frac, &mut self.samp_local);
+            sample_points(&self.world, &self.frac, &mut self.samp_world);
             let rig = match self.cfg.friction {
-                Friction::Viscous => friction::procrustes(&self.local[..n], &self.world, None),
+                Friction::Viscous => friction::procrustes(&self.samp_local, &self.samp_world, None),
                 Friction::Coulomb => {
                     let (rig, it) = friction::coulomb_irls(
-                        &self.local[..n],
-                        &self.world,
+                        &self.samp_local,
+                        &self.samp_world,
                         None,
                         1e-9 * l,
                         1e-12 * l,
@@ -509,20 +536,19 @@ impl Body {
                 if coulomb {
                     let f = self.cfg.coulomb_force;
                     let eps = self.cfg.coulomb_eps_speed;
-                    for p in 0..n {
-                        self.comp.c[p] = f / self.speeds[p].max(eps);
+                    let f = f / self.frac.len() as f64;
+                    for (c, v) in self.comp.c.iter_mut().zip(&self.speeds) {
+                        *c = f / v.max(eps);
                     }
                 } else {
-                    let c = self.cfg.viscous_coeff * l;
-                    for p in 0..n {
-                        self.comp.c[p] = c;
-                    }
+                    let c = self.cfg.viscous_coeff * l / self.frac.len() as f64;
+                    self.comp.c.fill(c);
                 }
                 self.comp
                     .solve(&self.local, h, 1.0)
                     .map_err(|_| BodyError::Singular)?;
                 if coulomb {
-                    self.comp.cell_speeds(&mut self.speeds);
+                    self.comp.sample_speeds(&mut self.speeds);
                 }
                 rep.iterations = rep.iterations.max(it + 1);
             }
@@ -610,6 +636,19 @@ impl Body {
 
     fn comp_z(&self, i: usize) -> f64 {
         self.comp.z_at(i)
+    }
+}
+
+/// Points `p_m + frac[q] (p_{m+1 mod N} - p_m)` of every link `m` of a closed
+/// ring with joints `pts[0..N]`, `frac.len()` per link, into `out` (N * K).
+fn sample_points(pts: &[[f64; 2]], frac: &[f64], out: &mut [[f64; 2]]) {
+    let kp = frac.len();
+    let n = pts.len();
+    for m in 0..n {
+        let (a, b) = (pts[m], pts[(m + 1) % n]);
+        for (q, f) in frac.iter().enumerate() {
+            out[m * kp + q] = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+        }
     }
 }
 

@@ -100,19 +100,44 @@ fn closure_offset_is_reported() {
 
 #[test]
 fn viscous_step_has_zero_net_force_and_torque() {
+    for k in [0usize, 4] {
+        zero_net_force_and_torque(k);
+    }
+}
+
+fn samples(p: &[[f64; 2]], k: usize) -> Vec<[f64; 2]> {
+    let frac: Vec<f64> = if k == 0 {
+        vec![0.0]
+    } else {
+        (0..k).map(|q| (q as f64 + 0.5) / k as f64).collect()
+    };
+    let mut out = vec![[0.0; 2]; p.len() * frac.len()];
+    sample_points(p, &frac, &mut out);
+    out
+}
+
+fn zero_net_force_and_torque(k: usize) {
     let n = 36;
-    let mut b = Body::circle(n, unit(ServoModel::Stiff, Friction::Viscous)).unwrap();
+    let cfg = BodyConfig {
+        friction_points_per_link: k,
+        ..unit(ServoModel::Stiff, Friction::Viscous)
+    };
+    let mut b = Body::circle(n, cfg).unwrap();
     let en = vec![true; n];
     let mut g = vec![0.0; n];
     let c0 = crate::metrics::centroid(b.positions());
     for s in 1..=40 {
-        let old = pts(&b);
+        let old = samples(&pts(&b), k);
         wave_goals(n, 0.3, 3.0, 0.05 * s as f64, &mut g);
         b.step(&g, &en, 0.01).unwrap();
-        let new = pts(&b);
-        let c = crate::metrics::centroid(b.positions());
+        let new = samples(&pts(&b), k);
+        let m = new.len();
+        let c = new.iter().fold((0.0, 0.0), |a, p| {
+            (a.0 + p[0] / m as f64, a.1 + p[1] / m as f64)
+        });
+        let c = nalgebra::Point2::new(c.0, c.1);
         let (mut fx, mut fy, mut tq, mut scale) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..n {
+        for i in 0..m {
             // Friction force on cell i is -c * displacement / dt.
             let (dx, dy) = (new[i][0] - old[i][0], new[i][1] - old[i][1]);
             let (rx, ry) = (new[i][0] - c.x, new[i][1] - c.y);
@@ -139,7 +164,14 @@ fn travelling_wave_rotates_cells_backwards() {
     // cells), and the cells turn clockwise (negative).
     let cfg = unit(ServoModel::Stiff, Friction::Viscous);
     let r = rotation_per_period(cfg.clone(), 0.25, 200, 10.0).to_degrees();
-    assert!((r + 0.883).abs() < 0.015, "{r} deg per period");
+    assert!((r + 0.883).abs() < 0.002, "{r} deg per period");
+    // Friction at the cells only: -0.878.
+    let c0 = BodyConfig {
+        friction_points_per_link: 0,
+        ..cfg.clone()
+    };
+    let r0 = rotation_per_period(c0, 0.25, 200, 10.0).to_degrees();
+    assert!((r0 + 0.878).abs() < 0.002, "{r0} deg per period");
     // Reversed wave: reversed rotation.
     let rr = rotation_per_period(cfg.clone(), 0.25, 200, -10.0).to_degrees();
     assert!((rr + r).abs() < 1e-3, "{rr} vs {r}");
