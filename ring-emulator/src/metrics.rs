@@ -31,6 +31,10 @@
 //! `-2 pi v / (N s)` and [`omega_mc_discrete`] is `-v sin(2 pi k/N) / (k s)`.
 //! The paper's figures use the opposite sign; the magnitudes are the paper's.
 
+// Index loops read best in this numeric code; `!(x > 0.0)` deliberately
+// catches NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use core::f64::consts::{PI, TAU};
 use nalgebra::Point2;
 use std::collections::VecDeque;
@@ -368,10 +372,10 @@ pub fn turning_distance_to_regular(a: &[Point2<f64>]) -> Result<f64, MetricsErro
 /// by adding one if even.
 pub fn kernel_width(len: usize, fraction: f64) -> usize {
     let w = ((fraction * len as f64).round() as usize).max(1);
-    if w % 2 == 0 {
-        w + 1
-    } else {
+    if w % 2 == 1 {
         w
+    } else {
+        w + 1
     }
 }
 
@@ -466,6 +470,39 @@ pub struct WindowSummary {
     pub omega_ce_std: f64,
     pub omega_me: f64,
     pub omega_mc: f64,
+}
+
+impl WindowSummary {
+    /// Residual of the paper's frame identity, `omega_me - (omega_mc + omega_ce)`
+    /// (not exactly 0 for large lobes: cells are unevenly spread in angle).
+    pub fn frame_residual(&self) -> f64 {
+        self.omega_me - (self.omega_mc + self.omega_ce)
+    }
+}
+
+/// The retained samples as columns, for plots and smoothing.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SeriesColumns {
+    pub t: Vec<f64>,
+    pub omega_ce: Vec<f64>,
+    pub omega_ce_std: Vec<f64>,
+    pub omega_me: Vec<f64>,
+    pub omega_mc: Vec<f64>,
+}
+
+impl SeriesColumns {
+    /// Each rate column smoothed with the paper's centred rectangular kernel
+    /// covering `fraction` of the series (0.05 in the paper), see [`smooth`].
+    pub fn smoothed(&self, fraction: f64) -> SeriesColumns {
+        let w = kernel_width(self.t.len(), fraction);
+        SeriesColumns {
+            t: self.t.clone(),
+            omega_ce: smooth(&self.omega_ce, w),
+            omega_ce_std: smooth(&self.omega_ce_std, w),
+            omega_me: smooth(&self.omega_me, w),
+            omega_mc: smooth(&self.omega_mc, w),
+        }
+    }
 }
 
 /// Feeds on `(t, positions)` sample by sample, unwraps the angles and
@@ -624,6 +661,19 @@ impl Tracker {
         self.series.iter()
     }
 
+    /// The retained samples as columns (allocates; for output at the end).
+    pub fn columns(&self) -> SeriesColumns {
+        let mut c = SeriesColumns::default();
+        for s in &self.series {
+            c.t.push(s.t);
+            c.omega_ce.push(s.omega_ce);
+            c.omega_ce_std.push(s.omega_ce_std);
+            c.omega_me.push(s.omega_me);
+            c.omega_mc.push(s.omega_mc);
+        }
+        c
+    }
+
     /// The latest sample (rates are 0 until the second sample).
     pub fn last(&self) -> Sample {
         self.last
@@ -722,6 +772,10 @@ mod tests {
         assert!(last.omega_mc.abs() < 1e-9);
         let s = tr.window_summary().unwrap();
         assert!((s.omega_ce - w).abs() < 1e-9 && (s.omega_me - w).abs() < 1e-9);
+        assert!(s.frame_residual().abs() < 1e-9);
+        let cols = tr.columns().smoothed(0.05);
+        assert_eq!(cols.t.len(), 399);
+        assert!(cols.omega_ce.iter().all(|v| (v - w).abs() < 1e-9));
         assert!(s.omega_mc.abs() < 1e-9 && s.omega_ce_std < 1e-9, "{s:?}");
         // Total rotation exceeds a full turn: unwrapping works.
         assert!(last.angle_ce > TAU);

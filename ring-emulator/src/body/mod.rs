@@ -34,6 +34,10 @@
 //!
 //! No heap allocation happens in [`Body::step`]; all buffers live in [`Body`].
 
+// Index loops read best in this numeric code; `!(x > 0.0)` deliberately
+// catches NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 mod compliant;
 mod friction;
 mod shape;

@@ -496,3 +496,66 @@ fn bad_inputs_are_rejected() {
     gn[2] = f64::NAN;
     assert_eq!(b.step(&gn, &[true; 8], 0.01), Err(BodyError::NonFinite));
 }
+
+#[test]
+#[ignore]
+fn experiment_defaults() {
+    use crate::metrics::{Tracker, TrackerConfig};
+    let n = 36;
+    let period = 9.0;
+    let dt = 0.01;
+    let steps = (period / dt) as usize;
+    for (name, cfg) in [
+        ("stiff viscous", BodyConfig::default()),
+        (
+            "stiff coulomb",
+            BodyConfig {
+                friction: Friction::Coulomb,
+                ..Default::default()
+            },
+        ),
+        (
+            "torque viscous",
+            BodyConfig {
+                servo: ServoModel::TorqueLimited,
+                ..Default::default()
+            },
+        ),
+        (
+            "torque coulomb",
+            BodyConfig {
+                servo: ServoModel::TorqueLimited,
+                friction: Friction::Coulomb,
+                ..Default::default()
+            },
+        ),
+    ] {
+        let mut b = Body::circle(n, cfg).unwrap();
+        let mut g = vec![0.0; n];
+        let en = vec![true; n];
+        let mut tr = Tracker::new(n, TrackerConfig::default()).unwrap();
+        let mut maxerr: f64 = 0.0;
+        let mut maxsat = 0;
+        for s in 1..=(3 * steps) {
+            let t = s as f64 * dt;
+            wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
+            for v in g.iter_mut() {
+                *v += 0.1;
+            }
+            let r = b.step(&g, &en, dt).unwrap();
+            if s >= steps {
+                tr.push(t, b.positions()).unwrap();
+                if s == steps {
+                    tr.start_window();
+                }
+                for i in 0..n {
+                    maxerr = maxerr.max((g[i] - b.joint_angles()[i] - b.closure_offset()).abs());
+                }
+                maxsat = maxsat.max(r.saturated);
+            }
+        }
+        let w = tr.window_summary().unwrap();
+        eprintln!("{name}: deg/period ce {:.3} me {:.3} mc {:.3}  offset {:.4} max |err - offset| {:.4} sat {maxsat} torque0 {:.3}",
+            (w.omega_ce * period).to_degrees(), (w.omega_me * period).to_degrees(), (w.omega_mc * period).to_degrees(), b.closure_offset(), maxerr, b.joint_torques()[0]);
+    }
+}
