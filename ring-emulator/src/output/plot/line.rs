@@ -270,19 +270,27 @@ pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputErr
                 }
                 let markers = s.markers;
                 let line = s.line;
+                let dashed = s.dashed;
                 let anno = if markers {
                     chart.$draw(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))?
                 } else {
                     chart.$draw(std::iter::empty::<Circle<(f64, f64), i32>>())?
                 };
                 anno.label(label).legend(move |(x, y)| {
-                    let path = if line {
-                        PathElement::new(vec![(0, 0), (20, 0)], col.stroke_width(2))
-                    } else {
-                        PathElement::new(vec![(10, 0), (10, 0)], col.stroke_width(1))
+                    // Two segments: with a gap when dashed, touching when solid,
+                    // both empty when there is no line.
+                    let w = if line { 2 } else { 0 };
+                    let (a, b) = match (line, dashed) {
+                        (true, true) => ((0, 4), (16, 20)),
+                        (true, false) => ((0, 10), (10, 20)),
+                        _ => ((10, 10), (10, 10)),
                     };
+                    let style = col.stroke_width(w);
                     let dot = Circle::new((10, 0), if markers { 4 } else { 0 }, col.filled());
-                    EmptyElement::at((x, y)) + path + dot
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(a.0, 0), (a.1, 0)], style)
+                        + PathElement::new(vec![(b.0, 0), (b.1, 0)], style)
+                        + dot
                 });
             }};
         }
