@@ -106,7 +106,11 @@ fn pas_next(c: Coef, l: f32, m: f32, r: f32) -> f32 {
 /// m+1 (the paper's indices). Pure: depends on nothing but its arguments.
 #[inline]
 pub fn step(own: Morphogens, left: Morphogens, right: Morphogens, p: &Params) -> Morphogens {
-    let c = Coef::new(p);
+    step_with(Coef::new(p), own, left, right)
+}
+
+#[inline(always)]
+fn step_with(c: Coef, own: Morphogens, left: Morphogens, right: Morphogens) -> Morphogens {
     Morphogens {
         act: act_next(c, left.act, own.act, right.act, own.inh),
         inh: inh_next(c, left.inh, own.inh, right.inh, own.act),
@@ -177,7 +181,7 @@ pub fn step_ring(
     };
     // Wrap-around cells.
     for (i, l, r) in [(0, n - 1, 1), (n - 1, n - 2, 0)] {
-        let s = step(cell(i), cell(l), cell(r), p);
+        let s = step_with(c, cell(i), cell(l), cell(r));
         next_act[i] = s.act;
         next_inh[i] = s.inh;
         next_pas[i] = s.pas;
