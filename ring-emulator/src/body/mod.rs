@@ -13,24 +13,41 @@
 //!   of the cells (= joints); the initial ring is a regular polygon centred
 //!   on the origin, see [`Body::circle`].
 //!
-//! # Models
+//! # Ground contact
+//! Isotropic friction acts at sample points: by default 4 points per link
+//! (midpoint rule, a uniform load along each link; see
+//! [`BodyConfig::friction_points_per_link`], 0 = at the cells only). For equal
+//! links the centroid of these points is the centroid of the cells.
+//!
+//! # Models and numerical methods
 //! - [`ServoModel::Stiff`] (default): the shape is the nearest closed shape to
-//!   the goals (Gauss-Newton/SQP projection, physics.md), i.e. the static
-//!   equilibrium of equal linear torsional springs. The floor then decides the
-//!   rigid motion: [`Friction::Viscous`] uses the exact weighted Procrustes
-//!   (Kabsch) fit of the new shape onto the previous world points (zero net
-//!   force and torque; the centroid never moves), [`Friction::Coulomb`] uses
-//!   IRLS on the same fit (minimum friction work; the ring can translate).
-//!   Large goal changes are subdivided (at most `max_goal_step` rad per
-//!   substep) with linearly interpolated goals. If any servo is disabled the
-//!   step uses the compliant model below with `torque_limit = inf`, since a
-//!   limp joint has no stiffness to project with.
+//!   the goals, `min sum (theta - goal)^2` subject to closure, by the
+//!   Gauss-Newton/SQP iteration with Lagrange multipliers of physics.md (3x3
+//!   solve per iteration, warm-started from the present shape: 2-4 iterations
+//!   to 1e-13), i.e. the static equilibrium of equal linear torsional springs.
+//!   The floor then decides the rigid motion: [`Friction::Viscous`] uses the
+//!   exact weighted 2-D Procrustes (Kabsch) fit of the new shape onto the
+//!   previous world points (zero net force and torque; the centroid never
+//!   moves; rotation emerges as a geometric phase), [`Friction::Coulomb`]
+//!   uses IRLS on the same fit (weights `1/max(|d|, 1e-9 l)`, to 1e-12 l or
+//!   100 iterations; minimum friction work, so the ring can translate). The
+//!   step does not depend on `dt` (quasi-static); goal changes larger than
+//!   `max_goal_step` rad are subdivided with linearly interpolated goals. If
+//!   any servo is disabled the step uses the compliant model below with
+//!   `torque_limit = inf`, since a limp joint has no stiffness to project with.
 //! - [`ServoModel::TorqueLimited`]: compliant servos,
-//!   `tau = clamp(k (goal - theta), +-torque_limit)`, limp joints `tau = 0`,
-//!   a one-sided joint-limit spring at `|theta| = joint_limit`, in reduced
-//!   coordinates (rigid pose + joint angles with the closure constraint; see
-//!   `compliant.rs`), linearly implicit, at most `max_substep` s per substep.
-//!   As `k` grows it converges to the stiff projection.
+//!   `tau = clamp(k (goal - theta), +-torque_limit)` minus the servo's
+//!   internal damping `b thetadot`; limp joints `tau = 0`, no damping; a
+//!   one-sided joint-limit spring at `|theta| = joint_limit`. Overdamped, in
+//!   reduced coordinates (rigid velocity of joint 0 + rotation + joint rates
+//!   1..N-1, the friction metric `M` built from the exact kinematic Jacobian
+//!   in O(N^2) by suffix sums, the two position-closure conditions as
+//!   constraints), linearly implicit (semi-implicit Euler in the springs) with
+//!   at most `max_substep` s per substep, then a two-iteration closure
+//!   correction. One dense Cholesky of size N + 2 per solve. See
+//!   `compliant.rs`. As `k` grows it converges to the stiff projection
+//!   (tested). Coulomb friction uses `coulomb_iterations` IRLS solves per
+//!   substep, regularised below `coulomb_eps_speed`.
 //!
 //! No heap allocation happens in [`Body::step`]; all buffers live in [`Body`].
 

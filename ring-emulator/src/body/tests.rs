@@ -376,6 +376,32 @@ fn coulomb_wave_rotates_and_irls_converges() {
 }
 
 #[test]
+fn coulomb_ring_can_translate() {
+    // A non-symmetric shape change (one lobe growing) under Coulomb friction
+    // moves the centroid; under viscous friction it cannot.
+    let n = 36;
+    let mut moved = [0.0; 2];
+    for (slot, fr) in [Friction::Viscous, Friction::Coulomb]
+        .into_iter()
+        .enumerate()
+    {
+        let mut b = Body::circle(n, unit(ServoModel::Stiff, fr)).unwrap();
+        let c0 = crate::metrics::centroid(b.positions());
+        let mut g = vec![TAU / n as f64; n];
+        for s in 1..=50 {
+            for (i, v) in g.iter_mut().enumerate() {
+                let x = TAU * i as f64 / n as f64;
+                *v = TAU / n as f64 + 0.01 * s as f64 * (x.cos() + 0.5 * (2.0 * x).sin());
+            }
+            b.step(&g, &vec![true; n], 0.01).unwrap();
+        }
+        moved[slot] = (crate::metrics::centroid(b.positions()) - c0).norm();
+    }
+    assert!(moved[0] < 1e-12, "viscous centroid moved {}", moved[0]);
+    assert!(moved[1] > 1e-3, "coulomb centroid moved only {}", moved[1]);
+}
+
+#[test]
 fn coulomb_irls_minimises_friction_work() {
     // The IRLS rigid motion is a minimum of sum |R s + t - x|: perturbing it
     // does not lower the objective.
@@ -536,6 +562,8 @@ fn experiment_defaults() {
         let mut tr = Tracker::new(n, TrackerConfig::default()).unwrap();
         let mut maxerr: f64 = 0.0;
         let mut maxsat = 0;
+        let mut maxit = 0;
+        let mut sumit = 0;
         for s in 1..=(3 * steps) {
             let t = s as f64 * dt;
             wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
@@ -552,10 +580,12 @@ fn experiment_defaults() {
                     maxerr = maxerr.max((g[i] - b.joint_angles()[i] - b.closure_offset()).abs());
                 }
                 maxsat = maxsat.max(r.saturated);
+                maxit = maxit.max(r.iterations);
+                sumit += r.iterations;
             }
         }
         let w = tr.window_summary().unwrap();
-        eprintln!("{name}: deg/period ce {:.3} me {:.3} mc {:.3}  offset {:.4} max |err - offset| {:.4} sat {maxsat} torque0 {:.3}",
-            (w.omega_ce * period).to_degrees(), (w.omega_me * period).to_degrees(), (w.omega_mc * period).to_degrees(), b.closure_offset(), maxerr, b.joint_torques()[0]);
+        eprintln!("{name}: deg/period ce {:.3} me {:.3} mc {:.3}  offset {:.4} max |err - offset| {:.4} sat {maxsat} torque0 {:.3} iterations max {maxit} mean {:.2}",
+            (w.omega_ce * period).to_degrees(), (w.omega_me * period).to_degrees(), (w.omega_mc * period).to_degrees(), b.closure_offset(), maxerr, b.joint_torques()[0], sumit as f64 / (2 * steps) as f64);
     }
 }
