@@ -17,6 +17,28 @@
 //!
 //! The update uses only `+ - * /` on `f32`, so host and target give
 //! bit-identical results. `libm` is used only by [`dispersion`].
+//!
+//! A ring of three cells wired through byte buffers:
+//!
+//! ```
+//! use cell_firmware::{Cell, CellConfig, Preset, Side};
+//!
+//! let p = Preset::Calibrated3Lobes.params(3);
+//! let mut cells: Vec<Cell> = (0..3)
+//!     .map(|id| Cell::new(CellConfig::new(id, p)).unwrap())
+//!     .collect();
+//! for _ in 0..11 {
+//!     let outs: Vec<_> = cells.iter_mut().map(|c| c.tick()).collect();
+//!     for (i, o) in outs.iter().enumerate() {
+//!         cells[(i + 2) % 3].receive(Side::Right, o.to_left.as_bytes());
+//!         cells[(i + 1) % 3].receive(Side::Left, o.to_right.as_bytes());
+//!     }
+//! }
+//! // Lockstep: the first tick only sends; then one step per tick.
+//! assert!(cells.iter().all(|c| c.step_number() == 10));
+//! let goal = cells[0].tick().command.ticks; // Dynamixel goal position
+//! assert!(goal > 2048); // q_pas + q_act > 0: counter-clockwise
+//! ```
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
