@@ -102,8 +102,25 @@ pub const MAX_DEVICES: usize = MAX_ID as usize + 1;
 #[derive(Debug, Clone, Copy)]
 struct Slot {
     id: u8,
-    off: usize,
-    len: usize,
+    // Compact: 253 of these live on the stack during a sync read.
+    offset: u32,
+    length: u16,
+}
+
+impl Slot {
+    fn new(id: u8, off: usize, len: usize) -> Self {
+        Slot {
+            id,
+            offset: off as u32,
+            length: len as u16,
+        }
+    }
+    fn off(&self) -> usize {
+        self.offset as usize
+    }
+    fn len(&self) -> usize {
+        usize::from(self.length)
+    }
 }
 
 type Slots = heapless::Vec<Slot, MAX_DEVICES>;
@@ -542,12 +559,8 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         }
         let mut s = Slots::new();
         for (i, &id) in ids.iter().enumerate() {
-            s.push(Slot {
-                id,
-                off: i * l,
-                len: l,
-            })
-            .map_err(|_| BusError::InvalidArgument)?;
+            s.push(Slot::new(id, i * l, l))
+                .map_err(|_| BusError::InvalidArgument)?;
         }
         Ok(s)
     }
@@ -564,7 +577,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let mut off = 0;
         for e in entries {
             let len = usize::from(e.length);
-            s.push(Slot { id: e.id, off, len })
+            s.push(Slot::new(e.id, off, len))
                 .map_err(|_| BusError::InvalidArgument)?;
             off += len;
         }
@@ -583,7 +596,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let mut cursor = 0;
         let mut deadline = slots
             .first()
-            .map(|s| self.deadline(11 + s.len))
+            .map(|s| self.deadline(11 + s.len()))
             .unwrap_or(0);
         while cursor < slots.len() {
             let pending = |id: u8| (cursor..slots.len()).find(|&p| slots[p].id == id);
@@ -594,9 +607,9 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
                     self.last_alert = e.alert();
                     results[p] = match e.error() {
                         Some(error) => Err(BusError::Status { id, error }),
-                        None if n != s.len => Err(BusError::WrongLength),
+                        None if n != s.len() => Err(BusError::WrongLength),
                         None => {
-                            data[s.off..s.off + s.len].copy_from_slice(&self.buf[..s.len]);
+                            data[s.off()..s.off() + s.len()].copy_from_slice(&self.buf[..s.len()]);
                             Ok(())
                         }
                     };
@@ -617,7 +630,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
                 }
             }
             if let Some(s) = slots.get(cursor) {
-                deadline = self.deadline(11 + s.len);
+                deadline = self.deadline(11 + s.len());
             }
         }
     }
@@ -784,7 +797,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         data: &mut [u8],
         results: &mut [SlotResult],
     ) -> Result<(), BusError> {
-        let total = FAST_HEADER_LEN + slots.iter().map(|s| s.len + 4).sum::<usize>();
+        let total = FAST_HEADER_LEN + slots.iter().map(|s| s.len() + 4).sum::<usize>();
         if total > N {
             return Err(BusError::BufferTooSmall);
         }
@@ -840,8 +853,8 @@ fn parse_fast(
         };
         let s = slots[p];
         let (Some(body), Some(cb)) = (
-            b.get(pos..pos + 2 + s.len),
-            b.get(pos + 2 + s.len..pos + 4 + s.len),
+            b.get(pos..pos + 2 + s.len()),
+            b.get(pos + 2 + s.len()..pos + 4 + s.len()),
         ) else {
             break;
         };
@@ -854,12 +867,12 @@ fn parse_fast(
             Err(BusError::Status { id, error })
         } else {
             *alert = eb.alert();
-            data[s.off..s.off + s.len].copy_from_slice(&body[2..]);
+            data[s.off()..s.off() + s.len()].copy_from_slice(&body[2..]);
             Ok(())
         };
         crc = got;
         prev = cb;
-        pos += 4 + s.len;
+        pos += 4 + s.len();
         cursor = p + 1;
     }
     cursor == slots.len()

@@ -305,3 +305,79 @@ fn decoder_resyncs_after_garbage_and_crc_error() {
     );
     assert_eq!(d.buffered(), 2);
 }
+
+fn device_replies(dev: &mut hal_dynamixel::Device, req: &str) -> Vec<u8> {
+    let mut out = Vec::new();
+    for &b in &hex(req) {
+        dev.receive(&[b], &mut |r| out.extend_from_slice(r));
+    }
+    out
+}
+
+#[test]
+fn device_answers_the_vectors() {
+    use hal_dynamixel::table::XM430_W210;
+    let mut dev = hal_dynamixel::Device::new(1, &XM430_W210);
+    dev.set_present_position(166);
+    assert_eq!(
+        device_replies(&mut dev, "FF FF FD 00 01 03 00 01 19 4E"),
+        hex("FF FF FD 00 01 07 00 55 00 06 04 26 65 5D")
+    );
+    assert_eq!(
+        device_replies(&mut dev, "FF FF FD 00 FE 03 00 01 31 42"),
+        hex("FF FF FD 00 01 07 00 55 00 06 04 26 65 5D")
+    );
+    assert_eq!(
+        device_replies(&mut dev, "FF FF FD 00 01 07 00 02 84 00 04 00 1D 15"),
+        hex("FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0")
+    );
+    assert_eq!(
+        device_replies(&mut dev, "FF FF FD 00 01 09 00 03 74 00 00 02 00 00 CA 89"),
+        hex("FF FF FD 00 01 04 00 55 00 A1 0C")
+    );
+    assert_eq!(dev.goal_position(), 512);
+    // Status Return Level 0: READ unanswered, PING still answered.
+    dev.table_mut().set_item_at(68, 0);
+    assert!(device_replies(&mut dev, "FF FF FD 00 01 07 00 02 84 00 04 00 1D 15").is_empty());
+    assert!(!device_replies(&mut dev, "FF FF FD 00 01 03 00 01 19 4E").is_empty());
+}
+
+#[test]
+fn device_bus_builds_the_fast_reply_vector() {
+    use hal_dynamixel::table::XM430_W210;
+    let mut bus = hal_dynamixel::DeviceBus::<3>::new();
+    for (id, p) in [(4u8, 1023), (3, 166), (7, 2079)] {
+        let mut d = hal_dynamixel::Device::new(id, &XM430_W210);
+        d.set_present_position(p);
+        bus.push(d).unwrap();
+    }
+    let mut out = Vec::new();
+    let mut chunks = Vec::new();
+    bus.receive(
+        &hex("FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2"),
+        &mut |r| {
+            out.extend_from_slice(r.bytes);
+            chunks.push((r.id, r.bytes.len()));
+        },
+    );
+    assert_eq!(out, hex(FAST_REPLY));
+    // First device sends the header with its slot, then one slot each.
+    assert_eq!(chunks, vec![(3, 16), (7, 8), (4, 8)]);
+    // Sync read: one status per device in list order.
+    let mut ids = Vec::new();
+    bus.receive(
+        &hex("FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA"),
+        &mut |r| ids.push(r.id),
+    );
+    assert!(ids.is_empty(), "IDs 1 and 2 are not on this bus");
+    let mut w = [0u8; 32];
+    let n = Instruction::SyncRead {
+        address: 132,
+        length: 4,
+        ids: &[7, 4, 3],
+    }
+    .emit(0xFE, &mut w)
+    .unwrap();
+    bus.receive(&w[..n], &mut |r| ids.push(r.id));
+    assert_eq!(ids, vec![7, 4, 3]);
+}
