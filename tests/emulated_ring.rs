@@ -29,6 +29,8 @@ struct Ring {
     rng: SplitMix64,
     /// Deliver bytes in random chunks, keeping a random tail for the next round.
     chunky: bool,
+    /// Chance (in 1/1000) that one tick's bytes on one link are lost whole.
+    drop_per_mille: u64,
     last: Vec<Option<TickOutput>>,
 }
 
@@ -51,6 +53,7 @@ impl Ring {
             cut: vec![false; n],
             rng: SplitMix64::new(7),
             chunky,
+            drop_per_mille: 0,
             last: vec![None; n],
         }
     }
@@ -96,8 +99,12 @@ impl Ring {
         for i in 0..n {
             let out = self.cells[i].tick();
             if !self.cut[i] {
-                self.to_left[i].extend(out.to_left.as_bytes());
-                self.to_right[i].extend(out.to_right.as_bytes());
+                if self.rng.next_u64() % 1000 >= self.drop_per_mille {
+                    self.to_left[i].extend(out.to_left.as_bytes());
+                }
+                if self.rng.next_u64() % 1000 >= self.drop_per_mille {
+                    self.to_right[i].extend(out.to_right.as_bytes());
+                }
             }
             self.last[i] = Some(out);
         }
@@ -196,6 +203,36 @@ fn lockstep_ring_with_random_chunking_equals_centralized_loop() {
     let got = run_to_target(&mut ring, 4 * STEPS as usize);
     for i in 0..N {
         assert_eq!(bits(got[i]), bits(reference[i]), "cell {i}");
+    }
+}
+
+/// Lost frames are re-sent (and a neighbour that fell behind is sent the
+/// previous-step frame), so the ring stays in exact lockstep without ever
+/// waiting for the timeout.
+#[test]
+fn lost_frames_are_recovered_without_timeouts() {
+    let steps = 2_000;
+    let mut ring = Ring::new(N, SyncMode::Lockstep, 1_000_000, false);
+    ring.drop_per_mille = 100;
+    let reference = centralized(&ring.initial_states(), steps);
+    let mut got: Vec<Option<Morphogens>> = vec![None; N];
+    let mut rounds = 0;
+    while got.iter().any(|g| g.is_none()) {
+        ring.round();
+        rounds += 1;
+        assert!(
+            rounds < 20 * steps as usize,
+            "ring stalled: {:?}",
+            ring.steps()
+        );
+        for (slot, c) in got.iter_mut().zip(&ring.cells) {
+            if c.step_number() == steps && slot.is_none() {
+                *slot = Some(c.state());
+            }
+        }
+    }
+    for i in 0..N {
+        assert_eq!(bits(got[i].unwrap()), bits(reference[i]), "cell {i}");
     }
 }
 
