@@ -4,3 +4,6 @@ pub mod link;
 pub mod body;
 pub mod metrics;
 pub mod output;
+pub mod servo;
+pub mod ring;
+pub mod cli_args;

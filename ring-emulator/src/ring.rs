@@ -1,0 +1,684 @@
+//! N cells in a ring, in one of two modes that share the step function.
+//!
+//! - [`Mode::Fidelity`]: every cell is a `cell_firmware::Cell`. The bytes it
+//!   emits cross simulated UARTs ([`crate::link`]) to its neighbours, and its
+//!   goal reaches its virtual servo ([`crate::servo`]) as Dynamixel packets.
+//!   The body reads the goals out of the servos' control tables.
+//! - [`Mode::Fast`]: the ring kernel `cell_firmware::step_ring` advances all
+//!   cells at once and the goals go straight to the body.
+//!
+//! Both start from the same per-cell initial state, so in lockstep over clean
+//! links the morphogen traces are bit-identical step for step (a test checks
+//! it). Fidelity lags one tick: a cell needs its neighbours' frames of step t,
+//! which arrive during the tick after they were sent.
+//!
+//! Robot time advances `dt` (the chemistry's time step, in seconds) per tick;
+//! the body moves every `physics_every` ticks.
+
+use std::fmt;
+
+use cell_firmware::{
+    command, joint_angle, step_ring, Cell, CellConfig, JointLimits, Morphogens, ParamError, Params,
+    Side, SyncMode, WireStats,
+};
+use hal_dynamixel::BusError;
+
+use crate::body::{Body, BodyConfig, BodyError};
+use crate::link::{DuplexLink, LineConfig, LineStats, LinkError, Nanos};
+use crate::servo::{ticks_to_rad_f64, VirtualServo};
+
+/// How the ring is simulated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Every byte through links and servo buses; each cell a `Cell`.
+    Fidelity,
+    /// Direct neighbour exchange through the same step function.
+    Fast,
+}
+
+impl Mode {
+    /// `"fidelity"` or `"fast"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Fidelity => "fidelity",
+            Mode::Fast => "fast",
+        }
+    }
+}
+
+/// Everything that defines a ring.
+#[derive(Clone, Debug)]
+pub struct RingConfig {
+    /// Model parameters (the ring size is `params.cells`).
+    pub params: Params,
+    /// Lockstep (default) or free-running cells (fidelity mode only).
+    pub sync: SyncMode,
+    /// Seed of the initial noise and of the link faults.
+    pub seed: u64,
+    /// Amplitude of the initial noise on q_act and q_inh.
+    pub noise: f32,
+    /// Ticks of silence after which a neighbour is mirrored.
+    pub neighbour_timeout_ticks: u32,
+    /// Joint limits of the angle command.
+    pub limits: JointLimits,
+    /// Each direction of each neighbour link.
+    pub neighbour_line: LineConfig,
+    /// Baud rate of each cell's servo bus.
+    pub servo_baud: u32,
+    /// Body mechanics.
+    pub body: BodyConfig,
+    /// Robot seconds between body steps (rounded to whole ticks).
+    pub physics_dt: f64,
+    /// Seconds at the torque limit before a servo reports Overload.
+    pub overload_after_s: f64,
+}
+
+impl RingConfig {
+    /// Defaults: lockstep, seed 0, the cell's default noise and timeout,
+    /// 1 Mbaud neighbour links with 2 us latency, 4 Mbaud servo buses,
+    /// default body, a body step every 10 ms.
+    pub fn new(params: Params) -> Self {
+        let cell = CellConfig::new(0, params);
+        RingConfig {
+            params,
+            sync: SyncMode::Lockstep,
+            seed: 0,
+            noise: cell.noise,
+            neighbour_timeout_ticks: cell.neighbour_timeout_ticks,
+            limits: cell.limits,
+            neighbour_line: LineConfig {
+                latency_ns: 2_000,
+                ..LineConfig::clean(1_000_000)
+            },
+            servo_baud: 4_000_000,
+            body: BodyConfig::default(),
+            physics_dt: 0.01,
+            overload_after_s: 1.0,
+        }
+    }
+
+    fn cell_config(&self, id: u16) -> CellConfig {
+        CellConfig {
+            id,
+            params: self.params,
+            mode: self.sync,
+            neighbour_timeout_ticks: self.neighbour_timeout_ticks,
+            seed: self.seed,
+            noise: self.noise,
+            limits: self.limits,
+        }
+    }
+
+    /// Nanoseconds of robot time per tick.
+    pub fn tick_ns(&self) -> Nanos {
+        (f64::from(self.params.dt) * 1e9).round() as Nanos
+    }
+
+    /// Ticks per body step (at least 1).
+    pub fn physics_every(&self) -> u64 {
+        ((self.physics_dt / f64::from(self.params.dt)).round() as u64).max(1)
+    }
+
+    /// Checks every part; the error says what to change.
+    pub fn validate(&self) -> Result<(), RingError> {
+        self.params.validate().map_err(RingError::Params)?;
+        self.body.validate().map_err(RingError::Body)?;
+        self.neighbour_line.validate().map_err(RingError::Link)?;
+        if self.params.cells > 253 {
+            return Err(RingError::Config(format!(
+                "{} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells",
+                self.params.cells
+            )));
+        }
+        if self.servo_baud == 0 {
+            return Err(RingError::Config(
+                "the servo baud rate must be positive".into(),
+            ));
+        }
+        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0) {
+            return Err(RingError::Config(format!(
+                "the physics step must be a positive number of seconds, got {}",
+                self.physics_dt
+            )));
+        }
+        if self.tick_ns() == 0 {
+            return Err(RingError::Config("dt is below one nanosecond".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Why a ring cannot be built or advanced.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RingError {
+    /// Bad model parameters.
+    Params(ParamError),
+    /// Bad body mechanics settings, or the body failed.
+    Body(BodyError),
+    /// Bad link settings.
+    Link(LinkError),
+    /// A virtual servo did not come up.
+    Servo {
+        /// The servo's ID.
+        id: u8,
+        /// What the bus reported.
+        error: BusError,
+    },
+    /// Any other bad setting, explained.
+    Config(String),
+}
+
+impl fmt::Display for RingError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RingError::Params(e) => write!(f, "parameters: {e}"),
+            RingError::Body(e) => write!(f, "body mechanics: {e}"),
+            RingError::Link(e) => write!(f, "neighbour link: {e}"),
+            RingError::Servo { id, error } => write!(f, "servo {id} did not start: {error}"),
+            RingError::Config(s) => f.write_str(s),
+        }
+    }
+}
+
+impl std::error::Error for RingError {}
+
+/// Errors seen on the neighbour links, summed over the ring.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkErrors {
+    /// Frames that failed their CRC.
+    pub crc: u64,
+    /// Framing errors (bad COBS, bad length).
+    pub framing: u64,
+    /// Frames with non-finite values or an unknown version.
+    pub bad_values: u64,
+    /// Bytes the lines lost (noise, cuts, overruns).
+    pub dropped_bytes: u64,
+    /// Ticks a cell spent with a neighbour mirrored after its timeout.
+    pub timeouts: u64,
+    /// Servo bus operations that failed.
+    pub servo_errors: u64,
+}
+
+struct FidelityRing {
+    cells: Vec<Cell>,
+    /// Link i joins cell i (end a, its right side) to cell i+1 (end b).
+    links: Vec<DuplexLink>,
+    servos: Vec<VirtualServo>,
+    timeouts: u64,
+}
+
+struct FastRing {
+    act: Vec<f32>,
+    inh: Vec<f32>,
+    pas: Vec<f32>,
+    next: [Vec<f32>; 3],
+    step: u32,
+}
+
+enum Engine {
+    Fidelity(Box<FidelityRing>),
+    Fast(FastRing),
+}
+
+/// A running ring: cells, links, servos and the body on the floor.
+pub struct Ring {
+    cfg: RingConfig,
+    mode: Mode,
+    n: usize,
+    tick: u64,
+    tick_ns: Nanos,
+    physics_every: u64,
+    engine: Engine,
+    body: Body,
+    torque_on: Vec<bool>,
+    goals: Vec<f64>,
+    enabled: Vec<bool>,
+    clamped_ticks: u64,
+}
+
+impl Ring {
+    /// Builds the ring with every cell at its initial state and the body a
+    /// regular polygon.
+    pub fn new(cfg: RingConfig, mode: Mode) -> Result<Ring, RingError> {
+        cfg.validate()?;
+        let n = usize::from(cfg.params.cells);
+        let configs: Vec<CellConfig> = (0..n as u16).map(|id| cfg.cell_config(id)).collect();
+        let engine = match mode {
+            Mode::Fast => {
+                let init: Vec<Morphogens> = configs.iter().map(|c| c.initial_state()).collect();
+                Engine::Fast(FastRing {
+                    act: init.iter().map(|m| m.act).collect(),
+                    inh: init.iter().map(|m| m.inh).collect(),
+                    pas: init.iter().map(|m| m.pas).collect(),
+                    next: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+                    step: 0,
+                })
+            }
+            Mode::Fidelity => {
+                let cells = configs
+                    .iter()
+                    .map(|c| Cell::new(*c).map_err(RingError::Params))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let links = (0..n as u64)
+                    .map(|i| {
+                        DuplexLink::new(cfg.neighbour_line, cfg.seed.wrapping_add(i))
+                            .map_err(RingError::Link)
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                let servos = (0..n as u8)
+                    .map(|id| {
+                        VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
+                            .map_err(|error| RingError::Servo { id, error })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                Engine::Fidelity(Box::new(FidelityRing {
+                    cells,
+                    links,
+                    servos,
+                    timeouts: 0,
+                }))
+            }
+        };
+        let body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
+        Ok(Ring {
+            tick_ns: cfg.tick_ns(),
+            physics_every: cfg.physics_every(),
+            cfg,
+            mode,
+            n,
+            tick: 0,
+            engine,
+            body,
+            torque_on: vec![true; n],
+            goals: vec![0.0; n],
+            enabled: vec![true; n],
+            clamped_ticks: 0,
+        })
+    }
+
+    /// The configuration the ring was built with (parameters as now set).
+    pub fn config(&self) -> &RingConfig {
+        &self.cfg
+    }
+
+    /// Fidelity or fast.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Always false: a ring has at least 3 cells.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Ticks so far.
+    pub fn ticks(&self) -> u64 {
+        self.tick
+    }
+
+    /// Robot time in seconds.
+    pub fn time_s(&self) -> f64 {
+        (self.tick * self.tick_ns) as f64 * 1e-9
+    }
+
+    /// The body on the floor.
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// Cell `i`'s morphogens now.
+    pub fn morphogens(&self, i: usize) -> Morphogens {
+        match &self.engine {
+            Engine::Fidelity(f) => f.cells[i].state(),
+            Engine::Fast(r) => Morphogens {
+                act: r.act[i],
+                inh: r.inh[i],
+                pas: r.pas[i],
+            },
+        }
+    }
+
+    /// Cell `i`'s step number.
+    pub fn step_number(&self, i: usize) -> u32 {
+        match &self.engine {
+            Engine::Fidelity(f) => f.cells[i].step_number(),
+            Engine::Fast(r) => r.step,
+        }
+    }
+
+    /// Turns cell `id`'s servo torque on or off (the paper's actuator
+    /// failure). The cell keeps computing and talking.
+    pub fn set_torque(&mut self, id: usize, on: bool) {
+        if let Some(t) = self.torque_on.get_mut(id) {
+            *t = on;
+        }
+        if let Engine::Fidelity(f) = &mut self.engine {
+            if let Some(c) = f.cells.get_mut(id) {
+                c.set_torque(on);
+            }
+        }
+    }
+
+    /// Whether cell `id`'s torque is commanded on.
+    pub fn torque_on(&self, id: usize) -> bool {
+        self.torque_on.get(id).copied().unwrap_or(false)
+    }
+
+    /// Changes the parameters of every cell from the next tick on (a live
+    /// parameter step, as in the paper's experiments). The ring size cannot
+    /// change.
+    pub fn set_params(&mut self, p: Params) -> Result<(), RingError> {
+        if p.cells != self.cfg.params.cells {
+            return Err(RingError::Config(format!(
+                "a running ring of {} cells cannot become {} cells",
+                self.cfg.params.cells, p.cells
+            )));
+        }
+        if p.dt != self.cfg.params.dt {
+            return Err(RingError::Config(
+                "dt sets the tick rate and cannot change during a run".into(),
+            ));
+        }
+        p.validate().map_err(RingError::Params)?;
+        if let Engine::Fidelity(f) = &mut self.engine {
+            for c in &mut f.cells {
+                c.set_params(p).map_err(RingError::Params)?;
+            }
+        }
+        self.cfg.params = p;
+        Ok(())
+    }
+
+    /// Cell `id` loses power and comes back with its state lost.
+    pub fn reboot_cell(&mut self, id: usize) {
+        if let Engine::Fidelity(f) = &mut self.engine {
+            if let Some(c) = f.cells.get_mut(id) {
+                c.reboot();
+            }
+        }
+    }
+
+    /// Cuts both directions of the link between cell `i` and cell `i+1`
+    /// from `t0` to `t1` seconds of robot time (fidelity mode).
+    pub fn cut_link(&mut self, i: usize, t0: f64, t1: f64) -> Result<(), RingError> {
+        let Engine::Fidelity(f) = &mut self.engine else {
+            return Err(RingError::Config(
+                "links exist only in fidelity mode".into(),
+            ));
+        };
+        let Some(link) = f.links.get_mut(i) else {
+            return Err(RingError::Config(format!("there is no link {i}")));
+        };
+        let cut = Some(((t0 * 1e9) as Nanos, (t1 * 1e9) as Nanos));
+        for uart in [&mut link.a_to_b, &mut link.b_to_a] {
+            let c = *uart.config();
+            uart.set_faults(c.bit_flip_rate, c.drop_rate, cut)
+                .map_err(RingError::Link)?;
+        }
+        Ok(())
+    }
+
+    /// Advances one tick: the chemistry one step (fidelity: every cell's
+    /// tick), and the body when its step is due.
+    pub fn tick(&mut self) -> Result<(), RingError> {
+        let now = self.tick * self.tick_ns;
+        match &mut self.engine {
+            Engine::Fidelity(f) => f.tick(now, &self.torque_on),
+            Engine::Fast(r) => r.tick(&self.cfg.params)?,
+        }
+        self.tick += 1;
+        if self.tick % self.physics_every == 0 {
+            self.physics()?;
+        }
+        Ok(())
+    }
+
+    fn physics(&mut self) -> Result<(), RingError> {
+        let dt = self.physics_every as f64 * self.tick_ns as f64 * 1e-9;
+        match &self.engine {
+            Engine::Fidelity(f) => {
+                for (i, s) in f.servos.iter().enumerate() {
+                    (self.goals[i], self.enabled[i]) = s.goal();
+                }
+            }
+            Engine::Fast(r) => {
+                for i in 0..self.n {
+                    let m = Morphogens {
+                        act: r.act[i],
+                        inh: r.inh[i],
+                        pas: r.pas[i],
+                    };
+                    let c = command(joint_angle(m), &self.cfg.limits);
+                    self.clamped_ticks += u64::from(c.clamped);
+                    self.goals[i] = ticks_to_rad_f64(c.ticks as i32);
+                    self.enabled[i] = self.torque_on[i];
+                }
+            }
+        }
+        self.body
+            .step(&self.goals, &self.enabled, dt)
+            .map_err(RingError::Body)?;
+        if let Engine::Fidelity(f) = &mut self.engine {
+            let theta = self.body.joint_angles();
+            let vel = self.body.joint_velocities();
+            let tau = self.body.joint_torques();
+            let sat = self.body.saturated();
+            for (i, s) in f.servos.iter_mut().enumerate() {
+                s.report(theta[i], vel[i], tau[i], sat[i], dt);
+            }
+        }
+        Ok(())
+    }
+
+    /// Errors on the links and servo buses so far.
+    pub fn link_errors(&self) -> LinkErrors {
+        let mut e = LinkErrors::default();
+        if let Engine::Fidelity(f) = &self.engine {
+            let mut lines = LineStats::default();
+            for l in &f.links {
+                lines.add(&l.stats());
+            }
+            e.dropped_bytes = lines.bytes_lost();
+            for c in &f.cells {
+                for side in [Side::Left, Side::Right] {
+                    let s: WireStats = c.link_stats(side);
+                    e.crc += u64::from(s.crc_errors);
+                    e.framing += u64::from(s.framing_errors);
+                    e.bad_values += u64::from(s.bad_values) + u64::from(s.version_errors);
+                }
+            }
+            e.timeouts = f.timeouts;
+            e.servo_errors = f.servos.iter().map(|s| s.errors).sum();
+        }
+        e
+    }
+
+    /// Bytes carried by all neighbour links and all servo buses.
+    pub fn traffic(&self) -> (u64, u64) {
+        match &self.engine {
+            Engine::Fidelity(f) => {
+                let links: u64 = f.links.iter().map(|l| l.stats().bytes_sent).sum();
+                let servo: u64 = f
+                    .servos
+                    .iter()
+                    .map(|s| {
+                        let (a, b) = s.traffic();
+                        a + b
+                    })
+                    .sum();
+                (links, servo)
+            }
+            Engine::Fast(_) => (0, 0),
+        }
+    }
+
+    /// Physics steps in which a goal was clamped by the joint limits (fast
+    /// mode; in fidelity mode the cell flags it on its own command).
+    pub fn clamped_ticks(&self) -> u64 {
+        self.clamped_ticks
+    }
+
+    /// The virtual servo of cell `i` (fidelity mode).
+    pub fn servo(&self, i: usize) -> Option<&VirtualServo> {
+        match &self.engine {
+            Engine::Fidelity(f) => f.servos.get(i),
+            Engine::Fast(_) => None,
+        }
+    }
+}
+
+impl FidelityRing {
+    fn tick(&mut self, now: Nanos, torque_on: &[bool]) {
+        let n = self.cells.len();
+        let now_us = now / 1000;
+        for i in 0..n {
+            let left = (i + n - 1) % n;
+            let cell = &mut self.cells[i];
+            self.links[left]
+                .a_to_b
+                .deliver(now, |b| cell.receive(Side::Left, b));
+            self.links[i]
+                .b_to_a
+                .deliver(now, |b| cell.receive(Side::Right, b));
+            let out = cell.tick();
+            self.timeouts += u64::from(out.left != cell_firmware::NeighbourStatus::Live)
+                + u64::from(out.right != cell_firmware::NeighbourStatus::Live);
+            self.links[left].b_to_a.send(now, out.to_left.as_bytes());
+            self.links[i].a_to_b.send(now, out.to_right.as_bytes());
+            self.servos[i].command(now_us, out.command.ticks, torque_on[i]);
+        }
+    }
+}
+
+impl FastRing {
+    fn tick(&mut self, p: &Params) -> Result<(), RingError> {
+        let [na, ni, np] = &mut self.next;
+        step_ring(&self.act, &self.inh, &self.pas, na, ni, np, p)
+            .map_err(|e| RingError::Config(e.to_string()))?;
+        std::mem::swap(&mut self.act, na);
+        std::mem::swap(&mut self.inh, ni);
+        std::mem::swap(&mut self.pas, np);
+        self.step += 1;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_firmware::Preset;
+
+    fn config(cells: u16) -> RingConfig {
+        RingConfig::new(Preset::Calibrated3Lobes.params(cells))
+    }
+
+    fn bits(m: Morphogens) -> [u32; 3] {
+        [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
+    }
+
+    #[test]
+    fn fidelity_and_fast_give_bit_identical_morphogen_traces_in_lockstep() {
+        let mut fid = Ring::new(config(36), Mode::Fidelity).unwrap();
+        let mut fast = Ring::new(config(36), Mode::Fast).unwrap();
+        let mut compared = 0;
+        for _ in 0..3000 {
+            fid.tick().unwrap();
+            let k = fid.step_number(0);
+            if (0..36).any(|i| fid.step_number(i) != k) {
+                continue;
+            }
+            while fast.step_number(0) < k {
+                fast.tick().unwrap();
+            }
+            for i in 0..36 {
+                assert_eq!(
+                    bits(fid.morphogens(i)),
+                    bits(fast.morphogens(i)),
+                    "cell {i} step {k}"
+                );
+            }
+            compared += 1;
+        }
+        // Clean links: every tick but the first advances every cell.
+        assert!(fid.step_number(0) >= 2990, "{}", fid.step_number(0));
+        assert!(compared >= 2990);
+        assert_eq!(fid.link_errors(), LinkErrors::default());
+    }
+
+    #[test]
+    fn goals_reach_the_servos_and_the_body_moves() {
+        let mut ring = Ring::new(config(12), Mode::Fidelity).unwrap();
+        let start = ring.body().positions().to_vec();
+        for _ in 0..200 {
+            ring.tick().unwrap();
+        }
+        let s = ring.servo(3).unwrap();
+        let expected = command(joint_angle(ring.morphogens(3)), &ring.config().limits).ticks;
+        // The goal on the servo is at most a tick behind the cell's state.
+        assert!((s.device().goal_position() - expected as i32).abs() <= 1);
+        assert!(s.device().torque_enabled());
+        let moved = ring
+            .body()
+            .positions()
+            .iter()
+            .zip(&start)
+            .any(|(a, b)| (a - b).norm() > 1e-9);
+        assert!(moved);
+        // Present position reports the body, not the goal.
+        let theta = ring.body().joint_angles()[3];
+        assert_eq!(
+            s.device().present_position(),
+            crate::servo::rad_to_ticks_f64(theta)
+        );
+    }
+
+    #[test]
+    fn a_failed_servo_goes_limp_but_its_cell_keeps_computing() {
+        let mut ring = Ring::new(config(12), Mode::Fidelity).unwrap();
+        ring.set_torque(5, false);
+        for _ in 0..100 {
+            ring.tick().unwrap();
+        }
+        assert!(!ring.servo(5).unwrap().device().torque_enabled());
+        assert!(ring.servo(4).unwrap().device().torque_enabled());
+        assert!(ring.step_number(5) >= 98);
+    }
+
+    #[test]
+    fn noisy_links_are_counted_and_the_ring_keeps_going() {
+        let mut cfg = config(36);
+        cfg.neighbour_line.bit_flip_rate = 1e-3;
+        cfg.neighbour_line.drop_rate = 1e-3;
+        let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
+        for _ in 0..2000 {
+            ring.tick().unwrap();
+        }
+        let e = ring.link_errors();
+        assert!(e.crc + e.framing > 0, "{e:?}");
+        assert!(e.dropped_bytes > 0, "{e:?}");
+        // About 18 % of frames are hit at this rate, so lockstep slows down
+        // (a lost frame costs its receiver a tick) but never stops, and
+        // neighbours stay within one step of each other.
+        let steps: Vec<u32> = (0..36).map(|i| ring.step_number(i)).collect();
+        assert!(steps.iter().all(|&s| s > 500), "{steps:?}");
+        for i in 0..36 {
+            assert!(steps[i].abs_diff(steps[(i + 1) % 36]) <= 1, "{steps:?}");
+        }
+    }
+
+    #[test]
+    fn bad_settings_are_refused_with_a_reason() {
+        let mut cfg = config(36);
+        cfg.physics_dt = -1.0;
+        let e = Ring::new(cfg, Mode::Fast).err().unwrap();
+        assert!(e.to_string().contains("physics step"), "{e}");
+        let mut ring = Ring::new(config(36), Mode::Fast).unwrap();
+        let e = ring.set_params(Preset::Calibrated.params(12)).unwrap_err();
+        assert!(e.to_string().contains("cannot become 12"), "{e}");
+    }
+}

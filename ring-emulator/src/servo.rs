@@ -1,0 +1,312 @@
+//! The virtual servo: a `hal_dynamixel::Device` with the XM430-W210 control
+//! table on a simulated half-duplex UART, driven by the cell's own
+//! `hal_dynamixel::Bus`.
+//!
+//! The body mechanics, not the goal, set what the servo reports: present
+//! position, velocity and current come from [`crate::body::Body`]. A servo held
+//! at its torque limit long enough raises Overload in Hardware Error Status,
+//! which sets the alert bit on every later status packet.
+
+use std::cell::Cell as StdCell;
+use std::collections::VecDeque;
+use std::convert::Infallible;
+use std::rc::Rc;
+
+use hal_dynamixel::bus::NoPin;
+use hal_dynamixel::clock::{wire_time_us, Clock};
+use hal_dynamixel::table::{addr, XM430_W210};
+use hal_dynamixel::{Bus, BusConfig, BusError, Device};
+
+/// Bus buffer size: the largest packet a cell sends or reads is tiny.
+const BUS_BUF: usize = 64;
+
+/// XM430-W210 torque constant near stall, Nm per A (3.0 Nm at 2.3 A, 12 V).
+const TORQUE_PER_AMP: f64 = 1.3;
+/// Present Current unit of the X series, A.
+const CURRENT_UNIT_A: f64 = 0.002_69;
+/// Present Velocity unit of the X series, rad/s (0.229 rpm).
+const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
+/// Hardware Error Status bit for overload.
+pub const OVERLOAD_BIT: u8 = 1 << 5;
+
+/// Microseconds of one servo bus, shared by its port and the bus's clock.
+#[derive(Clone, Debug, Default)]
+pub struct ServoClock(Rc<StdCell<u64>>);
+
+impl ServoClock {
+    /// Sets the time, never moving it back.
+    pub fn catch_up(&self, us: u64) {
+        if us > self.0.get() {
+            self.0.set(us);
+        }
+    }
+}
+
+impl Clock for ServoClock {
+    fn now_us(&self) -> u64 {
+        self.0.get()
+    }
+}
+
+/// One half-duplex line with one virtual servo on it.
+#[derive(Debug)]
+pub struct ServoPort {
+    device: Device,
+    clock: ServoClock,
+    baud: u32,
+    /// Reply bytes and the instant each chunk is complete on the wire.
+    rx: VecDeque<u8>,
+    due: VecDeque<(u64, usize)>,
+    line_free_at: u64,
+    bytes_to_servo: u64,
+    bytes_from_servo: u64,
+}
+
+impl ServoPort {
+    fn schedule(&mut self, bytes: &[u8], delay_us: u64) {
+        let now = self.clock.now_us();
+        let start = now.max(self.line_free_at) + delay_us;
+        let done = start + wire_time_us(bytes.len(), self.baud);
+        self.line_free_at = done;
+        self.rx.extend(bytes);
+        self.due.push_back((done, bytes.len()));
+        self.bytes_from_servo += bytes.len() as u64;
+    }
+}
+
+impl embedded_io::ErrorType for ServoPort {
+    type Error = Infallible;
+}
+
+impl embedded_io::Write for ServoPort {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        let start = self.clock.now_us().max(self.line_free_at);
+        let end = start + wire_time_us(buf.len(), self.baud);
+        self.clock.catch_up(end);
+        self.line_free_at = end;
+        self.bytes_to_servo += buf.len() as u64;
+        let delay = u64::from(self.device.return_delay_us());
+        let mut replies: Vec<u8> = Vec::new();
+        self.device
+            .receive(buf, &mut |r: &[u8]| replies.extend_from_slice(r));
+        if !replies.is_empty() {
+            self.schedule(&replies, delay);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+impl embedded_io::Read for ServoPort {
+    /// Returns what is due; with nothing due it moves time on to the next
+    /// reply (or by 100 us) and returns 0, which the bus reads as "not yet".
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
+        let now = self.clock.now_us();
+        match self.due.front().copied() {
+            Some((done, count)) if done <= now => {
+                let n = count.min(buf.len());
+                for slot in buf.iter_mut().take(n) {
+                    *slot = self.rx.pop_front().unwrap_or(0);
+                }
+                if n == count {
+                    self.due.pop_front();
+                } else if let Some(front) = self.due.front_mut() {
+                    front.1 -= n;
+                }
+                Ok(n)
+            }
+            Some((done, _)) => {
+                self.clock.catch_up(done);
+                Ok(0)
+            }
+            None => {
+                self.clock.catch_up(now + 100);
+                Ok(0)
+            }
+        }
+    }
+}
+
+/// A cell's servo: the bus the cell drives and the device behind it.
+#[derive(Debug)]
+pub struct VirtualServo {
+    bus: Bus<ServoPort, ServoClock, NoPin, BUS_BUF>,
+    id: u8,
+    last_goal: Option<u32>,
+    torque_written: Option<bool>,
+    saturated_for_s: f64,
+    overload_after_s: f64,
+    /// Bus operations that failed (timeouts, status errors).
+    pub errors: u64,
+}
+
+impl VirtualServo {
+    /// An XM430-W210 with `id`, reached at `baud`. The cell sets Status
+    /// Return Level 1 at start-up, so goal writes are not answered: that is
+    /// what keeps a 2 kHz goal stream inside a tick on a 4 Mbaud line.
+    pub fn new(id: u8, baud: u32, overload_after_s: f64) -> Result<Self, BusError> {
+        let clock = ServoClock::default();
+        let port = ServoPort {
+            device: Device::new(id, &XM430_W210),
+            clock: clock.clone(),
+            baud,
+            rx: VecDeque::new(),
+            due: VecDeque::new(),
+            line_free_at: 0,
+            bytes_to_servo: 0,
+            bytes_from_servo: 0,
+        };
+        let cfg = BusConfig {
+            baud,
+            // The delay is the device's default until the cell changes it.
+            return_delay_us: 500,
+            status_return_level: 2,
+            margin_us: 200,
+        };
+        let mut servo = VirtualServo {
+            bus: Bus::with_pin(port, clock, NoPin, cfg),
+            id,
+            last_goal: None,
+            torque_written: None,
+            saturated_for_s: 0.0,
+            overload_after_s,
+            errors: 0,
+        };
+        servo.start_up()?;
+        Ok(servo)
+    }
+
+    /// What the cell firmware does at power-up: ping, check the model,
+    /// position mode, answer reads only.
+    fn start_up(&mut self) -> Result<(), BusError> {
+        let info = self.bus.ping(self.id)?;
+        if info.model_number != XM430_W210.model_number {
+            return Err(BusError::UnexpectedReply);
+        }
+        self.bus.write_u8(self.id, addr::OPERATING_MODE, 3)?;
+        // The new level may already govern the answer to this very write, so
+        // expect none and discard one if it comes.
+        self.bus.config_mut().status_return_level = 1;
+        self.bus.write_u8(self.id, addr::STATUS_RETURN_LEVEL, 1)?;
+        let port = self.bus.port_mut();
+        port.rx.clear();
+        port.due.clear();
+        Ok(())
+    }
+
+    /// Sends the goal (if it changed) and the torque state (if it changed),
+    /// as real packets, at time `now_us` of this servo's bus.
+    pub fn command(&mut self, now_us: u64, goal_ticks: u32, torque_on: bool) {
+        self.bus.clock().catch_up(now_us);
+        if self.torque_written != Some(torque_on) {
+            match self
+                .bus
+                .write_u8(self.id, addr::TORQUE_ENABLE, u8::from(torque_on))
+            {
+                Ok(()) => self.torque_written = Some(torque_on),
+                Err(_) => self.errors += 1,
+            }
+        }
+        if self.last_goal != Some(goal_ticks) {
+            match self.bus.write_u32(self.id, addr::GOAL_POSITION, goal_ticks) {
+                Ok(()) => self.last_goal = Some(goal_ticks),
+                Err(_) => self.errors += 1,
+            }
+        }
+    }
+
+    /// The device as the simulation sees it.
+    pub fn device(&self) -> &Device {
+        &self.bus.port().device
+    }
+
+    /// Goal in radians from straight and whether torque is on, as the device
+    /// holds them (what actually reached the servo).
+    pub fn goal(&self) -> (f64, bool) {
+        let d = self.device();
+        (ticks_to_rad_f64(d.goal_position()), d.torque_enabled())
+    }
+
+    /// Writes what the body did into the control table.
+    pub fn report(&mut self, theta: f64, velocity: f64, torque: f64, saturated: bool, dt: f64) {
+        self.saturated_for_s = if saturated {
+            self.saturated_for_s + dt
+        } else {
+            0.0
+        };
+        let overload = self.saturated_for_s >= self.overload_after_s;
+        let d = &mut self.bus.port_mut().device;
+        d.set_present_position(rad_to_ticks_f64(theta));
+        d.set_present_velocity((velocity / VELOCITY_UNIT_RAD_S).round() as i32);
+        let amps = torque / TORQUE_PER_AMP;
+        let units = (amps / CURRENT_UNIT_A).round().clamp(-32768.0, 32767.0);
+        d.set_present_current(units as i16);
+        d.set_moving(velocity.abs() > VELOCITY_UNIT_RAD_S);
+        if overload && d.hardware_error() & OVERLOAD_BIT == 0 {
+            d.set_hardware_error(d.hardware_error() | OVERLOAD_BIT);
+        }
+    }
+
+    /// Bytes sent to and received from the servo.
+    pub fn traffic(&self) -> (u64, u64) {
+        let p = self.bus.port();
+        (p.bytes_to_servo, p.bytes_from_servo)
+    }
+}
+
+/// Dynamixel ticks to radians from straight (2048).
+pub fn ticks_to_rad_f64(ticks: i32) -> f64 {
+    f64::from(ticks - 2048) * std::f64::consts::TAU / 4096.0
+}
+
+/// Radians from straight to Dynamixel ticks.
+pub fn rad_to_ticks_f64(theta: f64) -> i32 {
+    2048 + (theta * 4096.0 / std::f64::consts::TAU).round() as i32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goals_reach_the_device_as_packets() {
+        let mut s = VirtualServo::new(7, 4_000_000, 1.0).unwrap();
+        assert_eq!(s.device().status_return_level(), 1);
+        s.command(1_000, 2100, true);
+        assert_eq!(s.device().goal_position(), 2100);
+        assert!(s.device().torque_enabled());
+        let (goal, on) = s.goal();
+        assert!((goal - 52.0 * std::f64::consts::TAU / 4096.0).abs() < 1e-12);
+        assert!(on);
+        let (to, _from) = s.traffic();
+        // ping 10 + 2 setup writes of 13 + torque 13 + goal 16 bytes.
+        assert_eq!(to, 10 + 13 + 13 + 13 + 16);
+        // An unchanged goal sends nothing.
+        s.command(2_000, 2100, true);
+        assert_eq!(s.traffic().0, to);
+        assert_eq!(s.errors, 0);
+    }
+
+    #[test]
+    fn present_values_come_from_the_body() {
+        let mut s = VirtualServo::new(1, 4_000_000, 0.5).unwrap();
+        s.report(0.1, 1.0, 0.65, false, 0.01);
+        let d = s.device();
+        assert_eq!(d.present_position(), rad_to_ticks_f64(0.1));
+        assert_eq!(d.hardware_error(), 0);
+        for _ in 0..60 {
+            s.report(0.1, 0.0, 1.5, true, 0.01);
+        }
+        assert_eq!(s.device().hardware_error() & OVERLOAD_BIT, OVERLOAD_BIT);
+    }
+
+    #[test]
+    fn tick_conversions_round_trip() {
+        for t in [0, 1000, 2048, 3000, 4095] {
+            assert_eq!(rad_to_ticks_f64(ticks_to_rad_f64(t)), t);
+        }
+    }
+}
