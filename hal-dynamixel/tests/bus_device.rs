@@ -394,3 +394,68 @@ fn echo_of_own_packets_is_ignored() {
         2
     );
 }
+
+/// Records direction pin changes, and checks the line is driven while writing.
+struct Pin<'a>(&'a Cell<u32>, &'a Cell<bool>);
+
+impl embedded_hal::digital::ErrorType for Pin<'_> {
+    type Error = core::convert::Infallible;
+}
+impl embedded_hal::digital::OutputPin for Pin<'_> {
+    fn set_low(&mut self) -> Result<(), Self::Error> {
+        self.1.set(false);
+        Ok(())
+    }
+    fn set_high(&mut self) -> Result<(), Self::Error> {
+        self.0.set(self.0.get() + 1);
+        self.1.set(true);
+        Ok(())
+    }
+}
+
+#[test]
+fn direction_pin_high_only_while_sending() {
+    let t = Cell::new(0);
+    let (count, high) = (Cell::new(0), Cell::new(false));
+    let mut devs = DeviceBus::<2>::new();
+    devs.push(Device::new(1, &XM430_W210)).unwrap();
+    let port = SimPort::new(devs, &t, BAUD);
+    let clock = port.clock();
+    let mut bus: Bus<_, _, _, 256> =
+        Bus::with_pin(port, clock, Pin(&count, &high), BusConfig::with_baud(BAUD));
+    bus.ping(1).unwrap();
+    bus.write_u8(0xFE, addr::LED, 1).unwrap();
+    assert_eq!(count.get(), 2);
+    assert!(!high.get());
+}
+
+#[test]
+fn timeouts_follow_bytes_and_baud() {
+    let c = BusConfig {
+        baud: 57_600,
+        return_delay_us: 500,
+        status_return_level: 2,
+        margin_us: 1000,
+    };
+    // 15 bytes at 57600: 150 bits -> 2605 us (rounded up).
+    assert_eq!(c.reply_timeout_us(15), 500 + 2605 + 1000);
+    let c = BusConfig {
+        baud: 4_000_000,
+        ..c
+    };
+    assert_eq!(c.reply_timeout_us(15), 500 + 38 + 1000);
+    // A missing servo costs one timeout of simulated time, not more.
+    let t = Cell::new(0);
+    let mut bus = bus_with(&t, &[1]);
+    let t0 = t.get();
+    assert_eq!(
+        bus.read_u32(9, addr::PRESENT_POSITION),
+        Err(BusError::Timeout)
+    );
+    let waited = t.get() - t0;
+    let limit = bus.config().reply_timeout_us(15);
+    assert!(
+        waited >= limit && waited < limit + 200,
+        "{waited} vs {limit}"
+    );
+}
