@@ -164,6 +164,17 @@ pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputErr
     let (y0, y1) = padded_range(left_y, 0.08);
     let (r0, r1) = padded_range(y_extent(right_series), 0.08);
 
+    // Legend placement: right-axis points mapped onto the left axis range.
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    for s in &plot.series {
+        pts.extend(s.xs.iter().copied().zip(s.ys.iter().copied()));
+    }
+    for s in right_series {
+        let to_left = |r: f64| y0 + (r - r0) / (r1 - r0) * (y1 - y0);
+        pts.extend(s.xs.iter().copied().zip(s.ys.iter().map(|&r| to_left(r))));
+    }
+    let corner = super::legend_corner(pts, (x0, x1), (y0, y1));
+
     render(path, plot.size, |root| -> DrawResult {
         let (area, _) = with_caption(root, &plot.caption)?;
         let mut builder = ChartBuilder::on(&area);
@@ -306,7 +317,7 @@ pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputErr
 
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(corner.clone())
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(120, 120, 120))
             .label_font(font(15.0))

@@ -204,6 +204,37 @@ pub(crate) fn bar_title(area: &Area<'_>, label: &str) -> DrawResult {
     Ok(())
 }
 
+/// The legend corner that hides the fewest points: counts the points in a
+/// box of 40 % x 30 % of the plot at each corner.
+pub(crate) fn legend_corner(
+    points: impl IntoIterator<Item = (f64, f64)>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    let (bw, bh) = (0.4 * (x1 - x0), 0.3 * (y1 - y0));
+    // Upper right, lower right, upper left, lower left: the order of
+    // preference on ties.
+    let mut counts = [0usize; 4];
+    for (x, y) in points {
+        let right = x >= x1 - bw;
+        let left = x <= x0 + bw;
+        let top = y >= y1 - bh;
+        let bottom = y <= y0 + bh;
+        counts[0] += (right && top) as usize;
+        counts[1] += (right && bottom) as usize;
+        counts[2] += (left && top) as usize;
+        counts[3] += (left && bottom) as usize;
+    }
+    let best = (0..4).min_by_key(|&i| counts[i]).unwrap_or(0);
+    [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerLeft,
+    ][best]
+        .clone()
+}
+
 /// Splits `values` into runs of finite points, so a NaN makes a gap.
 pub(crate) fn finite_runs(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
     let mut runs = Vec::new();

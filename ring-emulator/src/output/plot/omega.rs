@@ -148,6 +148,22 @@ pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputE
         y1 += 0.08 * (y1 - y0);
     }
 
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    for (_, s, _) in &named {
+        for (i, (&t, &v)) in plot.t.iter().zip(&s.values).enumerate() {
+            let d = s.sigma.as_ref().map_or(0.0, |sig| sig[i].abs());
+            pts.push((t, v + d));
+            pts.push((t, v - d));
+        }
+    }
+    pts.extend(
+        plot.t
+            .iter()
+            .copied()
+            .zip(plot.omega_mc_analytic.iter().copied()),
+    );
+    let corner = super::legend_corner(pts, (t0, t1), (y0, y1));
+
     render(path, plot.size, |root| -> DrawResult {
         let (area, _) = with_caption(root, &plot.caption)?;
         let mut chart = ChartBuilder::on(&area)
@@ -252,7 +268,7 @@ pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputE
 
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(corner.clone())
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(120, 120, 120))
             .label_font(font(15.0))
