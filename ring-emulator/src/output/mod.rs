@@ -8,6 +8,33 @@
 //!
 //! Sign conventions used throughout: angles and angular velocities are
 //! counter-clockwise positive, seen from above with x to the right and y up.
+//!
+//! A run's output, in outline:
+//!
+//! ```no_run
+//! use ring_emulator::output::{animation, plot, OutputDir, Summary};
+//!
+//! # fn run(summary: Summary, samples: Vec<(f64, Vec<[f64; 2]>, Vec<f64>)>)
+//! #     -> Result<(), Box<dyn std::error::Error>> {
+//! // Validate flags first; then open the directory.
+//! let mut out = OutputDir::create("out")?;
+//! let mut trace = out.trace_writer("trace.csv", 36)?;
+//! let caption = summary.physics.describe();
+//! let mut anim = animation::Animation::new("36 cells, preset calibrated", caption.clone());
+//! for (t, positions, thetas) in &samples {
+//!     trace.push(*t, positions, thetas)?;
+//!     anim.push(*t, positions, thetas);
+//! }
+//! trace.finish()?;
+//! let omega = plot::OmegaPlot { caption, ..Default::default() }; // + t and series
+//! # let omega = plot::OmegaPlot { t: vec![0.0, 1.0], ..omega };
+//! plot::omega_png(out.partial_path("omega.png")?, &omega)?;
+//! animation::write_html(out.partial_path("animation.html")?, &anim)?;
+//! out.write_json("summary.json", &summary)?;
+//! out.commit()?; // only now do the files get their real names
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod animation;
 mod dir;
