@@ -184,6 +184,20 @@ impl<const N: usize> Decoder<N> {
         }
     }
 
+    /// Up to `max` buffered bytes from the front, raw (after the last
+    /// frame handed out). Call [`Decoder::consume`] for the ones used.
+    pub fn peek(&mut self, max: usize) -> &[u8] {
+        let c = core::mem::take(&mut self.consumed);
+        self.drop_front(c);
+        &self.buf[..self.len.min(max)]
+    }
+
+    /// Drop `n` bytes from the front (after [`Decoder::peek`]).
+    pub fn consume(&mut self, n: usize) {
+        let c = core::mem::take(&mut self.consumed);
+        self.drop_front(c + n);
+    }
+
     /// Push `bytes` and hand every result to `f`, in order.
     pub fn feed(&mut self, mut bytes: &[u8], mut f: impl FnMut(Result<Frame<'_>, DecodeError>)) {
         loop {

@@ -26,7 +26,23 @@ struct State {
     reg: Option<(u16, heapless::Vec<u8, TABLE_SIZE>)>,
     backup: Option<[u8; TABLE_SIZE]>,
     silent: bool,
+    fast: Option<FastWait>,
 }
+
+/// A lone device that is not first in a fast read listens to the reply on
+/// the wire until its slot is due, keeping the running CRC.
+#[derive(Debug, Clone, Copy)]
+struct FastWait {
+    // Bytes before our slot: header plus earlier slots.
+    before: usize,
+    seen: usize,
+    crc: u16,
+    address: u16,
+    length: u16,
+}
+
+/// Expected header of a fast reply (LEN bytes not checked).
+const FAST_HEAD: [u8; 5] = [0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID];
 
 /// One virtual servo.
 #[derive(Debug, Clone)]
@@ -251,7 +267,6 @@ impl State {
                 }
             }
             Instruction::FastSyncRead { .. } | Instruction::FastBulkRead { .. } => {
-                // Alone, a device can only answer as the first slot; see DeviceBus.
                 if self.srl() >= 1 {
                     let list = FastList::new(&inst);
                     if list.first() == Some(my) {
@@ -261,10 +276,56 @@ impl State {
                         {
                             reply(&buf[..n]);
                         }
+                    } else {
+                        // Not first: wait for the header and earlier slots.
+                        let mut before = FAST_HEADER_LEN;
+                        for (id, address, length) in list.iter() {
+                            if id == my {
+                                self.fast = Some(FastWait {
+                                    before,
+                                    seen: 0,
+                                    crc: 0,
+                                    address,
+                                    length,
+                                });
+                                break;
+                            }
+                            before += 4 + usize::from(length);
+                        }
                     }
                 }
             }
         }
+    }
+
+    /// Watch reply bytes for a pending fast slot; returns bytes used. On a
+    /// header mismatch the wait ends and this call's bytes go to the decoder.
+    fn snoop(&mut self, bytes: &[u8], reply: &mut impl FnMut(&[u8])) -> usize {
+        let Some(mut w) = self.fast else { return 0 };
+        let mut used = 0;
+        for &b in bytes {
+            if w.seen < FAST_HEAD.len() && b != FAST_HEAD[w.seen]
+                || w.seen == FAST_HEADER_LEN - 1 && b != code::STATUS
+            {
+                // Everything so far is header: hand this call's bytes back.
+                // (Header bytes from earlier calls are lost.)
+                self.fast = None;
+                return 0;
+            }
+            w.crc = crate::packet::crc16_update(w.crc, &[b]);
+            w.seen += 1;
+            used += 1;
+            if w.seen == w.before {
+                self.fast = None;
+                let mut buf = [0u8; DEVICE_TX];
+                if let Some((n, _)) = self.fast_slot(w.address, w.length, w.crc, &mut buf) {
+                    reply(&buf[..n]);
+                }
+                return used;
+            }
+        }
+        self.fast = Some(w);
+        used
     }
 
     fn ping_data(&self) -> [u8; 3] {
@@ -358,6 +419,7 @@ impl Device {
                 reg: None,
                 backup: None,
                 silent: false,
+                fast: None,
             },
         }
     }
@@ -377,15 +439,62 @@ impl Device {
     /// [`Device::return_delay_us`] before putting it on the wire. Garbage
     /// and damaged packets are skipped; a CRC error on a packet for this ID
     /// is answered with error 3.
-    pub fn receive(&mut self, bytes: &[u8], reply: &mut impl FnMut(&[u8])) {
-        let st = &mut self.st;
-        self.rx.feed(bytes, |r| match r {
-            Ok(frame) => st.handle(&frame, reply),
-            Err(DecodeError::Crc { id }) if id == st.id() && !st.silent => {
-                st.ack(id, true, Err(StatusError::Crc), reply)
+    ///
+    /// Fast Sync/Bulk Read: the first listed device answers with the header
+    /// and its slot at once. A later device waits, counting the reply bytes
+    /// of the devices before it as they come in through `receive` (feed it
+    /// everything on the wire), and then answers its slot with the running
+    /// CRC. If an earlier device never answers, call
+    /// [`Device::cancel_fast_wait`] after your timeout.
+    pub fn receive(&mut self, mut bytes: &[u8], reply: &mut impl FnMut(&[u8])) {
+        loop {
+            if let Some(w) = self.st.fast {
+                // Buffered bytes first, then fresh input.
+                let want = w.before - w.seen;
+                let buffered = self.rx.peek(want);
+                if !buffered.is_empty() {
+                    let n = self.st.snoop(buffered, reply);
+                    self.rx.consume(n);
+                } else if !bytes.is_empty() {
+                    let n = self.st.snoop(&bytes[..want.min(bytes.len())], reply);
+                    bytes = &bytes[n..];
+                }
+                if self.st.fast.is_some() && self.rx.buffered() == 0 && bytes.is_empty() {
+                    return;
+                }
+                continue;
             }
-            Err(_) => {}
-        });
+            match self.rx.decode() {
+                Ok(Some(frame)) => {
+                    self.st.handle(&frame, reply);
+                    continue;
+                }
+                Err(DecodeError::Crc { id }) => {
+                    if id == self.st.id() && !self.st.silent {
+                        self.st.ack(id, true, Err(StatusError::Crc), reply);
+                    }
+                    continue;
+                }
+                Err(_) => continue,
+                Ok(None) => {}
+            }
+            if bytes.is_empty() {
+                return;
+            }
+            let n = self.rx.push(bytes);
+            bytes = &bytes[n..];
+        }
+    }
+
+    /// Whether the device waits for earlier fast-read slots.
+    pub fn fast_wait_pending(&self) -> bool {
+        self.st.fast.is_some()
+    }
+
+    /// Give up waiting for earlier fast-read slots (an earlier device is
+    /// missing; real servos time out too).
+    pub fn cancel_fast_wait(&mut self) {
+        self.st.fast = None;
     }
 
     /// Handle one decoded packet (for callers that run their own decoder).

@@ -381,3 +381,50 @@ fn device_bus_builds_the_fast_reply_vector() {
     bus.receive(&w[..n], &mut |r| ids.push(r.id));
     assert_eq!(ids, vec![7, 4, 3]);
 }
+
+#[test]
+fn lone_devices_listening_to_the_wire_build_the_fast_reply() {
+    use hal_dynamixel::table::XM430_W210;
+    // Three separate devices on one wire: everyone hears every byte.
+    let mut devs: Vec<_> = [(3u8, 166), (7, 2079), (4, 1023)]
+        .iter()
+        .map(|&(id, p)| {
+            let mut d = hal_dynamixel::Device::new(id, &XM430_W210);
+            d.set_present_position(p);
+            d
+        })
+        .collect();
+    for chunk in [1usize, 3, 64] {
+        let mut wire = hex("FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2");
+        let mut pos = 0;
+        let mut reply = Vec::new();
+        // Deliver wire bytes in chunks until nobody has anything to add.
+        while pos < wire.len() {
+            let end = (pos + chunk).min(wire.len());
+            let piece = wire[pos..end].to_vec();
+            pos = end;
+            let mut out = Vec::new();
+            for d in devs.iter_mut() {
+                d.receive(&piece, &mut |b| out.push(b.to_vec()));
+            }
+            for o in out {
+                reply.extend_from_slice(&o);
+                wire.extend_from_slice(&o);
+            }
+        }
+        assert_eq!(reply, hex(FAST_REPLY), "chunk {chunk}");
+        assert!(devs.iter().all(|d| !d.fast_wait_pending()));
+    }
+    // An instruction instead of the expected reply ends the wait and is served.
+    let mut d = hal_dynamixel::Device::new(7, &XM430_W210);
+    let mut out = Vec::new();
+    d.receive(
+        &hex("FF FF FD 00 FE 0A 00 8A 84 00 04 00 03 07 04 20 F2"),
+        &mut |b| out.push(b.to_vec()),
+    );
+    assert!(d.fast_wait_pending() && out.is_empty());
+    let ping = hex("FF FF FD 00 FE 03 00 01 31 42");
+    d.receive(&ping, &mut |b| out.push(b.to_vec()));
+    assert!(!d.fast_wait_pending());
+    assert_eq!(out.len(), 1);
+}
