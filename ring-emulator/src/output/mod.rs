@@ -43,7 +43,7 @@ pub mod plot;
 pub mod summary;
 pub mod trace;
 
-pub use dir::OutputDir;
+pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
 pub use error::OutputError;
 pub use summary::{LinkErrors, PhysicsInfo, Summary, SCHEMA_VERSION};
 pub use trace::{read_trace, Trace, TraceWriter};
