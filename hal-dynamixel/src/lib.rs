@@ -7,6 +7,28 @@
 //! [`instruction`] and [`status`] (typed parse/emit), [`decoder`]
 //! (streaming, resyncing), [`table`] (models and items), [`device`] and
 //! [`bus`] (the two ends of the wire), [`sim`] and `serial` (transports).
+//!
+//! ```
+//! use core::cell::Cell;
+//! use hal_dynamixel::{bus::{Bus, BusConfig}, table::{regs, XM430_W210}};
+//! use hal_dynamixel::{Device, DeviceBus, SimPort};
+//!
+//! let time = Cell::new(0);
+//! let mut servos = DeviceBus::<2>::new();
+//! servos.push(Device::new(1, &XM430_W210)).unwrap();
+//! servos.push(Device::new(2, &XM430_W210)).unwrap();
+//! let port = SimPort::new(servos, &time, 4_000_000);
+//! let clock = port.clock();
+//! let mut bus = Bus::new(port, clock, BusConfig::with_baud(4_000_000));
+//!
+//! assert_eq!(bus.ping(1)?.model().unwrap().name, "XM430-W210");
+//! bus.sync_write(regs::GOAL_POSITION.address, &[(1, 1000i32), (2, -20)])?;
+//! bus.port_mut().set_silent(2, true);
+//! let mut goals = [Ok(0i32); 2];
+//! bus.fast_sync_read(regs::GOAL_POSITION.address, &[1, 2], &mut goals)?;
+//! assert_eq!(goals, [Ok(1000), Err(hal_dynamixel::BusError::Timeout)]);
+//! # Ok::<(), hal_dynamixel::BusError>(())
+//! ```
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
