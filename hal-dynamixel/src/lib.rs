@@ -53,6 +53,6 @@ pub use device::{Device, DeviceBus, Reply};
 pub use error::{BusError, DecodeError, EncodeError, ErrorByte, ParseError, StatusError};
 pub use instruction::Instruction;
 pub use packet::{Frame, Packet, BROADCAST_ID};
-pub use sim::{SimClock, SimPort};
+pub use sim::{SimClock, SimPort, TimeSource};
 pub use status::Status;
 pub use table::{ControlTable, ControlTableModel, Item, Reg};

@@ -2,10 +2,13 @@
 //! shared simulated clock, so `Bus<SimPort, SimClock>` runs synchronously in
 //! one thread. Writes reach the devices at once; their replies become
 //! readable after the wire time (10 bits per byte) plus Return Delay Time.
-//! No heap: the clock is a `Cell<u64>` the caller owns.
+//! No heap: the clock is a `Cell<u64>` the caller owns, passed as
+//! `&Cell<u64>`. Any [`TimeSource`] works: with `std`, `Rc<Cell<u64>>` or
+//! `Arc<AtomicU64>` let a port and its clock be stored without lifetimes.
 
 use core::cell::Cell;
 use core::convert::Infallible;
+use core::marker::PhantomData;
 
 use crate::clock::{wire_time_us, Clock};
 use crate::device::DeviceBus;
@@ -14,16 +17,67 @@ use crate::device::DeviceBus;
 pub const SIM_RX: usize = 4096;
 const CHUNKS: usize = 512;
 
-/// Simulated clock reading a shared `Cell<u64>` of microseconds.
-#[derive(Debug, Clone, Copy)]
-pub struct SimClock<'a> {
-    now: &'a Cell<u64>,
+/// Shared simulated time in microseconds.
+pub trait TimeSource: Clone {
+    /// Current time.
+    fn get(&self) -> u64;
+    /// Set the time.
+    fn set(&self, t: u64);
 }
 
-impl<'a> SimClock<'a> {
+impl TimeSource for &Cell<u64> {
+    fn get(&self) -> u64 {
+        Cell::get(self)
+    }
+    fn set(&self, t: u64) {
+        Cell::set(self, t)
+    }
+}
+
+#[cfg(target_has_atomic = "64")]
+impl TimeSource for &core::sync::atomic::AtomicU64 {
+    fn get(&self) -> u64 {
+        self.load(core::sync::atomic::Ordering::Relaxed)
+    }
+    fn set(&self, t: u64) {
+        self.store(t, core::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+#[cfg(feature = "std")]
+impl TimeSource for std::rc::Rc<Cell<u64>> {
+    fn get(&self) -> u64 {
+        Cell::get(self)
+    }
+    fn set(&self, t: u64) {
+        Cell::set(self, t)
+    }
+}
+
+#[cfg(feature = "std")]
+impl TimeSource for std::sync::Arc<std::sync::atomic::AtomicU64> {
+    fn get(&self) -> u64 {
+        self.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    fn set(&self, t: u64) {
+        self.store(t, std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// Simulated clock reading shared time (by default a `&Cell<u64>`).
+#[derive(Debug, Clone, Copy)]
+pub struct SimClock<'a, S: TimeSource = &'a Cell<u64>> {
+    now: S,
+    _a: PhantomData<&'a ()>,
+}
+
+impl<'a, S: TimeSource> SimClock<'a, S> {
     /// A clock over `now`.
-    pub fn new(now: &'a Cell<u64>) -> Self {
-        SimClock { now }
+    pub fn new(now: S) -> Self {
+        SimClock {
+            now,
+            _a: PhantomData,
+        }
     }
 
     /// Advance by `us`.
@@ -32,7 +86,7 @@ impl<'a> SimClock<'a> {
     }
 }
 
-impl Clock for SimClock<'_> {
+impl<S: TimeSource> Clock for SimClock<'_, S> {
     fn now_us(&self) -> u64 {
         self.now.get()
     }
@@ -40,9 +94,10 @@ impl Clock for SimClock<'_> {
 
 /// A simulated half-duplex UART with `N` devices on it.
 #[derive(Debug)]
-pub struct SimPort<'a, const N: usize> {
+pub struct SimPort<'a, const N: usize, S: TimeSource = &'a Cell<u64>> {
     devices: DeviceBus<N>,
-    now: &'a Cell<u64>,
+    now: S,
+    _a: PhantomData<&'a ()>,
     baud: u32,
     rx: heapless::Deque<u8, SIM_RX>,
     // (time the chunk is complete on the wire, bytes in it)
@@ -55,12 +110,13 @@ pub struct SimPort<'a, const N: usize> {
     bytes_from_devices: u64,
 }
 
-impl<'a, const N: usize> SimPort<'a, N> {
+impl<'a, const N: usize, S: TimeSource> SimPort<'a, N, S> {
     /// A port at `baud` over `devices`, with time in `now` (microseconds).
-    pub fn new(devices: DeviceBus<N>, now: &'a Cell<u64>, baud: u32) -> Self {
+    pub fn new(devices: DeviceBus<N>, now: S, baud: u32) -> Self {
         SimPort {
             devices,
             now,
+            _a: PhantomData,
             baud,
             rx: heapless::Deque::new(),
             chunks: heapless::Deque::new(),
@@ -74,8 +130,8 @@ impl<'a, const N: usize> SimPort<'a, N> {
     }
 
     /// A clock sharing this port's time.
-    pub fn clock(&self) -> SimClock<'a> {
-        SimClock::new(self.now)
+    pub fn clock(&self) -> SimClock<'a, S> {
+        SimClock::new(self.now.clone())
     }
 
     /// Current simulated time.
@@ -161,11 +217,11 @@ impl<'a, const N: usize> SimPort<'a, N> {
     }
 }
 
-impl<const N: usize> embedded_io::ErrorType for SimPort<'_, N> {
+impl<const N: usize, S: TimeSource> embedded_io::ErrorType for SimPort<'_, N, S> {
     type Error = Infallible;
 }
 
-impl<const N: usize> embedded_io::Write for SimPort<'_, N> {
+impl<const N: usize, S: TimeSource> embedded_io::Write for SimPort<'_, N, S> {
     fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
         // Our own transmission occupies the line first.
         let start = self.now.get().max(self.line_free_at);
@@ -201,7 +257,7 @@ impl<const N: usize> embedded_io::Write for SimPort<'_, N> {
     }
 }
 
-impl<const N: usize> embedded_io::Read for SimPort<'_, N> {
+impl<const N: usize, S: TimeSource> embedded_io::Read for SimPort<'_, N, S> {
     /// Returns `Ok(0)` when nothing is due yet, after advancing time a
     /// little; the Bus treats that as "no data yet".
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {

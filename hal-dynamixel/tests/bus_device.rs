@@ -459,3 +459,27 @@ fn timeouts_follow_bytes_and_baud() {
         "{waited} vs {limit}"
     );
 }
+
+#[test]
+fn owned_time_sources() {
+    use std::sync::{atomic::AtomicU64, Arc};
+    // Arc<AtomicU64>: port and clock storable without lifetimes, and Send.
+    let time = Arc::new(AtomicU64::new(0));
+    let mut devs = DeviceBus::<1>::new();
+    devs.push(Device::new(1, &XM430_W210)).unwrap();
+    let port: SimPort<'static, 1, Arc<AtomicU64>> = SimPort::new(devs, time.clone(), BAUD);
+    let clock = port.clock();
+    let mut bus = Bus::new(port, clock, BusConfig::with_baud(BAUD));
+    assert_eq!(bus.ping(1).unwrap().id, 1);
+    assert!(time.load(std::sync::atomic::Ordering::Relaxed) > 500);
+    fn is_send<T: Send>(_: &T) {}
+    is_send(&bus);
+    // Rc<Cell<u64>> works too.
+    let rc = std::rc::Rc::new(Cell::new(0));
+    let mut devs = DeviceBus::<1>::new();
+    devs.push(Device::new(2, &XM430_W210)).unwrap();
+    let port = SimPort::new(devs, rc.clone(), BAUD);
+    let clock = port.clock();
+    let mut bus = Bus::new(port, clock, BusConfig::with_baud(BAUD));
+    assert_eq!(bus.ping(2).unwrap().id, 2);
+}
