@@ -460,6 +460,7 @@ fn timeouts_follow_bytes_and_baud() {
     );
 }
 
+#[cfg(feature = "std")]
 #[test]
 fn owned_time_sources() {
     use std::sync::{atomic::AtomicU64, Arc};
