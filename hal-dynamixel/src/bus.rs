@@ -154,6 +154,19 @@ impl<T: Read + Write, C: Clock> Bus<T, C, NoPin, 1024> {
             last_alert: false,
         }
     }
+
+    /// Add a direction pin (high while sending) for half-duplex boards.
+    pub fn with_direction_pin<P: OutputPin>(self, pin: P) -> Bus<T, C, P, 1024> {
+        Bus {
+            port: self.port,
+            clock: self.clock,
+            pin,
+            cfg: self.cfg,
+            buf: self.buf,
+            rx: self.rx,
+            last_alert: self.last_alert,
+        }
+    }
 }
 
 impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {

@@ -427,6 +427,13 @@ fn direction_pin_high_only_while_sending() {
     bus.write_u8(0xFE, addr::LED, 1).unwrap();
     assert_eq!(count.get(), 2);
     assert!(!high.get());
+    // Same through the builder on the default-sized Bus.
+    let (port, clock, _) = bus.into_parts();
+    let mut bus =
+        Bus::new(port, clock, BusConfig::with_baud(BAUD)).with_direction_pin(Pin(&count, &high));
+    bus.ping(1).unwrap();
+    assert_eq!(count.get(), 3);
+    assert!(!high.get());
 }
 
 #[test]
