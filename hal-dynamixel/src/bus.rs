@@ -1,6 +1,12 @@
 //! The controller side: [`Bus`] sends instruction packets over any
 //! `embedded_io` transport and waits for status packets with deadlines
 //! computed from byte counts, baud rate, Return Delay Time and a margin.
+//!
+//! The transport's `read` must not block past the deadline: it should
+//! return `Ok(0)` (or `ErrorKind::TimedOut`) when nothing arrived within a
+//! short time, as `serial::SerialTransport` with its 1 ms timeout and
+//! [`SimPort`](crate::sim::SimPort) do. A UART driver whose `read` blocks
+//! until a byte arrives would hang on a missing servo.
 
 use core::convert::Infallible;
 
