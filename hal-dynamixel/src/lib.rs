@@ -1,5 +1,5 @@
 //! Dynamixel Protocol 2.0 for `no_std`: packet codec, streaming decoder,
-//! controller-side [`Bus`](bus::Bus), servo-side [`Device`](device::Device),
+//! controller-side [`Bus`], servo-side [`Device`],
 //! control tables, an in-memory simulated wire and (with `std`) a
 //! `serialport` transport.
 //!
