@@ -64,29 +64,46 @@ pub fn procrustes(s: &[[f64; 2]], x: &[[f64; 2]], w: Option<&[f64]>) -> Rigid {
     }
 }
 
+/// Stopping parameters of [`coulomb_irls`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IrlsParams {
+    /// Displacement floor of the weights (length).
+    pub eps: f64,
+    /// Stop when the motion changes by less than this (length).
+    pub tol: f64,
+    /// Iteration cap.
+    pub max_iter: usize,
+}
+
 /// Coulomb step: minimise `sum_i f_i |R s_i + t - x_i|` (f_i = friction force
 /// of cell i) by IRLS: weights `f_i / max(d_i, eps)` from the previous iterate,
 /// then a weighted Procrustes fit, repeated until the motion changes by less
 /// than `tol` (in length units, rotation measured at the ring's radius) or
-/// `max_iter` is reached. `wbuf` is scratch of length N.
+/// `max_iter` is reached. `wbuf` (length N) receives the final weights; with
+/// `warm` it must hold the weights of a previous call, used as the start.
 /// Returns the motion and the number of iterations.
 pub fn coulomb_irls(
     s: &[[f64; 2]],
     x: &[[f64; 2]],
     f: Option<&[f64]>,
-    eps: f64,
-    tol: f64,
-    max_iter: usize,
+    p: IrlsParams,
     wbuf: &mut [f64],
+    warm: bool,
 ) -> (Rigid, usize) {
     let n = s.len();
-    // Start from the viscous (least-squares) solution.
-    let mut rig = procrustes(s, x, f);
+    // Start from the weights of the previous call (`warm`: the motion changes
+    // little from step to step) or from the viscous (least-squares) solution.
+    let mut rig = if warm {
+        procrustes(s, x, Some(wbuf))
+    } else {
+        procrustes(s, x, f)
+    };
     // Length scale for the rotation change.
     let mut rad: f64 = 0.0;
     for p in s {
         rad = rad.max(p[0].abs() + p[1].abs());
     }
+    let IrlsParams { eps, tol, max_iter } = p;
     let mut it = 0;
     while it < max_iter {
         for i in 0..n {

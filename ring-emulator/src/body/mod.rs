@@ -29,7 +29,8 @@
 //!   exact weighted 2-D Procrustes (Kabsch) fit of the new shape onto the
 //!   previous world points (zero net force and torque; the centroid never
 //!   moves; rotation emerges as a geometric phase), [`Friction::Coulomb`]
-//!   uses IRLS on the same fit (weights `1/max(|d|, 1e-9 l)`, to 1e-12 l or
+//!   uses IRLS on the same fit (weights `1/max(|d|, 1e-9 l)`, warm-started from the previous step's
+//!   weights, to 1e-10 l or
 //!   100 iterations; minimum friction work, so the ring can translate). The
 //!   step does not depend on `dt` (quasi-static); goal changes larger than
 //!   `max_goal_step` rad are subdivided with linearly interpolated goals. If
@@ -271,6 +272,7 @@ pub struct Body {
     wbuf: Vec<f64>,
     speeds: Vec<f64>,
     frac: Vec<f64>,
+    irls_warm: bool,
     samp_local: Vec<[f64; 2]>,
     samp_world: Vec<[f64; 2]>,
     proj: shape::Projector,
@@ -323,6 +325,7 @@ impl Body {
             samp_world: vec![[0.0; 2]; n * kp],
             proj: shape::Projector::new(n),
             comp: compliant::Compliant::new(n, &frac),
+            irls_warm: false,
             frac,
             offset: 0.0,
             cfg: config,
@@ -494,11 +497,15 @@ impl Body {
                         &self.samp_local,
                         &self.samp_world,
                         None,
-                        1e-9 * l,
-                        1e-12 * l,
-                        100,
+                        friction::IrlsParams {
+                            eps: 1e-9 * l,
+                            tol: 1e-10 * l,
+                            max_iter: 100,
+                        },
                         &mut self.wbuf,
+                        self.irls_warm,
                     );
+                    self.irls_warm = true;
                     rep.iterations = rep.iterations.max(it);
                     rig
                 }

@@ -426,7 +426,18 @@ fn coulomb_irls_minimises_friction_work() {
         })
         .collect();
     let mut w = vec![0.0; n];
-    let (rig, it) = friction::coulomb_irls(&s, &x, None, 1e-12, 1e-14, 500, &mut w);
+    let (rig, it) = friction::coulomb_irls(
+        &s,
+        &x,
+        None,
+        friction::IrlsParams {
+            eps: 1e-12,
+            tol: 1e-14,
+            max_iter: 500,
+        },
+        &mut w,
+        false,
+    );
     assert!(it < 500);
     let cost = |r: &Rigid| -> f64 {
         s.iter()
@@ -587,5 +598,73 @@ fn experiment_defaults() {
         let w = tr.window_summary().unwrap();
         eprintln!("{name}: deg/period ce {:.3} me {:.3} mc {:.3}  offset {:.4} max |err - offset| {:.4} sat {maxsat} torque0 {:.3} iterations max {maxit} mean {:.2}",
             (w.omega_ce * period).to_degrees(), (w.omega_me * period).to_degrees(), (w.omega_mc * period).to_degrees(), b.closure_offset(), maxerr, b.joint_torques()[0], sumit as f64 / (2 * steps) as f64);
+    }
+}
+
+#[test]
+#[ignore]
+fn experiment_failures() {
+    use crate::metrics::{turning_distance_to_regular, Tracker, TrackerConfig};
+    let n = 36;
+    let period = 9.0;
+    let dt = 0.01;
+    let steps = (period / dt) as usize;
+    for (name, base) in [
+        ("stiff viscous", BodyConfig::default()),
+        (
+            "torque coulomb",
+            BodyConfig {
+                servo: ServoModel::TorqueLimited,
+                friction: Friction::Coulomb,
+                ..Default::default()
+            },
+        ),
+        (
+            "torque coulomb dt1ms",
+            BodyConfig {
+                servo: ServoModel::TorqueLimited,
+                friction: Friction::Coulomb,
+                max_substep: 0.001,
+                ..Default::default()
+            },
+        ),
+    ] {
+        for failed in [0usize, 6, 12, 18, 24, 30] {
+            let mut b = Body::circle(n, base.clone()).unwrap();
+            let mut g = vec![0.0; n];
+            let mut en = vec![true; n];
+            for e in en.iter_mut().take(failed) {
+                *e = false;
+            }
+            let mut tr = Tracker::new(
+                n,
+                TrackerConfig {
+                    mode: Some(3),
+                    capacity: 0,
+                },
+            )
+            .unwrap();
+            for s in 1..=(4 * steps) {
+                let t = s as f64 * dt;
+                wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
+                for v in g.iter_mut() {
+                    *v += 0.1;
+                }
+                b.step(&g, &en, dt).unwrap();
+                if s >= 2 * steps {
+                    tr.push(t, b.positions()).unwrap();
+                    if s == 2 * steps {
+                        tr.start_window();
+                    }
+                }
+            }
+            let w = tr.window_summary().unwrap();
+            eprintln!(
+                "{name} failed {failed}: ce {:.3} deg/period (std {:.3}), td {:.3}",
+                (w.omega_ce * period).to_degrees(),
+                (w.omega_ce_std * period).to_degrees(),
+                turning_distance_to_regular(b.positions()).unwrap()
+            );
+        }
     }
 }
