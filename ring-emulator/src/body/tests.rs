@@ -178,6 +178,9 @@ fn travelling_wave_rotates_cells_backwards() {
     // Rotation ~ amplitude^2.
     let r2 = rotation_per_period(cfg, 0.125, 200, 10.0).to_degrees();
     let ratio = r / r2;
+    // A circle does not rotate.
+    let r_circle = rotation_per_period(unit(ServoModel::Stiff, Friction::Viscous), 0.0, 50, 10.0);
+    assert!(r_circle.abs() < 1e-12, "{r_circle}");
     assert!((ratio - 4.0).abs() < 0.25, "ratio {ratio}");
 }
 
@@ -667,4 +670,59 @@ fn experiment_failures() {
             );
         }
     }
+}
+
+#[test]
+fn cells_are_fastest_in_the_valleys() {
+    // Paper: tangential speed is highest in the valleys between lobes and near
+    // zero at the lobe tips. Bin each cell's tangential speed by the phase of
+    // its joint angle in the travelling wave (tip = goal maximum).
+    let n = 36;
+    let mut b = Body::circle(n, BodyConfig::default()).unwrap();
+    let en = vec![true; n];
+    let mut g = vec![0.0; n];
+    let period = 9.0;
+    let dt = 0.01;
+    let steps = (period / dt) as usize;
+    let mut tip = (0.0, 0usize);
+    let mut valley = (0.0, 0usize);
+    let mut all = (0.0, 0usize);
+    let mut v = vec![0.0; n];
+    for s in 1..=(2 * steps) {
+        let t = s as f64 * dt;
+        let ph = TAU * t / period;
+        wave_goals(n, 0.4, 3.0, ph, &mut g);
+        let prev = b.positions().to_vec();
+        b.step(&g, &en, dt).unwrap();
+        if s > steps {
+            crate::metrics::tangential_speeds(&prev, b.positions(), dt, &mut v);
+            for i in 0..n {
+                let c = (TAU * 3.0 * i as f64 / n as f64 - ph).cos();
+                all.0 += v[i];
+                all.1 += 1;
+                if c > 0.9 {
+                    tip.0 += v[i];
+                    tip.1 += 1;
+                } else if c < -0.9 {
+                    valley.0 += v[i];
+                    valley.1 += 1;
+                }
+            }
+        }
+    }
+    let (tip, valley, all) = (
+        tip.0 / tip.1 as f64,
+        valley.0 / valley.1 as f64,
+        all.0 / all.1 as f64,
+    );
+    eprintln!("tangential speed: tips {tip:.2e} m/s, valleys {valley:.2e} m/s, mean {all:.2e} m/s");
+    // All negative (clockwise) on average; valleys several times faster.
+    assert!(
+        all < 0.0 && valley < 0.0,
+        "tip {tip} valley {valley} mean {all}"
+    );
+    assert!(
+        valley.abs() > 3.0 * tip.abs(),
+        "tip {tip} valley {valley} mean {all}"
+    );
 }
