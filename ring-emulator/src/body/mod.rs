@@ -362,16 +362,17 @@ impl Body {
         &self.vel
     }
 
-    /// Torque each servo exerts (N m), clamped to the torque limit: in the
-    /// stiff model the spring torque `k (goal - theta)` of the equilibrium,
-    /// in the compliant model the applied torque (0 when limp; the joint-limit
-    /// reaction is not included).
+    /// Torque each servo exerts (N m): the spring torque `k (goal - theta)`
+    /// at the present shape, clamped to the torque limit, 0 when limp. In the
+    /// stiff model this is the equilibrium torque (including the uniform
+    /// closure-offset part, about 0.5 N m by default); the compliant model's
+    /// internal damping and the joint-limit reaction are not included.
     pub fn joint_torques(&self) -> &[f64] {
         &self.torque
     }
 
-    /// Joints whose spring torque `k |goal - theta|` exceeds the torque limit
-    /// (the servo's overload condition).
+    /// Enabled joints whose spring torque `k |goal - theta|` at the present
+    /// shape exceeds the torque limit (the servo's overload condition).
     pub fn saturated(&self) -> &[bool] {
         &self.sat
     }
@@ -430,18 +431,10 @@ impl Body {
         for i in 0..n {
             self.vel[i] = (self.theta[i] - self.theta_old[i]) / dt;
             off += goals[i] - self.theta[i];
-            if self.cfg.servo == ServoModel::Stiff && all_enabled {
-                let t = k * (self.goal_buf[i] - self.theta[i]);
-                self.sat[i] = t.abs() > tl;
-                self.torque[i] = t.clamp(-tl, tl);
-            } else {
-                self.sat[i] = self.comp.sat[i];
-                self.torque[i] = if enabled[i] {
-                    (k * (self.goal_buf[i] - self.theta[i])).clamp(-tl, tl)
-                } else {
-                    0.0
-                };
-            }
+            // Spring torque at the new shape, clamped; limp servos exert none.
+            let t = k * (self.goal_buf[i] - self.theta[i]);
+            self.sat[i] = enabled[i] && t.abs() > tl;
+            self.torque[i] = if enabled[i] { t.clamp(-tl, tl) } else { 0.0 };
             nsat += self.sat[i] as usize;
         }
         self.offset = off / n as f64;

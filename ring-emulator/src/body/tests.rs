@@ -726,3 +726,48 @@ fn cells_are_fastest_in_the_valleys() {
         "tip {tip} valley {valley} mean {all}"
     );
 }
+
+#[test]
+fn large_lobes_stay_well_behaved() {
+    // Goals up to +-1.3 rad (big lobes) converge in a few projection
+    // iterations and keep the links rigid, in every model.
+    let n = 36;
+    for (servo, fr) in [
+        (ServoModel::Stiff, Friction::Viscous),
+        (ServoModel::Stiff, Friction::Coulomb),
+        (ServoModel::TorqueLimited, Friction::Viscous),
+        (ServoModel::TorqueLimited, Friction::Coulomb),
+    ] {
+        let mut b = Body::circle(
+            n,
+            BodyConfig {
+                servo,
+                friction: fr,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let en = vec![true; n];
+        let mut g = vec![0.0; n];
+        let mut maxit = 0;
+        for s in 1..=600 {
+            wave_goals(n, 1.2, 3.0, 0.01 * s as f64, &mut g);
+            for v in g.iter_mut() {
+                *v += 0.1;
+            }
+            let r = b.step(&g, &en, 0.01).unwrap();
+            if s > 100 {
+                maxit = maxit.max(r.iterations);
+            }
+            assert!(r.closure_residual < 1e-9, "{servo:?} {fr:?} {r:?}");
+        }
+        if servo == ServoModel::Stiff && fr == Friction::Viscous {
+            assert!(maxit <= 5, "{maxit} projection iterations");
+        }
+        let p = b.positions();
+        for i in 0..n {
+            assert!(((p[(i + 1) % n] - p[i]).norm() - 0.1).abs() < 1e-9);
+        }
+        assert_eq!(crate::metrics::lobe_count(p), 3, "{servo:?} {fr:?}");
+    }
+}
