@@ -251,6 +251,29 @@ pub struct StepReport {
 }
 
 /// The ring on the floor. See the module docs for conventions and models.
+///
+/// ```
+/// use ring_emulator::body::{Body, BodyConfig};
+/// use ring_emulator::metrics::{Tracker, TrackerConfig};
+/// let n = 36;
+/// let mut body = Body::circle(n, BodyConfig::default()).unwrap();
+/// let mut tracker = Tracker::new(n, TrackerConfig::default()).unwrap();
+/// let enabled = vec![true; n];
+/// let mut goals = vec![0.0; n];
+/// let dt = 0.01;
+/// for step in 1..=1000 {
+///     let t = step as f64 * dt;
+///     for (i, g) in goals.iter_mut().enumerate() {
+///         let x = std::f64::consts::TAU * 3.0 * i as f64 / n as f64;
+///         *g = std::f64::consts::TAU / n as f64 + 0.1 + 0.3 * (x - 0.7 * t).cos();
+///     }
+///     body.step(&goals, &enabled, dt).unwrap();
+///     tracker.push(t, body.positions()).unwrap();
+/// }
+/// let w = tracker.window_summary().unwrap();
+/// assert!(w.omega_mc > 0.0 && w.omega_ce < 0.0); // cells turn against the pattern
+/// assert!((body.closure_offset() - 0.1).abs() < 1e-3);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Body {
     n: usize,
