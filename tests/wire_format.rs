@@ -181,3 +181,34 @@ fn counters_count_crc_and_framing_errors() {
     assert_eq!(s.crc_errors + s.framing_errors, 2, "{s:?}");
     assert!(s.framing_errors >= 1, "{s:?}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// A cell fed arbitrary bytes (garbage, valid frames with wild steps)
+    /// never panics and keeps a finite state.
+    #[test]
+    fn cell_survives_arbitrary_input(
+        chunks in prop::collection::vec((any::<bool>(), prop::collection::vec(any::<u8>(), 0..60)), 0..40),
+        frames in prop::collection::vec(frame(), 0..10),
+    ) {
+        use cell_firmware::{Cell, CellConfig, Preset, Side};
+        let mut cell = Cell::new(CellConfig::new(3, Preset::Calibrated.params(36))).unwrap();
+        for (i, (left, bytes)) in chunks.iter().enumerate() {
+            let side = if *left { Side::Left } else { Side::Right };
+            cell.receive(side, bytes);
+            if let Some(f) = frames.get(i) {
+                // Keep the states modest so the update itself stays finite.
+                let mut f = *f;
+                f.state = Morphogens { act: 0.1, inh: 0.1, pas: 0.2 };
+                cell.receive(side, &encode(&f));
+            }
+            if i % 7 == 3 {
+                cell.reboot();
+            }
+            let out = cell.tick();
+            prop_assert!(out.to_left.len() <= 2 * MAX_WIRE_LEN);
+            prop_assert!(cell.state().act.is_finite());
+        }
+    }
+}
