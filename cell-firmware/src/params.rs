@@ -28,7 +28,7 @@
 //! | 1.0, 225 | 3 (rotation experiments) | 3: 20 |
 //! | 1.3, 225 | 3 | 3: 19, 2: 1 |
 //! | 1.0, 100 | large lobes | 3-4 lobes, q_act range 1.21 |
-//! | 1.0, 300 | convex | 3 weak lobes, q_act range 0.51 (0.74 at beta 225) |
+//! | 1.0, 300 | convex | 3 weak lobes, q_act range 0.51 (0.74 at beta 225), nearly convex |
 //! | 1.0, 500 | circle | no lobes (also at beta 400) |
 //!
 //! The single change gamma_inh = 500 with s = 1 (calibration.md's start)
