@@ -7,3 +7,5 @@ pub mod output;
 pub mod servo;
 pub mod ring;
 pub mod cli_args;
+pub mod run;
+pub mod bench;

@@ -254,6 +254,23 @@ impl Uart {
 
     fn send_chunk(&mut self, start: Nanos, chunk: &[u8]) {
         self.stats.bytes_sent += chunk.len() as u64;
+        let end = start + self.byte_ns * chunk.len() as u64;
+        let cut_overlaps = self
+            .config
+            .cut
+            .is_some_and(|(t0, t1)| t0 < end && start < t1);
+        if self.config.drop_rate == 0.0 && self.config.bit_flip_rate == 0.0 && !cut_overlaps {
+            // Clean line: one copy, no per-byte work.
+            let mut b = Burst {
+                first_arrival: start + self.byte_ns + self.config.latency_ns,
+                bytes: [0; BURST_CAPACITY],
+                len: chunk.len(),
+                delivered: 0,
+            };
+            b.bytes[..chunk.len()].copy_from_slice(chunk);
+            self.push_burst(b);
+            return;
+        }
         let mut burst: Option<Burst> = None;
         for (i, &byte) in chunk.iter().enumerate() {
             let tx_start = start + self.byte_ns * i as u64;

@@ -432,7 +432,7 @@ impl Ring {
             Engine::Fast(r) => r.tick(&self.cfg.params)?,
         }
         self.tick += 1;
-        if self.tick % self.physics_every == 0 {
+        if self.tick.is_multiple_of(self.physics_every) {
             self.physics()?;
         }
         Ok(())
@@ -533,6 +533,7 @@ impl Ring {
 }
 
 impl FidelityRing {
+    #[allow(clippy::needless_range_loop)] // i indexes cells, links and servos alike
     fn tick(&mut self, now: Nanos, torque_on: &[bool]) {
         let n = self.cells.len();
         let now_us = now / 1000;

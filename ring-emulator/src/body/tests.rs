@@ -771,3 +771,54 @@ fn large_lobes_stay_well_behaved() {
         assert_eq!(crate::metrics::lobe_count(p), 3, "{servo:?} {fr:?}");
     }
 }
+
+#[test]
+#[ignore]
+fn experiment_coulomb_iterations() {
+    let r = rotation_per_period(unit(ServoModel::Stiff, Friction::Coulomb), 0.25, 500, 10.0);
+    eprintln!("stiff coulomb {:.4} deg", r.to_degrees());
+    for it in [1usize, 2, 3, 5, 10] {
+        let c = BodyConfig {
+            stiffness: 500.0,
+            torque_limit: 1e9,
+            coulomb_iterations: it,
+            ..unit(ServoModel::TorqueLimited, Friction::Coulomb)
+        };
+        let rc = rotation_per_period(c, 0.25, 500, 10.0);
+        eprintln!(
+            "compliant coulomb k=500 iterations {it}: {:.4} deg",
+            rc.to_degrees()
+        );
+    }
+}
+
+#[test]
+#[ignore]
+fn experiment_compliant_dt() {
+    use crate::metrics::{Tracker, TrackerConfig};
+    let n = 36;
+    let period = 9.0;
+    for fr in [Friction::Viscous, Friction::Coulomb] {
+        for (dt, sub) in [(0.001, 0.001), (0.01, 0.01), (0.02, 0.02), (0.05, 0.05), (0.1, 0.1)] {
+            let cfg = BodyConfig { servo: ServoModel::TorqueLimited, friction: fr, max_substep: sub, ..Default::default() };
+            let mut b = Body::circle(n, cfg).unwrap();
+            let mut g = vec![0.0; n];
+            let mut en = vec![true; n];
+            for e in en.iter_mut().take(8) { *e = false; }
+            let steps = (period / dt).round() as usize;
+            let mut tr = Tracker::new(n, TrackerConfig { mode: Some(3), capacity: 0 }).unwrap();
+            for s in 1..=(3 * steps) {
+                let t = s as f64 * dt;
+                wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
+                for v in g.iter_mut() { *v += 0.1; }
+                b.step(&g, &en, dt).unwrap();
+                if s >= steps {
+                    tr.push(t, b.positions()).unwrap();
+                    if s == steps { tr.start_window(); }
+                }
+            }
+            let w = tr.window_summary().unwrap();
+            eprintln!("{fr:?} dt {dt}: ce {:.4} deg/period", (w.omega_ce * period).to_degrees());
+        }
+    }
+}
