@@ -799,26 +799,53 @@ fn experiment_compliant_dt() {
     let n = 36;
     let period = 9.0;
     for fr in [Friction::Viscous, Friction::Coulomb] {
-        for (dt, sub) in [(0.001, 0.001), (0.01, 0.01), (0.02, 0.02), (0.05, 0.05), (0.1, 0.1)] {
-            let cfg = BodyConfig { servo: ServoModel::TorqueLimited, friction: fr, max_substep: sub, ..Default::default() };
+        for (dt, sub) in [
+            (0.001f64, 0.001),
+            (0.01, 0.01),
+            (0.02, 0.02),
+            (0.05, 0.05),
+            (0.1, 0.1),
+        ] {
+            let cfg = BodyConfig {
+                servo: ServoModel::TorqueLimited,
+                friction: fr,
+                max_substep: sub,
+                ..Default::default()
+            };
             let mut b = Body::circle(n, cfg).unwrap();
             let mut g = vec![0.0; n];
             let mut en = vec![true; n];
-            for e in en.iter_mut().take(8) { *e = false; }
+            for e in en.iter_mut().take(8) {
+                *e = false;
+            }
             let steps = (period / dt).round() as usize;
-            let mut tr = Tracker::new(n, TrackerConfig { mode: Some(3), capacity: 0 }).unwrap();
+            let mut tr = Tracker::new(
+                n,
+                TrackerConfig {
+                    mode: Some(3),
+                    capacity: 0,
+                },
+            )
+            .unwrap();
             for s in 1..=(3 * steps) {
                 let t = s as f64 * dt;
                 wave_goals(n, 0.3, 3.0, TAU * t / period, &mut g);
-                for v in g.iter_mut() { *v += 0.1; }
+                for v in g.iter_mut() {
+                    *v += 0.1;
+                }
                 b.step(&g, &en, dt).unwrap();
                 if s >= steps {
                     tr.push(t, b.positions()).unwrap();
-                    if s == steps { tr.start_window(); }
+                    if s == steps {
+                        tr.start_window();
+                    }
                 }
             }
             let w = tr.window_summary().unwrap();
-            eprintln!("{fr:?} dt {dt}: ce {:.4} deg/period", (w.omega_ce * period).to_degrees());
+            eprintln!(
+                "{fr:?} dt {dt}: ce {:.4} deg/period",
+                (w.omega_ce * period).to_degrees()
+            );
         }
     }
 }
