@@ -6,6 +6,7 @@
 use core::f64::consts::TAU;
 use criterion::{criterion_group, criterion_main, Criterion};
 use ring_emulator::body::{Body, BodyConfig, Friction, ServoModel};
+use ring_emulator::metrics::{Tracker, TrackerConfig};
 use std::hint::black_box;
 
 const N: usize = 36;
@@ -84,5 +85,39 @@ fn body(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, body);
+/// One metrics sample (the ring loop pushes one every 20 ms of robot time).
+fn tracker(c: &mut Criterion) {
+    let mut body = Body::circle(N, BodyConfig::default()).unwrap();
+    let mut g = vec![0.0; N];
+    let en = vec![true; N];
+    let mut t = 0.0;
+    for _ in 0..500 {
+        t += DT;
+        goals(t, &mut g);
+        body.step(&g, &en, DT).unwrap();
+    }
+    // Two shapes a step apart, pushed alternately forwards in time.
+    let a = body.positions().to_vec();
+    goals(t + DT, &mut g);
+    body.step(&g, &en, DT).unwrap();
+    let b = body.positions().to_vec();
+    let mut tr = Tracker::new(
+        N,
+        TrackerConfig {
+            mode: None,
+            capacity: 0,
+        },
+    )
+    .unwrap();
+    let mut k = 0u64;
+    c.bench_function("tracker_push_n36", |bch| {
+        bch.iter(|| {
+            k += 1;
+            let p = if k % 2 == 0 { &a } else { &b };
+            black_box(tr.push(k as f64 * 0.02, black_box(p)).unwrap());
+        })
+    });
+}
+
+criterion_group!(benches, body, tracker);
 criterion_main!(benches);

@@ -177,6 +177,59 @@ fn radius_mode(pts: &[Point2<f64>], c: Point2<f64>, k: usize) -> (f64, f64) {
     (re, im)
 }
 
+/// [`ring_mode`] with a twiddle table `cos/sin(2 pi m / N)`.
+fn ring_mode_tw(x: &[f64], k: usize, c: &[f64], s: &[f64]) -> (f64, f64) {
+    let n = x.len();
+    let (mut re, mut im) = (0.0, 0.0);
+    let mut m = 0;
+    for v in x {
+        re += v * c[m];
+        im -= v * s[m];
+        m += k;
+        if m >= n {
+            m -= n;
+        }
+    }
+    (re, im)
+}
+
+/// [`dominant_mode`] with a twiddle table.
+fn dominant_mode_tw(x: &[f64], c: &[f64], s: &[f64]) -> usize {
+    let n = x.len();
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, v| (a.0.min(*v), a.1.max(*v)));
+    if n < 3 || !(hi - lo > 1e-6) {
+        return 0;
+    }
+    let mut best = (0, 0.0);
+    for k in 1..=n / 2 {
+        let (re, im) = ring_mode_tw(x, k % n, c, s);
+        let m = re * re + im * im;
+        if m > best.1 {
+            best = (k, m);
+        }
+    }
+    best.0
+}
+
+/// [`radius_mode`] from the radii and polar angles of the vertices.
+fn radius_mode_pa(r: &[f64], a: &[f64], k: usize) -> (f64, f64) {
+    let n = r.len();
+    let kf = k as f64;
+    let (mut re, mut im) = (0.0, 0.0);
+    for i in 0..n {
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let da = wrap(a[j] - a[i]);
+        let am = a[i] + 0.5 * da;
+        let rm = 0.5 * (r[i] + r[j]);
+        let (sn, co) = (kf * am).sin_cos();
+        re += rm * co * da;
+        im -= rm * sn * da;
+    }
+    (re, im)
+}
+
 /// Polar angle of the mode-`k` lobe tips in the environment, in
 /// `(-pi/k, pi/k]` (one of the `k` tips): `-arg(Z_k)/k`.
 pub fn env_phase(pts: &[Point2<f64>], k: usize) -> f64 {
@@ -517,8 +570,13 @@ pub struct Tracker {
     cfg: TrackerConfig,
     count: u64,
     prev_t: f64,
-    prev: Vec<Point2<f64>>,
     prev_theta: Vec<f64>,
+    prev_r: Vec<f64>,
+    cur_r: Vec<f64>,
+    cur_angle: Vec<f64>,
+    tw_cos: Vec<f64>,
+    tw_sin: Vec<f64>,
+    cache: Option<(usize, (f64, f64), (f64, f64))>,
     theta: Vec<f64>,
     cell_prev_angle: Vec<f64>,
     cell_angle: Vec<f64>,
@@ -545,8 +603,13 @@ impl Tracker {
             cfg,
             count: 0,
             prev_t: 0.0,
-            prev: vec![Point2::origin(); n],
             prev_theta: vec![0.0; n],
+            prev_r: vec![0.0; n],
+            cur_r: vec![0.0; n],
+            cur_angle: vec![0.0; n],
+            tw_cos: (0..n).map(|m| (TAU * m as f64 / n as f64).cos()).collect(),
+            tw_sin: (0..n).map(|m| (TAU * m as f64 / n as f64).sin()).collect(),
+            cache: None,
             theta: vec![0.0; n],
             cell_prev_angle: vec![0.0; n],
             cell_angle: vec![0.0; n],
@@ -581,13 +644,16 @@ impl Tracker {
         exterior_angles(pts, &mut self.theta);
         let lobes = lobe_count_from_angles(&self.theta);
         let amplitude = lobe_amplitude_from_angles(&self.theta);
+        for i in 0..n {
+            let d = pts[i] - c;
+            self.cur_angle[i] = d.y.atan2(d.x);
+            self.cur_r[i] = d.norm();
+        }
         if self.count == 0 {
-            for i in 0..n {
-                let d = pts[i] - c;
-                self.cell_prev_angle[i] = d.y.atan2(d.x);
-            }
-            self.prev.copy_from_slice(pts);
+            self.cell_prev_angle.copy_from_slice(&self.cur_angle);
+            self.prev_r.copy_from_slice(&self.cur_r);
             self.prev_theta.copy_from_slice(&self.theta);
+            self.cache = None;
             self.prev_t = t;
             self.win_t0 = t;
             self.count = 1;
@@ -601,35 +667,45 @@ impl Tracker {
         }
         let dt = t - self.prev_t;
         for i in 0..n {
-            let d = pts[i] - c;
-            let a = d.y.atan2(d.x);
-            let da = wrap(a - self.cell_prev_angle[i]);
-            self.cell_prev_angle[i] = a;
+            let da = wrap(self.cur_angle[i] - self.cell_prev_angle[i]);
             self.cell_angle[i] += da;
             self.rates[i] = da / dt;
         }
         let (ce, ce_std) = mean_std(&self.rates);
-        let k = self.cfg.mode.unwrap_or_else(|| dominant_mode(&self.theta));
+        let k = self
+            .cfg
+            .mode
+            .unwrap_or_else(|| dominant_mode_tw(&self.theta, &self.tw_cos, &self.tw_sin));
         let (mut dme, mut dmc) = (0.0, 0.0);
         if k > 0 {
             let kf = k as f64;
+            let y1 = ring_mode_tw(&self.theta, k, &self.tw_cos, &self.tw_sin);
+            let z1 = radius_mode_pa(&self.cur_r, &self.cur_angle, k);
+            // The previous sample's modes, cached when it used the same k.
+            let (y0, z0) = match self.cache {
+                Some((kc, y0, z0)) if kc == k => (y0, z0),
+                _ => (
+                    ring_mode_tw(&self.prev_theta, k, &self.tw_cos, &self.tw_sin),
+                    radius_mode_pa(&self.prev_r, &self.cell_prev_angle, k),
+                ),
+            };
             // Chain phase, if the pattern is not flat.
-            let (r1, i1) = ring_mode(&self.theta, k);
-            let (r0, i0) = ring_mode(&self.prev_theta, k);
             let floor = 1e-9 * n as f64;
-            if r1.hypot(i1) > floor && r0.hypot(i0) > floor {
-                dmc = -wrap(i1.atan2(r1) - i0.atan2(r0)) / kf;
+            if y1.0.hypot(y1.1) > floor && y0.0.hypot(y0.1) > floor {
+                dmc = -wrap(y1.1.atan2(y1.0) - y0.1.atan2(y0.0)) / kf;
             }
-            let (z1r, z1i) = radius_mode(pts, c, k);
-            let (z0r, z0i) = radius_mode(&self.prev, centroid(&self.prev), k);
-            let scale = (pts[0] - c).norm().max(1e-300);
-            if z1r.hypot(z1i) > 1e-9 * scale && z0r.hypot(z0i) > 1e-9 * scale {
-                dme = -wrap(z1i.atan2(z1r) - z0i.atan2(z0r)) / kf;
+            let scale = self.cur_r[0].max(1e-300);
+            if z1.0.hypot(z1.1) > 1e-9 * scale && z0.0.hypot(z0.1) > 1e-9 * scale {
+                dme = -wrap(z1.1.atan2(z1.0) - z0.1.atan2(z0.0)) / kf;
             }
+            self.cache = Some((k, y1, z1));
+        } else {
+            self.cache = None;
         }
         self.angle_me += dme;
         self.angle_mc += dmc;
-        self.prev.copy_from_slice(pts);
+        self.cell_prev_angle.copy_from_slice(&self.cur_angle);
+        self.prev_r.copy_from_slice(&self.cur_r);
         self.prev_theta.copy_from_slice(&self.theta);
         self.prev_t = t;
         self.count += 1;
@@ -851,6 +927,28 @@ mod tests {
         exterior_angles(&c, &mut th);
         assert!(lobe_amplitude_from_angles(&th) < 1e-12);
         assert!((radius_ratio(&c) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fast_mode_helpers_match_reference() {
+        let n = 36;
+        let p = lobed(n, 4, 0.2, 0.3, 0.1);
+        let mut th = vec![0.0; n];
+        exterior_angles(&p, &mut th);
+        let c: Vec<f64> = (0..n).map(|m| (TAU * m as f64 / n as f64).cos()).collect();
+        let s: Vec<f64> = (0..n).map(|m| (TAU * m as f64 / n as f64).sin()).collect();
+        assert_eq!(dominant_mode_tw(&th, &c, &s), dominant_mode(&th));
+        let ctr = centroid(&p);
+        let r: Vec<f64> = p.iter().map(|q| (q - ctr).norm()).collect();
+        let a: Vec<f64> = p.iter().map(|q| (q.y - ctr.y).atan2(q.x - ctr.x)).collect();
+        for k in 1..=18 {
+            let (x0, y0) = ring_mode(&th, k);
+            let (x1, y1) = ring_mode_tw(&th, k, &c, &s);
+            assert!((x0 - x1).abs() < 1e-12 && (y0 - y1).abs() < 1e-12);
+            let (x0, y0) = radius_mode(&p, ctr, k);
+            let (x1, y1) = radius_mode_pa(&r, &a, k);
+            assert!((x0 - x1).abs() < 1e-12 && (y0 - y1).abs() < 1e-12);
+        }
     }
 
     #[test]
