@@ -558,6 +558,9 @@ impl SeriesColumns {
     }
 }
 
+/// The mode `k` of a sample with its chain and radius coefficients.
+type ModeCache = (usize, (f64, f64), (f64, f64));
+
 /// Feeds on `(t, positions)` sample by sample, unwraps the angles and
 /// produces time series of the three omegas and window means.
 ///
@@ -576,7 +579,7 @@ pub struct Tracker {
     cur_angle: Vec<f64>,
     tw_cos: Vec<f64>,
     tw_sin: Vec<f64>,
-    cache: Option<(usize, (f64, f64), (f64, f64))>,
+    cache: Option<ModeCache>,
     theta: Vec<f64>,
     cell_prev_angle: Vec<f64>,
     cell_angle: Vec<f64>,
