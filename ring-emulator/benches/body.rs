@@ -110,10 +110,12 @@ fn tracker(c: &mut Criterion) {
     )
     .unwrap();
     let mut k = 0u64;
+    let mut flip = false;
     c.bench_function("tracker_push_n36", |bch| {
         bch.iter(|| {
             k += 1;
-            let p = if k % 2 == 0 { &a } else { &b };
+            flip = !flip;
+            let p = if flip { &a } else { &b };
             black_box(tr.push(k as f64 * 0.02, black_box(p)).unwrap());
         })
     });
