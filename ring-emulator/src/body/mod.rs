@@ -493,15 +493,10 @@ impl Body {
                     .project(&mut self.theta, &self.sub_goal, &self.inv_w, l, 1e-13, 30);
             rep.closure_residual = res;
             rep.iterations = rep.iterations.max(it);
-            shape::forward(
-                &self.theta,
-                l,
-                0.0,
-                0.0,
-                0.0,
-                &mut self.local,
-                &mut self.heads,
-            );
+            // The projector's last forward kinematics is the new shape (unit links).
+            for (q, p) in self.local.iter_mut().zip(self.proj.points()) {
+                *q = [l * p[0], l * p[1]];
+            }
             // Friction sample points of the new shape (local) and of the
             // previous world shape (the closing link ends at joint 0).
             sample_points(&self.local[..n], &self.frac, &mut self.samp_local);

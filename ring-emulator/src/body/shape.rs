@@ -108,6 +108,12 @@ impl Projector {
         }
     }
 
+    /// Joint positions `p_0..=p_N` (unit links, `p_0 = 0`, link 0 along +x)
+    /// of the `theta` left by the last [`Projector::project`].
+    pub fn points(&self) -> &[[f64; 2]] {
+        &self.pts
+    }
+
     /// Nearest closed shape: minimise `1/2 sum w_i (theta_i - goal_i)^2`
     /// subject to `g(theta) = 0`, by the Gauss-Newton / SQP iteration of
     /// physics.md, starting from (warm) `theta`, which is overwritten:
