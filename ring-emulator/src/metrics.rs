@@ -565,7 +565,8 @@ type ModeCache = (usize, (f64, f64), (f64, f64));
 /// produces time series of the three omegas and window means.
 ///
 /// Memory: O(N) for the state, plus `capacity` retained [`Sample`]s (about
-/// 100 bytes each). Sampling must be fine enough that a cell's polar angle
+/// 100 bytes each). Cost: about 2.6 us per [`Tracker::push`] for N = 36
+/// (mostly the 2N `atan2` of the polar and exterior angles). Sampling must be fine enough that a cell's polar angle
 /// changes by less than pi and the pattern by less than pi/k between samples.
 #[derive(Debug, Clone)]
 pub struct Tracker {
