@@ -60,6 +60,60 @@ fn sizes() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
+    /// The fixed-length COBS decoder accepts and decodes exactly what the
+    /// `cobs` crate does, for any 23 bytes (biased towards valid codes).
+    #[test]
+    fn fixed_cobs_decoder_agrees_with_the_cobs_crate(
+        bytes in prop::collection::vec(prop_oneof![1u8..=24, any::<u8>()], ENCODED_LEN),
+    ) {
+        let mut reference = [0u8; ENCODED_LEN];
+        let want = cobs::decode(&bytes, &mut reference)
+            .ok()
+            .map(|r| reference[..r.frame_size()].to_vec())
+            .filter(|d| d.len() == PAYLOAD_LEN);
+        let got = cell_firmware::wire::cobs_decode_frame(&bytes).map(|d| d.to_vec());
+        prop_assert_eq!(got, want);
+    }
+
+    /// The run-copying `feed` decides exactly as `push` byte by byte, for
+    /// garbage mixed with frames cut into random chunks.
+    #[test]
+    fn feed_matches_push_byte_by_byte(
+        parts in prop::collection::vec(
+            prop_oneof![
+                frame().prop_map(|f| encode(&f)),
+                prop::collection::vec(any::<u8>(), 0..60),
+            ],
+            0..8,
+        ),
+        cuts in prop::collection::vec(any::<usize>(), 0..12),
+    ) {
+        let bytes: Vec<u8> = parts.concat();
+        let mut by_byte = FrameDecoder::new();
+        let mut want = Vec::new();
+        for &b in &bytes {
+            if let Some(Ok(f)) = by_byte.push(b) {
+                want.push(f);
+            }
+        }
+        let mut chunked = FrameDecoder::new();
+        let mut got = Vec::new();
+        let mut rest: &[u8] = &bytes;
+        for c in cuts {
+            let at = if rest.is_empty() { 0 } else { c % (rest.len() + 1) };
+            let (head, tail) = rest.split_at(at);
+            chunked.feed(head, |f| got.push(f));
+            rest = tail;
+        }
+        chunked.feed(rest, |f| got.push(f));
+        prop_assert_eq!(got.len(), want.len());
+        for (a, b) in got.iter().zip(&want) {
+            prop_assert!(same(a, b));
+        }
+        prop_assert_eq!(chunked.stats(), by_byte.stats());
+    }
+
+
     #[test]
     fn round_trip_in_any_chunking(frames in prop::collection::vec(frame(), 1..6), cuts in prop::collection::vec(any::<usize>(), 0..10)) {
         let wire: Vec<u8> = frames.iter().flat_map(encode).collect();

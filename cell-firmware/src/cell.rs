@@ -139,6 +139,13 @@ impl WireBuf {
         }
     }
 
+    fn push_encoded(&mut self, bytes: &[u8]) {
+        if let Some(dst) = self.buf.get_mut(self.len..self.len + bytes.len()) {
+            dst.copy_from_slice(bytes);
+            self.len += bytes.len();
+        }
+    }
+
     /// The bytes, ready for the UART.
     pub fn as_bytes(&self) -> &[u8] {
         &self.buf[..self.len]
@@ -200,6 +207,8 @@ struct Link {
     peer_joining: bool,
     /// Ticks since the last good frame.
     silent: u32,
+    /// The step heard from this side at the previous tick.
+    heard_last_tick: Option<u32>,
 }
 
 impl Link {
@@ -210,6 +219,7 @@ impl Link {
             last: None,
             peer_joining: false,
             silent: 0,
+            heard_last_tick: None,
         }
     }
 
@@ -219,6 +229,7 @@ impl Link {
         self.last = None;
         self.peer_joining = false;
         self.silent = 0;
+        self.heard_last_tick = None;
     }
 
     fn on_frame(&mut self, f: Frame) {
@@ -291,11 +302,9 @@ impl Cell {
     /// Feeds the bytes that arrived on one side's UART, in any chunking.
     pub fn receive(&mut self, side: Side, bytes: &[u8]) {
         let link = &mut self.links[side.index()];
-        for &b in bytes {
-            if let Some(Ok(f)) = link.decoder.push(b) {
-                link.on_frame(f);
-            }
-        }
+        let mut decoder = core::mem::take(&mut link.decoder);
+        decoder.feed(bytes, |f| link.on_frame(f));
+        link.decoder = decoder;
     }
 
     /// One control tick: maybe advance, then produce frames and the goal.
@@ -366,19 +375,29 @@ impl Cell {
                 buf.push(&f);
             }
         } else {
+            let mut cur_frame = [0u8; MAX_WIRE_LEN];
+            let cur_len = self.frame(self.step, self.cur).encode(&mut cur_frame);
             for (i, buf) in out.iter_mut().enumerate() {
                 if self.config.mode == SyncMode::Lockstep {
-                    if let Some(h) = heard[i].filter(|h| *h < self.step) {
+                    // A neighbour one step behind that moved on by exactly one
+                    // since the last tick is normal: our frame is in flight.
+                    // One that stalled, jumped or just came back may be
+                    // missing a frame of ours.
+                    let stalled = heard[i].filter(|h| {
+                        *h < self.step && self.links[i].heard_last_tick != Some(h.wrapping_sub(1))
+                    });
+                    if let Some(h) = stalled {
                         if let Some(state) = self.state_at(h) {
                             buf.push(&self.frame(h, state));
                         }
                     }
                 }
-                buf.push(&self.frame(self.step, self.cur));
+                buf.push_encoded(&cur_frame[..cur_len]);
             }
         }
-        for link in &mut self.links {
+        for (link, h) in self.links.iter_mut().zip(heard) {
             link.silent = link.silent.saturating_add(1);
+            link.heard_last_tick = h;
         }
         let [to_left, to_right] = out;
         let status = |l: bool| {

@@ -347,8 +347,9 @@ pub enum Preset {
     /// beta = 225, alpha = 0.001, v = 1.0, s = 1, dt = 5e-4, and
     /// gamma_pas = 1.0 (not stated in the paper). Forms no pattern.
     Paper,
-    /// The calibration: as [`Preset::Paper`] but gamma_inh = 500 and
-    /// s = 0.75. Gives 3 lobes at the paper's gamma_act = 1.0.
+    /// The calibration: as [`Preset::Paper`] but gamma_inh = 500,
+    /// s = 0.75 and dt = 1e-3 ([`CALIBRATED_DT`]). Gives 3 lobes at the
+    /// paper's gamma_act = 1.0.
     Calibrated,
     /// Calibrated, lobe count experiment, 3 lobes: gamma_act = 1.3 (as in the paper).
     Calibrated3Lobes,
@@ -368,6 +369,12 @@ pub enum Preset {
 pub const CALIBRATED_GAMMA_INH: f32 = 500.0;
 /// The calibration's grid spacing (paper: 1).
 pub const CALIBRATED_S: f32 = 0.75;
+/// The calibrated presets' time step: 1 kHz ticks. A 24-byte frame at
+/// 1 Mbaud then fills a quarter of each tick on the neighbour link, leaving
+/// room for the catch-up frame; 2 kHz would fill half. Every calibrated
+/// preset stays below its stability bound (the circle, beta = 500, has the
+/// tightest: 1.09e-3).
+pub const CALIBRATED_DT: f32 = 1e-3;
 
 impl Preset {
     /// Every preset, in documentation order.
@@ -437,6 +444,7 @@ impl Preset {
         let calibrated = Params {
             gamma_inh: CALIBRATED_GAMMA_INH,
             s: CALIBRATED_S,
+            dt: CALIBRATED_DT,
             ..paper
         };
         match self {
@@ -577,6 +585,7 @@ mod tests {
         let mut p = Preset::Paper.params(36);
         p.set("gamma_inh", 500.0).unwrap();
         p.set("s", 0.75).unwrap();
+        p.set("dt", 1e-3).unwrap();
         assert_eq!(p, Preset::Calibrated.params(36));
         p.set("cells", 12.0).unwrap();
         assert_eq!(p.cells, 12);

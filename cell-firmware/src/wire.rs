@@ -18,7 +18,7 @@
 
 use crate::model::Morphogens;
 use core::fmt;
-use crc::{Crc, CRC_32_ISO_HDLC};
+use crc::{Crc, Table, CRC_32_ISO_HDLC};
 
 /// The format version this crate writes and accepts.
 pub const VERSION: u8 = 1;
@@ -29,7 +29,13 @@ pub const MAX_WIRE_LEN: usize = cobs::max_encoding_length(PAYLOAD_LEN) + 1;
 
 const _: () = assert!(MAX_WIRE_LEN <= 24);
 
-const CRC32: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
+/// On a microcontroller the 1 KiB byte table keeps flash small; on a host
+/// (`std`) the 16 KiB slice-by-16 table decodes an emulated ring's frames
+/// several times faster. Both give the same CRC.
+#[cfg(not(feature = "std"))]
+const CRC32: Crc<u32, Table<1>> = Crc::<u32, Table<1>>::new(&CRC_32_ISO_HDLC);
+#[cfg(feature = "std")]
+const CRC32: Crc<u32, Table<16>> = Crc::<u32, Table<16>>::new(&CRC_32_ISO_HDLC);
 const FLAG_TORQUE: u8 = 1;
 const FLAG_REBOOTED: u8 = 2;
 
@@ -92,6 +98,36 @@ pub struct WireStats {
     pub bad_values: u32,
     /// Frames of another format version.
     pub version_errors: u32,
+}
+
+/// COBS-decodes one frame: exactly [`ENCODED_LEN`] bytes to exactly
+/// [`PAYLOAD_LEN`]. Frames have one length, so this fixed-size decoder
+/// replaces the `cobs` crate's general state machine on the hot path;
+/// a test checks that both decide alike on arbitrary input.
+pub fn cobs_decode_frame(encoded: &[u8]) -> Option<[u8; PAYLOAD_LEN]> {
+    if encoded.len() != ENCODED_LEN {
+        return None;
+    }
+    let mut out = [0u8; PAYLOAD_LEN];
+    let (mut pos, mut len) = (0usize, 0usize);
+    while pos < ENCODED_LEN {
+        let code = usize::from(encoded[pos]);
+        if code == 0 || pos + code > ENCODED_LEN {
+            return None;
+        }
+        let data = &encoded[pos + 1..pos + code];
+        if data.contains(&0) {
+            return None;
+        }
+        out.get_mut(len..len + data.len())?.copy_from_slice(data);
+        len += data.len();
+        pos += code;
+        if code < 0xFF && pos < ENCODED_LEN {
+            *out.get_mut(len)? = 0;
+            len += 1;
+        }
+    }
+    (len == PAYLOAD_LEN).then_some(out)
 }
 
 impl Frame {
@@ -219,10 +255,16 @@ impl FrameDecoder {
             return None;
         }
         let run = core::mem::replace(&mut self.run, 0);
+        let held = run.min(ENCODED_LEN);
+        Self::finish(&mut self.stats, run, &self.window[..held])
+    }
+
+    /// Ends a run of `run` non-zero bytes whose last ones are `tail` (all of
+    /// them when the run is short): decodes it or counts why not.
+    fn finish(s: &mut WireStats, run: usize, tail: &[u8]) -> Option<Result<Frame, WireError>> {
         if run == 0 {
             return None;
         }
-        let s = &mut self.stats;
         if run != ENCODED_LEN {
             // Too short is a broken frame; too long is garbage before one.
             s.framing_errors = s.framing_errors.wrapping_add(1);
@@ -230,10 +272,9 @@ impl FrameDecoder {
                 return Some(Err(WireError::Framing));
             }
         }
-        let mut payload = [0u8; ENCODED_LEN];
-        let result = match cobs::decode(&self.window, &mut payload) {
-            Ok(report) => Frame::parse(&payload[..report.frame_size()]),
-            Err(_) => Err(WireError::Framing),
+        let result = match cobs_decode_frame(tail) {
+            Some(payload) => Frame::parse(&payload),
+            None => Err(WireError::Framing),
         };
         let counter = match result {
             Ok(_) => &mut s.frames_ok,
@@ -247,13 +288,42 @@ impl FrameDecoder {
     }
 
     /// Feeds a chunk of bytes and calls `on_frame` for each good frame
-    /// (errors are counted in [`FrameDecoder::stats`]).
-    pub fn feed(&mut self, bytes: &[u8], mut on_frame: impl FnMut(Frame)) {
-        for &b in bytes {
-            if let Some(Ok(frame)) = self.push(b) {
+    /// (errors are counted in [`FrameDecoder::stats`]). Same result as
+    /// [`FrameDecoder::push`] byte by byte, but copies whole runs between
+    /// delimiters.
+    pub fn feed(&mut self, mut bytes: &[u8], mut on_frame: impl FnMut(Frame)) {
+        while let Some(z) = bytes.iter().position(|&b| b == 0) {
+            let result = if self.run == 0 {
+                // The whole run is in this chunk: decode it where it lies.
+                let start = z.saturating_sub(ENCODED_LEN);
+                Self::finish(&mut self.stats, z, &bytes[start..z])
+            } else {
+                self.extend(&bytes[..z]);
+                self.push(0)
+            };
+            if let Some(Ok(frame)) = result {
                 on_frame(frame);
             }
+            bytes = &bytes[z + 1..];
         }
+        self.extend(bytes);
+    }
+
+    /// Appends a run of non-zero bytes, keeping the last [`ENCODED_LEN`].
+    fn extend(&mut self, run: &[u8]) {
+        let total = self.run.saturating_add(run.len());
+        if total <= ENCODED_LEN {
+            self.window[self.run..total].copy_from_slice(run);
+        } else if run.len() >= ENCODED_LEN {
+            self.window.copy_from_slice(&run[run.len() - ENCODED_LEN..]);
+        } else {
+            // Keep the newest `keep` bytes already held, then the run.
+            let keep = ENCODED_LEN - run.len();
+            let held = self.run.min(ENCODED_LEN);
+            self.window.copy_within(held - keep..held, 0);
+            self.window[keep..].copy_from_slice(run);
+        }
+        self.run = total;
     }
 
     /// The counters so far.
