@@ -90,7 +90,7 @@ struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Robot seconds to run (one morphogen time unit per second).
-    #[arg(long, default_value = "120", value_parser = parse_seconds)]
+    #[arg(long, default_value = "600", value_parser = parse_seconds)]
     seconds: f64,
     /// Seed of the initial noise and of the link faults.
     #[arg(long, default_value_t = 1)]
