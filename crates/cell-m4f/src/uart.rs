@@ -1,7 +1,7 @@
 //! CMSDK APB UART driver (ARM Cortex-M System Design Kit, as on the MPS2
 //! FPGA images and modelled by QEMU's `hw/char/cmsdk-apb-uart.c`), and the
 //! config block in memory. The only `unsafe` code of the image: volatile
-//! access to the UART registers and to the block the host loaded.
+//! access to the UART registers and to the config block the host loaded.
 //!
 //! Registers (32-bit, offsets from the base): DATA 0x00, STATE 0x04 (bit 0
 //! TX buffer full, bit 1 RX buffer full), CTRL 0x08 (bit 0 TX enable, bit 1
@@ -10,7 +10,6 @@
 #![allow(unsafe_code)]
 
 use core::convert::Infallible;
-use core::mem::MaybeUninit;
 use core::ptr::{read_volatile, write_volatile};
 use core::sync::atomic::{AtomicBool, Ordering};
 
@@ -181,23 +180,23 @@ impl Write for Uart {
     }
 }
 
-/// The config block (see `cell_m4f::config`): a `NOLOAD` section at
-/// `BLOCK_ADDR` that the host fills at load time.
-#[link_section = ".loopy_config"]
-#[used]
-static CONFIG_BLOCK: MaybeUninit<[u8; BLOCK_LEN]> = MaybeUninit::uninit();
+extern "C" {
+    /// The config block (see `cell_m4f::config`): `BLOCK_LEN` bytes at
+    /// `ORIGIN(CONFIG)` (memory.x), outside the image; the host fills them at
+    /// load time.
+    static _loopy_config: [u8; BLOCK_LEN];
+}
 
 /// Address of the config block as linked (to check against `BLOCK_ADDR`).
 pub fn config_block_addr() -> usize {
-    CONFIG_BLOCK.as_ptr() as usize
+    core::ptr::addr_of!(_loopy_config) as usize
 }
 
-/// A copy of the config block as the host left it.
+/// A copy of the config block as the host left it (zeros when it did not).
 pub fn config_block() -> [u8; BLOCK_LEN] {
-    let p = CONFIG_BLOCK.as_ptr();
-    // SAFETY: the block is BLOCK_LEN bytes of RAM (SSRAM1) that no Rust code
-    // writes; it holds whatever the loader put there (or zeros), and every
-    // bit pattern is a valid `[u8; N]`. The read is volatile because the
-    // compiler cannot know the loader wrote it.
-    unsafe { read_volatile(p) }
+    // SAFETY: `_loopy_config` is BLOCK_LEN bytes of RAM (the top of SSRAM1)
+    // that no Rust code writes and that lies outside every section; every
+    // bit pattern is a valid `[u8; N]`. Volatile, since only the loader
+    // wrote it.
+    unsafe { read_volatile(core::ptr::addr_of!(_loopy_config)) }
 }
