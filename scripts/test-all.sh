@@ -36,3 +36,17 @@ else
     cargo test --workspace --locked --no-fail-fast --lib --bins --tests
 fi
 cargo test --workspace --locked --doc
+
+echo "== crates/cell-m4f: fmt, clippy, host tests, release image, size budget, QEMU smoke"
+(
+    cd crates/cell-m4f
+    host=$(rustc -vV | sed -n 's/^host: //p')
+    cargo fmt --check
+    cargo clippy --locked --release -- -D warnings
+    cargo clippy --locked --release --features bench -- -D warnings
+    cargo clippy --locked --examples --lib --target "$host" -- -D warnings
+    cargo test --locked --lib --target "$host"
+    cargo build --locked --release
+    cargo run --locked -q --example size --target "$host" -- target/thumbv7em-none-eabihf/release/cell-m4f
+    cargo run --locked -q --example smoke --target "$host" -- target/thumbv7em-none-eabihf/release/cell-m4f
+)

@@ -89,7 +89,11 @@ fn run_in(elf: &str, dir: &std::path::Path) -> Result<(), String> {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("cannot start qemu-system-arm (install it: apt-get install qemu-system-arm): {e}"))?;
+        .map_err(|e| {
+            format!(
+                "cannot start qemu-system-arm (install it: apt-get install qemu-system-arm): {e}"
+            )
+        })?;
     let deadline = Instant::now() + Duration::from_secs(60);
     let status = loop {
         if let Some(s) = child.try_wait().map_err(|e| e.to_string())? {

@@ -28,7 +28,12 @@ pub fn run(cfg: &Config, clk: &SysTickClock) {
     let t1 = clk.now_us();
     // `step`: the model update.
     for _ in 0..N {
-        m = black_box(step(black_box(m), black_box(nb), black_box(nb), black_box(&p)));
+        m = black_box(step(
+            black_box(m),
+            black_box(nb),
+            black_box(nb),
+            black_box(&p),
+        ));
     }
     let t2 = clk.now_us();
     hprintln!(

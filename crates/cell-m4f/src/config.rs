@@ -243,11 +243,21 @@ impl Config {
         };
         b[13] = d.servo_id;
         b[14] = d.status_return_level;
-        b[15] = if d.torque_at_start { FLAG_TORQUE } else { 0 } | if d.bench { FLAG_BENCH } else { 0 };
+        b[15] =
+            if d.torque_at_start { FLAG_TORQUE } else { 0 } | if d.bench { FLAG_BENCH } else { 0 };
         let p = &c.params;
-        for (i, v) in [p.gamma_act, p.gamma_inh, p.gamma_pas, p.alpha, p.beta, p.v, p.s, p.dt]
-            .into_iter()
-            .enumerate()
+        for (i, v) in [
+            p.gamma_act,
+            p.gamma_inh,
+            p.gamma_pas,
+            p.alpha,
+            p.beta,
+            p.v,
+            p.s,
+            p.dt,
+        ]
+        .into_iter()
+        .enumerate()
         {
             b[16 + 4 * i..20 + 4 * i].copy_from_slice(&v.to_le_bytes());
         }

@@ -11,6 +11,7 @@
 mod bench;
 mod clock;
 mod servo_port;
+mod stack;
 mod uart;
 
 use core::fmt::Write as _;
@@ -141,12 +142,13 @@ fn main() -> ! {
                 m.pas.to_bits()
             );
             hprintln!(
-                "links: left ok {} bad {}, right ok {} bad {}; bus errors {}",
+                "links: left ok {} bad {}, right ok {} bad {}; bus errors {}; stack used {} B",
                 l.frames_ok,
                 l.crc_errors + l.framing_errors + l.bad_values + l.version_errors,
                 r.frames_ok,
                 r.crc_errors + r.framing_errors + r.bad_values + r.version_errors,
-                bus_errors
+                bus_errors,
+                stack::used_bytes()
             );
             debug::exit(debug::EXIT_SUCCESS);
         }

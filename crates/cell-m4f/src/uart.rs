@@ -60,7 +60,10 @@ pub fn take(pclk_hz: u32, bauds: [u32; 3]) -> Option<[Uart; 3]> {
 
 /// `pclk_hz / baud`, clamped to what the UART accepts.
 pub const fn bauddiv(pclk_hz: u32, baud: u32) -> u32 {
-    let d = if baud == 0 { 0 } else { pclk_hz / baud };
+    let d = match pclk_hz.checked_div(baud) {
+        Some(d) => d,
+        None => 0,
+    };
     if d < MIN_BAUDDIV {
         MIN_BAUDDIV
     } else {
