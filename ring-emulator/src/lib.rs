@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod body;
 pub mod cli_args;
+pub mod experiment;
 pub mod link;
 pub mod metrics;
 pub mod output;

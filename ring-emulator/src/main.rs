@@ -34,6 +34,9 @@ enum Command {
     Dispersion(ModelArgs),
     /// List the parameter presets.
     Presets,
+    /// Run one of the paper's experiments (live parameter steps) and write
+    /// steps.json, timeseries.csv, experiment.json and figures.
+    Experiment(ExperimentArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -152,6 +155,7 @@ fn main() -> ExitCode {
         Command::Run(a) => cmd_run(a),
         Command::Bench(a) => cmd_bench(a),
         Command::Dispersion(a) => cmd_dispersion(a),
+        Command::Experiment(a) => cmd_experiment(a),
         Command::Presets => {
             for p in Preset::ALL {
                 println!("{:24} {}", p.name(), p.description());
@@ -276,3 +280,154 @@ fn cmd_dispersion(a: ModelArgs) -> Result<(), String> {
     }
     Ok(())
 }
+
+// ---- experiment, morphospace, merge (issue 6) ----
+#[derive(Copy, Clone, Debug, ValueEnum)]
+enum ExperimentKindArg {
+    WaveSpeed,
+    LobeSize,
+    LobeCount,
+    Failure,
+}
+
+#[derive(Copy, Clone, Debug, ValueEnum)]
+enum FailureOrderArg {
+    Both,
+    Sequential,
+    Random,
+}
+
+#[derive(Args, Debug)]
+struct ExperimentArgs {
+    /// Which experiment.
+    #[arg(value_enum)]
+    kind: ExperimentKindArg,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Robot seconds per step (the paper: 5 minutes).
+    #[arg(long, default_value = "300", value_parser = parse_seconds)]
+    step_seconds: f64,
+    /// Robot seconds at the base parameters before the first step (the
+    /// 3-lobe pattern needs about 250 s to form from the initial noise).
+    #[arg(long, default_value = "300")]
+    warmup_seconds: f64,
+    /// wave-speed: after the last step, follow cell 0 for one full turn,
+    /// for at most this long (0: no path figure).
+    #[arg(long, default_value = "3600")]
+    path_max_seconds: f64,
+    /// The stepped values instead of the paper's, comma-separated (failure:
+    /// failed counts, e.g. `0,6,12`).
+    #[arg(
+        long,
+        value_name = "X,...",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    values: Option<Vec<f64>>,
+    /// failure: which orders to run.
+    #[arg(long, value_enum, default_value_t = FailureOrderArg::Both)]
+    order: FailureOrderArg,
+    /// Seed of the initial noise and of the random failure order.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// fidelity: every byte over links and servo buses; fast: direct exchange.
+    #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
+    mode: ModeArg,
+    /// Ground friction [default: coulomb for failure, viscous otherwise].
+    #[arg(long, value_enum)]
+    friction: Option<FrictionArg>,
+    /// Servo model [default: torque-limited for failure, stiff otherwise].
+    #[arg(long, value_enum)]
+    servo: Option<ServoArg>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+fn cmd_experiment(a: ExperimentArgs) -> Result<(), String> {
+    use ring_emulator::experiment::{run_experiment, ExperimentSpec, FailureOrder, Kind};
+    let kind = match a.kind {
+        ExperimentKindArg::WaveSpeed => Kind::WaveSpeed,
+        ExperimentKindArg::LobeSize => Kind::LobeSize,
+        ExperimentKindArg::LobeCount => Kind::LobeCount,
+        ExperimentKindArg::Failure => Kind::Failure,
+    };
+    let mut p = a.model.preset.params(a.model.cells);
+    kind.prepare(&mut p);
+    for o in &a.model.params {
+        p.set(&o.key, o.value)
+            .map_err(|e| format!("--param {}: {e}", o.key))?;
+    }
+    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    let mut ring = RingConfig::new(p);
+    ring.seed = a.seed;
+    let (friction, servo) = kind.default_physics();
+    ring.body.friction = match a.friction {
+        Some(FrictionArg::Viscous) => Friction::Viscous,
+        Some(FrictionArg::Coulomb) => Friction::Coulomb,
+        None => friction,
+    };
+    ring.body.servo = match a.servo {
+        Some(ServoArg::Stiff) => ServoModel::Stiff,
+        Some(ServoArg::TorqueLimited) => ServoModel::TorqueLimited,
+        None => servo,
+    };
+    let mode = match a.mode {
+        ModeArg::Fidelity => Mode::Fidelity,
+        ModeArg::Fast => Mode::Fast,
+    };
+    let mut spec = ExperimentSpec::new(kind, ring, mode, a.model.preset.name());
+    spec.values = a.values;
+    spec.step_seconds = a.step_seconds;
+    spec.warmup_seconds = a.warmup_seconds;
+    spec.path_max_seconds = if kind == Kind::WaveSpeed {
+        a.path_max_seconds
+    } else {
+        0.0
+    };
+    spec.orders = match a.order {
+        FailureOrderArg::Both => vec![FailureOrder::Sequential, FailureOrder::Random],
+        FailureOrderArg::Sequential => vec![FailureOrder::Sequential],
+        FailureOrderArg::Random => vec![FailureOrder::Random],
+    };
+    spec.progress = true;
+    let out = run_experiment(&spec, Some(&a.out)).map_err(|e| e.to_string())?;
+    let i = &out.info;
+    println!(
+        "{}: {} cells, preset {}, {} mode, {}, {} s steps after {} s warm-up",
+        i.experiment,
+        i.cells,
+        i.preset,
+        i.mode,
+        i.physics.describe(),
+        i.step_seconds,
+        i.warmup_seconds
+    );
+    println!(
+        "{:>10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>5} {:>8}",
+        "order", i.param, "omega_mc", "omega_me", "omega_ce", "ce_std", "lobes", "turning"
+    );
+    for s in &out.steps {
+        println!(
+            "{:>10} {:>9} {:>+10.4} {:>+10.4} {:>+10.5} {:>10.5} {:>5} {:>8.4}",
+            s.mode.as_deref().unwrap_or("-"),
+            s.value,
+            s.omega_mc,
+            s.omega_me,
+            s.omega_ce,
+            s.omega_ce_std,
+            s.lobes,
+            s.turning_distance
+        );
+    }
+    if let Some(p) = &out.path {
+        println!(
+            "path: cell {} turned {:.2} rad in {:.0} s (full turn: {}); mean |tangential speed| tips {:.4} m/s, valleys {:.4} m/s",
+            p.cell, p.turned_rad, p.seconds, p.full_turn, p.mean_speed_tips, p.mean_speed_valleys
+        );
+    }
+    println!("real-time factor {:.0}x", i.real_time_factor);
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+// ---- end issue 6 ----

@@ -1,0 +1,809 @@
+//! The paper's four experiments, each one continuous run whose parameter
+//! steps live while the ring keeps going, as on the robot:
+//!
+//! - `wave-speed`: v = -2, -1, 0, 1, 2 at beta = 225;
+//! - `lobe-size`: beta = 100, 225, 300, 500;
+//! - `lobe-count`: gamma_act = 0.4, 0.9, 1.3;
+//! - `failure`: servo torque turned off one cell more per step, 0 to N
+//!   failed, once in sequence around the chain and once in seeded random
+//!   order (two continuous runs from the same start).
+//!
+//! Every run starts with a warm-up at the base parameters (the preset, plus
+//! beta = 225 for wave-speed), because the 3-lobe pattern needs about 250 s
+//! of robot time to grow out of the initial noise. The warm-up is not a step
+//! and is left out of `steps.json` and the figures (it is in
+//! `timeseries.csv`, phase `warmup`).
+//!
+//! Per step, over its settled second half:
+//! - `omega_mc`, `omega_me`, `omega_ce`: exact window means from the
+//!   tracker's unwrapped angles (rad/s, CCW positive);
+//! - `omega_ce_std`: std across cells of each cell's mean rotation rate;
+//! - `omega_mc_std`, `omega_me_std`: the pattern has no per-cell value, so
+//!   these are the std over time of the 0.5 s block means;
+//! - `lobes`: the most common lobe count of the samples, `amplitude` its mean
+//!   RMS exterior-angle deviation, `turning_distance` the mean distance to
+//!   the regular N-gon (sampled every 0.5 s).
+//!
+//! Sign: the paper's transport term moves the pattern towards lower cell
+//! index, so `omega_mc` is negative for v > 0 here; the paper's figures show
+//! the mirror image.
+
+mod plots;
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use cell_firmware::Params;
+use nalgebra::Point2;
+use serde::Serialize;
+
+use crate::body::{Friction, ServoModel};
+use crate::metrics::{
+    mean_std, omega_mc_analytic, tangential_speeds, turning_distance_to_regular, Tracker,
+    TrackerConfig,
+};
+use crate::output::{OutputDir, PhysicsInfo};
+use crate::ring::{Mode, Ring, RingConfig};
+use crate::run::{params_map, physics_info, RunError};
+
+/// Robot seconds between tracker samples.
+pub const SAMPLE_DT: f64 = 0.02;
+/// Robot seconds per row of `timeseries.csv` (block means of the samples).
+pub const BLOCK_DT: f64 = 0.5;
+/// Default robot seconds per step (the paper's five minutes).
+pub const DEFAULT_STEP_SECONDS: f64 = 300.0;
+/// Default warm-up before the first step.
+pub const DEFAULT_WARMUP_SECONDS: f64 = 300.0;
+/// Default cap on the path run after the wave-speed steps.
+pub const DEFAULT_PATH_MAX_SECONDS: f64 = 3600.0;
+
+/// One of the paper's experiments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// Steps in the wave speed v.
+    WaveSpeed,
+    /// Steps in beta (lobe size).
+    LobeSize,
+    /// Steps in gamma_act (lobe count).
+    LobeCount,
+    /// Servo torque off one cell more per step.
+    Failure,
+}
+
+impl Kind {
+    /// Every experiment.
+    pub const ALL: [Kind; 4] = [
+        Kind::WaveSpeed,
+        Kind::LobeSize,
+        Kind::LobeCount,
+        Kind::Failure,
+    ];
+
+    /// The command-line name, e.g. `"wave-speed"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::WaveSpeed => "wave-speed",
+            Kind::LobeSize => "lobe-size",
+            Kind::LobeCount => "lobe-count",
+            Kind::Failure => "failure",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn from_name(s: &str) -> Option<Kind> {
+        Kind::ALL.iter().copied().find(|k| k.name() == s)
+    }
+
+    /// The stepped quantity: a parameter name, or `"failed"` (cells whose
+    /// torque is off).
+    pub fn param(self) -> &'static str {
+        match self {
+            Kind::WaveSpeed => "v",
+            Kind::LobeSize => "beta",
+            Kind::LobeCount => "gamma_act",
+            Kind::Failure => "failed",
+        }
+    }
+
+    /// The paper's schedule for a ring of `cells`.
+    pub fn default_values(self, cells: u16) -> Vec<f64> {
+        match self {
+            Kind::WaveSpeed => vec![-2.0, -1.0, 0.0, 1.0, 2.0],
+            Kind::LobeSize => vec![100.0, 225.0, 300.0, 500.0],
+            Kind::LobeCount => vec![0.4, 0.9, 1.3],
+            Kind::Failure => (0..=cells).map(f64::from).collect(),
+        }
+    }
+
+    /// What the experiment sets on top of the preset before any user
+    /// override: beta = 225 for wave-speed (the paper's value).
+    pub fn prepare(self, p: &mut Params) {
+        if self == Kind::WaveSpeed {
+            p.beta = 225.0;
+        }
+    }
+
+    /// The physics the paper's result needs by default: Coulomb friction and
+    /// torque-limited servos for the failure experiment (see physics.md),
+    /// viscous friction and stiff servos (the `loopy run` default) otherwise.
+    pub fn default_physics(self) -> (Friction, ServoModel) {
+        match self {
+            Kind::Failure => (Friction::Coulomb, ServoModel::TorqueLimited),
+            _ => (Friction::Viscous, ServoModel::Stiff),
+        }
+    }
+}
+
+/// Order in which the failure experiment turns servos off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FailureOrder {
+    /// Cells 0, 1, 2, ... around the chain.
+    Sequential,
+    /// A random permutation seeded by the ring's seed.
+    Random,
+}
+
+impl FailureOrder {
+    /// `"sequential"` or `"random"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureOrder::Sequential => "sequential",
+            FailureOrder::Random => "random",
+        }
+    }
+
+    /// The order in which the `n` cells fail.
+    pub fn cells(self, n: usize, seed: u64) -> Vec<u16> {
+        let mut ids: Vec<u16> = (0..n as u16).collect();
+        if self == FailureOrder::Random {
+            fastrand::Rng::with_seed(seed ^ 0x6661_696c_7572_6521).shuffle(&mut ids);
+        }
+        ids
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct ExperimentSpec {
+    /// Which experiment.
+    pub kind: Kind,
+    /// The ring at its base parameters (the warm-up runs at these).
+    pub ring: RingConfig,
+    /// Fidelity or fast.
+    pub mode: Mode,
+    /// Name of the preset (for captions and `experiment.json`).
+    pub preset: String,
+    /// The stepped values; `None` for the paper's schedule. For `failure`
+    /// these are failed counts, non-decreasing whole numbers in 0..=N.
+    pub values: Option<Vec<f64>>,
+    /// Robot seconds per step.
+    pub step_seconds: f64,
+    /// Robot seconds before the first step.
+    pub warmup_seconds: f64,
+    /// wave-speed only: after the last step, keep going until cell 0 has
+    /// turned once about the centroid, at most this long (0 = no path).
+    pub path_max_seconds: f64,
+    /// failure only: the orders to run (each one continuous run).
+    pub orders: Vec<FailureOrder>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+}
+
+impl ExperimentSpec {
+    /// The paper's schedule for `kind` on `ring`, with the defaults above.
+    pub fn new(kind: Kind, ring: RingConfig, mode: Mode, preset: impl Into<String>) -> Self {
+        ExperimentSpec {
+            kind,
+            ring,
+            mode,
+            preset: preset.into(),
+            values: None,
+            step_seconds: DEFAULT_STEP_SECONDS,
+            warmup_seconds: DEFAULT_WARMUP_SECONDS,
+            path_max_seconds: if kind == Kind::WaveSpeed {
+                DEFAULT_PATH_MAX_SECONDS
+            } else {
+                0.0
+            },
+            orders: vec![FailureOrder::Sequential, FailureOrder::Random],
+            progress: false,
+        }
+    }
+
+    /// The stepped values.
+    pub fn values(&self) -> Vec<f64> {
+        self.values
+            .clone()
+            .unwrap_or_else(|| self.kind.default_values(self.ring.params.cells))
+    }
+}
+
+/// One step of `steps.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepResult {
+    /// Index of the step within its run (0-based).
+    pub step: usize,
+    /// The stepped quantity (`v`, `beta`, `gamma_act` or `failed`).
+    pub param: String,
+    /// Its value during the step.
+    pub value: f64,
+    /// failure: `"sequential"` or `"random"`; `null` otherwise.
+    pub mode: Option<String>,
+    /// Start and end of the step, s of robot time since its run began.
+    pub t0: f64,
+    pub t1: f64,
+    pub omega_mc: f64,
+    pub omega_mc_std: f64,
+    pub omega_me: f64,
+    pub omega_me_std: f64,
+    pub omega_ce: f64,
+    pub omega_ce_std: f64,
+    /// The paper's continuum omega_mc, -2 pi v / (N s) in our sign.
+    pub omega_mc_analytic: f64,
+    pub lobes: u32,
+    /// Mean RMS exterior-angle deviation (rad).
+    pub amplitude: f64,
+    /// Mean turning distance to the regular N-gon (rad).
+    pub turning_distance: f64,
+}
+
+/// One row of `timeseries.csv`: means over a block of [`BLOCK_DT`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Index of the run (failure: one per order).
+    pub run: usize,
+    /// `warmup`, `step` or `path`.
+    pub phase: &'static str,
+    /// Step index (-1 outside the steps).
+    pub step: i64,
+    /// End of the block, s of robot time since the run began.
+    pub t: f64,
+    pub value: f64,
+    pub omega_mc: f64,
+    pub omega_me: f64,
+    pub omega_ce: f64,
+    pub omega_ce_std: f64,
+    pub lobes: usize,
+    pub amplitude: f64,
+    pub turning_distance: f64,
+    pub failed: usize,
+}
+
+/// The path of one cell over one turn (wave-speed).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CellPath {
+    /// The cell followed.
+    pub cell: usize,
+    /// Parameter value during the path run.
+    pub value: f64,
+    /// Robot seconds the path run took.
+    pub seconds: f64,
+    /// Net turn of the cell about the centroid (rad, CCW positive).
+    pub turned_rad: f64,
+    /// Whether the cell completed a full turn within the cap.
+    pub full_turn: bool,
+    #[serde(skip)]
+    pub xs: Vec<f64>,
+    #[serde(skip)]
+    pub ys: Vec<f64>,
+    /// Tangential speed per point (m/s, CCW positive).
+    #[serde(skip)]
+    pub speeds: Vec<f64>,
+    /// All cells at the end of the path, for context.
+    #[serde(skip)]
+    pub ring: Vec<[f64; 2]>,
+    /// Mean |tangential speed| of the cell where its exterior angle is in
+    /// the top and bottom quarter of the ring's (lobe tips vs valleys).
+    pub mean_speed_tips: f64,
+    pub mean_speed_valleys: f64,
+}
+
+/// `experiment.json`: what was run.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExperimentInfo {
+    pub experiment: String,
+    pub cells: usize,
+    pub preset: String,
+    pub params: std::collections::BTreeMap<String, f64>,
+    pub mode: String,
+    pub physics: PhysicsInfo,
+    pub seed: u64,
+    pub param: String,
+    pub values: Vec<f64>,
+    pub step_seconds: f64,
+    pub warmup_seconds: f64,
+    /// failure: the order in which cells failed, per run.
+    pub failure_orders: Vec<(String, Vec<u16>)>,
+    pub path: Option<CellPath>,
+    pub real_time_factor: f64,
+    pub notes: Vec<String>,
+}
+
+/// A finished experiment.
+#[derive(Clone, Debug)]
+pub struct ExperimentOutcome {
+    pub info: ExperimentInfo,
+    pub steps: Vec<StepResult>,
+    pub rows: Vec<Row>,
+    pub path: Option<CellPath>,
+}
+
+/// Checks the spec and returns the per-step parameters (or failed counts).
+fn check(spec: &ExperimentSpec) -> Result<Vec<f64>, RunError> {
+    let bad = |m: String| Err(RunError::Invalid(m));
+    for (name, s) in [
+        ("--step-seconds", spec.step_seconds),
+        ("--warmup-seconds", spec.warmup_seconds),
+    ] {
+        if !(s.is_finite() && s >= 0.0) {
+            return bad(format!("{name} must be a number of seconds >= 0, got {s}"));
+        }
+    }
+    if spec.step_seconds < 10.0 * SAMPLE_DT.max(BLOCK_DT) {
+        return bad(format!(
+            "--step-seconds must be at least {} s (ten {BLOCK_DT} s blocks)",
+            10.0 * BLOCK_DT
+        ));
+    }
+    if !(spec.path_max_seconds.is_finite() && spec.path_max_seconds >= 0.0) {
+        return bad("--path-max-seconds must be >= 0".into());
+    }
+    let values = spec.values();
+    if values.is_empty() {
+        return bad("the schedule has no steps".into());
+    }
+    let n = spec.ring.params.cells;
+    if spec.kind == Kind::Failure {
+        if spec.orders.is_empty() {
+            return bad("the failure experiment needs at least one order".into());
+        }
+        let mut prev = 0.0;
+        for &v in &values {
+            if !(v.fract() == 0.0 && (0.0..=f64::from(n)).contains(&v) && v >= prev) {
+                return bad(format!(
+                    "failure steps are non-decreasing failed counts in 0..={n}, got {v}"
+                ));
+            }
+            prev = v;
+        }
+    } else {
+        for &v in &values {
+            let mut p = spec.ring.params;
+            p.set(spec.kind.param(), v as f32)
+                .and_then(|()| p.validate())
+                .map_err(|e| RunError::Invalid(format!("step {} = {v}: {e}", spec.kind.param())))?;
+        }
+    }
+    spec.ring
+        .validate()
+        .map_err(|e| RunError::Invalid(e.to_string()))?;
+    Ok(values)
+}
+
+/// Runs the experiment and, if `out` is given, writes `steps.json`,
+/// `timeseries.csv`, `experiment.json` and the figures there.
+pub fn run_experiment(
+    spec: &ExperimentSpec,
+    out: Option<&Path>,
+) -> Result<ExperimentOutcome, RunError> {
+    let values = check(spec)?;
+    let dir = match out {
+        Some(p) => Some(OutputDir::create(p)?),
+        None => None,
+    };
+    let n = spec.ring.params.cells as usize;
+    let orders: Vec<Option<FailureOrder>> = if spec.kind == Kind::Failure {
+        spec.orders.iter().copied().map(Some).collect()
+    } else {
+        vec![None]
+    };
+    let dt = f64::from(spec.ring.params.dt);
+    let per_run = spec.warmup_seconds + spec.step_seconds * values.len() as f64;
+    let total_s = per_run * orders.len() as f64 + spec.path_max_seconds;
+    let bar = progress_bar(spec.progress, (total_s / dt) as u64);
+
+    let started = Instant::now();
+    let mut simulated = 0.0;
+    let mut steps = Vec::new();
+    let mut rows = Vec::new();
+    let mut path = None;
+    let mut failure_orders = Vec::new();
+    for (run_idx, order) in orders.iter().enumerate() {
+        let cells = order.map(|o| o.cells(n, spec.ring.seed));
+        if let (Some(o), Some(c)) = (order, &cells) {
+            failure_orders.push((o.name().to_string(), c.clone()));
+        }
+        let mut r = Runner::new(spec, run_idx, &bar)?;
+        r.advance(spec.warmup_seconds, "warmup", -1, f64::NAN, None)?;
+        for (i, &v) in values.iter().enumerate() {
+            let mut p = spec.ring.params;
+            match &cells {
+                Some(c) => {
+                    for &id in &c[..v as usize] {
+                        r.ring.set_torque(usize::from(id), false);
+                    }
+                    r.failed = v as usize;
+                }
+                None => {
+                    p.set(spec.kind.param(), v as f32)
+                        .map_err(|e| RunError::Invalid(e.to_string()))?;
+                    r.ring.set_params(p)?;
+                }
+            }
+            let t0 = r.ring.time_s();
+            let half = (spec.step_seconds / 2.0 / dt).round() * dt;
+            r.advance(half, "step", i as i64, v, None)?;
+            r.tracker.start_window();
+            let mut acc = StepAcc::default();
+            r.advance(
+                spec.step_seconds - half,
+                "step",
+                i as i64,
+                v,
+                Some(&mut acc),
+            )?;
+            let w = r.tracker.window_summary();
+            let pv = f64::from(r.ring.config().params.v);
+            let ps = f64::from(r.ring.config().params.s);
+            steps.push(StepResult {
+                step: i,
+                param: spec.kind.param().to_string(),
+                value: v,
+                mode: order.map(|o| o.name().to_string()),
+                t0,
+                t1: r.ring.time_s(),
+                omega_mc: w.map_or(f64::NAN, |w| w.omega_mc),
+                omega_mc_std: mean_std(&acc.mc).1,
+                omega_me: w.map_or(f64::NAN, |w| w.omega_me),
+                omega_me_std: mean_std(&acc.me).1,
+                omega_ce: w.map_or(f64::NAN, |w| w.omega_ce),
+                omega_ce_std: w.map_or(f64::NAN, |w| w.omega_ce_std),
+                omega_mc_analytic: omega_mc_analytic(pv, n, ps),
+                lobes: acc.lobes() as u32,
+                amplitude: mean_or_nan(&acc.amplitude),
+                turning_distance: mean_or_nan(&acc.turning),
+            });
+        }
+        if spec.kind == Kind::WaveSpeed && spec.path_max_seconds > 0.0 {
+            path = Some(r.follow_cell(0, spec.path_max_seconds, values[values.len() - 1])?);
+        }
+        simulated += r.ring.time_s();
+        rows.append(&mut r.rows);
+    }
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+
+    let physics = physics_info(&spec.ring);
+    let mut notes = vec![
+        "omega values are rad/s of robot time, counter-clockwise positive; the paper's \
+         transport term moves the pattern towards lower cell index, so omega_mc < 0 for \
+         v > 0 (the paper's figures show the mirror image)"
+            .to_string(),
+        format!(
+            "each run starts with {} s of warm-up at the base parameters; step means are \
+             over the settled second half of each step",
+            spec.warmup_seconds
+        ),
+        "omega_ce_std: std across cells of each cell's mean rate; omega_mc_std and \
+         omega_me_std: std over time of 0.5 s means (the pattern has no per-cell value)"
+            .to_string(),
+    ];
+    if spec.kind == Kind::Failure {
+        notes.push(
+            "failure: each order is its own continuous run from the same start (same seed)"
+                .to_string(),
+        );
+    }
+    let info = ExperimentInfo {
+        experiment: spec.kind.name().to_string(),
+        cells: n,
+        preset: spec.preset.clone(),
+        params: params_map(&spec.ring.params),
+        mode: spec.mode.name().to_string(),
+        physics,
+        seed: spec.ring.seed,
+        param: spec.kind.param().to_string(),
+        values,
+        step_seconds: spec.step_seconds,
+        warmup_seconds: spec.warmup_seconds,
+        failure_orders,
+        path: path.clone(),
+        real_time_factor: simulated / wall.max(1e-9),
+        notes,
+    };
+    let outcome = ExperimentOutcome {
+        info,
+        steps,
+        rows,
+        path,
+    };
+    if let Some(mut dir) = dir {
+        write_timeseries(&mut dir, &outcome.rows)?;
+        plots::write_figures(&mut dir, spec, &outcome)?;
+        dir.write_json("steps.json", &outcome.steps)?;
+        dir.write_json("experiment.json", &outcome.info)?;
+        dir.commit()?;
+    }
+    Ok(outcome)
+}
+
+fn progress_bar(on: bool, ticks: u64) -> indicatif::ProgressBar {
+    if !on {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(ticks);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {percent}% eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+fn mean_or_nan(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        f64::NAN
+    } else {
+        x.iter().sum::<f64>() / x.len() as f64
+    }
+}
+
+/// What the settled half of a step collects.
+#[derive(Default)]
+struct StepAcc {
+    mc: Vec<f64>,
+    me: Vec<f64>,
+    amplitude: Vec<f64>,
+    turning: Vec<f64>,
+    lobe_counts: Vec<usize>,
+}
+
+impl StepAcc {
+    /// The most common lobe count (ties: fewer lobes).
+    fn lobes(&self) -> usize {
+        let mut counts = [0usize; 64];
+        for &l in &self.lobe_counts {
+            counts[l.min(63)] += 1;
+        }
+        counts
+            .iter()
+            .enumerate()
+            .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
+            .map_or(0, |(k, _)| k)
+    }
+}
+
+/// One continuous run: the ring, its tracker and the block rows.
+struct Runner<'a> {
+    ring: Ring,
+    tracker: Tracker,
+    run: usize,
+    sample_every: u64,
+    block_every: u64,
+    failed: usize,
+    rows: Vec<Row>,
+    block: Block,
+    bar: &'a indicatif::ProgressBar,
+    ticks_done: u64,
+    until_sample: u64,
+}
+
+#[derive(Default)]
+struct Block {
+    n: usize,
+    mc: f64,
+    me: f64,
+    ce: f64,
+    ce_std: f64,
+}
+
+impl<'a> Runner<'a> {
+    fn new(
+        spec: &ExperimentSpec,
+        run: usize,
+        bar: &'a indicatif::ProgressBar,
+    ) -> Result<Self, RunError> {
+        let ring = Ring::new(spec.ring.clone(), spec.mode)?;
+        let n = ring.len();
+        let dt = f64::from(spec.ring.params.dt);
+        let tracker = Tracker::new(
+            n,
+            TrackerConfig {
+                mode: None,
+                capacity: 0,
+            },
+        )
+        .map_err(|e| RunError::Invalid(e.to_string()))?;
+        let sample_every = ((SAMPLE_DT / dt).round() as u64).max(1);
+        let block_every = ((BLOCK_DT / (sample_every as f64 * dt)).round() as u64).max(1);
+        let mut r = Runner {
+            ring,
+            tracker,
+            run,
+            sample_every,
+            block_every,
+            failed: 0,
+            rows: Vec::new(),
+            block: Block::default(),
+            bar,
+            ticks_done: 0,
+            until_sample: sample_every,
+        };
+        let t = r.ring.time_s();
+        r.tracker
+            .push(t, r.ring.body().positions())
+            .map_err(|e| RunError::Invalid(format!("metrics at t = {t:.3} s: {e}")))?;
+        Ok(r)
+    }
+
+    /// One tick; returns the new tracker sample if one was taken.
+    fn tick(&mut self) -> Result<Option<crate::metrics::Sample>, RunError> {
+        self.ring.tick()?;
+        self.ticks_done += 1;
+        if self.ticks_done & 4095 == 0 {
+            self.bar.inc(4096);
+            self.bar.set_message(format!(
+                "run {} robot time {:.0} s",
+                self.run,
+                self.ring.time_s()
+            ));
+        }
+        self.until_sample -= 1;
+        if self.until_sample > 0 {
+            return Ok(None);
+        }
+        self.until_sample = self.sample_every;
+        let t = self.ring.time_s();
+        self.tracker
+            .push(t, self.ring.body().positions())
+            .map_err(|e| RunError::Invalid(format!("metrics at t = {t:.3} s: {e}")))
+    }
+
+    /// Runs `seconds` of robot time, recording rows (and, with `acc`, the
+    /// settled-half statistics).
+    fn advance(
+        &mut self,
+        seconds: f64,
+        phase: &'static str,
+        step: i64,
+        value: f64,
+        mut acc: Option<&mut StepAcc>,
+    ) -> Result<(), RunError> {
+        let dt = f64::from(self.ring.config().params.dt);
+        let ticks = (seconds / dt).round() as u64;
+        for _ in 0..ticks {
+            let Some(s) = self.tick()? else { continue };
+            let b = &mut self.block;
+            b.n += 1;
+            b.mc += s.omega_mc;
+            b.me += s.omega_me;
+            b.ce += s.omega_ce;
+            b.ce_std += s.omega_ce_std;
+            if let Some(a) = acc.as_deref_mut() {
+                a.lobe_counts.push(s.lobes);
+                a.amplitude.push(s.amplitude);
+            }
+            if b.n as u64 >= self.block_every {
+                let k = b.n as f64;
+                let td =
+                    turning_distance_to_regular(self.ring.body().positions()).unwrap_or(f64::NAN);
+                let row = Row {
+                    run: self.run,
+                    phase,
+                    step,
+                    t: s.t,
+                    value,
+                    omega_mc: b.mc / k,
+                    omega_me: b.me / k,
+                    omega_ce: b.ce / k,
+                    omega_ce_std: b.ce_std / k,
+                    lobes: s.lobes,
+                    amplitude: s.amplitude,
+                    turning_distance: td,
+                    failed: self.failed,
+                };
+                if let Some(a) = acc.as_deref_mut() {
+                    a.mc.push(row.omega_mc);
+                    a.me.push(row.omega_me);
+                    if td.is_finite() {
+                        a.turning.push(td);
+                    }
+                }
+                self.rows.push(row);
+                self.block = Block::default();
+            }
+        }
+        Ok(())
+    }
+
+    /// Keeps going until `cell` has turned once about the centroid (or
+    /// `max_s` passed), recording its world path and tangential speed.
+    fn follow_cell(&mut self, cell: usize, max_s: f64, value: f64) -> Result<CellPath, RunError> {
+        let dt = f64::from(self.ring.config().params.dt);
+        let n = self.ring.len();
+        let start_angle = self.tracker.cell_angles()[cell];
+        let t_start = self.ring.time_s();
+        let mut prev: Vec<Point2<f64>> = self.ring.body().positions().to_vec();
+        let mut prev_t = t_start;
+        let mut speeds = vec![0.0; n];
+        let mut theta = vec![0.0; n];
+        let mut path = CellPath {
+            cell,
+            value,
+            ..CellPath::default()
+        };
+        let (mut tips, mut valleys) = (Vec::new(), Vec::new());
+        let ticks = (max_s / dt).round() as u64;
+        for _ in 0..ticks {
+            let Some(s) = self.tick()? else { continue };
+            let cur = self.ring.body().positions();
+            tangential_speeds(&prev, cur, s.t - prev_t, &mut speeds);
+            path.xs.push(cur[cell].x);
+            path.ys.push(cur[cell].y);
+            path.speeds.push(speeds[cell]);
+            crate::metrics::exterior_angles(cur, &mut theta);
+            let mut sorted = theta.clone();
+            sorted.sort_by(f64::total_cmp);
+            if theta[cell] >= sorted[3 * n / 4] {
+                tips.push(speeds[cell].abs());
+            } else if theta[cell] <= sorted[n / 4] {
+                valleys.push(speeds[cell].abs());
+            }
+            prev.clear();
+            prev.extend_from_slice(cur);
+            prev_t = s.t;
+            path.turned_rad = self.tracker.cell_angles()[cell] - start_angle;
+            if path.turned_rad.abs() >= std::f64::consts::TAU {
+                path.full_turn = true;
+                break;
+            }
+        }
+        path.seconds = self.ring.time_s() - t_start;
+        path.ring = self
+            .ring
+            .body()
+            .positions()
+            .iter()
+            .map(|p| [p.x, p.y])
+            .collect();
+        path.mean_speed_tips = mean_or_nan(&tips);
+        path.mean_speed_valleys = mean_or_nan(&valleys);
+        Ok(path)
+    }
+}
+
+fn write_timeseries(dir: &mut OutputDir, rows: &[Row]) -> Result<(), RunError> {
+    let mut f = dir.create_file("timeseries.csv")?;
+    let io = |e: std::io::Error| RunError::Invalid(format!("writing timeseries.csv failed: {e}"));
+    writeln!(
+        f,
+        "run,phase,step,t,value,failed,omega_mc,omega_me,omega_ce,omega_ce_std,lobes,amplitude,turning_distance"
+    )
+    .map_err(io)?;
+    for r in rows {
+        writeln!(
+            f,
+            "{},{},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.5},{:.5}",
+            r.run,
+            r.phase,
+            r.step,
+            r.t,
+            if r.value.is_finite() {
+                r.value.to_string()
+            } else {
+                String::new()
+            },
+            r.failed,
+            r.omega_mc,
+            r.omega_me,
+            r.omega_ce,
+            r.omega_ce_std,
+            r.lobes,
+            r.amplitude,
+            r.turning_distance
+        )
+        .map_err(io)?;
+    }
+    f.flush().map_err(io)?;
+    Ok(())
+}

@@ -1,0 +1,252 @@
+//! The experiment figures, in the style of the paper's.
+
+use crate::metrics::{kernel_width, omega_mc_analytic, smooth};
+use crate::output::plot::{
+    colors, line_png, linear_fit, omega_png, path_png, LinePlot, OmegaPlot, OmegaSeries, PathPlot,
+    RightAxis, Series, StepWindow,
+};
+use crate::output::OutputDir;
+use crate::run::{physics_info, RunError};
+
+use super::{ExperimentOutcome, ExperimentSpec, Kind, StepResult, BLOCK_DT};
+
+/// A label for a step value, e.g. `"v = -2"` or `"12 failed"`.
+fn step_label(kind: Kind, v: f64) -> String {
+    match kind {
+        Kind::Failure => format!("{v}"),
+        Kind::WaveSpeed => format!("v = {v}"),
+        Kind::LobeSize => format!("β = {v}"),
+        Kind::LobeCount => format!("γ_act = {v}"),
+    }
+}
+
+fn axis_label(kind: Kind) -> &'static str {
+    match kind {
+        Kind::WaveSpeed => "wave speed v",
+        Kind::LobeSize => "inhibition rate β",
+        Kind::LobeCount => "activator diffusion γ_act",
+        Kind::Failure => "number of failed motors",
+    }
+}
+
+/// Writes every figure of the experiment into `dir`.
+pub(super) fn write_figures(
+    dir: &mut OutputDir,
+    spec: &ExperimentSpec,
+    out: &ExperimentOutcome,
+) -> Result<(), RunError> {
+    let physics = physics_info(&spec.ring).describe();
+    let runs: Vec<(usize, Option<String>)> = if spec.kind == Kind::Failure {
+        spec.orders
+            .iter()
+            .enumerate()
+            .map(|(i, o)| (i, Some(o.name().to_string())))
+            .collect()
+    } else {
+        vec![(0, None)]
+    };
+    let n = spec.ring.params.cells as usize;
+    let s = f64::from(spec.ring.params.s);
+    let base_v = f64::from(spec.ring.params.v);
+    for (run, order) in &runs {
+        let suffix = order.as_ref().map_or(String::new(), |o| format!("_{o}"));
+        let steps: Vec<&StepResult> = out.steps.iter().filter(|st| st.mode == *order).collect();
+        let rows: Vec<_> = out
+            .rows
+            .iter()
+            .filter(|r| r.run == *run && r.phase == "step")
+            .collect();
+        if rows.len() >= 2 {
+            let per_step = (spec.step_seconds / BLOCK_DT).round() as usize;
+            let w = kernel_width(per_step, 0.05);
+            let col = |f: fn(&super::Row) -> f64| {
+                smooth(&rows.iter().map(|r| f(r)).collect::<Vec<_>>(), w)
+            };
+            let analytic = rows
+                .iter()
+                .map(|r| {
+                    let v = if spec.kind == Kind::WaveSpeed {
+                        r.value
+                    } else {
+                        base_v
+                    };
+                    omega_mc_analytic(v, n, s)
+                })
+                .collect();
+            let plot = OmegaPlot {
+                title: format!(
+                    "{}{}: {} cells, preset {}",
+                    spec.kind.name(),
+                    order.as_ref().map_or(String::new(), |o| format!(" ({o})")),
+                    n,
+                    spec.preset
+                ),
+                caption: format!(
+                    "{} mode; {physics}; smoothed over 5 % of a step; ±σ across cells; CCW +",
+                    spec.mode.name()
+                ),
+                t: rows.iter().map(|r| r.t).collect(),
+                omega_mc: OmegaSeries::new(col(|r| r.omega_mc)),
+                omega_me: OmegaSeries::new(col(|r| r.omega_me)),
+                omega_ce: OmegaSeries::with_sigma(col(|r| r.omega_ce), col(|r| r.omega_ce_std)),
+                omega_mc_analytic: analytic,
+                analytic_label: "ω_mc analytic −2πv/(Ns)".into(),
+                steps: steps
+                    .iter()
+                    .map(|st| StepWindow {
+                        t0: st.t0,
+                        t1: st.t1,
+                        label: if spec.kind == Kind::Failure && st.step % 6 != 0 {
+                            String::new()
+                        } else {
+                            step_label(spec.kind, st.value)
+                        },
+                    })
+                    .collect(),
+                ..OmegaPlot::default()
+            };
+            let p = dir.partial_path(&format!("omega{suffix}.png"))?;
+            omega_png(&p, &plot)?;
+        }
+
+        // The step means against the stepped value.
+        let xs: Vec<f64> = steps.iter().map(|st| st.value).collect();
+        let series = |label: &str, f: fn(&StepResult) -> (f64, f64), color| {
+            let mut se = Series::new(
+                label,
+                xs.clone(),
+                steps.iter().map(|st| f(st).0).collect(),
+                color,
+            );
+            se.y_err = Some(steps.iter().map(|st| f(st).1).collect());
+            se.fit = spec.kind == Kind::WaveSpeed;
+            // output::plot formats a slope of exactly 0 with log10(0) and
+            // panics; name a zero slope here instead.
+            if se.fit && linear_fit(&se.xs, &se.ys).is_some_and(|(a, _)| a == 0.0) {
+                se.fit = false;
+                se.label.push_str(": slope 0");
+            }
+            se.line = spec.kind != Kind::WaveSpeed;
+            se
+        };
+        // failure: the cells' rotation only, since the pattern measures jump
+        // by tens of times its size once limp joints dominate the shape (they
+        // are in omega_*.png and steps.json).
+        let ce = series(
+            "ω_ce",
+            |st| (st.omega_ce, st.omega_ce_std),
+            colors::OMEGA_CE,
+        );
+        let mut all = if spec.kind == Kind::Failure {
+            vec![ce]
+        } else {
+            vec![
+                series(
+                    "ω_mc",
+                    |st| (st.omega_mc, st.omega_mc_std),
+                    colors::OMEGA_MC,
+                ),
+                series(
+                    "ω_me",
+                    |st| (st.omega_me, st.omega_me_std),
+                    colors::OMEGA_ME,
+                ),
+                ce,
+            ]
+        };
+        if spec.kind == Kind::WaveSpeed {
+            let mut a = Series::new(
+                "ω_mc analytic −2πv/(Ns)",
+                xs.clone(),
+                steps.iter().map(|st| st.omega_mc_analytic).collect(),
+                colors::OMEGA_MC,
+            );
+            a.markers = false;
+            a.dashed = true;
+            all.push(a);
+        }
+        let right = match spec.kind {
+            Kind::Failure => Some(RightAxis {
+                y_label: "turning distance (rad)".into(),
+                series: vec![Series::new(
+                    "turning distance",
+                    xs.clone(),
+                    steps.iter().map(|st| st.turning_distance).collect(),
+                    colors::PALETTE[3],
+                )],
+            }),
+            Kind::WaveSpeed => None,
+            _ => Some(RightAxis {
+                y_label: "lobes".into(),
+                series: vec![Series::new(
+                    "lobes",
+                    xs.clone(),
+                    steps.iter().map(|st| f64::from(st.lobes)).collect(),
+                    colors::PALETTE[7],
+                )],
+            }),
+        };
+        let name = match spec.kind {
+            Kind::Failure => format!("failure{suffix}.png"),
+            k => format!("omega_vs_{}.png", k.param()),
+        };
+        let plot = LinePlot {
+            title: format!(
+                "{}{}: step means, {} cells, preset {}",
+                spec.kind.name(),
+                order.as_ref().map_or(String::new(), |o| format!(" ({o})")),
+                n,
+                spec.preset
+            ),
+            caption: format!(
+                "{} mode; {physics}; means over the settled half of each {} s step; bars: ±σ{}",
+                spec.mode.name(),
+                spec.step_seconds,
+                if spec.kind == Kind::Failure {
+                    " across cells; ω_mc, ω_me: see omega_*.png"
+                } else {
+                    ""
+                }
+            ),
+            x_label: axis_label(spec.kind).into(),
+            y_label: "angular velocity (rad/s, CCW +)".into(),
+            series: all,
+            right,
+            ..LinePlot::default()
+        };
+        if xs.len() >= 2 {
+            let p = dir.partial_path(&name)?;
+            line_png(&p, &plot)?;
+        }
+    }
+
+    if let Some(path) = &out.path {
+        if path.xs.len() >= 2 {
+            let w = ((1.0 / super::SAMPLE_DT) as usize) | 1;
+            let speeds = smooth(&path.speeds, w);
+            let plot = PathPlot {
+                title: format!(
+                    "cell {} over {}, v = {}",
+                    path.cell,
+                    if path.full_turn {
+                        "one full turn".to_string()
+                    } else {
+                        format!("{:.2} rad (no full turn)", path.turned_rad)
+                    },
+                    path.value
+                ),
+                caption: format!(
+                    "{} mode; {physics}; {:.0} s of robot time; speed smoothed over 1 s; grey: ring at the end",
+                    spec.mode.name(),
+                    path.seconds
+                ),
+                speed_label: "tangential speed (m/s, CCW +)".into(),
+                ring: Some(path.ring.clone()),
+                ..PathPlot::default()
+            };
+            let p = dir.partial_path("path.png")?;
+            path_png(&p, &path.xs, &path.ys, &speeds, &plot)?;
+        }
+    }
+    Ok(())
+}
