@@ -4,6 +4,7 @@ pub mod bench;
 pub mod body;
 pub mod cli_args;
 pub mod experiment;
+pub mod hardware;
 pub mod link;
 pub mod metrics;
 pub mod output;

@@ -34,6 +34,10 @@ enum Command {
     Dispersion(ModelArgs),
     /// List the parameter presets.
     Presets,
+    /// Emulate the robot's servos and body on pseudo-terminal(s) (first stdout line: the path).
+    ServeBus(ring_emulator::hardware::cli::ServeBusArgs),
+    /// Drive a real (or served) robot over serial ports: cells on the host, servos on the bus.
+    Drive(ring_emulator::hardware::cli::DriveArgs),
     /// Run one of the paper's experiments (live parameter steps) and write
     /// steps.json, timeseries.csv, experiment.json and figures.
     Experiment(ExperimentArgs),
@@ -155,6 +159,8 @@ fn main() -> ExitCode {
         Command::Run(a) => cmd_run(a),
         Command::Bench(a) => cmd_bench(a),
         Command::Dispersion(a) => cmd_dispersion(a),
+        Command::ServeBus(a) => ring_emulator::hardware::cli::cmd_serve_bus(a),
+        Command::Drive(a) => ring_emulator::hardware::cli::cmd_drive(a),
         Command::Experiment(a) => cmd_experiment(a),
         Command::Presets => {
             for p in Preset::ALL {

@@ -1,0 +1,305 @@
+//! Command-line arguments of `loopy serve-bus` and `loopy drive` (kept here
+//! so that `main.rs` only names the subcommands).
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use cell_firmware::{JointLimits, Params, Preset};
+use clap::{Args, ValueEnum};
+
+use super::drive::{drive, DriveConfig, OnStop, ReadMode};
+use super::serve_bus::{ServeBus, ServeConfig};
+use crate::body::{Friction, ServoModel};
+use crate::cli_args::{parse_ids, parse_param, ParamOverride};
+
+/// Arguments of `loopy serve-bus`.
+#[derive(Args, Debug)]
+pub struct ServeBusArgs {
+    /// Number of servos (IDs 0..N-1).
+    #[arg(long, default_value_t = 36, value_parser = clap::value_parser!(u16).range(3..=253))]
+    pub cells: u16,
+    /// Two pseudo-terminals, IDs 0..N/2-1 and N/2..N-1 (0-17 and 18-35), as on the lab robot.
+    #[arg(long)]
+    pub split: bool,
+    /// Return Delay Time of every servo at power-on, us (factory: 500).
+    #[arg(long, value_name = "US")]
+    pub return_delay_us: Option<u32>,
+    /// Robot seconds per wall second (for tests; `drive` must use the same value).
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+    /// Stop after this many wall seconds (default: until Ctrl-C).
+    #[arg(long)]
+    pub wall_seconds: Option<f64>,
+    /// Stop answering at this wall second after start, as if unplugged...
+    #[arg(long, value_name = "S")]
+    pub unplug_at: Option<f64>,
+    /// ...for this many wall seconds.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub unplug_for: f64,
+    /// Servo model of the body mechanics.
+    #[arg(long, value_enum, default_value_t = ServoModelArg::Stiff)]
+    pub servo: ServoModelArg,
+    /// Ground friction model.
+    #[arg(long, value_enum, default_value_t = FrictionArg::Viscous)]
+    pub friction: FrictionArg,
+    /// Write the body's trace.csv (one row per 10 ms body step) here on exit.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Servo model names on the command line.
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum ServoModelArg {
+    /// Nearest closed shape.
+    Stiff,
+    /// Compliant, torque-limited.
+    TorqueLimited,
+}
+
+/// Friction names on the command line.
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum FrictionArg {
+    /// Viscous.
+    Viscous,
+    /// Coulomb.
+    Coulomb,
+}
+
+/// Read modes on the command line.
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum ReadArg {
+    /// FAST_SYNC_READ, SYNC_READ if the servos never answer it.
+    Auto,
+    /// FAST_SYNC_READ only.
+    Fast,
+    /// SYNC_READ only.
+    Sync,
+}
+
+/// Stop actions on the command line.
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum OnStopArg {
+    /// Keep torque on: the robot holds its shape.
+    Hold,
+    /// Torque off on every servo.
+    TorqueOff,
+}
+
+/// Arguments of `loopy drive`.
+#[derive(Args, Debug)]
+pub struct DriveArgs {
+    /// Serial port of the servos (repeat for a second adapter).
+    #[arg(long = "port", value_name = "DEV", required = true)]
+    pub ports: Vec<String>,
+    /// Baud rate the servos are set to.
+    #[arg(long, default_value_t = 4_000_000)]
+    pub baud: u32,
+    /// Number of servos (IDs 0..N-1).
+    #[arg(long, default_value_t = 36, value_parser = clap::value_parser!(u16).range(3..=253))]
+    pub cells: u16,
+    /// Parameter preset (see `loopy presets`).
+    #[arg(long, default_value = "calibrated-3-lobes")]
+    pub preset: String,
+    /// Override one parameter by its paper name, e.g. `--param v=2` (repeatable).
+    #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
+    pub params: Vec<ParamOverride>,
+    /// Robot seconds to drive after the start ramp.
+    #[arg(long, default_value_t = 600.0)]
+    pub seconds: f64,
+    /// Compute this many robot seconds of chemistry before the robot moves
+    /// (300: start from the formed 3-lobe pattern instead of the noise).
+    #[arg(long, default_value_t = 0.0)]
+    pub prerun: f64,
+    /// Amplitude of the initial noise (default: the cell's, 0.01).
+    #[arg(long)]
+    pub noise: Option<f32>,
+    /// Seed of the initial noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Servos whose torque is turned off (the paper's actuator failure), e.g. `0,5,9`.
+    #[arg(long, value_name = "ID,...", default_value = "")]
+    pub fail: String,
+    /// Robot seconds of the start ramp from the present shape.
+    #[arg(long, default_value_t = 3.0)]
+    pub ramp: f64,
+    /// Shortest control cycle, wall ms (0: as fast as the bus goes).
+    #[arg(long, default_value_t = 10.0)]
+    pub cycle_ms: f64,
+    /// Profile Velocity of every servo (0.229 rpm units; 0: unlimited).
+    #[arg(long, default_value_t = 200)]
+    pub profile_velocity: u32,
+    /// Joint limit, rad: goals are clamped to +-this (also the servos' position limits).
+    #[arg(long, default_value_t = 2.0)]
+    pub joint_limit: f32,
+    /// What the end of the run or Ctrl-C does.
+    #[arg(long, value_enum, default_value_t = OnStopArg::Hold)]
+    pub on_stop: OnStopArg,
+    /// How present positions are read.
+    #[arg(long, value_enum, default_value_t = ReadArg::Auto)]
+    pub read: ReadArg,
+    /// Extra reply time for USB latency and scheduling, us.
+    #[arg(long, default_value_t = 3_000)]
+    pub margin_us: u32,
+    /// Re-reads of servos that did not answer, per cycle.
+    #[arg(long, default_value_t = 1)]
+    pub retries: u32,
+    /// Robot seconds per wall second: 1 on hardware; against `serve-bus
+    /// --time-scale K` use the same K.
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+    /// Output directory (summary.json, trace.csv, hardware.json, ring.html).
+    #[arg(long, default_value = "out-robot")]
+    pub out: PathBuf,
+}
+
+fn stop_flag() -> Result<Arc<AtomicBool>, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
+        .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    Ok(stop)
+}
+
+/// `loopy serve-bus`.
+pub fn cmd_serve_bus(a: ServeBusArgs) -> Result<(), String> {
+    let mut cfg = ServeConfig::new(a.cells);
+    cfg.split = a.split;
+    cfg.return_delay_us = a.return_delay_us;
+    cfg.time_scale = a.time_scale;
+    cfg.out = a.out.clone();
+    cfg.body.servo = match a.servo {
+        ServoModelArg::Stiff => ServoModel::Stiff,
+        ServoModelArg::TorqueLimited => ServoModel::TorqueLimited,
+    };
+    cfg.body.friction = match a.friction {
+        FrictionArg::Viscous => Friction::Viscous,
+        FrictionArg::Coulomb => Friction::Coulomb,
+    };
+    let stop = stop_flag()?;
+    let server = ServeBus::start(cfg)?;
+    {
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "{}", server.paths().join(" "));
+        let _ = out.flush();
+    }
+    eprintln!(
+        "serving {} XM430-W210 servos (IDs 0..{}) on {}; torque off, ring a circle; Ctrl-C stops",
+        a.cells,
+        a.cells - 1,
+        server.paths().join(" and ")
+    );
+    let t0 = Instant::now();
+    let mut unplugged = false;
+    while !stop.load(Ordering::Relaxed) {
+        let w = t0.elapsed().as_secs_f64();
+        if a.wall_seconds.is_some_and(|s| w >= s) {
+            break;
+        }
+        if let Some(at) = a.unplug_at {
+            if !unplugged && w >= at {
+                unplugged = true;
+                server.unplug_for(Duration::from_secs_f64(a.unplug_for.max(0.0)));
+                eprintln!("unplugged for {} s", a.unplug_for);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let r = server.stop()?;
+    eprintln!(
+        "stopped after {:.1} s of robot time ({} body steps), {} bytes received, {} replies sent",
+        r.robot_seconds, r.steps, r.bytes_in, r.replies
+    );
+    for f in &r.files {
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+fn params(a: &DriveArgs) -> Result<(Params, String), String> {
+    let preset = Preset::from_name(&a.preset).ok_or_else(|| {
+        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "unknown preset {:?}; choose one of: {}",
+            a.preset,
+            names.join(", ")
+        )
+    })?;
+    let mut p = preset.params(a.cells);
+    for o in &a.params {
+        p.set(&o.key, o.value)
+            .map_err(|e| format!("--param {}: {e}", o.key))?;
+    }
+    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    Ok((p, preset.name().to_string()))
+}
+
+/// `loopy drive`.
+pub fn cmd_drive(a: DriveArgs) -> Result<(), String> {
+    let (p, preset) = params(&a)?;
+    let mut cfg = DriveConfig::new(a.ports.clone(), p, &preset);
+    cfg.baud = a.baud;
+    cfg.seed = a.seed;
+    cfg.noise = a.noise;
+    cfg.prerun_s = a.prerun;
+    cfg.seconds = a.seconds;
+    cfg.time_scale = a.time_scale;
+    cfg.cycle_ms = a.cycle_ms;
+    cfg.ramp_s = a.ramp;
+    cfg.fail = parse_ids(&a.fail).map_err(|e| format!("--fail: {e}"))?;
+    cfg.profile_velocity = a.profile_velocity;
+    cfg.limits = JointLimits {
+        min_rad: -a.joint_limit,
+        max_rad: a.joint_limit,
+    };
+    cfg.on_stop = match a.on_stop {
+        OnStopArg::Hold => OnStop::Hold,
+        OnStopArg::TorqueOff => OnStop::TorqueOff,
+    };
+    cfg.read = match a.read {
+        ReadArg::Auto => ReadMode::Auto,
+        ReadArg::Fast => ReadMode::Fast,
+        ReadArg::Sync => ReadMode::Sync,
+    };
+    cfg.margin_us = a.margin_us;
+    cfg.retries = a.retries;
+    cfg.out = Some(a.out.clone());
+    cfg.verbose = true;
+    let stop = stop_flag()?;
+    let o = drive(&cfg, &stop).map_err(|e| e.to_string())?;
+    let s = &o.summary;
+    let h = &o.stats;
+    println!(
+        "{} servos on {}, preset {}, {:.1} s of robot time in {:.1} s",
+        s.cells,
+        h.ports.join(" + "),
+        s.preset,
+        s.seconds,
+        h.wall_s
+    );
+    println!(
+        "cycles             {} ({} reads), bus time per cycle mean {:.2} ms, p50 {:.2}, p99 {:.2}, max {:.2}",
+        h.cycles, h.read_mode, h.cycle_ms_mean, h.cycle_ms_p50, h.cycle_ms_p99, h.cycle_ms_max
+    );
+    let e = &h.errors;
+    println!(
+        "bus errors         timeouts {}, crc {}, framing {}, status {}, io {}; retries {} ({} recovered); cycles with a missing reading {}",
+        e.timeouts, e.crc, e.framing, e.status, e.io, h.retries, h.retry_successes, h.cycles_with_missing
+    );
+    println!("lobes              {}", s.lobes);
+    println!(
+        "omega_mc           {:+.4} rad/s (discrete theory {:+.4})",
+        s.omega_mc, s.omega_mc_discrete
+    );
+    println!("omega_me           {:+.4} rad/s", s.omega_me);
+    println!("omega_ce           {:+.4} rad/s", s.omega_ce);
+    println!(
+        "stop               {}{}",
+        h.on_stop,
+        if h.interrupted { " (Ctrl-C)" } else { "" }
+    );
+    println!("wrote              {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! Real hardware: drive a physical Loopy over USB serial
+//! ([`drive`]), and serve the emulated servos on a pseudo-terminal so that
+//! standard Dynamixel tools (and `drive`) can talk to them ([`serve_bus`]).
+//!
+//! See `docs/hardware.md` for wiring, IDs, baud rates, the USB latency timer
+//! and how to run the paper's experiments on the robot.
+
+pub mod cli;
+pub mod drive;
+pub mod serve_bus;
+
+pub use drive::{drive, DriveConfig, DriveOutcome, OnStop, ReadMode};
+pub use serve_bus::{ServeBus, ServeConfig, ServeReport};

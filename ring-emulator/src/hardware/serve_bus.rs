@@ -1,0 +1,535 @@
+//! `loopy serve-bus`: the robot's hardware (servos and body mechanics, no
+//! cells) as a Dynamixel Protocol 2.0 bus on one or two pseudo-terminals.
+//!
+//! Every servo is a `hal_dynamixel::Device` with the XM430-W210 control
+//! table, so whatever the device side implements (PING, READ, WRITE,
+//! REG_WRITE/ACTION, SYNC and BULK READ/WRITE, FAST SYNC/BULK READ, REBOOT,
+//! FACTORY_RESET, CLEAR, status return levels, error numbers) works for any
+//! client. A pseudo-terminal has no baud rate: any setting is accepted and
+//! bytes move at memory speed; only the Return Delay Time (item 9) is waited
+//! before each reply, in wall-clock time.
+//!
+//! A physics thread advances [`Body`] every `physics_dt` seconds of robot
+//! time. Each step reads Goal Position, Torque Enable, Operating Mode and
+//! Profile Velocity from every servo, moves the commanded angle towards the
+//! goal at most at the profile velocity (0 = no limit), steps the body, and
+//! writes Present Position, Present Velocity, Present Current and Moving
+//! back. Robot time may run faster than wall time (`time_scale`, for tests).
+
+use std::fs::File;
+use std::io::{self, BufWriter, Read, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use hal_dynamixel::table::{addr, XM430_W210};
+use hal_dynamixel::{Device, DeviceBus};
+use nalgebra::Point2;
+use serialport::{SerialPort, TTYPort};
+
+use crate::body::{Body, BodyConfig};
+use crate::output::trace::TraceWriter;
+use crate::output::OutputDir;
+use crate::servo::{rad_to_ticks_f64, ticks_to_rad_f64};
+
+/// Most servos on one emulated bus (Dynamixel IDs 0..=252).
+pub const MAX_SERVOS: usize = 253;
+
+/// Present Velocity unit of the X series, rad/s (0.229 rpm); also the
+/// Profile Velocity unit.
+pub const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
+/// XM430-W210 torque constant near stall, N m per A (as in `servo.rs`).
+const TORQUE_PER_AMP: f64 = 1.3;
+/// Present Current unit of the X series, A.
+const CURRENT_UNIT_A: f64 = 0.002_69;
+
+/// How the emulated hardware is set up.
+#[derive(Clone, Debug)]
+pub struct ServeConfig {
+    /// Number of servos (IDs 0..cells-1).
+    pub cells: u16,
+    /// Two pseudo-terminals: IDs `0..ceil(cells/2)` on the first, the rest
+    /// on the second (0-17 and 18-35 for 36 servos, as on the lab robot).
+    pub split: bool,
+    /// Return Delay Time written into every servo at power-on, us (rounded
+    /// down to the item's 2 us unit; `None` keeps the factory 500 us).
+    pub return_delay_us: Option<u32>,
+    /// Robot seconds per body step.
+    pub physics_dt: f64,
+    /// Robot seconds per wall second (1 = real time).
+    pub time_scale: f64,
+    /// Body mechanics.
+    pub body: BodyConfig,
+    /// If set, write `trace.csv` there at the end: one row per body step
+    /// (robot time, world positions, joint angles).
+    pub out: Option<PathBuf>,
+}
+
+impl ServeConfig {
+    /// 36 servos on one port, factory return delay, 10 ms body steps, real
+    /// time, default body.
+    pub fn new(cells: u16) -> Self {
+        ServeConfig {
+            cells,
+            split: false,
+            return_delay_us: None,
+            physics_dt: 0.01,
+            time_scale: 1.0,
+            body: BodyConfig::default(),
+            out: None,
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if !(3..=MAX_SERVOS as u16).contains(&self.cells) {
+            return Err(format!(
+                "--cells {}: a ring has 3 to {MAX_SERVOS} servos (Dynamixel IDs 0..252)",
+                self.cells
+            ));
+        }
+        if let Some(d) = self.return_delay_us {
+            if d > 508 {
+                return Err(format!(
+                    "--return-delay-us {d}: Return Delay Time holds at most 254 x 2 us = 508 us"
+                ));
+            }
+        }
+        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0) {
+            return Err(format!(
+                "the body step must be a positive number of seconds, got {}",
+                self.physics_dt
+            ));
+        }
+        if !(self.time_scale.is_finite() && self.time_scale > 0.0 && self.time_scale <= 1000.0) {
+            return Err(format!(
+                "--time-scale must be in (0, 1000], got {}",
+                self.time_scale
+            ));
+        }
+        self.body.validate().map_err(|e| format!("body: {e}"))
+    }
+}
+
+/// Ticks of every joint at power-on: the ring lies as a circle.
+pub fn power_on_ticks(cells: u16) -> i32 {
+    rad_to_ticks_f64(std::f64::consts::TAU / f64::from(cells))
+}
+
+/// One servo's place: which bus, and its physics state.
+struct Joint {
+    bus: usize,
+    id: u8,
+    /// The angle the position controller is tracking (follows the goal at
+    /// the profile velocity), rad.
+    cmd: f64,
+    /// Present Position as last written; a different value means the RAM
+    /// was reset (REBOOT) and the servo starts again from the body's angle.
+    written: i32,
+}
+
+struct State {
+    buses: Vec<Box<DeviceBus<MAX_SERVOS>>>,
+    joints: Vec<Joint>,
+    body: Body,
+    steps: u64,
+}
+
+/// `trace.csv` being written, and the first write error.
+type TraceState = (TraceWriter<BufWriter<File>>, Option<String>);
+
+struct Shared {
+    state: Mutex<State>,
+    stop: AtomicBool,
+    /// Wall-clock instant (ns since `start`) until which the ports drop
+    /// everything they receive (0 = plugged).
+    unplugged_until_ns: AtomicU64,
+    start: Instant,
+    /// Replies written, for the report.
+    replies: AtomicU64,
+    /// Bytes received from clients.
+    bytes_in: AtomicU64,
+    cfg: ServeConfig,
+    /// `trace.csv` while it is being written, with the first write error.
+    trace: Mutex<Option<TraceState>>,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A panicked thread leaves the data usable (plain numbers).
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn unplugged(&self) -> bool {
+        let until = self.unplugged_until_ns.load(Ordering::Relaxed);
+        until != 0 && (self.start.elapsed().as_nanos() as u64) < until
+    }
+}
+
+/// What a stopped server reports.
+#[derive(Clone, Debug, Default)]
+pub struct ServeReport {
+    /// Body steps taken.
+    pub steps: u64,
+    /// Robot seconds simulated.
+    pub robot_seconds: f64,
+    /// Reply chunks written to the pseudo-terminals.
+    pub replies: u64,
+    /// Bytes received from clients.
+    pub bytes_in: u64,
+    /// Files written (`trace.csv`) if `out` was set.
+    pub files: Vec<PathBuf>,
+}
+
+/// A running emulated robot. Dropping it stops it.
+pub struct ServeBus {
+    shared: Arc<Shared>,
+    paths: Vec<String>,
+    threads: Vec<JoinHandle<()>>,
+    dir: Option<OutputDir>,
+    // The slave ends stay open here so that the master never sees a hang-up
+    // between clients.
+    _slaves: Vec<TTYPort>,
+}
+
+impl ServeBus {
+    /// Opens the pseudo-terminal(s), powers the servos on and starts the
+    /// port and physics threads.
+    pub fn start(cfg: ServeConfig) -> Result<ServeBus, String> {
+        cfg.validate()?;
+        let n = usize::from(cfg.cells);
+        let nbus = if cfg.split { 2 } else { 1 };
+        let first = n.div_ceil(2);
+        let body = Body::circle(n, cfg.body.clone()).map_err(|e| format!("body: {e}"))?;
+        let mut buses: Vec<Box<DeviceBus<MAX_SERVOS>>> =
+            (0..nbus).map(|_| Box::new(DeviceBus::new())).collect();
+        let mut joints = Vec::with_capacity(n);
+        let ticks = power_on_ticks(cfg.cells);
+        for i in 0..n {
+            let id = i as u8;
+            let b = if cfg.split && i >= first { 1 } else { 0 };
+            let mut d = Device::new(id, &XM430_W210);
+            power_on(&mut d, ticks, cfg.return_delay_us);
+            buses[b]
+                .push(d)
+                .map_err(|_| "too many servos on one bus".to_string())?;
+            joints.push(Joint {
+                bus: b,
+                id,
+                cmd: body.joint_angles()[i],
+                written: ticks,
+            });
+        }
+        let mut dir = match &cfg.out {
+            Some(p) => Some(OutputDir::create(p).map_err(|e| e.to_string())?),
+            None => None,
+        };
+        let trace = match &mut dir {
+            Some(d) => Some((
+                d.trace_writer("trace.csv", n).map_err(|e| e.to_string())?,
+                None,
+            )),
+            None => None,
+        };
+        let mut masters = Vec::new();
+        let mut slaves = Vec::new();
+        let mut paths = Vec::new();
+        for _ in 0..nbus {
+            let (mut master, slave) =
+                TTYPort::pair().map_err(|e| format!("cannot open a pseudo-terminal: {e}"))?;
+            master
+                .set_timeout(Duration::from_millis(5))
+                .map_err(|e| format!("pseudo-terminal: {e}"))?;
+            let path = slave
+                .name()
+                .ok_or("the pseudo-terminal has no device path")?;
+            paths.push(path);
+            masters.push(master);
+            slaves.push(slave);
+        }
+        let shared = Arc::new(Shared {
+            state: Mutex::new(State {
+                buses,
+                joints,
+                body,
+                steps: 0,
+            }),
+            stop: AtomicBool::new(false),
+            unplugged_until_ns: AtomicU64::new(0),
+            start: Instant::now(),
+            replies: AtomicU64::new(0),
+            bytes_in: AtomicU64::new(0),
+            cfg,
+            trace: Mutex::new(trace),
+        });
+        let mut threads = Vec::new();
+        for (b, m) in masters.into_iter().enumerate() {
+            let s = shared.clone();
+            threads.push(
+                std::thread::Builder::new()
+                    .name(format!("serve-bus port {b}"))
+                    .spawn(move || port_loop(m, b, &s))
+                    .map_err(|e| format!("cannot start a thread: {e}"))?,
+            );
+        }
+        let s = shared.clone();
+        threads.push(
+            std::thread::Builder::new()
+                .name("serve-bus physics".into())
+                .spawn(move || physics_loop(&s))
+                .map_err(|e| format!("cannot start a thread: {e}"))?,
+        );
+        Ok(ServeBus {
+            shared,
+            paths,
+            threads,
+            dir,
+            _slaves: slaves,
+        })
+    }
+
+    /// Device paths of the pseudo-terminals (one, or two with `split`).
+    pub fn paths(&self) -> &[String] {
+        &self.paths
+    }
+
+    /// Stop answering (and drop everything received) for `d` of wall time,
+    /// as if the USB cable were pulled. The body keeps its last goals.
+    pub fn unplug_for(&self, d: Duration) {
+        let until = self.shared.start.elapsed() + d;
+        self.shared
+            .unplugged_until_ns
+            .store(until.as_nanos().max(1) as u64, Ordering::Relaxed);
+    }
+
+    /// Robot seconds simulated so far.
+    pub fn robot_seconds(&self) -> f64 {
+        self.shared.lock().steps as f64 * self.shared.cfg.physics_dt
+    }
+
+    /// The body's joint angles now, rad.
+    pub fn joint_angles(&self) -> Vec<f64> {
+        self.shared.lock().body.joint_angles().to_vec()
+    }
+
+    /// The body's world positions now, m.
+    pub fn positions(&self) -> Vec<Point2<f64>> {
+        self.shared.lock().body.positions().to_vec()
+    }
+
+    /// Read access to servo `id`'s device (e.g. its control table).
+    pub fn with_device<R>(&self, id: u8, f: impl FnOnce(&Device) -> R) -> Option<R> {
+        let st = self.shared.lock();
+        st.buses.iter().find_map(|b| b.device(id)).map(f)
+    }
+
+    /// Stops the threads and writes `trace.csv` if asked to.
+    pub fn stop(mut self) -> Result<ServeReport, String> {
+        self.halt();
+        let st = self.shared.lock();
+        let mut report = ServeReport {
+            steps: st.steps,
+            robot_seconds: st.steps as f64 * self.shared.cfg.physics_dt,
+            replies: self.shared.replies.load(Ordering::Relaxed),
+            bytes_in: self.shared.bytes_in.load(Ordering::Relaxed),
+            files: Vec::new(),
+        };
+        drop(st);
+        let trace = self
+            .shared
+            .trace
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
+        if let (Some(dir), Some((tr, err))) = (self.dir.take(), trace) {
+            if let Some(e) = err {
+                return Err(format!("writing trace.csv failed: {e}"));
+            }
+            tr.finish()
+                .map_err(|e| format!("writing trace.csv failed: {e}"))?;
+            report.files = dir.commit().map_err(|e| e.to_string())?;
+        }
+        Ok(report)
+    }
+
+    fn halt(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for ServeBus {
+    fn drop(&mut self) {
+        self.halt();
+    }
+}
+
+/// Power-on state: circle, goal = present, torque off (the default),
+/// optional return delay.
+fn power_on(d: &mut Device, ticks: i32, return_delay_us: Option<u32>) {
+    d.set_present_position(ticks);
+    d.table_mut().set_item_at(addr::GOAL_POSITION, ticks);
+    if let Some(us) = return_delay_us {
+        d.table_mut()
+            .set_item_at(addr::RETURN_DELAY_TIME, (us / 2) as i32);
+    }
+}
+
+fn sleep_until(t: Instant) {
+    let now = Instant::now();
+    if t > now {
+        std::thread::sleep(t - now);
+    }
+}
+
+/// One port: bytes in, replies out after their return delay.
+fn port_loop(mut master: TTYPort, bus: usize, s: &Shared) {
+    let mut buf = [0u8; 4096];
+    let mut out: Vec<(u32, Vec<u8>)> = Vec::new();
+    while !s.stop.load(Ordering::Relaxed) {
+        let n = match master.read(&mut buf) {
+            Ok(0) => continue,
+            Ok(n) => n,
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => continue,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(_) => {
+                // EIO while no client has the slave end open on some systems.
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
+        };
+        let received = Instant::now();
+        s.bytes_in.fetch_add(n as u64, Ordering::Relaxed);
+        if s.unplugged() {
+            continue;
+        }
+        out.clear();
+        {
+            let mut st = s.lock();
+            st.buses[bus].receive(&buf[..n], &mut |r| out.push((r.delay_us, r.bytes.to_vec())));
+        }
+        let mut at = received;
+        for (delay, bytes) in &out {
+            at += Duration::from_micros(u64::from(*delay));
+            sleep_until(at);
+            if s.unplugged() {
+                break;
+            }
+            if master
+                .write_all(bytes)
+                .and_then(|()| master.flush())
+                .is_err()
+            {
+                // Nobody reads the slave end and its queue is full: drop it.
+                let _ = master.clear(serialport::ClearBuffer::Output);
+                break;
+            }
+            s.replies.fetch_add(1, Ordering::Relaxed);
+            at = Instant::now();
+        }
+    }
+}
+
+/// Advance the body in (scaled) real time.
+fn physics_loop(s: &Shared) {
+    let dt = s.cfg.physics_dt;
+    let period = Duration::from_secs_f64(dt / s.cfg.time_scale);
+    let record = s.cfg.out.is_some();
+    let mut pts: Vec<[f64; 2]> = Vec::new();
+    let mut th: Vec<f64> = Vec::new();
+    let mut next = Instant::now() + period;
+    let mut goals = Vec::new();
+    let mut enabled = Vec::new();
+    while !s.stop.load(Ordering::Relaxed) {
+        sleep_until(next);
+        next += period;
+        // After a stall (a loaded machine), do not try to catch up.
+        let now = Instant::now();
+        if next + period * 10 < now {
+            next = now + period;
+        }
+        let t = {
+            let mut guard = s.lock();
+            let st = &mut *guard;
+            physics_step(st, dt, &mut goals, &mut enabled);
+            st.steps += 1;
+            if record {
+                pts.clear();
+                pts.extend(st.body.positions().iter().map(|p| [p.x, p.y]));
+                th.clear();
+                th.extend_from_slice(st.body.joint_angles());
+            }
+            st.steps as f64 * dt
+        };
+        if record {
+            let mut g = s.trace.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((tr, err @ None)) = g.as_mut() {
+                if let Err(e) = tr.push(t, &pts, &th) {
+                    *err = Some(e.to_string());
+                }
+            }
+        }
+    }
+}
+
+fn physics_step(st: &mut State, dt: f64, goals: &mut Vec<f64>, enabled: &mut Vec<bool>) {
+    let n = st.joints.len();
+    goals.resize(n, 0.0);
+    enabled.resize(n, false);
+    let theta = st.body.joint_angles().to_vec();
+    for (i, j) in st.joints.iter_mut().enumerate() {
+        let Some(d) = st.buses[j.bus].device_mut(j.id) else {
+            // The ID was changed by a client: that joint is no longer driven.
+            enabled[i] = false;
+            goals[i] = theta[i];
+            continue;
+        };
+        if d.present_position() != j.written {
+            // REBOOT reset the RAM: goal back to where the joint is.
+            let t = rad_to_ticks_f64(theta[i]);
+            d.table_mut().set_item_at(addr::GOAL_POSITION, t);
+            d.set_present_position(t);
+            j.written = t;
+        }
+        // Position (3) and extended position (4) modes track the goal; the
+        // other modes are not modelled and leave the joint limp.
+        let on = d.torque_enabled() && matches!(d.operating_mode(), 3 | 4);
+        if on {
+            let goal = ticks_to_rad_f64(d.goal_position());
+            let pv = d.table().value_at(addr::PROFILE_VELOCITY);
+            j.cmd = if pv > 0 {
+                let step = f64::from(pv) * VELOCITY_UNIT_RAD_S * dt;
+                j.cmd + (goal - j.cmd).clamp(-step, step)
+            } else {
+                goal
+            };
+        } else {
+            j.cmd = theta[i];
+        }
+        goals[i] = j.cmd;
+        enabled[i] = on;
+    }
+    if st.body.step(goals, enabled, dt).is_err() {
+        return;
+    }
+    let theta = st.body.joint_angles();
+    let vel = st.body.joint_velocities();
+    let tau = st.body.joint_torques();
+    for (i, j) in st.joints.iter_mut().enumerate() {
+        let Some(d) = st.buses[j.bus].device_mut(j.id) else {
+            continue;
+        };
+        let t = rad_to_ticks_f64(theta[i]);
+        d.set_present_position(t);
+        j.written = t;
+        d.set_present_velocity((vel[i] / VELOCITY_UNIT_RAD_S).round() as i32);
+        let units = (tau[i] / TORQUE_PER_AMP / CURRENT_UNIT_A)
+            .round()
+            .clamp(-32768.0, 32767.0);
+        d.set_present_current(units as i16);
+        d.set_moving(vel[i].abs() > VELOCITY_UNIT_RAD_S);
+    }
+}

@@ -1,0 +1,331 @@
+//! `serve-bus` and `drive` over real pseudo-terminals (issue 7).
+//!
+//! Robot time runs 10x faster than wall time on both sides
+//! (`--time-scale 10`), so 30 s of robot time take about 3 s. Reply margins
+//! are generous (100 ms) for a loaded 2-core machine; nothing here asserts
+//! a speed.
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use cell_firmware::Preset;
+use hal_dynamixel::clock::StdClock;
+use hal_dynamixel::instruction::BulkReadEntry;
+use hal_dynamixel::serial::SerialTransport;
+use hal_dynamixel::table::{addr, XM430_W210};
+use hal_dynamixel::{Bus, BusConfig, BusError};
+use ring_emulator::hardware::serve_bus::power_on_ticks;
+use ring_emulator::hardware::{drive, DriveConfig, ServeBus, ServeConfig};
+use ring_emulator::output::trace::read_trace;
+
+const SCALE: f64 = 10.0;
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("loopy-hw-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn serve(split: bool, out: Option<PathBuf>) -> ServeBus {
+    let mut c = ServeConfig::new(36);
+    c.split = split;
+    c.time_scale = SCALE;
+    c.out = out;
+    ServeBus::start(c).expect("serve-bus starts")
+}
+
+fn drive_cfg(ports: &[String], seconds: f64, out: Option<PathBuf>) -> DriveConfig {
+    let mut c = DriveConfig::new(
+        ports.to_vec(),
+        Preset::Calibrated3Lobes.params(36),
+        "calibrated-3-lobes",
+    );
+    c.seconds = seconds;
+    c.time_scale = SCALE;
+    c.prerun_s = 300.0;
+    c.margin_us = 100_000;
+    c.out = out;
+    c
+}
+
+/// Largest joint-angle difference between a drive row and the nearest
+/// serve-bus row (any time).
+fn nearest_row_distance(row: &[f64], rows: &[Vec<f64>]) -> f64 {
+    rows.iter()
+        .map(|r| {
+            r.iter()
+                .zip(row)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn drive_forms_the_pattern_on_the_served_robot_and_its_trace_matches() {
+    let sdir = tmp("serve");
+    let ddir = tmp("drive");
+    let server = serve(false, Some(sdir.clone()));
+    let ports = server.paths().to_vec();
+    let stop = AtomicBool::new(false);
+    let o = drive(&drive_cfg(&ports, 30.0, Some(ddir.clone())), &stop).expect("drive runs");
+    let report = server.stop().expect("serve-bus stops");
+    let h = &o.stats;
+    assert_eq!(h.ids_per_port, vec![(0..36).collect::<Vec<u8>>()]);
+    assert!(h.cycles > 20, "{h:?}");
+    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    assert_eq!(h.read_mode, "fast");
+    assert!((o.summary.seconds - 30.0).abs() < 1e-9);
+    assert_eq!(o.summary.lobes, 3, "{:?}", o.summary);
+    assert!(o.summary.omega_mc < 0.0, "{:?}", o.summary);
+    assert!(report.robot_seconds > 30.0, "{report:?}");
+
+    // Every present position drive logged is a state the served body was in.
+    let dt = read_trace(ddir.join("trace.csv")).unwrap();
+    let st = read_trace(sdir.join("trace.csv")).unwrap();
+    assert!(
+        dt.len() > 20 && st.len() > dt.len(),
+        "{} {}",
+        dt.len(),
+        st.len()
+    );
+    let half_tick = std::f64::consts::TAU / 4096.0 / 2.0;
+    for (k, row) in dt.thetas.iter().enumerate().step_by(5) {
+        let d = nearest_row_distance(row, &st.thetas);
+        assert!(
+            d <= half_tick + 1e-9,
+            "drive row {k} at t = {}: {d}",
+            dt.t[k]
+        );
+    }
+    // And the robot really took the pattern's shape: joint angles spread
+    // well beyond the circle's 2 pi / 36.
+    let last = dt.thetas.last().unwrap();
+    let spread = last.iter().cloned().fold(f64::MIN, f64::max)
+        - last.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread > 0.3, "{last:?}");
+    for f in ["summary.json", "trace.csv", "hardware.json", "ring.html"] {
+        assert!(ddir.join(f).exists(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&sdir);
+    let _ = std::fs::remove_dir_all(&ddir);
+}
+
+#[test]
+fn split_robot_works_over_two_ports() {
+    let server = serve(true, None);
+    let ports = server.paths().to_vec();
+    assert_eq!(ports.len(), 2);
+    let stop = AtomicBool::new(false);
+    let o = drive(&drive_cfg(&ports, 10.0, None), &stop).expect("drive runs");
+    let h = &o.stats;
+    assert_eq!(
+        h.ids_per_port,
+        vec![(0..18).collect::<Vec<u8>>(), (18..36).collect::<Vec<u8>>()]
+    );
+    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    // The goals reached both halves: every servo is torqued and moved off the circle.
+    let circle = power_on_ticks(36);
+    let moved = (0..36u8)
+        .filter(|&id| {
+            server
+                .with_device(id, |d| {
+                    assert!(d.torque_enabled(), "servo {id}");
+                    d.present_position() != circle
+                })
+                .unwrap()
+        })
+        .count();
+    assert!(moved >= 30, "{moved}");
+    server.stop().unwrap();
+}
+
+#[test]
+fn unplugged_for_a_second_drive_counts_errors_and_carries_on() {
+    let server = serve(false, None);
+    let ports = server.paths().to_vec();
+    let stop = AtomicBool::new(false);
+    let mut cfg = drive_cfg(&ports, 40.0, None);
+    cfg.margin_us = 20_000;
+    let o = std::thread::scope(|s| {
+        let h = s.spawn(|| drive(&cfg, &stop));
+        // Scan and ramp take well under a wall second; the run 4 s.
+        std::thread::sleep(Duration::from_millis(1500));
+        server.unplug_for(Duration::from_secs(1));
+        h.join().unwrap()
+    })
+    .expect("drive survives the unplugged second");
+    let h = &o.stats;
+    assert!(h.errors.timeouts > 0, "{h:?}");
+    assert!(h.cycles_all_missing > 0, "{h:?}");
+    assert!(h.cycles_with_missing < h.cycles, "{h:?}");
+    assert_eq!(o.summary.link_errors.timeouts, h.errors.timeouts);
+    assert!((o.summary.seconds - 40.0).abs() < 1e-9);
+    // Reads came back after the cable was "plugged in" again.
+    let last_ok = o.samples.last().unwrap();
+    assert!(last_ok.t > 35.0);
+    server.stop().unwrap();
+}
+
+type PtyBus = Bus<SerialTransport, StdClock>;
+
+fn client(path: &str, baud: u32) -> PtyBus {
+    let port = SerialTransport::open(path, baud).expect("open the pseudo-terminal");
+    Bus::new(
+        port,
+        StdClock::new(),
+        BusConfig {
+            margin_us: 100_000,
+            ..BusConfig::with_baud(baud)
+        },
+    )
+}
+
+#[test]
+fn standard_protocol_operations_work_at_any_baud_setting() {
+    let mut c = ServeConfig::new(36);
+    c.return_delay_us = Some(100);
+    let server = ServeBus::start(c).unwrap();
+    let path = server.paths()[0].clone();
+    for baud in [57_600, 1_000_000, 4_000_000] {
+        let mut bus = client(&path, baud);
+        let p = bus.ping(7).unwrap();
+        assert_eq!(p.model_number, XM430_W210.model_number);
+        assert_eq!(bus.read_u8(7, addr::TORQUE_ENABLE).unwrap(), 0);
+        assert_eq!(bus.read_u8(7, addr::RETURN_DELAY_TIME).unwrap(), 50);
+        assert_eq!(
+            bus.read_i32(3, addr::PRESENT_POSITION).unwrap(),
+            power_on_ticks(36)
+        );
+    }
+    let mut bus = client(&path, 4_000_000);
+    bus.config_mut().return_delay_us = 100;
+    // Broadcast ping finds all 36.
+    let mut found = [hal_dynamixel::PingInfo {
+        id: 0,
+        model_number: 0,
+        firmware: 0,
+    }; 64];
+    assert_eq!(bus.scan(&mut found).unwrap(), 36);
+    // No servo 40.
+    assert_eq!(bus.ping(40).unwrap_err(), BusError::Timeout);
+    // Write, sync write, bulk write.
+    bus.write_u32(1, addr::PROFILE_VELOCITY, 0).unwrap();
+    bus.sync_write(addr::LED, &[(2u8, 1u8), (3, 1)]).unwrap();
+    bus.bulk_write(&[
+        (4, addr::LED, &[1u8][..]),
+        (5, addr::PROFILE_VELOCITY, &[9, 0, 0, 0][..]),
+    ])
+    .unwrap();
+    assert_eq!(bus.read_u8(3, addr::LED).unwrap(), 1);
+    assert_eq!(bus.read_u32(5, addr::PROFILE_VELOCITY).unwrap(), 9);
+    // Sync read, fast sync read, bulk read.
+    let ids: Vec<u8> = (0..36).collect();
+    let mut out = vec![Ok(0i32); 36];
+    assert_eq!(
+        bus.sync_read(addr::PRESENT_POSITION, &ids, &mut out)
+            .unwrap(),
+        36
+    );
+    assert_eq!(
+        bus.fast_sync_read(addr::PRESENT_POSITION, &ids, &mut out)
+            .unwrap(),
+        36
+    );
+    assert!(out.iter().all(|r| *r == Ok(power_on_ticks(36))));
+    let entries = [
+        BulkReadEntry {
+            id: 2,
+            address: addr::LED,
+            length: 1,
+        },
+        BulkReadEntry {
+            id: 6,
+            address: addr::PRESENT_POSITION,
+            length: 4,
+        },
+    ];
+    let mut data = [0u8; 5];
+    let mut res = [Ok(()); 2];
+    assert_eq!(bus.bulk_read_raw(&entries, &mut data, &mut res).unwrap(), 2);
+    assert_eq!(data[0], 1);
+    // Torque on and a goal: the joint moves through the body mechanics.
+    bus.write_u8(1, addr::TORQUE_ENABLE, 1).unwrap();
+    bus.write_u32(1, addr::GOAL_POSITION, 2048 + 400).unwrap();
+    let t0 = Instant::now();
+    let mut moved = false;
+    while t0.elapsed() < Duration::from_secs(10) {
+        let p = bus.read_i32(1, addr::PRESENT_POSITION).unwrap();
+        if p > power_on_ticks(36) + 100 {
+            moved = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(moved);
+    // Reboot: torque off again.
+    bus.reboot(1).unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    assert_eq!(bus.read_u8(1, addr::TORQUE_ENABLE).unwrap(), 0);
+    // The return delay is honoured: a ping never comes back sooner.
+    let t = Instant::now();
+    bus.ping(9).unwrap();
+    assert!(t.elapsed() >= Duration::from_micros(100));
+    server.stop().unwrap();
+}
+
+#[test]
+fn the_loopy_binary_serves_and_drives() {
+    let bin = env!("CARGO_BIN_EXE_loopy");
+    let mut sb = Command::new(bin)
+        .args(["serve-bus", "--time-scale", "10", "--wall-seconds", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(sb.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let path = line.trim().to_string();
+    assert!(path.starts_with("/dev/"), "{path:?}");
+    let out = tmp("bin");
+    let r = Command::new(bin)
+        .args([
+            "drive",
+            "--port",
+            &path,
+            "--seconds",
+            "5",
+            "--time-scale",
+            "10",
+        ])
+        .args([
+            "--prerun",
+            "300",
+            "--margin-us",
+            "100000",
+            "--fail",
+            "4,5",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let _ = sb.kill();
+    let _ = sb.wait();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(stdout.contains("36 servos"), "{stdout}");
+    let hw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("hardware.json")).unwrap()).unwrap();
+    assert_eq!(hw["failed_servos"], serde_json::json!([4, 5]));
+    let _ = std::fs::remove_dir_all(&out);
+}
