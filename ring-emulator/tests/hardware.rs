@@ -17,8 +17,10 @@ use hal_dynamixel::instruction::BulkReadEntry;
 use hal_dynamixel::serial::SerialTransport;
 use hal_dynamixel::table::{addr, XM430_W210};
 use hal_dynamixel::{Bus, BusConfig, BusError};
+use ring_emulator::experiment::Kind;
+use ring_emulator::hardware::cli::experiment_schedule;
 use ring_emulator::hardware::serve_bus::power_on_ticks;
-use ring_emulator::hardware::{drive, DriveConfig, ServeBus, ServeConfig};
+use ring_emulator::hardware::{drive, Change, DriveConfig, ServeBus, ServeConfig, Step};
 use ring_emulator::output::trace::read_trace;
 
 const SCALE: f64 = 10.0;
@@ -328,4 +330,57 @@ fn the_loopy_binary_serves_and_drives() {
         serde_json::from_str(&std::fs::read_to_string(out.join("hardware.json")).unwrap()).unwrap();
     assert_eq!(hw["failed_servos"], serde_json::json!([4, 5]));
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn scheduled_steps_change_parameters_and_fail_servos_live() {
+    let server = serve(false, None);
+    let ports = server.paths().to_vec();
+    let mut cfg = drive_cfg(&ports, 12.0, None);
+    cfg.schedule = vec![
+        Step::parse("4:v=2").unwrap(),
+        Step::parse("6:fail=3,4").unwrap(),
+    ];
+    let stop = AtomicBool::new(false);
+    let o = drive(&cfg, &stop).expect("drive runs");
+    let h = &o.stats;
+    assert_eq!(h.applied_steps.len(), 2, "{h:?}");
+    assert!((h.applied_steps[0].0 - 4.0).abs() < 0.01, "{h:?}");
+    assert_eq!(h.failed_servos, vec![3, 4]);
+    assert_eq!(o.summary.params["v"], 2.0);
+    for id in 0..36u8 {
+        let on = server.with_device(id, |d| d.torque_enabled()).unwrap();
+        assert_eq!(on, !(3..=4).contains(&id), "servo {id}");
+    }
+    server.stop().unwrap();
+}
+
+#[test]
+fn steps_and_experiment_schedules_parse() {
+    assert_eq!(
+        Step::parse("300:beta=225").unwrap(),
+        Step {
+            at_s: 300.0,
+            change: Change::Param("beta".into(), 225.0)
+        }
+    );
+    assert_eq!(
+        Step::parse("1:fail=0,7").unwrap().change,
+        Change::TorqueOff(vec![0, 7])
+    );
+    assert!(Step::parse("x:v=1").is_err());
+    assert!(Step::parse("10:dt=1")
+        .unwrap_err()
+        .contains("a step sets one of"));
+    assert!(Step::parse("10").is_err());
+    let (s, total) = experiment_schedule(Kind::WaveSpeed, 36, 300.0, 300.0);
+    assert_eq!(s.len(), 5);
+    assert_eq!(s[0].at_s, 300.0);
+    assert_eq!(s[4].change, Change::Param("v".into(), 2.0));
+    assert_eq!(total, 1800.0);
+    let (f, total) = experiment_schedule(Kind::Failure, 36, 0.0, 300.0);
+    assert_eq!(f.len(), 36);
+    assert_eq!(f[0].at_s, 300.0);
+    assert_eq!(f[0].change, Change::TorqueOff(vec![0]));
+    assert_eq!(total, 37.0 * 300.0);
 }

@@ -10,10 +10,11 @@ use std::time::{Duration, Instant};
 use cell_firmware::{JointLimits, Params, Preset};
 use clap::{Args, ValueEnum};
 
-use super::drive::{drive, DriveConfig, OnStop, ReadMode};
+use super::drive::{drive, Change, DriveConfig, OnStop, ReadMode, Step};
 use super::serve_bus::{ServeBus, ServeConfig};
 use crate::body::{Friction, ServoModel};
 use crate::cli_args::{parse_ids, parse_param, ParamOverride};
+use crate::experiment::Kind;
 
 /// Arguments of `loopy serve-bus`.
 #[derive(Args, Debug)]
@@ -106,9 +107,10 @@ pub struct DriveArgs {
     /// Override one parameter by its paper name, e.g. `--param v=2` (repeatable).
     #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
     pub params: Vec<ParamOverride>,
-    /// Robot seconds to drive after the start ramp.
-    #[arg(long, default_value_t = 600.0)]
-    pub seconds: f64,
+    /// Robot seconds to drive after the start ramp (default 600, or the
+    /// whole experiment).
+    #[arg(long)]
+    pub seconds: Option<f64>,
     /// Compute this many robot seconds of chemistry before the robot moves
     /// (300: start from the formed 3-lobe pattern instead of the noise).
     #[arg(long, default_value_t = 0.0)]
@@ -122,6 +124,21 @@ pub struct DriveArgs {
     /// Servos whose torque is turned off (the paper's actuator failure), e.g. `0,5,9`.
     #[arg(long, value_name = "ID,...", default_value = "")]
     pub fail: String,
+    /// A change at robot time T after the ramp (repeatable): `300:v=2`,
+    /// `600:beta=300`, `900:fail=3,4`, `1200:restore=3`.
+    #[arg(long = "step", value_name = "T:KEY=VALUE", value_parser = Step::parse)]
+    pub steps: Vec<Step>,
+    /// The schedule of one of the paper's experiments: wave-speed (v),
+    /// lobe-size (beta), lobe-count (gamma_act), failure (one more servo off
+    /// per step, IDs 0, 1, 2, ...).
+    #[arg(long, value_name = "KIND", value_parser = parse_kind)]
+    pub experiment: Option<Kind>,
+    /// Robot seconds per experiment step (the paper: 300).
+    #[arg(long, default_value_t = 300.0)]
+    pub step_seconds: f64,
+    /// Robot seconds at the base parameters before the experiment's first step.
+    #[arg(long, default_value_t = 0.0)]
+    pub warmup: f64,
     /// Robot seconds of the start ramp from the present shape.
     #[arg(long, default_value_t = 3.0)]
     pub ramp: f64,
@@ -153,6 +170,38 @@ pub struct DriveArgs {
     /// Output directory (summary.json, trace.csv, hardware.json, ring.html).
     #[arg(long, default_value = "out-robot")]
     pub out: PathBuf,
+}
+
+fn parse_kind(s: &str) -> Result<Kind, String> {
+    Kind::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
+        format!(
+            "unknown experiment {s:?}; choose one of: {}",
+            names.join(", ")
+        )
+    })
+}
+
+/// The steps of experiment `kind` on `cells` servos: value k at
+/// `warmup + k * step_s`; returns them and the total robot seconds.
+pub fn experiment_schedule(kind: Kind, cells: u16, warmup: f64, step_s: f64) -> (Vec<Step>, f64) {
+    let values = kind.default_values(cells);
+    let mut steps = Vec::new();
+    for (k, &v) in values.iter().enumerate() {
+        let at_s = warmup + k as f64 * step_s;
+        let change = match kind {
+            Kind::Failure => {
+                // value v = v servos off: add the next one.
+                if v < 1.0 {
+                    continue;
+                }
+                Change::TorqueOff(vec![v as u16 - 1])
+            }
+            _ => Change::Param(kind.param().to_string(), v as f32),
+        };
+        steps.push(Step { at_s, change });
+    }
+    (steps, warmup + values.len() as f64 * step_s)
 }
 
 fn stop_flag() -> Result<Arc<AtomicBool>, String> {
@@ -228,6 +277,9 @@ fn params(a: &DriveArgs) -> Result<(Params, String), String> {
         )
     })?;
     let mut p = preset.params(a.cells);
+    if let Some(k) = a.experiment {
+        k.prepare(&mut p);
+    }
     for o in &a.params {
         p.set(&o.key, o.value)
             .map_err(|e| format!("--param {}: {e}", o.key))?;
@@ -244,7 +296,16 @@ pub fn cmd_drive(a: DriveArgs) -> Result<(), String> {
     cfg.seed = a.seed;
     cfg.noise = a.noise;
     cfg.prerun_s = a.prerun;
-    cfg.seconds = a.seconds;
+    cfg.seconds = a.seconds.unwrap_or(600.0);
+    if let Some(kind) = a.experiment {
+        if !(a.step_seconds.is_finite() && a.step_seconds > 0.0) {
+            return Err("--step-seconds must be positive".into());
+        }
+        let (steps, total) = experiment_schedule(kind, a.cells, a.warmup, a.step_seconds);
+        cfg.schedule = steps;
+        cfg.seconds = a.seconds.unwrap_or(total);
+    }
+    cfg.schedule.extend(a.steps.iter().cloned());
     cfg.time_scale = a.time_scale;
     cfg.cycle_ms = a.cycle_ms;
     cfg.ramp_s = a.ramp;

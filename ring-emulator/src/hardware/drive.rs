@@ -69,6 +69,76 @@ pub enum OnStop {
     TorqueOff,
 }
 
+/// A change at a given robot time (the paper's experiment schedules).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Change {
+    /// Set a model parameter by its paper name (`v`, `beta`, `gamma_act`, ...).
+    Param(String, f32),
+    /// Turn torque off on these servos (actuator failure).
+    TorqueOff(Vec<u16>),
+    /// Turn torque back on on these servos.
+    TorqueOn(Vec<u16>),
+}
+
+impl fmt::Display for Change {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Change::Param(k, v) => write!(f, "{k} = {v}"),
+            Change::TorqueOff(ids) => write!(f, "torque off {ids:?}"),
+            Change::TorqueOn(ids) => write!(f, "torque on {ids:?}"),
+        }
+    }
+}
+
+/// One scheduled change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// Robot seconds after the ramp.
+    pub at_s: f64,
+    /// What changes.
+    pub change: Change,
+}
+
+impl Step {
+    /// Parses `T:KEY=VALUE`: `300:v=2`, `600:fail=3,4`, `900:restore=3`.
+    pub fn parse(s: &str) -> Result<Step, String> {
+        let (t, kv) = s
+            .split_once(':')
+            .ok_or_else(|| format!("expected T:KEY=VALUE (e.g. 300:v=2), got {s:?}"))?;
+        let at_s: f64 = t
+            .trim()
+            .parse()
+            .map_err(|_| format!("{t:?} is not a number of seconds"))?;
+        if !(at_s.is_finite() && at_s >= 0.0) {
+            return Err(format!("step time {at_s} must be zero or positive"));
+        }
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| format!("expected KEY=VALUE after the time, got {kv:?}"))?;
+        let ids = |v: &str| crate::cli_args::parse_ids(v).map_err(|e| e.to_string());
+        let change = match k.trim() {
+            "fail" => Change::TorqueOff(ids(v)?),
+            "restore" => Change::TorqueOn(ids(v)?),
+            key => {
+                let p = crate::cli_args::parse_param(kv).map_err(|e| e.to_string())?;
+                if !Params::KEYS.contains(&key) || key == "dt" || key == "cells" {
+                    return Err(format!(
+                        "{key}: a step sets one of {}, or fail=IDs / restore=IDs",
+                        Params::KEYS
+                            .iter()
+                            .filter(|k| **k != "dt" && **k != "cells")
+                            .copied()
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ));
+                }
+                Change::Param(p.key, p.value)
+            }
+        };
+        Ok(Step { at_s, change })
+    }
+}
+
 /// Everything `drive` needs.
 #[derive(Clone, Debug)]
 pub struct DriveConfig {
@@ -99,6 +169,8 @@ pub struct DriveConfig {
     pub ramp_s: f64,
     /// Servos whose torque is turned off (the paper's actuator failure).
     pub fail: Vec<u16>,
+    /// Changes at given robot times, in time order.
+    pub schedule: Vec<Step>,
     /// Profile Velocity written to every servo (0.229 rpm units; 0 = none).
     pub profile_velocity: u32,
     /// Joint limits of the goal (also written as the servos' position limits).
@@ -135,6 +207,7 @@ impl DriveConfig {
             cycle_ms: 10.0,
             ramp_s: 3.0,
             fail: Vec::new(),
+            schedule: Vec::new(),
             profile_velocity: 200,
             limits: JointLimits::default(),
             on_stop: OnStop::Hold,
@@ -178,6 +251,21 @@ impl DriveConfig {
             return Err(format!(
                 "--fail: servo {id} does not exist in a ring of {n}"
             ));
+        }
+        let mut p = self.params;
+        for st in &self.schedule {
+            match &st.change {
+                Change::Param(k, v) => {
+                    p.set(k, *v).map_err(|e| format!("step {k}: {e}"))?;
+                    p.validate()
+                        .map_err(|e| format!("after the step {k} = {v}: {e}"))?;
+                }
+                Change::TorqueOff(ids) | Change::TorqueOn(ids) => {
+                    if let Some(&id) = ids.iter().find(|&&id| id >= n) {
+                        return Err(format!("step: servo {id} does not exist"));
+                    }
+                }
+            }
         }
         let l = &self.limits;
         if !(l.min_rad < l.max_rad && l.min_rad >= -3.1 && l.max_rad <= 3.1) {
@@ -271,6 +359,8 @@ pub struct DriveStats {
     pub failed_servos: Vec<u16>,
     /// Whether the run was stopped early (Ctrl-C).
     pub interrupted: bool,
+    /// Scheduled changes applied: (robot second, what).
+    pub applied_steps: Vec<(f64, String)>,
     /// What was done at the stop: "hold" or "torque-off".
     pub on_stop: String,
     /// Return Delay Time the servos report, us (per port).
@@ -652,6 +742,43 @@ fn setup(ports: &mut [Port], cfg: &DriveConfig, stats: &mut DriveStats) -> Resul
     Ok(())
 }
 
+/// Torque on or off for some servos during the run (and their goals
+/// written or not from then on).
+fn set_torque(ports: &mut [Port], ids: &[u16], on: bool, stats: &mut DriveStats) {
+    for port in ports.iter_mut() {
+        let here: Vec<u8> = port
+            .ids
+            .iter()
+            .copied()
+            .filter(|id| ids.contains(&u16::from(*id)))
+            .collect();
+        if here.is_empty() {
+            continue;
+        }
+        let rec: Vec<(u8, u8)> = here.iter().map(|&id| (id, u8::from(on))).collect();
+        if port.bus.sync_write(addr::TORQUE_ENABLE, &rec).is_err() {
+            stats.write_errors += 1;
+        }
+        if on {
+            for id in here {
+                if !port.driven.contains(&id) {
+                    port.driven.push(id);
+                }
+            }
+            port.driven.sort_unstable();
+        } else {
+            port.driven.retain(|id| !here.contains(id));
+        }
+    }
+    for &id in ids {
+        if on {
+            stats.failed_servos.retain(|&x| x != id);
+        } else if !stats.failed_servos.contains(&id) {
+            stats.failed_servos.push(id);
+        }
+    }
+}
+
 fn sync_torque(ports: &mut [Port], on: impl Fn(u8) -> bool) -> Result<(), DriveError> {
     for p in ports.iter_mut() {
         let rec: Vec<(u8, u8)> = p.ids.iter().map(|&id| (id, u8::from(on(id)))).collect();
@@ -812,8 +939,12 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
     };
 
     // Chemistry, computed ahead if asked.
-    let p = cfg.params;
+    let mut p = cfg.params;
     let dt = f64::from(p.dt);
+    let mut schedule = cfg.schedule.clone();
+    schedule.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_step = 0;
+    let mut torque_changes: Vec<(Vec<u16>, bool)> = Vec::new();
     let mut chem = Chemistry::new(cfg);
     let pre = (cfg.prerun_s / dt).round() as u64;
     for _ in 0..pre {
@@ -916,7 +1047,24 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         // Chemistry up to now.
         let target = pre + (t / dt).floor() as u64;
         while chem.steps < target {
+            let tc = (chem.steps - pre) as f64 * dt;
+            while next_step < schedule.len() && schedule[next_step].at_s <= tc {
+                let st = &schedule[next_step];
+                next_step += 1;
+                stats.applied_steps.push((tc, st.change.to_string()));
+                log(&format!("t = {tc:.2} s: {}", st.change));
+                match &st.change {
+                    Change::Param(k, v) => {
+                        p.set(k, *v).map_err(|e| err(format!("step {k}: {e}")))?;
+                    }
+                    Change::TorqueOff(ids) => torque_changes.push((ids.clone(), false)),
+                    Change::TorqueOn(ids) => torque_changes.push((ids.clone(), true)),
+                }
+            }
             chem.step(&p)?;
+        }
+        for (ids, on) in torque_changes.drain(..) {
+            set_torque(&mut ports, &ids, on, &mut stats);
         }
         stats.clamped_goals += chem.goals(&cfg.limits, &mut goals);
         let c0 = Instant::now();

@@ -9,5 +9,5 @@ pub mod cli;
 pub mod drive;
 pub mod serve_bus;
 
-pub use drive::{drive, DriveConfig, DriveOutcome, OnStop, ReadMode};
+pub use drive::{drive, Change, DriveConfig, DriveOutcome, OnStop, ReadMode, Step};
 pub use serve_bus::{ServeBus, ServeConfig, ServeReport};
