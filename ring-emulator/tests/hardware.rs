@@ -384,3 +384,21 @@ fn steps_and_experiment_schedules_parse() {
     assert_eq!(f[0].change, Change::TorqueOff(vec![0]));
     assert_eq!(total, 37.0 * 300.0);
 }
+
+#[test]
+fn servos_without_fast_read_are_read_with_sync_read() {
+    let mut c = ServeConfig::new(36);
+    c.time_scale = SCALE;
+    c.no_fast_read = true;
+    let server = ServeBus::start(c).unwrap();
+    let ports = server.paths().to_vec();
+    let mut cfg = drive_cfg(&ports, 5.0, None);
+    cfg.margin_us = 20_000;
+    let stop = AtomicBool::new(false);
+    let o = drive(&cfg, &stop).expect("drive runs");
+    let h = &o.stats;
+    assert!(h.fast_read_fallback, "{h:?}");
+    assert_eq!(h.read_mode, "sync");
+    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    server.stop().unwrap();
+}

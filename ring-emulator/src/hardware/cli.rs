@@ -46,6 +46,9 @@ pub struct ServeBusArgs {
     /// Ground friction model.
     #[arg(long, value_enum, default_value_t = FrictionArg::Viscous)]
     pub friction: FrictionArg,
+    /// Ignore FAST_SYNC_READ / FAST_BULK_READ like servo firmware older than v45.
+    #[arg(long)]
+    pub no_fast_read: bool,
     /// Write the body's trace.csv (one row per 10 ms body step) here on exit.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -219,6 +222,7 @@ pub fn cmd_serve_bus(a: ServeBusArgs) -> Result<(), String> {
     cfg.return_delay_us = a.return_delay_us;
     cfg.time_scale = a.time_scale;
     cfg.out = a.out.clone();
+    cfg.no_fast_read = a.no_fast_read;
     cfg.body.servo = match a.servo {
         ServoModelArg::Stiff => ServoModel::Stiff,
         ServoModelArg::TorqueLimited => ServoModel::TorqueLimited,

@@ -512,9 +512,18 @@ impl Port {
             if s == 3 || (s > 3 && s % 50 == 3) {
                 let mut e2 = Vec::new();
                 if self.read_present(&ids, false, present, &mut e2) > 0 {
-                    self.fast = false;
-                    pc.fell_back = true;
                     errors.retain(|(id, _)| e2.iter().any(|(i, _)| i == id));
+                    // Only if a fast read fails right after a sync read got
+                    // answers (not a stalled machine or a cable pulled for
+                    // a while).
+                    let mut e3 = Vec::new();
+                    let mut probe = present.to_vec();
+                    if self.read_present(&ids, true, &mut probe, &mut e3) == 0 {
+                        self.fast = false;
+                        pc.fell_back = true;
+                    } else {
+                        self.fast_zero_streak = 0;
+                    }
                 }
             }
         }
@@ -914,7 +923,10 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
             if ok == 0 && port.fast && cfg.read == ReadMode::Auto {
                 // Servos that do not answer FAST_SYNC_READ: use SYNC_READ.
                 e.clear();
-                if port.read_present(&ids, false, &mut present, &mut e) > 0 {
+                let mut probe = present.clone();
+                if port.read_present(&ids, false, &mut present, &mut e) > 0
+                    && port.read_present(&ids, true, &mut probe, &mut e) == 0
+                {
                     port.fast = false;
                     stats.fast_read_fallback = true;
                     log(&format!(

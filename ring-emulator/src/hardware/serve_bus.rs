@@ -24,8 +24,10 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use hal_dynamixel::device::DEVICE_RX;
+use hal_dynamixel::packet::code;
 use hal_dynamixel::table::{addr, XM430_W210};
-use hal_dynamixel::{Device, DeviceBus};
+use hal_dynamixel::{Decoder, Device, DeviceBus, Reply};
 use nalgebra::Point2;
 use serialport::{SerialPort, TTYPort};
 
@@ -62,6 +64,10 @@ pub struct ServeConfig {
     pub time_scale: f64,
     /// Body mechanics.
     pub body: BodyConfig,
+    /// Ignore FAST_SYNC_READ and FAST_BULK_READ, as servos with firmware
+    /// older than 45 do (for testing a client's fallback). In this mode a
+    /// packet with a bad CRC gets no error status.
+    pub no_fast_read: bool,
     /// If set, write `trace.csv` there at the end: one row per body step
     /// (robot time, world positions, joint angles).
     pub out: Option<PathBuf>,
@@ -78,6 +84,7 @@ impl ServeConfig {
             physics_dt: 0.01,
             time_scale: 1.0,
             body: BodyConfig::default(),
+            no_fast_read: false,
             out: None,
         }
     }
@@ -389,6 +396,8 @@ fn sleep_until(t: Instant) {
 fn port_loop(mut master: TTYPort, bus: usize, s: &Shared) {
     let mut buf = [0u8; 4096];
     let mut out: Vec<(u32, Vec<u8>)> = Vec::new();
+    let mut own: Box<Decoder<DEVICE_RX>> = Box::new(Decoder::new());
+    let no_fast = s.cfg.no_fast_read;
     while !s.stop.load(Ordering::Relaxed) {
         let n = match master.read(&mut buf) {
             Ok(0) => continue,
@@ -409,7 +418,19 @@ fn port_loop(mut master: TTYPort, bus: usize, s: &Shared) {
         out.clear();
         {
             let mut st = s.lock();
-            st.buses[bus].receive(&buf[..n], &mut |r| out.push((r.delay_us, r.bytes.to_vec())));
+            let db = &mut st.buses[bus];
+            let mut push = |r: Reply<'_>| out.push((r.delay_us, r.bytes.to_vec()));
+            if no_fast {
+                own.feed(&buf[..n], |f| {
+                    if let Ok(f) = f {
+                        if !matches!(f.instruction, code::FAST_SYNC_READ | code::FAST_BULK_READ) {
+                            db.handle_frame(&f, &mut push);
+                        }
+                    }
+                });
+            } else {
+                db.receive(&buf[..n], &mut push);
+            }
         }
         let mut at = received;
         for (delay, bytes) in &out {
