@@ -8,6 +8,7 @@ pub mod hardware;
 pub mod link;
 pub mod metrics;
 pub mod output;
+pub mod qemu;
 pub mod ring;
 pub mod run;
 pub mod servo;

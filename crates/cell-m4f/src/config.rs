@@ -25,7 +25,7 @@
 //! | 12 | `u8` | mode: 0 lockstep, 1 free-running |
 //! | 13 | `u8` | servo ID on the Dynamixel bus |
 //! | 14 | `u8` | servo Status Return Level (0, 1, 2) |
-//! | 15 | `u8` | flags: bit 0 enable torque at start, bit 1 bench mode |
+//! | 15 | `u8` | flags: bit 0 enable torque at start, bit 1 bench mode, bit 2 ticks clocked by the host on UART3 |
 //! | 16..48 | `f32` x 8 | gamma_act, gamma_inh, gamma_pas, alpha, beta, v, s, dt |
 //! | 48 | `u64` | noise seed (ring-wide) |
 //! | 56 | `f32` | noise amplitude |
@@ -58,6 +58,9 @@ pub const VERSION: u16 = 1;
 pub const FLAG_TORQUE: u8 = 1 << 0;
 /// Flag bit 1: run the cycle benchmark instead of the cell, then exit.
 pub const FLAG_BENCH: u8 = 1 << 1;
+/// Flag bit 2: ticks are clocked by the host over UART3 (co-simulation,
+/// see `pacing::HostClock`); the tick period is ignored.
+pub const FLAG_HOST_CLOCK: u8 = 1 << 2;
 
 const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 
@@ -72,6 +75,8 @@ pub struct Board {
     pub torque_at_start: bool,
     /// Run the benchmark instead of the cell.
     pub bench: bool,
+    /// Ticks clocked by the host over UART3.
+    pub host_clock: bool,
     /// Tick period, us; 0: tick only on new frames from both sides.
     pub tick_period_us: u32,
     /// Servo line baud rate.
@@ -133,6 +138,7 @@ impl Default for Config {
                 status_return_level: 2,
                 torque_at_start: true,
                 bench: false,
+                host_clock: false,
                 tick_period_us: 1_000,
                 servo_baud: 1_000_000,
                 return_delay_us: 500,
@@ -217,6 +223,7 @@ impl Config {
                 status_return_level: b[14],
                 torque_at_start: flags & FLAG_TORQUE != 0,
                 bench: flags & FLAG_BENCH != 0,
+                host_clock: flags & FLAG_HOST_CLOCK != 0,
                 tick_period_us: u32_at(b, 64),
                 servo_baud: u32_at(b, 68),
                 return_delay_us: u32_at(b, 72),
@@ -243,8 +250,10 @@ impl Config {
         };
         b[13] = d.servo_id;
         b[14] = d.status_return_level;
-        b[15] =
-            if d.torque_at_start { FLAG_TORQUE } else { 0 } | if d.bench { FLAG_BENCH } else { 0 };
+        let flag = |on: bool, bit: u8| if on { bit } else { 0 };
+        b[15] = flag(d.torque_at_start, FLAG_TORQUE)
+            | flag(d.bench, FLAG_BENCH)
+            | flag(d.host_clock, FLAG_HOST_CLOCK);
         let p = &c.params;
         for (i, v) in [
             p.gamma_act,
@@ -295,6 +304,7 @@ mod tests {
         c.board.servo_id = 13;
         c.board.tick_period_us = 0;
         c.board.max_ticks = 2000;
+        c.board.host_clock = true;
         let b = c.encode();
         let (d, src) = Config::parse(&b);
         assert_eq!(src, Source::Block);

@@ -19,7 +19,7 @@ use core::panic::PanicInfo;
 
 use cell_firmware::{Cell, Side};
 use cell_m4f::config::{Config, Source, BLOCK_ADDR};
-use cell_m4f::pacing::Pacer;
+use cell_m4f::pacing::{HostClock, Pacer};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio, hprintln};
 use embedded_io::Write as _;
@@ -66,9 +66,9 @@ fn main() -> ! {
     if uart::config_block_addr() != BLOCK_ADDR as usize {
         panic!("config block linked at {:#x}", uart::config_block_addr());
     }
-    let [mut left, mut right, servo] =
-        uart::take(CPU_HZ, [b.neighbour_baud, b.neighbour_baud, b.servo_baud])
-            .expect("UARTs taken twice");
+    let nb = b.neighbour_baud;
+    let [mut left, mut right, servo, mut clock_line] =
+        uart::take(CPU_HZ, [nb, nb, b.servo_baud, nb]).expect("UARTs taken twice");
 
     if b.bench {
         #[cfg(feature = "bench")]
@@ -99,25 +99,47 @@ fn main() -> ! {
     cell.set_torque(b.torque_at_start);
 
     let mut pacer = Pacer::new(b.tick_period_us);
+    let mut host_clock = b.host_clock.then(HostClock::new);
+    if host_clock.is_some() {
+        hprintln!("ticks: clocked by the host on UART3");
+    }
+    let mut first = true;
     let mut buf = [0u8; RX_CHUNK];
     let mut ticks: u32 = 0;
     let mut bus_errors: u32 = 0;
     let start_us = clk.now_us();
     loop {
-        let n = left.read_available(&mut buf);
-        cell.receive(Side::Left, &buf[..n]);
-        let n = right.read_available(&mut buf);
-        cell.receive(Side::Right, &buf[..n]);
-
+        for (i, side, uart) in [(0, Side::Left, &mut left), (1, Side::Right, &mut right)] {
+            let n = uart.read_available(&mut buf);
+            cell.receive(side, &buf[..n]);
+            if let Some(h) = host_clock.as_mut() {
+                h.on_data(i, n);
+            }
+        }
         let frames = [
             cell.link_stats(Side::Left).frames_ok,
             cell.link_stats(Side::Right).frames_ok,
         ];
         let now = clk.now_us();
-        if !pacer.due(now, frames) {
-            continue;
+        match host_clock.as_mut() {
+            Some(h) => {
+                let n = clock_line.read_available(&mut buf);
+                h.on_clock_bytes(&buf[..n]);
+                if !first && !h.due() {
+                    continue;
+                }
+                if !first {
+                    h.ticked();
+                }
+            }
+            None => {
+                if !pacer.due(now, frames) {
+                    continue;
+                }
+                pacer.ticked(now, frames);
+            }
         }
-        pacer.ticked(now, frames);
+        first = false;
         let out = cell.tick();
         let Ok(()) = left.write_all(out.to_left.as_bytes());
         let Ok(()) = right.write_all(out.to_right.as_bytes());

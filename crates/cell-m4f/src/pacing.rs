@@ -14,6 +14,12 @@
 //! pair of frames it sends, however slow the host is. A silent neighbour
 //! then stops the cell, so real boards use a period (the default is 1 ms,
 //! dt = 1e-3 of robot time per tick).
+//!
+//! Frames alone do not say when a neighbour's tick output is complete: a
+//! tick may send two frames (the catch-up frame first), and the cell may
+//! tick after the first. For a host that needs the cell to tick exactly
+//! once per round of its own (lockstep co-simulation, bit for bit equal to
+//! a host ring), [`HostClock`] lets the host clock the ticks instead.
 
 /// Tick pacing state.
 #[derive(Clone, Copy, Debug)]
@@ -55,6 +61,87 @@ impl Pacer {
     }
 }
 
+/// Ticks clocked by the host over a fourth UART (co-simulation).
+///
+/// After writing a round's bytes to the two neighbour UARTs, the host sends
+/// a 4-byte token on UART3: the number of bytes it wrote to the left and to
+/// the right UART, each `u16` little-endian. The cell ticks once it has
+/// received a token and, since the last tick, at least that many bytes on
+/// each side. Up to [`HostClock::QUEUE`] tokens may wait.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HostClock {
+    queue: [[u32; 2]; HostClock::QUEUE],
+    queued: usize,
+    got: [u32; 2],
+    token: [u8; 4],
+    token_len: usize,
+    /// Tokens dropped because the queue was full (a host error).
+    pub overflows: u32,
+}
+
+impl HostClock {
+    /// Tokens that may wait.
+    pub const QUEUE: usize = 4;
+
+    /// A clock with nothing received.
+    pub const fn new() -> Self {
+        HostClock {
+            queue: [[0; 2]; Self::QUEUE],
+            queued: 0,
+            got: [0; 2],
+            token: [0; 4],
+            token_len: 0,
+            overflows: 0,
+        }
+    }
+
+    /// Bytes that arrived on the clock UART, in any chunking.
+    pub fn on_clock_bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.token[self.token_len] = b;
+            self.token_len += 1;
+            if self.token_len == self.token.len() {
+                self.token_len = 0;
+                let t = self.token;
+                let want = [
+                    u32::from(u16::from_le_bytes([t[0], t[1]])),
+                    u32::from(u16::from_le_bytes([t[2], t[3]])),
+                ];
+                if self.queued < Self::QUEUE {
+                    self.queue[self.queued] = want;
+                    self.queued += 1;
+                } else {
+                    self.overflows = self.overflows.wrapping_add(1);
+                }
+            }
+        }
+    }
+
+    /// `n` bytes arrived on side 0 (left) or 1 (right).
+    pub fn on_data(&mut self, side: usize, n: usize) {
+        self.got[side] = self.got[side].saturating_add(n as u32);
+    }
+
+    /// A token is waiting and its bytes have all arrived.
+    pub fn due(&self) -> bool {
+        self.queued > 0 && self.got[0] >= self.queue[0][0] && self.got[1] >= self.queue[0][1]
+    }
+
+    /// Records the tick for the first token.
+    pub fn ticked(&mut self) {
+        if self.queued == 0 {
+            return;
+        }
+        let want = self.queue[0];
+        self.got = [
+            self.got[0] - want[0].min(self.got[0]),
+            self.got[1] - want[1].min(self.got[1]),
+        ];
+        self.queue.copy_within(1.., 0);
+        self.queued -= 1;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -70,6 +157,31 @@ mod tests {
         p.ticked(10, [1, 1]);
         assert!(!p.due(1009, [2, 1]));
         assert!(p.due(1010, [2, 1]));
+    }
+
+    #[test]
+    fn host_clock_waits_for_token_and_bytes() {
+        let mut h = HostClock::new();
+        assert!(!h.due());
+        h.on_data(0, 48);
+        h.on_clock_bytes(&[48, 0, 24]);
+        assert!(!h.due());
+        h.on_clock_bytes(&[0]);
+        assert!(!h.due(), "right bytes missing");
+        h.on_data(1, 20);
+        assert!(!h.due());
+        h.on_data(1, 4);
+        assert!(h.due());
+        // The next round's token before its bytes.
+        h.on_clock_bytes(&[24, 0, 24, 0]);
+        h.ticked();
+        assert!(!h.due());
+        h.on_data(0, 24);
+        h.on_data(1, 24);
+        assert!(h.due());
+        h.ticked();
+        assert!(!h.due());
+        assert_eq!(h.overflows, 0);
     }
 
     #[test]

@@ -3,6 +3,8 @@
 //! config block in memory. The only `unsafe` code of the image: volatile
 //! access to the UART registers and to the config block the host loaded.
 //!
+//! UART3 carries the host's tick clock in co-simulation only.
+//!
 //! Registers (32-bit, offsets from the base): DATA 0x00, STATE 0x04 (bit 0
 //! TX buffer full, bit 1 RX buffer full), CTRL 0x08 (bit 0 TX enable, bit 1
 //! RX enable), BAUDDIV 0x10 (PCLK / baud, at least 16). The UART has a
@@ -22,6 +24,8 @@ pub const UART0: usize = 0x4000_4000;
 pub const UART1: usize = 0x4000_5000;
 /// UART2: the Dynamixel bus.
 pub const UART2: usize = 0x4000_6000;
+/// UART3: the host's tick clock in co-simulation (`pacing::HostClock`).
+pub const UART3: usize = 0x4000_7000;
 
 const DATA: usize = 0x00;
 const STATE: usize = 0x04;
@@ -43,14 +47,14 @@ pub struct Uart {
 
 static TAKEN: AtomicBool = AtomicBool::new(false);
 
-/// The three UARTs of the cell, configured; `None` after the first call.
+/// The four UARTs of the cell, configured; `None` after the first call.
 /// The divider is `pclk_hz / baud`, at least [`MIN_BAUDDIV`].
-pub fn take(pclk_hz: u32, bauds: [u32; 3]) -> Option<[Uart; 3]> {
+pub fn take(pclk_hz: u32, bauds: [u32; 4]) -> Option<[Uart; 4]> {
     if TAKEN.swap(true, Ordering::AcqRel) {
         return None;
     }
     let mut i = 0;
-    Some([UART0, UART1, UART2].map(|base| {
+    Some([UART0, UART1, UART2, UART3].map(|base| {
         let u = Uart { base };
         u.init(bauddiv(pclk_hz, bauds[i]));
         i += 1;

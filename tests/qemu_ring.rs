@@ -1,0 +1,232 @@
+//! Cells 0, 12 and 24 of a 36-cell lockstep ring run the `crates/cell-m4f`
+//! firmware in QEMU (`mps2-an386`, Cortex-M4F), the other 33 are host
+//! `Cell`s; their UARTs meet the host through sockets on 127.0.0.1. For
+//! 2,000 steps every frame every cell sends equals, byte for byte, what the
+//! same cell sends in a pure-host ring, so the QEMU cells' morphogens are
+//! bit-identical to the host's; and each QEMU cell's goal reaches its
+//! servo as a real Dynamixel Protocol 2.0 WRITE packet (header, length,
+//! CRC-16 checked) carrying the host cell's goal.
+//!
+//! QEMU is required: without `qemu-system-arm` the test fails, it never
+//! passes silently (`scripts/test-all.sh` installs it). The firmware is
+//! built here (`cargo build --release` in crates/cell-m4f) unless
+//! `LOOPY_CELL_M4F_ELF` names an image.
+// Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
+#![allow(clippy::needless_range_loop)]
+
+#[allow(dead_code)]
+#[path = "../ring-emulator/src/qemu.rs"]
+mod qemu;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use cell_firmware::{Cell, CellConfig, FrameDecoder, Morphogens, Preset, Side, TickOutput};
+use qemu::{BoardSettings, QemuCell, QemuTick};
+
+const N: usize = 36;
+const STEPS: u32 = 2_000;
+const QEMU_CELLS: [usize; 3] = [0, 12, 24];
+const SEED: u64 = 42;
+
+fn bits(m: Morphogens) -> [u32; 3] {
+    [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
+}
+
+fn config(i: usize) -> CellConfig {
+    let mut c = CellConfig::new(i as u16, Preset::Calibrated.params(N as u16));
+    c.seed = SEED;
+    c
+}
+
+fn firmware() -> PathBuf {
+    if let Some(p) = std::env::var_os("LOOPY_CELL_M4F_ELF") {
+        return p.into();
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/cell-m4f");
+    qemu::build_firmware(&dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
+enum Node {
+    Host(Box<Cell>),
+    Qemu(Box<QemuCell>),
+}
+
+/// What one cell sent in one round.
+struct Sent {
+    to_left: Vec<u8>,
+    to_right: Vec<u8>,
+}
+
+/// The step and state in the last whole frame of `bytes`.
+fn last_frame(bytes: &[u8]) -> Option<(u32, Morphogens)> {
+    let mut d = FrameDecoder::new();
+    let mut last = None;
+    d.feed(bytes, |f| last = Some((f.step, f.state)));
+    last
+}
+
+#[test]
+fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
+    let version = qemu::qemu_version().unwrap_or_else(|e| {
+        panic!("this test needs QEMU and cannot run it: {e} (scripts/test-all.sh installs qemu-system-arm)")
+    });
+    let elf = firmware();
+    let t0 = Instant::now();
+
+    // The pure-host ring.
+    let mut reference: Vec<Cell> = (0..N).map(|i| Cell::new(config(i)).unwrap()).collect();
+    // The mixed ring: QEMU processes are reaped when `nodes` drops, also on
+    // a failed assertion (the panic unwinds through it).
+    let mut nodes: Vec<Node> = (0..N)
+        .map(|i| {
+            if QEMU_CELLS.contains(&i) {
+                let q = QemuCell::spawn(
+                    &elf,
+                    &config(i),
+                    &BoardSettings::lockstep(i as u8 + 1),
+                    Duration::from_secs(30),
+                )
+                .unwrap_or_else(|e| panic!("cell {i}: {e}"));
+                Node::Qemu(Box::new(q))
+            } else {
+                Node::Host(Box::new(Cell::new(config(i)).unwrap()))
+            }
+        })
+        .collect();
+    let pids: Vec<u32> = nodes
+        .iter()
+        .filter_map(|n| match n {
+            Node::Qemu(q) => q.pid(),
+            Node::Host(_) => None,
+        })
+        .collect();
+    assert_eq!(pids.len(), 3);
+
+    // Bytes delivered to each cell's left / right UART in the last round.
+    let mut from_left: Vec<Vec<u8>> = vec![Vec::new(); N];
+    let mut from_right: Vec<Vec<u8>> = vec![Vec::new(); N];
+    let mut goals_seen = [0u32; 3];
+    let mut torque_seen = [false; 3];
+
+    for round in 0..=STEPS {
+        let want: Vec<TickOutput> = reference.iter_mut().map(|c| c.tick()).collect();
+        for i in 0..N {
+            reference[(i + N - 1) % N].receive(Side::Right, want[i].to_left.as_bytes());
+            reference[(i + 1) % N].receive(Side::Left, want[i].to_right.as_bytes());
+        }
+
+        // QEMU cells get their input first, so all three compute while the
+        // host cells tick.
+        for i in 0..N {
+            if let Node::Qemu(q) = &mut nodes[i] {
+                if round > 0 {
+                    q.send(&from_left[i], &from_right[i])
+                        .unwrap_or_else(|e| panic!("round {round}, cell {i}: {e}"));
+                }
+            }
+        }
+        let mut sent: Vec<Sent> = Vec::with_capacity(N);
+        for i in 0..N {
+            let s = match &mut nodes[i] {
+                Node::Host(c) => {
+                    let o = c.tick();
+                    Sent {
+                        to_left: o.to_left.as_bytes().to_vec(),
+                        to_right: o.to_right.as_bytes().to_vec(),
+                    }
+                }
+                Node::Qemu(q) => {
+                    let t: QemuTick = if round == 0 {
+                        q.first_tick()
+                    } else {
+                        q.collect()
+                    }
+                    .unwrap_or_else(|e| panic!("round {round}, cell {i}: {e}"));
+                    let k = QEMU_CELLS.iter().position(|&c| c == i).unwrap();
+                    for p in &t.servo_packets {
+                        // FF FF FD 00 ID: every packet is for this cell's servo.
+                        assert_eq!(p[4], i as u8 + 1, "servo ID of cell {i}");
+                        // WRITE (0x03) of TORQUE_ENABLE (64) = 1.
+                        if p[7] == 0x03 && p[8] == 64 && p[9] == 0 {
+                            assert_eq!(p[10], 1, "cell {i}: torque enable value");
+                            torque_seen[k] = true;
+                        }
+                    }
+                    assert_eq!(
+                        t.goal, want[i].command.ticks as i32,
+                        "round {round}: cell {i}'s goal on the Dynamixel wire"
+                    );
+                    goals_seen[k] += 1;
+                    Sent {
+                        to_left: t.to_left,
+                        to_right: t.to_right,
+                    }
+                }
+            };
+            assert_eq!(
+                s.to_left,
+                want[i].to_left.as_bytes(),
+                "round {round}: cell {i}'s frames to the left differ from the pure-host ring"
+            );
+            assert_eq!(
+                s.to_right,
+                want[i].to_right.as_bytes(),
+                "round {round}: cell {i}'s frames to the right differ from the pure-host ring"
+            );
+            sent.push(s);
+        }
+        for i in 0..N {
+            let l = (i + N - 1) % N;
+            let r = (i + 1) % N;
+            from_right[l] = sent[i].to_left.clone();
+            from_left[r] = sent[i].to_right.clone();
+            if let Node::Host(c) = &mut nodes[l] {
+                c.receive(Side::Right, &sent[i].to_left);
+            }
+            if let Node::Host(c) = &mut nodes[r] {
+                c.receive(Side::Left, &sent[i].to_right);
+            }
+        }
+
+        if round == STEPS {
+            // The QEMU cells' state after STEPS steps, from their last frames.
+            for &i in &QEMU_CELLS {
+                let (step, state) = last_frame(&sent[i].to_right).expect("a frame");
+                assert_eq!(step, STEPS, "cell {i}'s step");
+                assert_eq!(reference[i].step_number(), STEPS);
+                assert_eq!(
+                    bits(state),
+                    bits(reference[i].state()),
+                    "cell {i}'s morphogens after {STEPS} steps"
+                );
+            }
+        }
+    }
+    assert_eq!(goals_seen, [STEPS + 1; 3], "one goal write per tick");
+    assert_eq!(torque_seen, [true; 3], "TORQUE_ENABLE = 1 written at boot");
+    for n in &nodes {
+        if let Node::Qemu(q) = n {
+            let log = q.log();
+            assert!(
+                log.contains(&format!("cell {} of 36", q.id())) && log.contains("config: block at"),
+                "cell {}'s banner: {log}",
+                q.id()
+            );
+        }
+    }
+    println!(
+        "{version}: {} steps, cells {QEMU_CELLS:?} in QEMU, {:.1} s",
+        STEPS,
+        t0.elapsed().as_secs_f64()
+    );
+
+    // Dropping the ring reaps every QEMU process.
+    drop(nodes);
+    for pid in pids {
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "QEMU {pid} still running"
+        );
+    }
+}
