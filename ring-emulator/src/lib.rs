@@ -12,3 +12,4 @@ pub mod qemu;
 pub mod ring;
 pub mod run;
 pub mod servo;
+pub mod fidelity;

@@ -41,6 +41,11 @@ enum Command {
     /// Run one of the paper's experiments (live parameter steps) and write
     /// steps.json, timeseries.csv, experiment.json and figures.
     Experiment(ExperimentArgs),
+    /// Map lobe count and amplitude over a beta x gamma_act grid (parallel,
+    /// fast mode) beside the linear-theory prediction; `--shard K/N` splits it.
+    Morphospace(MorphospaceArgs),
+    /// Join morphospace shard files into one result with its heatmaps.
+    Merge(MergeArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -126,6 +131,10 @@ struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Fidelity mode: 2 splits the ring over two threads (bit-identical;
+    /// faster on an idle 2-core machine, much slower on a busy one).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
+    threads: u8,
 }
 
 #[derive(Args, Debug)]
@@ -162,6 +171,8 @@ fn main() -> ExitCode {
         Command::ServeBus(a) => ring_emulator::hardware::cli::cmd_serve_bus(a),
         Command::Drive(a) => ring_emulator::hardware::cli::cmd_drive(a),
         Command::Experiment(a) => cmd_experiment(a),
+        Command::Morphospace(a) => cmd_morphospace(a),
+        Command::Merge(a) => cmd_merge(a),
         Command::Presets => {
             for p in Preset::ALL {
                 println!("{:24} {}", p.name(), p.description());
@@ -193,6 +204,7 @@ fn ring_config(model: &ModelArgs, a: &RunArgs) -> Result<RingConfig, String> {
         ServoArg::Stiff => ServoModel::Stiff,
         ServoArg::TorqueLimited => ServoModel::TorqueLimited,
     };
+    ring.threads = usize::from(a.threads);
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
     check_ids("--fail", &a.fail.0, model.cells).map_err(|e| e.to_string())?;
@@ -434,6 +446,147 @@ fn cmd_experiment(a: ExperimentArgs) -> Result<(), String> {
     }
     println!("real-time factor {:.0}x", i.real_time_factor);
     println!("wrote {}", a.out.display());
+    Ok(())
+}
+#[derive(Args, Debug)]
+struct MorphospaceArgs {
+    /// Number of cells in the ring.
+    #[arg(long, default_value_t = 36, value_parser = clap::value_parser!(u16).range(3..=253))]
+    cells: u16,
+    /// Base preset (beta and gamma_act are replaced by the grid).
+    #[arg(long, default_value = "calibrated", value_parser = parse_preset)]
+    preset: Preset,
+    /// Override one base parameter, e.g. `--param v=0` (repeatable).
+    #[arg(long = "param", value_name = "KEY=VALUE", value_parser = parse_param)]
+    params: Vec<ParamOverride>,
+    /// The grid's beta values, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "100,150,200,225,250,300,350,400,500"
+    )]
+    betas: Vec<f64>,
+    /// The grid's gamma_act values, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.3,0.4,0.5,0.7,0.9,1.0,1.1,1.3,1.5"
+    )]
+    gamma_acts: Vec<f64>,
+    /// Robot seconds per grid point, from the initial noise.
+    #[arg(long, default_value = "500", value_parser = parse_seconds)]
+    seconds: f64,
+    /// Seed of the initial noise (the same for every point).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// This run's share of the grid: points i with i % N == K (0 <= K < N).
+    #[arg(long, value_name = "K/N", default_value = "0/1", value_parser = parse_shard)]
+    shard: ring_emulator::experiment::morphospace::Shard,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Output directory (morphospace.json, and the heatmaps).
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+fn parse_shard(s: &str) -> Result<ring_emulator::experiment::morphospace::Shard, String> {
+    ring_emulator::experiment::morphospace::Shard::parse(s)
+}
+
+#[derive(Args, Debug)]
+struct MergeArgs {
+    /// Shard results: morphospace.json files or the directories holding them.
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    /// Output directory of the merged result.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+fn print_morphospace(m: &ring_emulator::experiment::morphospace::Morphospace) {
+    println!(
+        "{:>7} {:>9} {:>6} {:>10} {:>6} {:>7} {:>9}",
+        "beta", "gamma_act", "lobes", "amplitude", "chem", "theory", "growth"
+    );
+    for p in &m.points {
+        println!(
+            "{:>7} {:>9} {:>6} {:>10.4} {:>6} {:>7} {:>+9.4}{}",
+            p.beta,
+            p.gamma_act,
+            p.lobes,
+            p.amplitude,
+            p.lobes_chem,
+            p.theory_lobes
+                .map_or("circle".to_string(), |l| l.to_string()),
+            p.theory_growth,
+            p.error
+                .as_ref()
+                .map_or(String::new(), |e| format!("  error: {e}"))
+        );
+    }
+}
+
+/// The body model of a morphospace sweep (always the default one).
+fn morph_physics(ring: &RingConfig) -> String {
+    let p = ring_emulator::run::physics_info(ring);
+    format!("{} friction, {} servos", p.friction, p.servo)
+}
+
+fn cmd_morphospace(a: MorphospaceArgs) -> Result<(), String> {
+    use ring_emulator::experiment::morphospace::{sweep, write, MorphospaceSpec};
+    let mut p = a.preset.params(a.cells);
+    for o in &a.params {
+        p.set(&o.key, o.value)
+            .map_err(|e| format!("--param {}: {e}", o.key))?;
+    }
+    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    let mut ring = RingConfig::new(p);
+    ring.seed = a.seed;
+    let spec = MorphospaceSpec {
+        ring,
+        preset: a.preset.name().to_string(),
+        betas: a.betas,
+        gamma_acts: a.gamma_acts,
+        seconds: a.seconds,
+        shard: a.shard,
+        jobs: a.jobs,
+    };
+    let m = sweep(&spec).map_err(|e| e.to_string())?;
+    let physics = morph_physics(&spec.ring);
+    write(&a.out, &m, &physics).map_err(|e| e.to_string())?;
+    print_morphospace(&m);
+    println!(
+        "shard {}/{}: {} of {} points; wrote {}",
+        a.shard.k,
+        a.shard.n,
+        m.points.len(),
+        m.betas.len() * m.gamma_acts.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn cmd_merge(a: MergeArgs) -> Result<(), String> {
+    use ring_emulator::experiment::morphospace::{merge, read, write};
+    let parts = a
+        .shards
+        .iter()
+        .map(|p| read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let m = merge(&parts)?;
+    let physics = morph_physics(&RingConfig::new(Preset::Calibrated.params(m.cells as u16)));
+    write(&a.out, &m, &physics).map_err(|e| e.to_string())?;
+    print_morphospace(&m);
+    let total = m.betas.len() * m.gamma_acts.len();
+    println!(
+        "merged {} files: {} of {} points{}; wrote {}",
+        parts.len(),
+        m.points.len(),
+        total,
+        if m.complete() { "" } else { " (incomplete)" },
+        a.out.display()
+    );
     Ok(())
 }
 // ---- end issue 6 ----

@@ -24,7 +24,8 @@ use cell_firmware::{
 use hal_dynamixel::BusError;
 
 use crate::body::{Body, BodyConfig, BodyError};
-use crate::link::{DuplexLink, LineConfig, LineStats, LinkError, Nanos};
+use crate::fidelity::Fidelity;
+use crate::link::{LineConfig, LineStats, LinkError, Nanos};
 use crate::servo::{ticks_to_rad_f64, VirtualServo};
 
 /// How the ring is simulated.
@@ -71,6 +72,9 @@ pub struct RingConfig {
     pub physics_dt: f64,
     /// Seconds at the torque limit before a servo reports Overload.
     pub overload_after_s: f64,
+    /// Threads for fidelity mode: 2 or more ticks half the ring on a second
+    /// thread (bit-identical to 1).
+    pub threads: usize,
 }
 
 impl RingConfig {
@@ -94,6 +98,7 @@ impl RingConfig {
             body: BodyConfig::default(),
             physics_dt: 0.01,
             overload_after_s: 1.0,
+            threads: 1,
         }
     }
 
@@ -199,14 +204,6 @@ pub struct LinkErrors {
     pub servo_errors: u64,
 }
 
-struct FidelityRing {
-    cells: Vec<Cell>,
-    /// Link i joins cell i (end a, its right side) to cell i+1 (end b).
-    links: Vec<DuplexLink>,
-    servos: Vec<VirtualServo>,
-    timeouts: u64,
-}
-
 struct FastRing {
     act: Vec<f32>,
     inh: Vec<f32>,
@@ -216,7 +213,7 @@ struct FastRing {
 }
 
 enum Engine {
-    Fidelity(Box<FidelityRing>),
+    Fidelity(Box<Fidelity>),
     Fast(FastRing),
 }
 
@@ -259,24 +256,16 @@ impl Ring {
                     .iter()
                     .map(|c| Cell::new(*c).map_err(RingError::Params))
                     .collect::<Result<Vec<_>, _>>()?;
-                let links = (0..n as u64)
-                    .map(|i| {
-                        DuplexLink::new(cfg.neighbour_line, cfg.seed.wrapping_add(i))
-                            .map_err(RingError::Link)
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
                 let servos = (0..n as u8)
                     .map(|id| {
                         VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
                             .map_err(|error| RingError::Servo { id, error })
                     })
                     .collect::<Result<Vec<_>, _>>()?;
-                Engine::Fidelity(Box::new(FidelityRing {
-                    cells,
-                    links,
-                    servos,
-                    timeouts: 0,
-                }))
+                Engine::Fidelity(Box::new(
+                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed, cfg.threads)
+                        .map_err(RingError::Link)?,
+                ))
             }
         };
         let body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
@@ -334,7 +323,7 @@ impl Ring {
     /// Cell `i`'s morphogens now.
     pub fn morphogens(&self, i: usize) -> Morphogens {
         match &self.engine {
-            Engine::Fidelity(f) => f.cells[i].state(),
+            Engine::Fidelity(f) => f.with_node(i, |n| n.cell.state()).unwrap_or_default(),
             Engine::Fast(r) => Morphogens {
                 act: r.act[i],
                 inh: r.inh[i],
@@ -346,7 +335,7 @@ impl Ring {
     /// Cell `i`'s step number.
     pub fn step_number(&self, i: usize) -> u32 {
         match &self.engine {
-            Engine::Fidelity(f) => f.cells[i].step_number(),
+            Engine::Fidelity(f) => f.with_node(i, |n| n.cell.step_number()).unwrap_or(0),
             Engine::Fast(r) => r.step,
         }
     }
@@ -358,9 +347,7 @@ impl Ring {
             *t = on;
         }
         if let Engine::Fidelity(f) = &mut self.engine {
-            if let Some(c) = f.cells.get_mut(id) {
-                c.set_torque(on);
-            }
+            f.with_node_mut(id, |n| n.cell.set_torque(on));
         }
     }
 
@@ -386,9 +373,13 @@ impl Ring {
         }
         p.validate().map_err(RingError::Params)?;
         if let Engine::Fidelity(f) = &mut self.engine {
-            for c in &mut f.cells {
-                c.set_params(p).map_err(RingError::Params)?;
-            }
+            let mut result = Ok(());
+            f.for_each_mut(|_, n| {
+                if let Err(e) = n.cell.set_params(p) {
+                    result = Err(RingError::Params(e));
+                }
+            });
+            result?;
         }
         self.cfg.params = p;
         Ok(())
@@ -397,9 +388,7 @@ impl Ring {
     /// Cell `id` loses power and comes back with its state lost.
     pub fn reboot_cell(&mut self, id: usize) {
         if let Engine::Fidelity(f) = &mut self.engine {
-            if let Some(c) = f.cells.get_mut(id) {
-                c.reboot();
-            }
+            f.with_node_mut(id, |n| n.cell.reboot());
         }
     }
 
@@ -411,15 +400,22 @@ impl Ring {
                 "links exist only in fidelity mode".into(),
             ));
         };
-        let Some(link) = f.links.get_mut(i) else {
+        let n = self.n;
+        if i >= n {
             return Err(RingError::Config(format!("there is no link {i}")));
-        };
+        }
         let cut = Some(((t0 * 1e9) as Nanos, (t1 * 1e9) as Nanos));
-        for uart in [&mut link.a_to_b, &mut link.b_to_a] {
+        let set = |uart: &mut crate::link::Uart| {
             let c = *uart.config();
             uart.set_faults(c.bit_flip_rate, c.drop_rate, cut)
-                .map_err(RingError::Link)?;
-        }
+        };
+        // Link i carries cell i -> i+1 (cell i+1's left inbox) and back.
+        f.with_node_mut((i + 1) % n, |node| set(&mut node.from_left))
+            .unwrap_or(Ok(()))
+            .map_err(RingError::Link)?;
+        f.with_node_mut(i, |node| set(&mut node.from_right))
+            .unwrap_or(Ok(()))
+            .map_err(RingError::Link)?;
         Ok(())
     }
 
@@ -428,7 +424,7 @@ impl Ring {
     pub fn tick(&mut self) -> Result<(), RingError> {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
-            Engine::Fidelity(f) => f.tick(now, &self.torque_on),
+            Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Config)?,
             Engine::Fast(r) => r.tick(&self.cfg.params)?,
         }
         self.tick += 1;
@@ -442,9 +438,8 @@ impl Ring {
         let dt = self.physics_every as f64 * self.tick_ns as f64 * 1e-9;
         match &self.engine {
             Engine::Fidelity(f) => {
-                for (i, s) in f.servos.iter().enumerate() {
-                    (self.goals[i], self.enabled[i]) = s.goal();
-                }
+                let (goals, enabled) = (&mut self.goals, &mut self.enabled);
+                f.for_each(|i, n| (goals[i], enabled[i]) = n.servo.goal());
             }
             Engine::Fast(r) => {
                 for i in 0..self.n {
@@ -468,9 +463,7 @@ impl Ring {
             let vel = self.body.joint_velocities();
             let tau = self.body.joint_torques();
             let sat = self.body.saturated();
-            for (i, s) in f.servos.iter_mut().enumerate() {
-                s.report(theta[i], vel[i], tau[i], sat[i], dt);
-            }
+            f.for_each_mut(|i, n| n.servo.report(theta[i], vel[i], tau[i], sat[i], dt));
         }
         Ok(())
     }
@@ -480,20 +473,19 @@ impl Ring {
         let mut e = LinkErrors::default();
         if let Engine::Fidelity(f) = &self.engine {
             let mut lines = LineStats::default();
-            for l in &f.links {
-                lines.add(&l.stats());
-            }
-            e.dropped_bytes = lines.bytes_lost();
-            for c in &f.cells {
+            f.for_each(|_, n| {
+                lines.add(&n.from_left.stats());
+                lines.add(&n.from_right.stats());
                 for side in [Side::Left, Side::Right] {
-                    let s: WireStats = c.link_stats(side);
+                    let s: WireStats = n.cell.link_stats(side);
                     e.crc += u64::from(s.crc_errors);
                     e.framing += u64::from(s.framing_errors);
                     e.bad_values += u64::from(s.bad_values) + u64::from(s.version_errors);
                 }
-            }
-            e.timeouts = f.timeouts;
-            e.servo_errors = f.servos.iter().map(|s| s.errors).sum();
+                e.servo_errors += n.servo.errors;
+            });
+            e.dropped_bytes = lines.bytes_lost();
+            e.timeouts = f.timeouts();
         }
         e
     }
@@ -502,15 +494,12 @@ impl Ring {
     pub fn traffic(&self) -> (u64, u64) {
         match &self.engine {
             Engine::Fidelity(f) => {
-                let links: u64 = f.links.iter().map(|l| l.stats().bytes_sent).sum();
-                let servo: u64 = f
-                    .servos
-                    .iter()
-                    .map(|s| {
-                        let (a, b) = s.traffic();
-                        a + b
-                    })
-                    .sum();
+                let (mut links, mut servo) = (0, 0);
+                f.for_each(|_, n| {
+                    links += n.from_left.stats().bytes_sent + n.from_right.stats().bytes_sent;
+                    let (a, b) = n.servo.traffic();
+                    servo += a + b;
+                });
                 (links, servo)
             }
             Engine::Fast(_) => (0, 0),
@@ -523,36 +512,17 @@ impl Ring {
         self.clamped_ticks
     }
 
-    /// The virtual servo of cell `i` (fidelity mode).
-    pub fn servo(&self, i: usize) -> Option<&VirtualServo> {
+    /// Runs `f` on the virtual servo of cell `i` (fidelity mode).
+    pub fn with_servo<R>(&self, i: usize, f: impl FnOnce(&VirtualServo) -> R) -> Option<R> {
         match &self.engine {
-            Engine::Fidelity(f) => f.servos.get(i),
+            Engine::Fidelity(fid) => fid.with_node(i, |n| f(&n.servo)),
             Engine::Fast(_) => None,
         }
     }
-}
 
-impl FidelityRing {
-    #[allow(clippy::needless_range_loop)] // i indexes cells, links and servos alike
-    fn tick(&mut self, now: Nanos, torque_on: &[bool]) {
-        let n = self.cells.len();
-        let now_us = now / 1000;
-        for i in 0..n {
-            let left = (i + n - 1) % n;
-            let cell = &mut self.cells[i];
-            self.links[left]
-                .a_to_b
-                .deliver(now, |b| cell.receive(Side::Left, b));
-            self.links[i]
-                .b_to_a
-                .deliver(now, |b| cell.receive(Side::Right, b));
-            let out = cell.tick();
-            self.timeouts += u64::from(out.left != cell_firmware::NeighbourStatus::Live)
-                + u64::from(out.right != cell_firmware::NeighbourStatus::Live);
-            self.links[left].b_to_a.send(now, out.to_left.as_bytes());
-            self.links[i].a_to_b.send(now, out.to_right.as_bytes());
-            self.servos[i].command(now_us, out.command.ticks, torque_on[i]);
-        }
+    /// Whether a second thread ticks half of the ring.
+    pub fn threaded(&self) -> bool {
+        matches!(&self.engine, Engine::Fidelity(f) if f.threaded())
     }
 }
 
@@ -611,6 +581,42 @@ mod tests {
         assert_eq!(fid.link_errors(), LinkErrors::default());
     }
 
+    /// Two threads give the same ring as one, byte for byte, also on noisy
+    /// links with a cut, a failed servo and a reboot.
+    #[test]
+    fn two_threads_give_a_bit_identical_ring() {
+        let build = |threads| {
+            let mut cfg = config(36);
+            cfg.threads = threads;
+            cfg.neighbour_line.bit_flip_rate = 2e-4;
+            cfg.neighbour_line.drop_rate = 2e-4;
+            let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
+            ring.set_torque(20, false);
+            ring.cut_link(17, 0.2, 0.4).unwrap();
+            ring
+        };
+        let mut one = build(1);
+        let mut two = build(2);
+        assert!(!one.threaded());
+        assert!(two.threaded());
+        for t in 0..1500 {
+            if t == 700 {
+                one.reboot_cell(18);
+                two.reboot_cell(18);
+            }
+            one.tick().unwrap();
+            two.tick().unwrap();
+        }
+        for i in 0..36 {
+            assert_eq!(bits(one.morphogens(i)), bits(two.morphogens(i)), "cell {i}");
+            assert_eq!(one.step_number(i), two.step_number(i), "cell {i}");
+        }
+        assert_eq!(one.link_errors(), two.link_errors());
+        assert_eq!(one.traffic(), two.traffic());
+        assert_eq!(one.body().positions(), two.body().positions());
+        assert!(one.link_errors().dropped_bytes > 0);
+    }
+
     #[test]
     fn goals_reach_the_servos_and_the_body_moves() {
         let mut ring = Ring::new(config(12), Mode::Fidelity).unwrap();
@@ -618,11 +624,11 @@ mod tests {
         for _ in 0..200 {
             ring.tick().unwrap();
         }
-        let s = ring.servo(3).unwrap();
+        let s = ring.with_servo(3, |s| s.device().clone()).unwrap();
         let expected = command(joint_angle(ring.morphogens(3)), &ring.config().limits).ticks;
         // The goal on the servo is at most a tick behind the cell's state.
-        assert!((s.device().goal_position() - expected as i32).abs() <= 1);
-        assert!(s.device().torque_enabled());
+        assert!((s.goal_position() - expected as i32).abs() <= 1);
+        assert!(s.torque_enabled());
         let moved = ring
             .body()
             .positions()
@@ -632,10 +638,7 @@ mod tests {
         assert!(moved);
         // Present position reports the body, not the goal.
         let theta = ring.body().joint_angles()[3];
-        assert_eq!(
-            s.device().present_position(),
-            crate::servo::rad_to_ticks_f64(theta)
-        );
+        assert_eq!(s.present_position(), crate::servo::rad_to_ticks_f64(theta));
     }
 
     #[test]
@@ -645,8 +648,9 @@ mod tests {
         for _ in 0..100 {
             ring.tick().unwrap();
         }
-        assert!(!ring.servo(5).unwrap().device().torque_enabled());
-        assert!(ring.servo(4).unwrap().device().torque_enabled());
+        let on = |i| ring.with_servo(i, |s| s.device().torque_enabled()).unwrap();
+        assert!(!on(5));
+        assert!(on(4));
         assert!(ring.step_number(5) >= 98);
     }
 

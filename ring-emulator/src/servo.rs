@@ -7,10 +7,10 @@
 //! at its torque limit long enough raises Overload in Hardware Error Status,
 //! which sets the alert bit on every later status packet.
 
-use std::cell::Cell as StdCell;
 use std::collections::VecDeque;
 use std::convert::Infallible;
-use std::rc::Rc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 use hal_dynamixel::bus::NoPin;
 use hal_dynamixel::clock::{wire_time_us, Clock};
@@ -30,21 +30,21 @@ const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
 pub const OVERLOAD_BIT: u8 = 1 << 5;
 
 /// Microseconds of one servo bus, shared by its port and the bus's clock.
+/// Atomic only so that a ring half can move to another thread; one thread
+/// uses a bus at a time.
 #[derive(Clone, Debug, Default)]
-pub struct ServoClock(Rc<StdCell<u64>>);
+pub struct ServoClock(Arc<AtomicU64>);
 
 impl ServoClock {
     /// Sets the time, never moving it back.
     pub fn catch_up(&self, us: u64) {
-        if us > self.0.get() {
-            self.0.set(us);
-        }
+        self.0.fetch_max(us, Ordering::Relaxed);
     }
 }
 
 impl Clock for ServoClock {
     fn now_us(&self) -> u64 {
-        self.0.get()
+        self.0.load(Ordering::Relaxed)
     }
 }
 

@@ -284,3 +284,67 @@ fn the_cli_runs_an_experiment_on_the_paper_preset() {
     }
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn morphospace_shards_merge_into_the_whole_sweep() {
+    use ring_emulator::experiment::morphospace::{
+        merge, read, sweep, write, MorphospaceSpec, Shard,
+    };
+    assert_eq!(Shard::parse("1/4"), Ok(Shard { k: 1, n: 4 }));
+    assert!(Shard::parse("4/4").is_err() && Shard::parse("x").is_err());
+    let mut ring = RingConfig::new(Preset::Calibrated.params(36));
+    ring.noise = 0.1;
+    let mut sp = MorphospaceSpec {
+        ring,
+        preset: "calibrated".into(),
+        betas: vec![100.0, 500.0],
+        gamma_acts: vec![0.4, 1.3],
+        seconds: 60.0,
+        shard: Shard::ALL,
+        jobs: 2,
+    };
+    let whole = sweep(&sp).expect("sweep");
+    assert!(whole.complete());
+    let mut parts = Vec::new();
+    for k in 0..3 {
+        sp.shard = Shard { k, n: 3 };
+        sp.jobs = 1;
+        let part = sweep(&sp).expect("shard");
+        let dir = tmp(&format!("shard{k}"));
+        write(&dir, &part, "test").expect("write");
+        parts.push(read(&dir).expect("read"));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    assert_eq!(parts.iter().map(|p| p.points.len()).sum::<usize>(), 4);
+    let merged = merge(&parts).expect("merge");
+    assert!(merged.complete());
+    let json = |m: &ring_emulator::experiment::morphospace::Morphospace| {
+        serde_json::to_string(&m.points).unwrap()
+    };
+    assert_eq!(json(&merged), json(&whole));
+    // Linear theory beside it: beta = 100 is unstable, (1.3, 500) a circle.
+    let at = |b: f64, g: f64| {
+        whole
+            .points
+            .iter()
+            .find(|p| p.beta == b && p.gamma_act == g)
+            .unwrap()
+    };
+    assert!(at(100.0, 0.4).theory_lobes.is_some());
+    assert_eq!(at(500.0, 1.3).theory_lobes, None);
+    assert!(at(100.0, 0.4).amplitude > at(500.0, 1.3).amplitude);
+    // Shards of another sweep are refused.
+    let mut other = parts[1].clone();
+    other.seconds = 1.0;
+    assert!(merge(&[parts[0].clone(), other]).is_err());
+    let dir = tmp("merged");
+    write(&dir, &merged, "test").expect("write");
+    for f in [
+        "morphospace.json",
+        "morphospace.png",
+        "morphospace_theory.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

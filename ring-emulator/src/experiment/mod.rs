@@ -27,7 +27,7 @@
 //! Sign: the paper's transport term moves the pattern towards lower cell
 //! index, so `omega_mc` is negative for v > 0 here; the paper's figures show
 //! the mirror image.
-
+pub mod morphospace;
 mod plots;
 
 use std::io::Write;

@@ -1,0 +1,388 @@
+//! The morphology space: lobe count and lobe amplitude over a
+//! beta × gamma_act grid (nonlinear runs in fast mode, in parallel), beside
+//! the linear-theory prediction of `cell_firmware::dispersion::analyze`.
+//!
+//! A sweep can be split into shards (`--shard K/N` takes the grid points
+//! whose index `i` has `i % N == K`, 0 <= K < N), e.g. one per task of a
+//! batch-scheduler array job; [`merge`] joins the shard files.
+//!
+//! Parallelism: scoped std threads pulling grid points off an atomic
+//! counter (one thread per core by default). Each point is an independent
+//! run with the same seed, so results do not depend on the thread count.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use cell_firmware::dispersion::analyze;
+use cell_firmware::model::count_lobes;
+use cell_firmware::Params;
+use serde::{Deserialize, Serialize};
+
+use crate::metrics::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
+use crate::output::plot::{heatmap_png, Heatmap};
+use crate::output::OutputDir;
+use crate::ring::{Mode, Ring, RingConfig};
+use crate::run::RunError;
+
+/// Version of `morphospace.json`.
+pub const MORPHOSPACE_SCHEMA: u32 = 1;
+
+/// The paper's lobe-size values and more, by default.
+pub const DEFAULT_BETAS: [f64; 9] = [
+    100.0, 150.0, 200.0, 225.0, 250.0, 300.0, 350.0, 400.0, 500.0,
+];
+/// The paper's lobe-count values and more, by default.
+pub const DEFAULT_GAMMA_ACTS: [f64; 9] = [0.3, 0.4, 0.5, 0.7, 0.9, 1.0, 1.1, 1.3, 1.5];
+
+/// One shard of a sweep, `k` of `n` (0 <= k < n).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    /// The whole grid.
+    pub const ALL: Shard = Shard { k: 0, n: 1 };
+
+    /// Parses `K/N`.
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("expected K/N (e.g. 0/4), got {s:?}"))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("{k:?} is not a shard index"))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("{n:?} is not a shard count"))?;
+        if n == 0 || k >= n {
+            return Err(format!("shard K/N needs 0 <= K < N, got {k}/{n}"));
+        }
+        Ok(Shard { k, n })
+    }
+
+    /// Whether grid point `i` belongs to this shard.
+    pub fn owns(self, i: usize) -> bool {
+        i % self.n == self.k
+    }
+}
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct MorphospaceSpec {
+    /// The ring at its base parameters (beta and gamma_act are replaced).
+    pub ring: RingConfig,
+    /// Name of the base preset.
+    pub preset: String,
+    pub betas: Vec<f64>,
+    pub gamma_acts: Vec<f64>,
+    /// Robot seconds per point.
+    pub seconds: f64,
+    pub shard: Shard,
+    /// Worker threads (0 = one per core).
+    pub jobs: usize,
+}
+
+/// One grid point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Row-major index: `gamma_act index * betas.len() + beta index`.
+    pub index: usize,
+    pub beta: f64,
+    pub gamma_act: f64,
+    /// Lobes of the final shape (exterior-angle maxima, see metrics).
+    pub lobes: u32,
+    /// RMS exterior-angle deviation of the final shape (rad).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub amplitude: f64,
+    /// Lobes of the final q_act profile (maxima, range above 1e-3).
+    pub lobes_chem: u32,
+    /// Range of q_act around the ring at the end.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub q_act_range: f64,
+    /// Linear theory: predicted lobes (fastest unstable mode), `null` for a
+    /// circle.
+    pub theory_lobes: Option<u16>,
+    /// Linear theory: unstable band (lowest, highest mode).
+    pub theory_band: Option<(u16, u16)>,
+    /// Linear theory: growth rate of the fastest mode k > 0 (1/s).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub theory_growth: f64,
+    /// Set if the point could not run (e.g. dt beyond the stability bound).
+    pub error: Option<String>,
+}
+
+/// serde_json writes a non-finite number as `null`; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// `morphospace.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Morphospace {
+    pub schema_version: u32,
+    pub cells: usize,
+    pub preset: String,
+    /// The base parameters (beta and gamma_act vary).
+    pub params: std::collections::BTreeMap<String, f64>,
+    pub seed: u64,
+    pub noise: f64,
+    pub seconds: f64,
+    pub mode: String,
+    pub betas: Vec<f64>,
+    pub gamma_acts: Vec<f64>,
+    /// The shards this file holds (one after a sweep, all after a merge).
+    pub shards: Vec<Shard>,
+    /// The points held, by index.
+    pub points: Vec<Point>,
+}
+
+impl Morphospace {
+    /// Whether every grid point is present.
+    pub fn complete(&self) -> bool {
+        self.points.len() == self.betas.len() * self.gamma_acts.len()
+    }
+}
+
+/// The parameters of point (beta, gamma_act).
+fn point_params(base: &Params, beta: f64, gamma_act: f64) -> Params {
+    Params {
+        beta: beta as f32,
+        gamma_act: gamma_act as f32,
+        ..*base
+    }
+}
+
+/// Runs one point: `seconds` of fast mode from the seeded noise.
+fn run_point(ring: &RingConfig, seconds: f64, index: usize, beta: f64, gamma_act: f64) -> Point {
+    let p = point_params(&ring.params, beta, gamma_act);
+    let r = analyze(&p);
+    let mut pt = Point {
+        index,
+        beta,
+        gamma_act,
+        lobes: 0,
+        amplitude: f64::NAN,
+        lobes_chem: 0,
+        q_act_range: f64::NAN,
+        theory_lobes: r.lobes,
+        theory_band: r.band,
+        theory_growth: f64::from(r.fastest.1),
+        error: None,
+    };
+    let mut cfg = ring.clone();
+    cfg.params = p;
+    let result = (|| -> Result<(), RunError> {
+        let mut ring = Ring::new(cfg, Mode::Fast)?;
+        let ticks = (seconds / f64::from(p.dt)).round() as u64;
+        for _ in 0..ticks {
+            ring.tick()?;
+        }
+        let pts = ring.body().positions();
+        let mut theta = vec![0.0; pts.len()];
+        exterior_angles(pts, &mut theta);
+        pt.lobes = lobe_count_from_angles(&theta) as u32;
+        pt.amplitude = lobe_amplitude_from_angles(&theta);
+        let act: Vec<f32> = (0..ring.len()).map(|i| ring.morphogens(i).act).collect();
+        pt.lobes_chem = count_lobes(&act, 1e-3) as u32;
+        let (lo, hi) = act
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        pt.q_act_range = f64::from(hi - lo);
+        Ok(())
+    })();
+    if let Err(e) = result {
+        pt.error = Some(e.to_string());
+    }
+    pt
+}
+
+/// Runs the shard's points in parallel.
+pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, RunError> {
+    if spec.betas.is_empty() || spec.gamma_acts.is_empty() {
+        return Err(RunError::Invalid(
+            "the grid needs at least one beta and one gamma_act".into(),
+        ));
+    }
+    if !(spec.seconds.is_finite() && spec.seconds > 0.0) {
+        return Err(RunError::Invalid("--seconds must be positive".into()));
+    }
+    let nb = spec.betas.len();
+    let todo: Vec<(usize, f64, f64)> = spec
+        .gamma_acts
+        .iter()
+        .enumerate()
+        .flat_map(|(r, &g)| {
+            spec.betas
+                .iter()
+                .enumerate()
+                .map(move |(c, &b)| (r * nb + c, b, g))
+        })
+        .filter(|&(i, _, _)| spec.shard.owns(i))
+        .collect();
+    let jobs = if spec.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        spec.jobs
+    }
+    .min(todo.len().max(1));
+    let next = AtomicUsize::new(0);
+    let done = Mutex::new(Vec::with_capacity(todo.len()));
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let j = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(i, b, g)) = todo.get(j) else { break };
+                let pt = run_point(&spec.ring, spec.seconds, i, b, g);
+                done.lock().unwrap_or_else(|e| e.into_inner()).push(pt);
+            });
+        }
+    });
+    let mut points = done.into_inner().unwrap_or_else(|e| e.into_inner());
+    points.sort_by_key(|p| p.index);
+    Ok(Morphospace {
+        schema_version: MORPHOSPACE_SCHEMA,
+        cells: spec.ring.params.cells as usize,
+        preset: spec.preset.clone(),
+        params: crate::run::params_map(&spec.ring.params),
+        seed: spec.ring.seed,
+        noise: f64::from(spec.ring.noise),
+        seconds: spec.seconds,
+        mode: Mode::Fast.name().to_string(),
+        betas: spec.betas.clone(),
+        gamma_acts: spec.gamma_acts.clone(),
+        shards: vec![spec.shard],
+        points,
+    })
+}
+
+/// Joins shard results of the same sweep. Refuses files of different
+/// sweeps, and points that two files hold with different results.
+pub fn merge(parts: &[Morphospace]) -> Result<Morphospace, String> {
+    let Some(first) = parts.first() else {
+        return Err("nothing to merge".into());
+    };
+    let mut out = first.clone();
+    out.points.clear();
+    out.shards.clear();
+    for (i, p) in parts.iter().enumerate() {
+        let same = p.schema_version == first.schema_version
+            && p.cells == first.cells
+            && p.preset == first.preset
+            && p.params == first.params
+            && p.seed == first.seed
+            && p.noise == first.noise
+            && p.seconds == first.seconds
+            && p.betas == first.betas
+            && p.gamma_acts == first.gamma_acts;
+        if !same {
+            return Err(format!(
+                "file {} is from a different sweep than file 1 (grid, preset, params, seed or seconds differ)",
+                i + 1
+            ));
+        }
+        for s in &p.shards {
+            if !out.shards.contains(s) {
+                out.shards.push(*s);
+            }
+        }
+        for pt in &p.points {
+            let key = |q: &Point| serde_json::to_string(q).unwrap_or_default();
+            match out.points.iter().find(|q| q.index == pt.index) {
+                Some(q) if key(q) != key(pt) => {
+                    return Err(format!(
+                        "point {} (beta {}, gamma_act {}) differs between files",
+                        pt.index, pt.beta, pt.gamma_act
+                    ))
+                }
+                Some(_) => {}
+                None => out.points.push(pt.clone()),
+            }
+        }
+    }
+    out.points.sort_by_key(|p| p.index);
+    out.shards.sort_by_key(|s| (s.n, s.k));
+    Ok(out)
+}
+
+/// Writes `morphospace.json` and, for a complete grid, the two heatmaps
+/// (`morphospace.png`: emulator; `morphospace_theory.png`: linear theory).
+pub fn write(dir: &Path, m: &Morphospace, physics: &str) -> Result<(), RunError> {
+    let mut out = OutputDir::create(dir)?;
+    let (nr, nc) = (m.gamma_acts.len(), m.betas.len());
+    let mut amp = vec![vec![f64::NAN; nc]; nr];
+    let mut lab = vec![vec![String::new(); nc]; nr];
+    let mut growth = vec![vec![f64::NAN; nc]; nr];
+    let mut tlab = vec![vec![String::new(); nc]; nr];
+    for p in &m.points {
+        let (r, c) = (p.index / nc, p.index % nc);
+        if r >= nr {
+            continue;
+        }
+        if p.error.is_none() {
+            amp[r][c] = p.amplitude;
+            lab[r][c] = p.lobes.to_string();
+        } else {
+            lab[r][c] = "err".into();
+        }
+        growth[r][c] = p.theory_growth;
+        tlab[r][c] = p.theory_lobes.map_or("○".to_string(), |l| l.to_string());
+    }
+    let caption =
+        format!(
+        "{} cells, preset {}, β and γ_act varied; {} s from noise {:.3}, seed {}; {} mode; {}{}",
+        m.cells,
+        m.preset,
+        m.seconds,
+        m.noise,
+        m.seed,
+        m.mode,
+        physics,
+        if m.complete() { "" } else { "; incomplete grid" }
+    );
+    let map = Heatmap {
+        title: "Morphology space (emulator): lobes, coloured by lobe amplitude".into(),
+        caption: caption.clone(),
+        x_label: "inhibition rate β".into(),
+        y_label: "activator diffusion γ_act".into(),
+        xs: m.betas.clone(),
+        ys: m.gamma_acts.clone(),
+        values: amp,
+        labels: Some(lab),
+        value_label: "lobe amplitude (rad, RMS)".into(),
+        ..Heatmap::default()
+    };
+    heatmap_png(out.partial_path("morphospace.png")?, &map)?;
+    let theory = Heatmap {
+        title: "Linear theory: fastest mode (○ = stable, a circle)".into(),
+        caption: format!(
+            "{} cells, preset {}; dispersion of the rest state, coloured by the fastest growth rate",
+            m.cells, m.preset
+        ),
+        values: growth,
+        labels: Some(tlab),
+        value_label: "growth rate (1/s)".into(),
+        ..map
+    };
+    heatmap_png(out.partial_path("morphospace_theory.png")?, &theory)?;
+    out.write_json("morphospace.json", m)?;
+    out.commit()?;
+    Ok(())
+}
+
+/// Reads a `morphospace.json` (or the directory holding one).
+pub fn read(path: &Path) -> Result<Morphospace, String> {
+    let file = if path.is_dir() {
+        path.join("morphospace.json")
+    } else {
+        path.to_path_buf()
+    };
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))
+}
