@@ -230,3 +230,37 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
         );
     }
 }
+
+#[test]
+fn a_failed_qemu_cell_run_leaves_no_process() {
+    qemu::qemu_version().unwrap_or_else(|e| {
+        panic!("this test needs QEMU and cannot run it: {e} (scripts/test-all.sh installs qemu-system-arm)")
+    });
+    let elf = firmware();
+    let mut q = QemuCell::spawn(
+        &elf,
+        &config(5),
+        &BoardSettings::lockstep(6),
+        Duration::from_secs(2),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let pid = q.pid().expect("a QEMU process");
+    let boot = q.first_tick().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(last_frame(&boot.to_left).map(|f| f.0), Some(0));
+    // No bytes and no token: the cell must not tick, and the wait fails.
+    let err = q.collect().expect_err("a tick without input");
+    assert!(
+        matches!(err, qemu::QemuError::Timeout(_)),
+        "expected a timeout, got {err}"
+    );
+    // A panic with the cell alive still reaps QEMU (drop during unwinding).
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+        let _q = q;
+        panic!("expected panic (simulated failure: QEMU must still be reaped)");
+    }));
+    assert!(r.is_err());
+    assert!(
+        !Path::new(&format!("/proc/{pid}")).exists(),
+        "QEMU {pid} still running after the failed run"
+    );
+}

@@ -43,6 +43,9 @@ use cell_firmware::{CellConfig, SyncMode};
 pub const CONFIG_ADDR: u32 = 0x003F_F000;
 /// Size of the config block (crates/cell-m4f/src/config.rs).
 pub const CONFIG_LEN: usize = 96;
+/// A QEMU cell exits when its host sent no tick token for this long, so a
+/// host killed before it could reap QEMU leaves nothing spinning.
+pub const HOST_TIMEOUT_MS: u32 = 30_000;
 /// Dynamixel GOAL_POSITION address.
 const GOAL_POSITION: u16 = 116;
 /// Dynamixel WRITE instruction.
@@ -176,7 +179,8 @@ impl BoardSettings {
 
 /// The 96-byte config block of `crates/cell-m4f` (layout in its README).
 /// The servo is set to Status Return Level 1 (writes are not answered),
-/// return delay 0, 1 Mbaud; neighbours 1 Mbaud; no tick limit.
+/// return delay 0, 1 Mbaud; neighbours 1 Mbaud; no tick limit; host timeout
+/// [`HOST_TIMEOUT_MS`].
 pub fn config_block(cell: &CellConfig, board: &BoardSettings) -> [u8; CONFIG_LEN] {
     let mut b = [0u8; CONFIG_LEN];
     let mut put = |o: usize, bytes: &[u8]| b[o..o + bytes.len()].copy_from_slice(bytes);
@@ -217,7 +221,7 @@ pub fn config_block(cell: &CellConfig, board: &BoardSettings) -> [u8; CONFIG_LEN
         200,       // Bus margin, us
         1_000_000, // neighbour baud
         0,         // no tick limit
-        0,         // reserved
+        HOST_TIMEOUT_MS,
     ];
     for (i, w) in words.into_iter().enumerate() {
         put(60 + 4 * i, &w.to_le_bytes());
@@ -225,6 +229,29 @@ pub fn config_block(cell: &CellConfig, board: &BoardSettings) -> [u8; CONFIG_LEN
     let crc = crc32(&b[..CONFIG_LEN - 4]);
     b[CONFIG_LEN - 4..].copy_from_slice(&crc.to_le_bytes());
     b
+}
+
+/// Parses a `--qemu-cells` list ("0,12,24") for a ring of `n` cells:
+/// sorted, distinct, each below `n`.
+pub fn parse_cell_list(s: &str, n: usize) -> Result<Vec<usize>, String> {
+    let mut ids = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let id: usize = part
+            .parse()
+            .map_err(|_| format!("--qemu-cells: {part:?} is not a cell index"))?;
+        if id >= n {
+            return Err(format!("--qemu-cells: cell {id} is not in a ring of {n}"));
+        }
+        if ids.contains(&id) {
+            return Err(format!("--qemu-cells: cell {id} is listed twice"));
+        }
+        ids.push(id);
+    }
+    if ids.is_empty() {
+        return Err("--qemu-cells: no cell given".into());
+    }
+    ids.sort_unstable();
+    Ok(ids)
 }
 
 /// What a QEMU cell sent during one tick.
@@ -634,6 +661,15 @@ mod tests {
     use cell_firmware::Preset;
 
     #[test]
+    fn cell_lists() {
+        assert_eq!(parse_cell_list("24, 0,12", 36), Ok(vec![0, 12, 24]));
+        assert!(parse_cell_list("0,36", 36).is_err());
+        assert!(parse_cell_list("1,1", 36).is_err());
+        assert!(parse_cell_list("", 36).is_err());
+        assert!(parse_cell_list("a", 36).is_err());
+    }
+
+    #[test]
     fn crc32_is_zlib() {
         assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
     }
@@ -650,6 +686,8 @@ mod tests {
         assert_eq!(b[14], 1);
         assert_eq!(&b[48..56], &7u64.to_le_bytes());
         assert_eq!(&b[64..68], &0u32.to_le_bytes());
+        assert_eq!(b[15], 0b101, "torque on, host clock");
+        assert_eq!(&b[88..92], &HOST_TIMEOUT_MS.to_le_bytes());
         let crc = u32::from_le_bytes([b[92], b[93], b[94], b[95]]);
         assert_eq!(crc, crc32(&b[..92]));
     }

@@ -10,7 +10,8 @@
 //! `preset` (a `cell_firmware::Preset` name), `seed`, `noise`, `timeout`
 //! (ticks), `mode` (lockstep|free), `servo`, `level`, `torque` (0|1),
 //! `period` (us, 0: frames only), `servo-baud`, `return-delay`, `margin`,
-//! `neighbour-baud`, `max-ticks`, `bench` (0|1), `host-clock` (0|1).
+//! `neighbour-baud`, `max-ticks`, `bench` (0|1), `host-clock` (0|1),
+//! `host-timeout` (ms).
 
 use std::process::ExitCode;
 
@@ -64,6 +65,7 @@ fn main() -> ExitCode {
                 "max-ticks" => c.board.max_ticks = num(v)? as u32,
                 "bench" => c.board.bench = num(v)? != 0,
                 "host-clock" => c.board.host_clock = num(v)? != 0,
+                "host-timeout" => c.board.host_timeout_ms = num(v)? as u32,
                 _ => return Err(format!("unknown key {k}")),
             }
             Ok(())

@@ -36,7 +36,7 @@
 //! | 76 | `u32` | Bus reply margin, us |
 //! | 80 | `u32` | neighbour baud rate |
 //! | 84 | `u32` | stop after this many ticks and exit over semihosting (0: never) |
-//! | 88 | `u32` | reserved, 0 |
+//! | 88 | `u32` | host clock: exit when no token came for this many ms (0: never) |
 //! | 92 | `u32` | CRC-32 (ISO-HDLC, as zlib's `crc32`) of bytes 0..92 |
 //!
 //! A block with the wrong magic is "absent" (defaults are used); one with
@@ -89,6 +89,9 @@ pub struct Board {
     pub neighbour_baud: u32,
     /// Exit after this many ticks (0: run forever).
     pub max_ticks: u32,
+    /// With the host clock: exit when the host sent no token for this many
+    /// milliseconds (0: never), so a QEMU cell whose host died stops.
+    pub host_timeout_ms: u32,
 }
 
 /// Everything the firmware needs at start.
@@ -145,6 +148,7 @@ impl Default for Config {
                 margin_us: 200,
                 neighbour_baud: 1_000_000,
                 max_ticks: 0,
+                host_timeout_ms: 0,
             },
         }
     }
@@ -230,6 +234,7 @@ impl Config {
                 margin_us: u32_at(b, 76),
                 neighbour_baud: u32_at(b, 80),
                 max_ticks: u32_at(b, 84),
+                host_timeout_ms: u32_at(b, 88),
             },
         })
     }
@@ -280,7 +285,7 @@ impl Config {
             d.margin_us,
             d.neighbour_baud,
             d.max_ticks,
-            0,
+            d.host_timeout_ms,
         ];
         for (i, w) in words.into_iter().enumerate() {
             b[60 + 4 * i..64 + 4 * i].copy_from_slice(&w.to_le_bytes());
@@ -305,6 +310,7 @@ mod tests {
         c.board.tick_period_us = 0;
         c.board.max_ticks = 2000;
         c.board.host_clock = true;
+        c.board.host_timeout_ms = 30_000;
         let b = c.encode();
         let (d, src) = Config::parse(&b);
         assert_eq!(src, Source::Block);

@@ -104,6 +104,7 @@ fn main() -> ! {
         hprintln!("ticks: clocked by the host on UART3");
     }
     let mut first = true;
+    let mut last_token_us = clk.now_us();
     let mut buf = [0u8; RX_CHUNK];
     let mut ticks: u32 = 0;
     let mut bus_errors: u32 = 0;
@@ -125,6 +126,15 @@ fn main() -> ! {
             Some(h) => {
                 let n = clock_line.read_available(&mut buf);
                 h.on_clock_bytes(&buf[..n]);
+                if n > 0 {
+                    last_token_us = now;
+                } else if b.host_timeout_ms != 0
+                    && now.saturating_sub(last_token_us) > u64::from(b.host_timeout_ms) * 1_000
+                {
+                    // The host is gone: do not keep a QEMU process spinning.
+                    hprintln!("host clock silent for {} ms: exiting", b.host_timeout_ms);
+                    debug::exit(debug::EXIT_FAILURE);
+                }
                 if !first && !h.due() {
                     continue;
                 }
