@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use cell_firmware::{Cell, CellConfig, FrameDecoder, Morphogens, Preset, Side, TickOutput};
-use qemu::{BoardSettings, QemuCell, QemuTick};
+use qemu::{BoardSettings, QemuCell, QemuCells, QemuTick};
 
 const N: usize = 36;
 const STEPS: u32 = 2_000;
@@ -45,11 +45,6 @@ fn firmware() -> PathBuf {
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/cell-m4f");
     qemu::build_firmware(&dir).unwrap_or_else(|e| panic!("{e}"))
-}
-
-enum Node {
-    Host(Box<Cell>),
-    Qemu(Box<QemuCell>),
 }
 
 /// What one cell sent in one round.
@@ -76,37 +71,26 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
 
     // The pure-host ring.
     let mut reference: Vec<Cell> = (0..N).map(|i| Cell::new(config(i)).unwrap()).collect();
-    // The mixed ring: QEMU processes are reaped when `nodes` drops, also on
-    // a failed assertion (the panic unwinds through it).
-    let mut nodes: Vec<Node> = (0..N)
-        .map(|i| {
-            if QEMU_CELLS.contains(&i) {
-                let q = QemuCell::spawn(
-                    &elf,
-                    &config(i),
-                    &BoardSettings::lockstep(i as u8 + 1),
-                    Duration::from_secs(30),
-                )
-                .unwrap_or_else(|e| panic!("cell {i}: {e}"));
-                Node::Qemu(Box::new(q))
-            } else {
-                Node::Host(Box::new(Cell::new(config(i)).unwrap()))
-            }
-        })
+    // The mixed ring: host cells, and QEMU cells that are reaped when
+    // `qemu` drops, also on a failed assertion (the panic unwinds through it).
+    let mut host: Vec<Option<Cell>> = (0..N)
+        .map(|i| (!QEMU_CELLS.contains(&i)).then(|| Cell::new(config(i)).unwrap()))
         .collect();
-    let pids: Vec<u32> = nodes
-        .iter()
-        .filter_map(|n| match n {
-            Node::Qemu(q) => q.pid(),
-            Node::Host(_) => None,
-        })
-        .collect();
+    let mut qemu = QemuCells::spawn(
+        &elf,
+        &QEMU_CELLS,
+        config,
+        |i| i as u8 + 1,
+        Duration::from_secs(30),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(qemu.ids(), QEMU_CELLS);
+    let pids: Vec<u32> = qemu.cells().iter().filter_map(QemuCell::pid).collect();
     assert_eq!(pids.len(), 3);
 
     // Bytes delivered to each cell's left / right UART in the last round.
     let mut from_left: Vec<Vec<u8>> = vec![Vec::new(); N];
     let mut from_right: Vec<Vec<u8>> = vec![Vec::new(); N];
-    let mut goals_seen = [0u32; 3];
     let mut torque_seen = [false; 3];
 
     for round in 0..=STEPS {
@@ -116,33 +100,29 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
             reference[(i + 1) % N].receive(Side::Left, want[i].to_right.as_bytes());
         }
 
-        // QEMU cells get their input first, so all three compute while the
-        // host cells tick.
-        for i in 0..N {
-            if let Node::Qemu(q) = &mut nodes[i] {
-                if round > 0 {
-                    q.send(&from_left[i], &from_right[i])
-                        .unwrap_or_else(|e| panic!("round {round}, cell {i}: {e}"));
-                }
-            }
+        let ticks: Vec<QemuTick> = if round == 0 {
+            qemu.boot()
+        } else {
+            let inputs: Vec<(&[u8], &[u8])> = QEMU_CELLS
+                .iter()
+                .map(|&i| (from_left[i].as_slice(), from_right[i].as_slice()))
+                .collect();
+            qemu.round(&inputs)
         }
+        .unwrap_or_else(|e| panic!("round {round}: {e}"));
+        let mut ticks = ticks.into_iter();
         let mut sent: Vec<Sent> = Vec::with_capacity(N);
         for i in 0..N {
-            let s = match &mut nodes[i] {
-                Node::Host(c) => {
+            let s = match host[i].as_mut() {
+                Some(c) => {
                     let o = c.tick();
                     Sent {
                         to_left: o.to_left.as_bytes().to_vec(),
                         to_right: o.to_right.as_bytes().to_vec(),
                     }
                 }
-                Node::Qemu(q) => {
-                    let t: QemuTick = if round == 0 {
-                        q.first_tick()
-                    } else {
-                        q.collect()
-                    }
-                    .unwrap_or_else(|e| panic!("round {round}, cell {i}: {e}"));
+                None => {
+                    let t = ticks.next().expect("one tick per QEMU cell");
                     let k = QEMU_CELLS.iter().position(|&c| c == i).unwrap();
                     for p in &t.servo_packets {
                         // FF FF FD 00 ID: every packet is for this cell's servo.
@@ -157,7 +137,6 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
                         t.goal, want[i].command.ticks as i32,
                         "round {round}: cell {i}'s goal on the Dynamixel wire"
                     );
-                    goals_seen[k] += 1;
                     Sent {
                         to_left: t.to_left,
                         to_right: t.to_right,
@@ -181,10 +160,10 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
             let r = (i + 1) % N;
             from_right[l] = sent[i].to_left.clone();
             from_left[r] = sent[i].to_right.clone();
-            if let Node::Host(c) = &mut nodes[l] {
+            if let Some(c) = host[l].as_mut() {
                 c.receive(Side::Right, &sent[i].to_left);
             }
-            if let Node::Host(c) = &mut nodes[r] {
+            if let Some(c) = host[r].as_mut() {
                 c.receive(Side::Left, &sent[i].to_right);
             }
         }
@@ -203,17 +182,14 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
             }
         }
     }
-    assert_eq!(goals_seen, [STEPS + 1; 3], "one goal write per tick");
     assert_eq!(torque_seen, [true; 3], "TORQUE_ENABLE = 1 written at boot");
-    for n in &nodes {
-        if let Node::Qemu(q) = n {
-            let log = q.log();
-            assert!(
-                log.contains(&format!("cell {} of 36", q.id())) && log.contains("config: block at"),
-                "cell {}'s banner: {log}",
-                q.id()
-            );
-        }
+    for q in qemu.cells() {
+        let log = q.log();
+        assert!(
+            log.contains(&format!("cell {} of 36", q.id())) && log.contains("config: block at"),
+            "cell {}'s banner: {log}",
+            q.id()
+        );
     }
     println!(
         "{version}: {} steps, cells {QEMU_CELLS:?} in QEMU, {:.1} s",
@@ -221,8 +197,8 @@ fn qemu_cells_in_a_lockstep_ring_are_bit_identical_to_host_cells() {
         t0.elapsed().as_secs_f64()
     );
 
-    // Dropping the ring reaps every QEMU process.
-    drop(nodes);
+    // Dropping the QEMU cells reaps every process.
+    drop(qemu);
     for pid in pids {
         assert!(
             !Path::new(&format!("/proc/{pid}")).exists(),

@@ -604,6 +604,59 @@ impl QemuCell {
     }
 }
 
+/// The QEMU cells of one ring, stepped together: what a ring engine calls
+/// in place of `Cell::tick` for those cells. All cells get their round's
+/// input before any is waited for, so they compute in parallel.
+#[derive(Debug)]
+pub struct QemuCells {
+    cells: Vec<QemuCell>,
+}
+
+impl QemuCells {
+    /// Spawns one QEMU per ID in `ids` (see [`parse_cell_list`]), cell `i`
+    /// configured by `config(i)` and driving servo ID `servo_id(i)`, clocked
+    /// by the host. On an error the cells already started are reaped.
+    pub fn spawn(
+        elf: &Path,
+        ids: &[usize],
+        config: impl Fn(usize) -> CellConfig,
+        servo_id: impl Fn(usize) -> u8,
+        timeout: Duration,
+    ) -> Result<QemuCells, QemuError> {
+        let mut cells = Vec::with_capacity(ids.len());
+        for &i in ids {
+            let board = BoardSettings::lockstep(servo_id(i));
+            cells.push(QemuCell::spawn(elf, &config(i), &board, timeout)?);
+        }
+        Ok(QemuCells { cells })
+    }
+
+    /// The ring positions, in the order of [`QemuCells::round`]'s results.
+    pub fn ids(&self) -> Vec<usize> {
+        self.cells.iter().map(|c| usize::from(c.id())).collect()
+    }
+
+    /// The cells.
+    pub fn cells(&self) -> &[QemuCell] {
+        &self.cells
+    }
+
+    /// The boot tick of every cell (the ring's round 0).
+    pub fn boot(&mut self) -> Result<Vec<QemuTick>, QemuError> {
+        self.cells.iter_mut().map(QemuCell::first_tick).collect()
+    }
+
+    /// One round: `inputs[k]` = (bytes from the left, bytes from the right)
+    /// for the k-th cell of [`QemuCells::ids`]; each cell ticks once.
+    pub fn round(&mut self, inputs: &[(&[u8], &[u8])]) -> Result<Vec<QemuTick>, QemuError> {
+        assert_eq!(inputs.len(), self.cells.len(), "one input per QEMU cell");
+        for (c, (l, r)) in self.cells.iter_mut().zip(inputs) {
+            c.send(l, r)?;
+        }
+        self.cells.iter_mut().map(QemuCell::collect).collect()
+    }
+}
+
 impl Drop for QemuCell {
     /// Kills and reaps QEMU and removes the cell's files.
     fn drop(&mut self) {
