@@ -402,3 +402,61 @@ fn servos_without_fast_read_are_read_with_sync_read() {
     assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
     server.stop().unwrap();
 }
+
+#[test]
+fn ctrl_c_stops_the_binary_safely_and_writes_the_results() {
+    let server = serve(false, None);
+    let path = server.paths()[0].clone();
+    let out = tmp("ctrlc");
+    let child = Command::new(env!("CARGO_BIN_EXE_loopy"))
+        .args([
+            "drive",
+            "--port",
+            &path,
+            "--seconds",
+            "600",
+            "--time-scale",
+            "10",
+        ])
+        .args(["--margin-us", "100000", "--on-stop", "torque-off", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the torque is on (the run has started), then Ctrl-C.
+    let t0 = Instant::now();
+    while !server.with_device(0, |d| d.torque_enabled()).unwrap() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "drive never started"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let r = child.wait_with_output().unwrap();
+    assert!(
+        r.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let hw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("hardware.json")).unwrap()).unwrap();
+    assert_eq!(hw["interrupted"], serde_json::json!(true));
+    assert!(hw["robot_s"].as_f64().unwrap() < 600.0);
+    assert!(out.join("summary.json").exists());
+    for id in 0..36u8 {
+        assert!(
+            !server.with_device(id, |d| d.torque_enabled()).unwrap(),
+            "{id}"
+        );
+    }
+    server.stop().unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -965,12 +965,16 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
     let mut goals = vec![0u32; n];
     stats.clamped_goals += chem.goals(&cfg.limits, &mut goals);
 
-    // Goal = present, torque on (failed servos off), then the ramp.
+    // Goal = present (inside the position limits, else the servo would
+    // refuse it and keep an old goal), torque on (failed servos off), then
+    // the ramp.
+    let lo = rad_ticks(cfg.limits.min_rad).clamp(0, 4095);
+    let hi = rad_ticks(cfg.limits.max_rad).clamp(0, 4095);
     for port in ports.iter_mut() {
         let rec: Vec<(u8, u32)> = port
             .driven
             .iter()
-            .map(|&id| (id, start[usize::from(id)].clamp(0, 4095) as u32))
+            .map(|&id| (id, start[usize::from(id)].clamp(lo, hi) as u32))
             .collect();
         if !rec.is_empty() {
             port.bus
@@ -997,7 +1001,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         let f = (r / cfg.ramp_s.max(1e-9)).clamp(0.0, 1.0);
         let f = f * f * (3.0 - 2.0 * f);
         for i in 0..n {
-            let a = f64::from(start[i]);
+            let a = f64::from(start[i].clamp(lo, hi));
             let b = f64::from(goals[i]);
             ramp_goals[i] = (a + (b - a) * f).round().clamp(0.0, 4095.0) as u32;
         }
