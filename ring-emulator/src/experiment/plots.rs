@@ -199,11 +199,11 @@ pub(super) fn write_figures(
                 spec.preset
             ),
             caption: format!(
-                "{} mode; {physics}; means over the settled half of each {} s step; bars: ±σ{}",
+                "{} mode; {physics}; means over the settled half of {} s steps; bars ±σ{}",
                 spec.mode.name(),
                 spec.step_seconds,
                 if spec.kind == Kind::Failure {
-                    " across cells; ω_mc, ω_me: see omega_*.png"
+                    " across cells"
                 } else {
                     ""
                 }
