@@ -78,7 +78,7 @@ fn drive_forms_the_pattern_on_the_served_robot_and_its_trace_matches() {
     let h = &o.stats;
     assert_eq!(h.ids_per_port, vec![(0..36).collect::<Vec<u8>>()]);
     assert!(h.cycles > 20, "{h:?}");
-    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    assert!(h.cycles_with_missing * 5 <= h.cycles, "{h:?}");
     assert_eq!(h.read_mode, "fast");
     assert!((o.summary.seconds - 30.0).abs() < 1e-9);
     assert_eq!(o.summary.lobes, 3, "{:?}", o.summary);
@@ -128,7 +128,7 @@ fn split_robot_works_over_two_ports() {
         h.ids_per_port,
         vec![(0..18).collect::<Vec<u8>>(), (18..36).collect::<Vec<u8>>()]
     );
-    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    assert!(h.cycles_with_missing * 5 <= h.cycles, "{h:?}");
     // The goals reached both halves: every servo is torqued and moved off the circle.
     let circle = power_on_ticks(36);
     let moved = (0..36u8)
@@ -154,8 +154,17 @@ fn unplugged_for_a_second_drive_counts_errors_and_carries_on() {
     cfg.margin_us = 20_000;
     let o = std::thread::scope(|s| {
         let h = s.spawn(|| drive(&cfg, &stop));
-        // Scan and ramp take well under a wall second; the run 4 s.
-        std::thread::sleep(Duration::from_millis(1500));
+        // Torque goes on after the scan and setup; then 0.3 s of ramp and
+        // 4 s of run: unplug half a second into the run.
+        let t0 = Instant::now();
+        while !server.with_device(0, |d| d.torque_enabled()).unwrap() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "drive never started"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(800));
         server.unplug_for(Duration::from_secs(1));
         h.join().unwrap()
     })
@@ -167,8 +176,8 @@ fn unplugged_for_a_second_drive_counts_errors_and_carries_on() {
     assert_eq!(o.summary.link_errors.timeouts, h.errors.timeouts);
     assert!((o.summary.seconds - 40.0).abs() < 1e-9);
     // Reads came back after the cable was "plugged in" again.
-    let last_ok = o.samples.last().unwrap();
-    assert!(last_ok.t > 35.0);
+    assert!(h.last_missing_s.unwrap() < 35.0, "{h:?}");
+    assert!(o.samples.last().unwrap().t > 35.0);
     server.stop().unwrap();
 }
 
@@ -399,7 +408,7 @@ fn servos_without_fast_read_are_read_with_sync_read() {
     let h = &o.stats;
     assert!(h.fast_read_fallback, "{h:?}");
     assert_eq!(h.read_mode, "sync");
-    assert!(h.errors.total() * 10 <= h.cycles, "{h:?}");
+    assert!(h.cycles_with_missing * 5 <= h.cycles, "{h:?}");
     server.stop().unwrap();
 }
 

@@ -347,6 +347,8 @@ pub struct DriveStats {
     pub cycles_with_missing: u64,
     /// Cycles in which no servo at all answered.
     pub cycles_all_missing: u64,
+    /// Robot time of the last cycle with a missing reading.
+    pub last_missing_s: Option<f64>,
     /// Goal SYNC_WRITEs that failed to go out.
     pub write_errors: u64,
     /// Reads used: "fast" or "sync" (after any fallback).
@@ -1106,6 +1108,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         }
         if missing > 0 {
             stats.cycles_with_missing += 1;
+            stats.last_missing_s = Some(t);
             if missing == n {
                 stats.cycles_all_missing += 1;
             }
