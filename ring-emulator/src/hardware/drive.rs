@@ -355,6 +355,10 @@ pub struct DriveStats {
     pub read_mode: String,
     /// Whether FAST_SYNC_READ failed and SYNC_READ was used instead.
     pub fast_read_fallback: bool,
+    /// Switches from fast to sync reads during the run (per port).
+    pub fallbacks: u64,
+    /// Switches back to fast reads (every servo answered a fast probe).
+    pub back_to_fast: u64,
     /// Goals clamped by the joint limits (servo-cycles).
     pub clamped_goals: u64,
     /// Servos whose torque was turned off (`--fail`).
@@ -408,6 +412,7 @@ struct Port {
     driven: Vec<u8>,
     fast: bool,
     fast_zero_streak: u32,
+    sync_cycles: u64,
     dirty: bool,
 }
 
@@ -420,6 +425,7 @@ struct PortCycle {
     retry_ok: u64,
     write_error: bool,
     fell_back: bool,
+    back_to_fast: bool,
 }
 
 impl Port {
@@ -437,6 +443,7 @@ impl Port {
             driven: Vec::new(),
             fast: cfg.read != ReadMode::Sync,
             fast_zero_streak: 0,
+            sync_cycles: 0,
             dirty: false,
         })
     }
@@ -502,7 +509,21 @@ impl Port {
         let ids = self.ids.clone();
         let mut errors = Vec::new();
         let ok = self.read_present(&ids, self.fast, present, &mut errors);
-        if self.fast && auto {
+        if !self.fast && auto {
+            // After a fallback, try a fast read now and then: if every
+            // servo answers it, the fallback was a stalled host, not old
+            // firmware.
+            self.sync_cycles += 1;
+            if self.sync_cycles.is_multiple_of(200) {
+                let mut e = Vec::new();
+                let mut probe = present.to_vec();
+                if self.read_present(&ids, true, &mut probe, &mut e) == ids.len() {
+                    self.fast = true;
+                    self.fast_zero_streak = 0;
+                    pc.back_to_fast = true;
+                }
+            }
+        } else if self.fast && auto {
             self.fast_zero_streak = if ok == 0 {
                 self.fast_zero_streak + 1
             } else {
@@ -1101,6 +1122,8 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
             stats.retry_successes += r.retry_ok;
             stats.write_errors += u64::from(r.write_error);
             stats.fast_read_fallback |= r.fell_back;
+            stats.fallbacks += u64::from(r.fell_back);
+            stats.back_to_fast += u64::from(r.back_to_fast);
             missing += r.failed_ids.len();
             for &id in &r.failed_ids {
                 *stats.errors_per_id.entry(id).or_default() += 1;
