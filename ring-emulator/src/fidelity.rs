@@ -15,22 +15,114 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use cell_firmware::{Cell, NeighbourStatus, Side, WireBuf};
+use cell_firmware::{
+    Cell, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, Side, WireStats,
+};
 
 use crate::link::{LineConfig, LinkError, Nanos, Uart};
+use crate::qemu::{QemuCell, QemuError};
 use crate::servo::VirtualServo;
+
+/// What computes a cell: the cell firmware on the host, or the same firmware
+/// on an emulated Cortex-M4F in QEMU.
+#[derive(Debug)]
+pub enum Brain {
+    /// `cell_firmware::Cell` in this process.
+    Host(Box<Cell>),
+    /// The `crates/cell-m4f` image in a QEMU process.
+    Qemu(Box<QemuBrain>),
+}
+
+/// A QEMU cell and what the host knows of it: only what it sent.
+#[derive(Debug)]
+pub struct QemuBrain {
+    cell: QemuCell,
+    booted: bool,
+    /// Decodes the cell's own frames, to read its step and state.
+    own: FrameDecoder,
+    last: Option<(u32, Morphogens)>,
+    inbox: (Vec<u8>, Vec<u8>),
+}
+
+impl QemuBrain {
+    /// Wraps a started QEMU cell.
+    pub fn new(cell: QemuCell) -> Self {
+        QemuBrain {
+            cell,
+            booted: false,
+            own: FrameDecoder::new(),
+            last: None,
+            inbox: (Vec::new(), Vec::new()),
+        }
+    }
+}
 
 /// One cell with what it owns: the bytes coming to it, and its servo.
 #[derive(Debug)]
 pub struct Node {
-    /// The cell firmware.
-    pub cell: Cell,
+    /// The cell.
+    pub brain: Brain,
     /// Its virtual servo.
     pub servo: VirtualServo,
     /// Bytes from cell i-1 to this cell.
     pub from_left: Uart,
     /// Bytes from cell i+1 to this cell.
     pub from_right: Uart,
+}
+
+impl Node {
+    /// The cell's morphogens (a QEMU cell: as its last frame said).
+    pub fn state(&self) -> Morphogens {
+        match &self.brain {
+            Brain::Host(c) => c.state(),
+            Brain::Qemu(q) => q.last.map(|(_, m)| m).unwrap_or_default(),
+        }
+    }
+
+    /// The cell's step number (a QEMU cell: as its last frame said).
+    pub fn step_number(&self) -> u32 {
+        match &self.brain {
+            Brain::Host(c) => c.step_number(),
+            Brain::Qemu(q) => q.last.map_or(0, |(s, _)| s),
+        }
+    }
+
+    /// Reported in the cell's frames; a QEMU cell's servo is switched from
+    /// the host side instead (see [`Half::tick`]).
+    pub fn set_torque(&mut self, on: bool) {
+        if let Brain::Host(c) = &mut self.brain {
+            c.set_torque(on);
+        }
+    }
+
+    /// New parameters; a QEMU cell keeps those it booted with.
+    pub fn set_params(&mut self, p: Params) -> Result<(), String> {
+        match &mut self.brain {
+            Brain::Host(c) => c.set_params(p).map_err(|e: ParamError| e.to_string()),
+            Brain::Qemu(_) => Err("a QEMU cell keeps the parameters of its config block".into()),
+        }
+    }
+
+    /// Power cycle (host cells only).
+    pub fn reboot(&mut self) {
+        if let Brain::Host(c) = &mut self.brain {
+            c.reboot();
+        }
+    }
+
+    /// Decoder counters of one side (zero for a QEMU cell: they stay on the
+    /// board).
+    pub fn link_stats(&self, side: Side) -> WireStats {
+        match &self.brain {
+            Brain::Host(c) => c.link_stats(side),
+            Brain::Qemu(_) => WireStats::default(),
+        }
+    }
+
+    /// True when QEMU runs this cell.
+    pub fn is_qemu(&self) -> bool {
+        matches!(self.brain, Brain::Qemu(_))
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -43,7 +135,7 @@ enum Inbox {
 struct Deferred {
     target: usize,
     inbox: Inbox,
-    bytes: WireBuf,
+    bytes: Vec<u8>,
 }
 
 /// A contiguous run of cells `lo..lo + nodes.len()` of a ring of `n`.
@@ -59,6 +151,8 @@ struct Half {
     outbox: Vec<Deferred>,
     /// Cell-ticks with a neighbour mirrored.
     timeouts: u64,
+    /// The first QEMU failure of the tick.
+    error: Option<QemuError>,
 }
 
 impl Half {
@@ -69,48 +163,106 @@ impl Half {
     fn tick(&mut self) {
         let now = self.now;
         let now_us = now / 1000;
+        // QEMU cells get their input first so that they compute while the
+        // host cells tick; what they send is collected in the second pass.
+        for node in &mut self.nodes {
+            let Node {
+                brain: Brain::Qemu(q),
+                from_left,
+                from_right,
+                ..
+            } = node
+            else {
+                continue;
+            };
+            q.inbox.0.clear();
+            q.inbox.1.clear();
+            from_left.deliver(now, |b| q.inbox.0.extend_from_slice(b));
+            from_right.deliver(now, |b| q.inbox.1.extend_from_slice(b));
+            if q.booted {
+                if let Err(e) = q.cell.send(&q.inbox.0, &q.inbox.1) {
+                    self.error.get_or_insert(e);
+                }
+            }
+        }
         for j in 0..self.nodes.len() {
             let i = self.lo + j;
+            let torque_on = self.torque_on[j];
             let Node {
-                cell,
+                brain,
                 servo,
                 from_left,
                 from_right,
             } = &mut self.nodes[j];
-            from_left.deliver(now, |b| cell.receive(Side::Left, b));
-            from_right.deliver(now, |b| cell.receive(Side::Right, b));
-            let out = cell.tick();
-            servo.command(now_us, out.command.ticks, self.torque_on[j]);
-            self.timeouts += u64::from(out.left != NeighbourStatus::Live)
-                + u64::from(out.right != NeighbourStatus::Live);
-            self.send((i + self.n - 1) % self.n, Inbox::FromRight, out.to_left);
-            self.send((i + 1) % self.n, Inbox::FromLeft, out.to_right);
+            match brain {
+                Brain::Host(cell) => {
+                    from_left.deliver(now, |b| cell.receive(Side::Left, b));
+                    from_right.deliver(now, |b| cell.receive(Side::Right, b));
+                    let out = cell.tick();
+                    servo.command(now_us, out.command.ticks, torque_on);
+                    self.timeouts += u64::from(out.left != NeighbourStatus::Live)
+                        + u64::from(out.right != NeighbourStatus::Live);
+                    self.send(
+                        (i + self.n - 1) % self.n,
+                        Inbox::FromRight,
+                        out.to_left.as_bytes(),
+                    );
+                    self.send((i + 1) % self.n, Inbox::FromLeft, out.to_right.as_bytes());
+                }
+                Brain::Qemu(q) => {
+                    let result = if q.booted {
+                        q.cell.collect()
+                    } else {
+                        q.booted = true;
+                        q.cell.first_tick()
+                    };
+                    let out = match result {
+                        Ok(out) => out,
+                        Err(e) => {
+                            self.error.get_or_insert(e);
+                            continue;
+                        }
+                    };
+                    let last = &mut q.last;
+                    q.own
+                        .feed(&out.to_left, |f| *last = Some((f.step, f.state)));
+                    for packet in &out.servo_packets {
+                        servo.deliver_packet(packet);
+                    }
+                    // The firmware drives its own servo; a failure is
+                    // injected from the host side of the bus.
+                    servo.set_torque(now_us, torque_on);
+                    self.send((i + self.n - 1) % self.n, Inbox::FromRight, &out.to_left);
+                    self.send((i + 1) % self.n, Inbox::FromLeft, &out.to_right);
+                }
+            }
         }
     }
 
-    fn send(&mut self, target: usize, inbox: Inbox, bytes: WireBuf) {
+    fn send(&mut self, target: usize, inbox: Inbox, bytes: &[u8]) {
         if self.contains(target) {
-            self.deliver_deferred(Deferred {
-                target,
-                inbox,
-                bytes,
-            });
+            let now = self.now;
+            self.inbox(target, inbox).send(now, bytes);
         } else {
             self.outbox.push(Deferred {
                 target,
                 inbox,
-                bytes,
+                bytes: bytes.to_vec(),
             });
         }
     }
 
-    fn deliver_deferred(&mut self, d: Deferred) {
-        let node = &mut self.nodes[d.target - self.lo];
-        let uart = match d.inbox {
+    fn inbox(&mut self, target: usize, inbox: Inbox) -> &mut Uart {
+        let node = &mut self.nodes[target - self.lo];
+        match inbox {
             Inbox::FromLeft => &mut node.from_left,
             Inbox::FromRight => &mut node.from_right,
-        };
-        uart.send(self.now, d.bytes.as_bytes());
+        }
+    }
+
+    fn deliver_deferred(&mut self, d: Deferred) {
+        let now = self.now;
+        self.inbox(d.target, d.inbox).send(now, &d.bytes);
     }
 }
 
@@ -172,7 +324,7 @@ impl Backoff {
 
 impl Worker {
     /// Starts the thread; if the OS refuses, hands the half back.
-    fn spawn(half: Half) -> Result<Worker, Half> {
+    fn spawn(half: Half) -> Result<Worker, Box<Half>> {
         // The thread starts on an empty half and gets the real one only once
         // it exists, so a refused spawn loses nothing.
         let empty = Half {
@@ -183,6 +335,7 @@ impl Worker {
             torque_on: Vec::new(),
             outbox: Vec::new(),
             timeouts: 0,
+            error: None,
         };
         let shared = Arc::new(Shared {
             half: Mutex::new(empty),
@@ -219,7 +372,7 @@ impl Worker {
                     handle: Some(handle),
                 })
             }
-            Err(_) => Err(half),
+            Err(_) => Err(Box::new(half)),
         }
     }
 }
@@ -246,7 +399,7 @@ impl Fidelity {
     /// every UART direction behaves as `line`. `threads >= 2` ticks the upper
     /// half of the ring on a second thread.
     pub fn new(
-        cells: Vec<Cell>,
+        cells: Vec<Brain>,
         servos: Vec<VirtualServo>,
         line: LineConfig,
         seed: u64,
@@ -259,7 +412,7 @@ impl Fidelity {
             let into_i = seed.wrapping_add(((i + n - 1) % n) as u64);
             let from_right = seed.wrapping_add(i as u64) ^ 0x9E37_79B9_7F4A_7C15;
             nodes.push(Node {
-                cell,
+                brain: cell,
                 servo,
                 from_left: Uart::new(line, into_i)?,
                 from_right: Uart::new(line, from_right)?,
@@ -275,6 +428,7 @@ impl Fidelity {
             now: 0,
             outbox: Vec::new(),
             timeouts: 0,
+            error: None,
         };
         let mut worker = None;
         if !upper.is_empty() {
@@ -303,7 +457,10 @@ impl Fidelity {
             self.main.now = now;
             self.main.torque_on.copy_from_slice(torque_on);
             self.main.tick();
-            return Ok(());
+            return match self.main.error.take() {
+                Some(e) => Err(format!("QEMU cell: {e}")),
+                None => Ok(()),
+            };
         };
         let split = self.main.nodes.len();
         {
@@ -334,7 +491,10 @@ impl Fidelity {
         for d in std::mem::take(&mut b.outbox) {
             self.main.deliver_deferred(d);
         }
-        Ok(())
+        match self.main.error.take().or_else(|| b.error.take()) {
+            Some(e) => Err(format!("QEMU cell: {e}")),
+            None => Ok(()),
+        }
     }
 
     /// Runs `f` on cell `i`'s node.

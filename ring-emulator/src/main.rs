@@ -135,6 +135,12 @@ struct RunArgs {
     /// faster on an idle 2-core machine, much slower on a busy one).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
     threads: u8,
+    /// Cells to run as Cortex-M4F firmware in QEMU (fidelity mode), e.g. `0,12,24`.
+    #[arg(long, value_name = "ID,...", default_value = "", value_parser = parse_id_list)]
+    qemu_cells: IdList,
+    /// The crates/cell-m4f release ELF for --qemu-cells (built when not given).
+    #[arg(long, value_name = "ELF")]
+    firmware: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -205,6 +211,32 @@ fn ring_config(model: &ModelArgs, a: &RunArgs) -> Result<RingConfig, String> {
         ServoArg::TorqueLimited => ServoModel::TorqueLimited,
     };
     ring.threads = usize::from(a.threads);
+    if !a.qemu_cells.0.is_empty() {
+        check_ids("--qemu-cells", &a.qemu_cells.0, model.cells).map_err(|e| e.to_string())?;
+        if matches!(a.mode, ModeArg::Fast) {
+            return Err(
+                "--qemu-cells needs --mode fidelity: QEMU cells talk over the links".into(),
+            );
+        }
+        let version = ring_emulator::qemu::qemu_version()
+            .map_err(|e| format!("--qemu-cells: {e} (install qemu-system-arm)"))?;
+        eprintln!("QEMU: {version}");
+        let firmware = match &a.firmware {
+            Some(p) if p.exists() => p.clone(),
+            Some(p) => return Err(format!("--firmware: {} does not exist", p.display())),
+            None => {
+                let dir =
+                    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/cell-m4f");
+                eprintln!("building the firmware in {}", dir.display());
+                ring_emulator::qemu::build_firmware(&dir).map_err(|e| e.to_string())?
+            }
+        };
+        ring.qemu = Some(ring_emulator::ring::QemuSetup {
+            firmware,
+            cells: a.qemu_cells.0.iter().map(|&i| usize::from(i)).collect(),
+            timeout: std::time::Duration::from_secs(30),
+        });
+    }
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
     check_ids("--fail", &a.fail.0, model.cells).map_err(|e| e.to_string())?;
@@ -248,7 +280,11 @@ fn cmd_run(a: RunArgs) -> Result<(), String> {
         "closure offset     {:.4} rad per joint",
         s.closure_offset_rad
     );
-    println!("real-time factor   {:.0}x", s.real_time_factor);
+    if s.real_time_factor >= 10.0 {
+        println!("real-time factor   {:.0}x", s.real_time_factor);
+    } else {
+        println!("real-time factor   {:.2}x", s.real_time_factor);
+    }
     let e = &s.link_errors;
     println!(
         "link errors        crc {}, framing {}, bad values {}, dropped bytes {}, timeouts {}",

@@ -24,8 +24,9 @@ use cell_firmware::{
 use hal_dynamixel::BusError;
 
 use crate::body::{Body, BodyConfig, BodyError};
-use crate::fidelity::Fidelity;
+use crate::fidelity::{Brain, Fidelity, QemuBrain};
 use crate::link::{LineConfig, LineStats, LinkError, Nanos};
+use crate::qemu::{BoardSettings, QemuCell};
 use crate::servo::{ticks_to_rad_f64, VirtualServo};
 
 /// How the ring is simulated.
@@ -75,6 +76,19 @@ pub struct RingConfig {
     /// Threads for fidelity mode: 2 or more ticks half the ring on a second
     /// thread (bit-identical to 1).
     pub threads: usize,
+    /// Cells run as firmware in QEMU (fidelity mode, lockstep).
+    pub qemu: Option<QemuSetup>,
+}
+
+/// Which cells run in QEMU, and on what image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QemuSetup {
+    /// The `crates/cell-m4f` release ELF.
+    pub firmware: std::path::PathBuf,
+    /// Ring positions of the QEMU cells.
+    pub cells: Vec<usize>,
+    /// How long one QEMU tick may take before the run fails.
+    pub timeout: std::time::Duration,
 }
 
 impl RingConfig {
@@ -99,6 +113,7 @@ impl RingConfig {
             physics_dt: 0.01,
             overload_after_s: 1.0,
             threads: 1,
+            qemu: None,
         }
     }
 
@@ -252,10 +267,29 @@ impl Ring {
                 })
             }
             Mode::Fidelity => {
-                let cells = configs
-                    .iter()
-                    .map(|c| Cell::new(*c).map_err(RingError::Params))
-                    .collect::<Result<Vec<_>, _>>()?;
+                let qemu_ids = cfg.qemu.as_ref().map_or(&[][..], |q| &q.cells[..]);
+                if !qemu_ids.is_empty() && cfg.sync != SyncMode::Lockstep {
+                    return Err(RingError::Config(
+                        "QEMU cells run in lockstep; drop --sync free-running".into(),
+                    ));
+                }
+                if let Some(&bad) = qemu_ids.iter().find(|&&i| i >= n) {
+                    return Err(RingError::Config(format!(
+                        "--qemu-cells: cell {bad} does not exist in a ring of {n} cells"
+                    )));
+                }
+                let mut cells = Vec::with_capacity(n);
+                for (i, c) in configs.iter().enumerate() {
+                    cells.push(match &cfg.qemu {
+                        Some(q) if q.cells.contains(&i) => {
+                            let board = BoardSettings::lockstep(i as u8);
+                            let cell = QemuCell::spawn(&q.firmware, c, &board, q.timeout)
+                                .map_err(|e| RingError::Config(format!("QEMU cell {i}: {e}")))?;
+                            Brain::Qemu(Box::new(QemuBrain::new(cell)))
+                        }
+                        _ => Brain::Host(Box::new(Cell::new(*c).map_err(RingError::Params)?)),
+                    });
+                }
                 let servos = (0..n as u8)
                     .map(|id| {
                         VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
@@ -323,7 +357,7 @@ impl Ring {
     /// Cell `i`'s morphogens now.
     pub fn morphogens(&self, i: usize) -> Morphogens {
         match &self.engine {
-            Engine::Fidelity(f) => f.with_node(i, |n| n.cell.state()).unwrap_or_default(),
+            Engine::Fidelity(f) => f.with_node(i, |n| n.state()).unwrap_or_default(),
             Engine::Fast(r) => Morphogens {
                 act: r.act[i],
                 inh: r.inh[i],
@@ -335,7 +369,7 @@ impl Ring {
     /// Cell `i`'s step number.
     pub fn step_number(&self, i: usize) -> u32 {
         match &self.engine {
-            Engine::Fidelity(f) => f.with_node(i, |n| n.cell.step_number()).unwrap_or(0),
+            Engine::Fidelity(f) => f.with_node(i, |n| n.step_number()).unwrap_or(0),
             Engine::Fast(r) => r.step,
         }
     }
@@ -347,7 +381,7 @@ impl Ring {
             *t = on;
         }
         if let Engine::Fidelity(f) = &mut self.engine {
-            f.with_node_mut(id, |n| n.cell.set_torque(on));
+            f.with_node_mut(id, |n| n.set_torque(on));
         }
     }
 
@@ -375,8 +409,8 @@ impl Ring {
         if let Engine::Fidelity(f) = &mut self.engine {
             let mut result = Ok(());
             f.for_each_mut(|_, n| {
-                if let Err(e) = n.cell.set_params(p) {
-                    result = Err(RingError::Params(e));
+                if let Err(e) = n.set_params(p) {
+                    result = Err(RingError::Config(e));
                 }
             });
             result?;
@@ -388,7 +422,7 @@ impl Ring {
     /// Cell `id` loses power and comes back with its state lost.
     pub fn reboot_cell(&mut self, id: usize) {
         if let Engine::Fidelity(f) = &mut self.engine {
-            f.with_node_mut(id, |n| n.cell.reboot());
+            f.with_node_mut(id, |n| n.reboot());
         }
     }
 
@@ -477,7 +511,7 @@ impl Ring {
                 lines.add(&n.from_left.stats());
                 lines.add(&n.from_right.stats());
                 for side in [Side::Left, Side::Right] {
-                    let s: WireStats = n.cell.link_stats(side);
+                    let s: WireStats = n.link_stats(side);
                     e.crc += u64::from(s.crc_errors);
                     e.framing += u64::from(s.framing_errors);
                     e.bad_values += u64::from(s.bad_values) + u64::from(s.version_errors);

@@ -239,6 +239,13 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
     if errors.servo_errors > 0 {
         notes.push(format!("servo bus errors: {}", errors.servo_errors));
     }
+    if let Some(q) = &spec.ring.qemu {
+        notes.push(format!(
+            "cells {:?} ran as Cortex-M4F firmware in QEMU ({})",
+            q.cells,
+            q.firmware.display()
+        ));
+    }
     if !spec.fail.is_empty() {
         notes.push(format!("servo torque off from the start: {:?}", spec.fail));
     }

@@ -218,6 +218,31 @@ impl VirtualServo {
         }
     }
 
+    /// Switches torque from this side of the bus (if it changed), leaving
+    /// the goal to whoever else drives the servo.
+    pub fn set_torque(&mut self, now_us: u64, torque_on: bool) {
+        self.bus.clock().catch_up(now_us);
+        if self.torque_written != Some(torque_on) {
+            match self
+                .bus
+                .write_u8(self.id, addr::TORQUE_ENABLE, u8::from(torque_on))
+            {
+                Ok(()) => self.torque_written = Some(torque_on),
+                Err(_) => self.errors += 1,
+            }
+        }
+    }
+
+    /// Bytes another master put on this servo's bus (a QEMU cell's
+    /// packets), handed to the device as they came off the wire. The device
+    /// is at Status Return Level 1, so writes get no answer; any answer
+    /// would go to that master and is dropped here.
+    pub fn deliver_packet(&mut self, bytes: &[u8]) {
+        let port = self.bus.port_mut();
+        port.bytes_to_servo += bytes.len() as u64;
+        port.device.receive(bytes, &mut |_: &[u8]| {});
+    }
+
     /// The device as the simulation sees it.
     pub fn device(&self) -> &Device {
         &self.bus.port().device
