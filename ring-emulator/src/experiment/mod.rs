@@ -253,7 +253,7 @@ pub struct StepResult {
 pub struct Row {
     /// Index of the run (failure: one per order).
     pub run: usize,
-    /// `warmup`, `step` or `path`.
+    /// `warmup` or `step` (the wave-speed path run adds no rows).
     pub phase: &'static str,
     /// Step index (-1 outside the steps).
     pub step: i64,
