@@ -2,8 +2,8 @@
 
 use crate::metrics::{kernel_width, omega_mc_analytic, smooth};
 use crate::output::plot::{
-    colors, line_png, linear_fit, omega_png, path_png, LinePlot, OmegaPlot, OmegaSeries, PathPlot,
-    RightAxis, Series, StepWindow,
+    colors, line_png, omega_png, path_png, LinePlot, OmegaPlot, OmegaSeries, PathPlot, RightAxis,
+    Series, StepWindow,
 };
 use crate::output::OutputDir;
 use crate::run::{physics_info, RunError};
@@ -120,12 +120,6 @@ pub(super) fn write_figures(
             );
             se.y_err = Some(steps.iter().map(|st| f(st).1).collect());
             se.fit = spec.kind == Kind::WaveSpeed;
-            // output::plot formats a slope of exactly 0 with log10(0) and
-            // panics; name a zero slope here instead.
-            if se.fit && linear_fit(&se.xs, &se.ys).is_some_and(|(a, _)| a == 0.0) {
-                se.fit = false;
-                se.label.push_str(": slope 0");
-            }
             se.line = spec.kind != Kind::WaveSpeed;
             se
         };

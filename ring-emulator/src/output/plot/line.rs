@@ -329,7 +329,11 @@ pub fn line_png(path: impl AsRef<Path>, plot: &LinePlot) -> Result<(), OutputErr
 
 /// Four significant digits, plain or scientific.
 fn fmt_num(v: f64) -> String {
-    if v == 0.0 || (v.abs() >= 1e-3 && v.abs() < 1e4) {
+    if v == 0.0 {
+        // log10(0) is -inf: no digit count to take.
+        return "0".into();
+    }
+    if v.abs() >= 1e-3 && v.abs() < 1e4 {
         let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
         format!("{v:.digits$}")
     } else {
@@ -347,6 +351,8 @@ mod tests {
         assert!((a - 2.0).abs() < 1e-12 && (b - 1.0).abs() < 1e-12);
         assert!(linear_fit(&[1.0, 1.0], &[0.0, 2.0]).is_none());
         assert_eq!(fmt_num(0.17453), "0.1745");
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(-0.0), "0");
         assert_eq!(fmt_num(-2.0), "-2.000");
         assert_eq!(fmt_num(1.5e-5), "1.500e-5");
     }
