@@ -469,3 +469,36 @@ fn ctrl_c_stops_the_binary_safely_and_writes_the_results() {
     server.stop().unwrap();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_late_reply_is_not_taken_for_the_next_cycles_reply() {
+    // 500 us return delay: no honest read of a fast reply takes less.
+    let server = serve(false, None);
+    let ports = server.paths().to_vec();
+    let mut cfg = drive_cfg(&ports, 20.0, None);
+    cfg.margin_us = 20_000;
+    let stop = AtomicBool::new(false);
+    let o = std::thread::scope(|s| {
+        let h = s.spawn(|| drive(&cfg, &stop));
+        let t0 = Instant::now();
+        while !server.with_device(0, |d| d.torque_enabled()).unwrap() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "drive never started"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(400));
+        // Longer than the margin: that read times out, its reply comes late.
+        server.stall_next_reply(Duration::from_millis(60));
+        h.join().unwrap()
+    })
+    .expect("drive runs");
+    let h = &o.stats;
+    assert!(h.errors.timeouts > 0, "{h:?}");
+    // Had the late reply been taken for the next read, every later read
+    // would find its reply already waiting (one cycle old) and take far
+    // less than the return delay.
+    assert!(h.cycle_ms_p50 >= 0.45, "{h:?}");
+    server.stop().unwrap();
+}

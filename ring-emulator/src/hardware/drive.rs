@@ -413,7 +413,6 @@ struct Port {
     fast: bool,
     fast_zero_streak: u32,
     sync_cycles: u64,
-    dirty: bool,
 }
 
 /// The result of one port's cycle.
@@ -444,7 +443,6 @@ impl Port {
             fast: cfg.read != ReadMode::Sync,
             fast_zero_streak: 0,
             sync_cycles: 0,
-            dirty: false,
         })
     }
 
@@ -459,11 +457,10 @@ impl Port {
         if ids.is_empty() {
             return 0;
         }
-        if self.dirty {
-            // Late replies after a timeout would be read as this cycle's.
-            let _ = self.bus.port_mut().clear_input();
-            self.dirty = false;
-        }
+        // A reply that came late (after its read timed out, e.g. on a stalled
+        // host) would otherwise be taken for this read's, and every later
+        // read would then get the previous cycle's reply.
+        let _ = self.bus.port_mut().clear_input();
         let mut out = vec![Err(BusError::Timeout); ids.len()];
         let r = if fast {
             self.bus
@@ -484,10 +481,7 @@ impl Port {
                     present[usize::from(id)] = Some(v);
                     ok += 1;
                 }
-                Err(e) => {
-                    self.dirty = true;
-                    errors.push((id, e));
-                }
+                Err(e) => errors.push((id, e)),
             }
         }
         ok

@@ -152,6 +152,8 @@ struct Shared {
     /// Wall-clock instant (ns since `start`) until which the ports drop
     /// everything they receive (0 = plugged).
     unplugged_until_ns: AtomicU64,
+    /// Microseconds to hold the next reply back (a stalled host), once.
+    stall_next_us: AtomicU64,
     start: Instant,
     /// Replies written, for the report.
     replies: AtomicU64,
@@ -264,6 +266,7 @@ impl ServeBus {
             }),
             stop: AtomicBool::new(false),
             unplugged_until_ns: AtomicU64::new(0),
+            stall_next_us: AtomicU64::new(0),
             start: Instant::now(),
             replies: AtomicU64::new(0),
             bytes_in: AtomicU64::new(0),
@@ -308,6 +311,14 @@ impl ServeBus {
         self.shared
             .unplugged_until_ns
             .store(until.as_nanos().max(1) as u64, Ordering::Relaxed);
+    }
+
+    /// Hold the next reply back by `d` (as a stalled host or adapter
+    /// would): the client's read times out and the reply arrives late.
+    pub fn stall_next_reply(&self, d: Duration) {
+        self.shared
+            .stall_next_us
+            .store(d.as_micros() as u64, Ordering::Relaxed);
     }
 
     /// Robot seconds simulated so far.
@@ -433,6 +444,10 @@ fn port_loop(mut master: TTYPort, bus: usize, s: &Shared) {
             }
         }
         let mut at = received;
+        if !out.is_empty() {
+            let stall = s.stall_next_us.swap(0, Ordering::Relaxed);
+            at += Duration::from_micros(stall);
+        }
         for (delay, bytes) in &out {
             at += Duration::from_micros(u64::from(*delay));
             sleep_until(at);
