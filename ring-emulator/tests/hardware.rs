@@ -277,6 +277,14 @@ fn standard_protocol_operations_work_at_any_baud_setting() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(moved);
+    // A new ID (EEPROM, torque off): the same joint answers under it.
+    bus.write_u8(8, addr::ID, 100).unwrap();
+    assert_eq!(bus.ping(8).unwrap_err(), BusError::Timeout);
+    assert_eq!(
+        bus.read_i32(100, addr::PRESENT_POSITION).unwrap(),
+        power_on_ticks(36)
+    );
+    bus.write_u8(100, addr::ID, 8).unwrap();
     // Reboot: torque off again.
     bus.reboot(1).unwrap();
     std::thread::sleep(Duration::from_millis(50));

@@ -124,10 +124,12 @@ pub fn power_on_ticks(cells: u16) -> i32 {
     rad_to_ticks_f64(std::f64::consts::TAU / f64::from(cells))
 }
 
-/// One servo's place: which bus, and its physics state.
+/// One servo's place: which bus, which device on it (by position, so a
+/// servo whose ID a client changes stays the same joint), and its physics
+/// state.
 struct Joint {
     bus: usize,
-    id: u8,
+    slot: usize,
     /// The angle the position controller is tracking (follows the goal at
     /// the profile velocity), rad.
     cmd: f64,
@@ -220,12 +222,13 @@ impl ServeBus {
             let b = if cfg.split && i >= first { 1 } else { 0 };
             let mut d = Device::new(id, &XM430_W210);
             power_on(&mut d, ticks, cfg.return_delay_us);
+            let slot = buses[b].len();
             buses[b]
                 .push(d)
                 .map_err(|_| "too many servos on one bus".to_string())?;
             joints.push(Joint {
                 bus: b,
-                id,
+                slot,
                 cmd: body.joint_angles()[i],
                 written: ticks,
             });
@@ -517,8 +520,7 @@ fn physics_step(st: &mut State, dt: f64, goals: &mut Vec<f64>, enabled: &mut Vec
     enabled.resize(n, false);
     let theta = st.body.joint_angles().to_vec();
     for (i, j) in st.joints.iter_mut().enumerate() {
-        let Some(d) = st.buses[j.bus].device_mut(j.id) else {
-            // The ID was changed by a client: that joint is no longer driven.
+        let Some(d) = st.buses[j.bus].devices_mut().get_mut(j.slot) else {
             enabled[i] = false;
             goals[i] = theta[i];
             continue;
@@ -555,7 +557,7 @@ fn physics_step(st: &mut State, dt: f64, goals: &mut Vec<f64>, enabled: &mut Vec
     let vel = st.body.joint_velocities();
     let tau = st.body.joint_torques();
     for (i, j) in st.joints.iter_mut().enumerate() {
-        let Some(d) = st.buses[j.bus].device_mut(j.id) else {
+        let Some(d) = st.buses[j.bus].devices_mut().get_mut(j.slot) else {
             continue;
         };
         let t = rad_to_ticks_f64(theta[i]);
