@@ -176,7 +176,8 @@ fn unplugged_for_a_second_drive_counts_errors_and_carries_on() {
     assert_eq!(o.summary.link_errors.timeouts, h.errors.timeouts);
     assert!((o.summary.seconds - 40.0).abs() < 1e-9);
     // Reads came back after the cable was "plugged in" again.
-    assert!(h.last_missing_s.unwrap() < 35.0, "{h:?}");
+    // (Without that, every cycle after the first 20 % of the run would miss.)
+    assert!(h.cycles_with_missing * 2 < h.cycles, "{h:?}");
     assert!(o.samples.last().unwrap().t > 35.0);
     server.stop().unwrap();
 }

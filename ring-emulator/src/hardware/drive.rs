@@ -517,19 +517,20 @@ impl Port {
                     pc.back_to_fast = true;
                 }
             }
-        } else if self.fast && auto {
+        } else if self.fast && auto && !ids.is_empty() {
             self.fast_zero_streak = if ok == 0 {
                 self.fast_zero_streak + 1
             } else {
                 0
             };
-            // Servos that never answer fast reads (old firmware): try a sync
-            // read once after a few silent cycles, and every 50 after that.
+            // Servos that never answer fast reads (old firmware): after a few
+            // silent cycles, and every 50 after that, ask one servo with a
+            // sync read (one timeout at most while the cable is out).
             let s = self.fast_zero_streak;
             if s == 3 || (s > 3 && s % 50 == 3) {
                 let mut e2 = Vec::new();
-                if self.read_present(&ids, false, present, &mut e2) > 0 {
-                    errors.retain(|(id, _)| e2.iter().any(|(i, _)| i == id));
+                if self.read_present(&ids[..1], false, present, &mut e2) > 0 {
+                    errors.retain(|(id, _)| *id != ids[0]);
                     // Only if a fast read fails right after a sync read got
                     // answers (not a stalled machine or a cable pulled for
                     // a while).
