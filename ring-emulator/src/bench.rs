@@ -22,13 +22,8 @@ pub struct KernelFigure {
 pub struct BenchReport {
     /// Kernel throughput at N = 36, 1000 and 1,000,000.
     pub kernel: Vec<KernelFigure>,
-    /// Robot seconds per wall second, fidelity mode, 36 cells with physics,
-    /// the better of one and two threads.
+    /// Robot seconds per wall second, fidelity mode, 36 cells with physics.
     pub fidelity_real_time_factor: f64,
-    /// The same on one thread.
-    pub fidelity_real_time_factor_1_thread: f64,
-    /// The same with the ring split over two threads.
-    pub fidelity_real_time_factor_2_threads: f64,
     /// Robot seconds per wall second, fast mode, 36 cells with physics.
     pub fast_real_time_factor: f64,
 }
@@ -44,8 +39,6 @@ impl BenchReport {
         serde_json::json!({
             "kernel": kernel,
             "fidelity_real_time_factor": self.fidelity_real_time_factor,
-            "fidelity_real_time_factor_1_thread": self.fidelity_real_time_factor_1_thread,
-            "fidelity_real_time_factor_2_threads": self.fidelity_real_time_factor_2_threads,
             "fast_real_time_factor": self.fast_real_time_factor,
         })
         .to_string()
@@ -62,11 +55,8 @@ impl BenchReport {
             );
         }
         s += &format!(
-            "36-cell ring with physics: fidelity {:.0}x real time (1 thread {:.0}x, 2 threads {:.0}x), fast {:.0}x real time\n",
-            self.fidelity_real_time_factor,
-            self.fidelity_real_time_factor_1_thread,
-            self.fidelity_real_time_factor_2_threads,
-            self.fast_real_time_factor
+            "36-cell ring with physics: fidelity {:.0}x real time, fast {:.0}x real time\n",
+            self.fidelity_real_time_factor, self.fast_real_time_factor
         );
         s
     }
@@ -103,9 +93,8 @@ pub fn kernel_throughput(cells: usize) -> KernelFigure {
 }
 
 /// Robot seconds per wall second of the default 36-cell ring.
-pub fn real_time_factor(mode: Mode, seconds: f64, threads: usize) -> Result<f64, RingError> {
-    let mut cfg = RingConfig::new(Preset::Calibrated3Lobes.params(36));
-    cfg.threads = threads;
+pub fn real_time_factor(mode: Mode, seconds: f64) -> Result<f64, RingError> {
+    let cfg = RingConfig::new(Preset::Calibrated3Lobes.params(36));
     let mut ring = Ring::new(cfg, mode)?;
     let ticks = (seconds / f64::from(ring.config().params.dt)).round() as u64;
     let t0 = Instant::now();
@@ -118,13 +107,9 @@ pub fn real_time_factor(mode: Mode, seconds: f64, threads: usize) -> Result<f64,
 /// Every figure of `loopy bench`.
 pub fn run_all(seconds: f64) -> Result<BenchReport, RingError> {
     let kernel = [36, 1000, 1_000_000].map(kernel_throughput).to_vec();
-    let one = real_time_factor(Mode::Fidelity, seconds, 1)?;
-    let two = real_time_factor(Mode::Fidelity, seconds, 2)?;
     Ok(BenchReport {
         kernel,
-        fidelity_real_time_factor: one.max(two),
-        fidelity_real_time_factor_1_thread: one,
-        fidelity_real_time_factor_2_threads: two,
-        fast_real_time_factor: real_time_factor(Mode::Fast, seconds * 10.0, 1)?,
+        fidelity_real_time_factor: real_time_factor(Mode::Fidelity, seconds)?,
+        fast_real_time_factor: real_time_factor(Mode::Fast, seconds * 10.0)?,
     })
 }

@@ -1,19 +1,14 @@
-//! The fidelity engine: every cell a `cell_firmware::Cell` with its two
-//! incoming UARTs and its servo, optionally split over two threads.
+//! The fidelity engine: every cell a `cell_firmware::Cell` (or the same
+//! firmware in QEMU) with its two incoming UARTs and its servo.
 //!
 //! Each UART direction is stored with the cell that receives it, so a cell
-//! reads only what it owns. A cell's outgoing bytes go straight into its
-//! neighbour's incoming UART when that neighbour is in the same half of the
-//! ring; across the two half boundaries they are deferred and handed over
-//! after both halves finished the tick, stamped with the tick's time. Bytes
-//! sent at time t cannot arrive before t plus one byte time, so deferring them
-//! to the end of the tick changes nothing: one thread and two threads give
-//! bit-identical rings (a test checks it).
-
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
-use std::thread::JoinHandle;
-use std::time::Duration;
+//! reads only what it owns and writes into its neighbours' inboxes. Bytes
+//! sent at time t cannot arrive before t plus one byte time, so the order in
+//! which cells tick within a tick does not matter.
+//!
+//! Splitting the ring over two threads was tried and measured: with a
+//! handshake every tick (about 3 us of work per half) it ran slower than one
+//! thread on the 2-core machines here, so the engine is single-threaded.
 
 use cell_firmware::{
     Cell, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, Side, WireStats,
@@ -131,38 +126,54 @@ enum Inbox {
     FromRight,
 }
 
+/// All cells of a fidelity ring.
 #[derive(Debug)]
-struct Deferred {
-    target: usize,
-    inbox: Inbox,
-    bytes: Vec<u8>,
-}
-
-/// A contiguous run of cells `lo..lo + nodes.len()` of a ring of `n`.
-#[derive(Debug)]
-struct Half {
-    lo: usize,
-    n: usize,
+pub struct Fidelity {
     nodes: Vec<Node>,
-    /// Inputs of the tick.
+    /// Time of the tick being run.
     now: Nanos,
-    torque_on: Vec<bool>,
-    /// Sends to cells of the other half, applied after the tick.
-    outbox: Vec<Deferred>,
     /// Cell-ticks with a neighbour mirrored.
     timeouts: u64,
     /// The first QEMU failure of the tick.
     error: Option<QemuError>,
 }
 
-impl Half {
-    fn contains(&self, i: usize) -> bool {
-        i >= self.lo && i < self.lo + self.nodes.len()
+impl Fidelity {
+    /// Wires `cells` and `servos` (cell i drives servo i) into a ring whose
+    /// every UART direction behaves as `line`.
+    pub fn new(
+        cells: Vec<Brain>,
+        servos: Vec<VirtualServo>,
+        line: LineConfig,
+        seed: u64,
+    ) -> Result<Fidelity, LinkError> {
+        let n = cells.len();
+        let mut nodes = Vec::with_capacity(n);
+        for (i, (brain, servo)) in cells.into_iter().zip(servos).enumerate() {
+            // Link i-1 -> i and link i+1 -> i, seeded per link and direction.
+            let from_left = seed.wrapping_add(((i + n - 1) % n) as u64);
+            let from_right = seed.wrapping_add(i as u64) ^ 0x9E37_79B9_7F4A_7C15;
+            nodes.push(Node {
+                brain,
+                servo,
+                from_left: Uart::new(line, from_left)?,
+                from_right: Uart::new(line, from_right)?,
+            });
+        }
+        Ok(Fidelity {
+            nodes,
+            now: 0,
+            timeouts: 0,
+            error: None,
+        })
     }
 
-    fn tick(&mut self) {
-        let now = self.now;
+    /// One tick of every cell at time `now`; `torque_on[i]` is what cell i
+    /// commands its servo.
+    pub fn tick(&mut self, now: Nanos, torque_on: &[bool]) -> Result<(), String> {
+        self.now = now;
         let now_us = now / 1000;
+        let n = self.nodes.len();
         // QEMU cells get their input first so that they compute while the
         // host cells tick; what they send is collected in the second pass.
         for node in &mut self.nodes {
@@ -185,15 +196,14 @@ impl Half {
                 }
             }
         }
-        for j in 0..self.nodes.len() {
-            let i = self.lo + j;
-            let torque_on = self.torque_on[j];
+        for i in 0..n {
+            let torque_on = torque_on[i];
             let Node {
                 brain,
                 servo,
                 from_left,
                 from_right,
-            } = &mut self.nodes[j];
+            } = &mut self.nodes[i];
             match brain {
                 Brain::Host(cell) => {
                     from_left.deliver(now, |b| cell.receive(Side::Left, b));
@@ -202,12 +212,8 @@ impl Half {
                     servo.command(now_us, out.command.ticks, torque_on);
                     self.timeouts += u64::from(out.left != NeighbourStatus::Live)
                         + u64::from(out.right != NeighbourStatus::Live);
-                    self.send(
-                        (i + self.n - 1) % self.n,
-                        Inbox::FromRight,
-                        out.to_left.as_bytes(),
-                    );
-                    self.send((i + 1) % self.n, Inbox::FromLeft, out.to_right.as_bytes());
+                    self.send((i + n - 1) % n, Inbox::FromRight, out.to_left.as_bytes());
+                    self.send((i + 1) % n, Inbox::FromLeft, out.to_right.as_bytes());
                 }
                 Brain::Qemu(q) => {
                     let result = if q.booted {
@@ -232,326 +238,49 @@ impl Half {
                     // The firmware drives its own servo; a failure is
                     // injected from the host side of the bus.
                     servo.set_torque(now_us, torque_on);
-                    self.send((i + self.n - 1) % self.n, Inbox::FromRight, &out.to_left);
-                    self.send((i + 1) % self.n, Inbox::FromLeft, &out.to_right);
+                    self.send((i + n - 1) % n, Inbox::FromRight, &out.to_left);
+                    self.send((i + 1) % n, Inbox::FromLeft, &out.to_right);
                 }
             }
         }
-    }
-
-    fn send(&mut self, target: usize, inbox: Inbox, bytes: &[u8]) {
-        if self.contains(target) {
-            let now = self.now;
-            self.inbox(target, inbox).send(now, bytes);
-        } else {
-            self.outbox.push(Deferred {
-                target,
-                inbox,
-                bytes: bytes.to_vec(),
-            });
-        }
-    }
-
-    fn inbox(&mut self, target: usize, inbox: Inbox) -> &mut Uart {
-        let node = &mut self.nodes[target - self.lo];
-        match inbox {
-            Inbox::FromLeft => &mut node.from_left,
-            Inbox::FromRight => &mut node.from_right,
-        }
-    }
-
-    fn deliver_deferred(&mut self, d: Deferred) {
-        let now = self.now;
-        self.inbox(d.target, d.inbox).send(now, &d.bytes);
-    }
-}
-
-/// The upper half of the ring, ticked by a second thread.
-struct Worker {
-    shared: Arc<Shared>,
-    handle: Option<JoinHandle<()>>,
-}
-
-struct Shared {
-    half: Mutex<Half>,
-    /// Ticks requested and finished; the worker runs while `done < go`.
-    go: AtomicU64,
-    done: AtomicU64,
-    stop: AtomicBool,
-}
-
-fn lock(m: &Mutex<Half>) -> MutexGuard<'_, Half> {
-    // A panic in the worker is a bug that `tick` reports; the data is still
-    // there to read.
-    m.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
-/// Spins, then yields, and sleeps only after about a millisecond with
-/// nothing to do: ticks follow each other within microseconds, but a ring
-/// can also sit idle while its owner writes files.
-struct Backoff {
-    spins: u32,
-    idle_since: Option<std::time::Instant>,
-}
-
-impl Backoff {
-    fn new() -> Self {
-        Backoff {
-            spins: 0,
-            idle_since: None,
-        }
-    }
-
-    fn reset(&mut self) {
-        self.spins = 0;
-        self.idle_since = None;
-    }
-
-    fn wait(&mut self) {
-        self.spins = self.spins.saturating_add(1);
-        if self.spins < 1_000 {
-            std::hint::spin_loop();
-            return;
-        }
-        let since = *self.idle_since.get_or_insert_with(std::time::Instant::now);
-        if since.elapsed() < Duration::from_millis(1) {
-            std::thread::yield_now();
-        } else {
-            std::thread::park_timeout(Duration::from_micros(200));
-        }
-    }
-}
-
-impl Worker {
-    /// Starts the thread; if the OS refuses, hands the half back.
-    fn spawn(half: Half) -> Result<Worker, Box<Half>> {
-        // The thread starts on an empty half and gets the real one only once
-        // it exists, so a refused spawn loses nothing.
-        let empty = Half {
-            lo: half.lo,
-            n: half.n,
-            nodes: Vec::new(),
-            now: 0,
-            torque_on: Vec::new(),
-            outbox: Vec::new(),
-            timeouts: 0,
-            error: None,
-        };
-        let shared = Arc::new(Shared {
-            half: Mutex::new(empty),
-            go: AtomicU64::new(0),
-            done: AtomicU64::new(0),
-            stop: AtomicBool::new(false),
-        });
-        let s = Arc::clone(&shared);
-        let spawned = std::thread::Builder::new()
-            .name("loopy-ring-half".into())
-            .spawn(move || {
-                let mut seen = 0;
-                let mut backoff = Backoff::new();
-                loop {
-                    if s.stop.load(Ordering::Acquire) {
-                        return;
-                    }
-                    let go = s.go.load(Ordering::Acquire);
-                    if go == seen {
-                        backoff.wait();
-                        continue;
-                    }
-                    backoff.reset();
-                    lock(&s.half).tick();
-                    seen = go;
-                    s.done.store(seen, Ordering::Release);
-                }
-            });
-        match spawned {
-            Ok(handle) => {
-                *lock(&shared.half) = half;
-                Ok(Worker {
-                    shared,
-                    handle: Some(handle),
-                })
-            }
-            Err(_) => Err(Box::new(half)),
-        }
-    }
-}
-
-impl Drop for Worker {
-    fn drop(&mut self) {
-        self.shared.stop.store(true, Ordering::Release);
-        if let Some(h) = self.handle.take() {
-            h.thread().unpark();
-            let _ = h.join();
-        }
-    }
-}
-
-/// All cells of a fidelity ring.
-pub struct Fidelity {
-    main: Half,
-    worker: Option<Worker>,
-    ticks: u64,
-}
-
-impl Fidelity {
-    /// Wires `cells` and `servos` (cell i drives servo i) into a ring whose
-    /// every UART direction behaves as `line`. `threads >= 2` ticks the upper
-    /// half of the ring on a second thread.
-    pub fn new(
-        cells: Vec<Brain>,
-        servos: Vec<VirtualServo>,
-        line: LineConfig,
-        seed: u64,
-        threads: usize,
-    ) -> Result<Fidelity, LinkError> {
-        let n = cells.len();
-        let mut nodes = Vec::with_capacity(n);
-        for (i, (cell, servo)) in cells.into_iter().zip(servos).enumerate() {
-            // Link i-1 -> i and link i+1 -> i, seeded per link and direction.
-            let into_i = seed.wrapping_add(((i + n - 1) % n) as u64);
-            let from_right = seed.wrapping_add(i as u64) ^ 0x9E37_79B9_7F4A_7C15;
-            nodes.push(Node {
-                brain: cell,
-                servo,
-                from_left: Uart::new(line, into_i)?,
-                from_right: Uart::new(line, from_right)?,
-            });
-        }
-        let split = if threads >= 2 && n >= 8 { n / 2 } else { n };
-        let upper = nodes.split_off(split);
-        let half = |lo: usize, nodes: Vec<Node>| Half {
-            lo,
-            n,
-            torque_on: vec![true; nodes.len()],
-            nodes,
-            now: 0,
-            outbox: Vec::new(),
-            timeouts: 0,
-            error: None,
-        };
-        let mut worker = None;
-        if !upper.is_empty() {
-            match Worker::spawn(half(split, upper)) {
-                Ok(w) => worker = Some(w),
-                // No second thread to be had: run the whole ring here.
-                Err(back) => nodes.extend(back.nodes),
-            }
-        }
-        Ok(Fidelity {
-            main: half(0, nodes),
-            worker,
-            ticks: 0,
-        })
-    }
-
-    /// Whether a second thread ticks half of the ring.
-    pub fn threaded(&self) -> bool {
-        self.worker.is_some()
-    }
-
-    /// One tick of every cell at time `now`; `torque_on[i]` is what cell i
-    /// commands its servo.
-    pub fn tick(&mut self, now: Nanos, torque_on: &[bool]) -> Result<(), String> {
-        let Some(w) = &self.worker else {
-            self.main.now = now;
-            self.main.torque_on.copy_from_slice(torque_on);
-            self.main.tick();
-            return match self.main.error.take() {
-                Some(e) => Err(format!("QEMU cell: {e}")),
-                None => Ok(()),
-            };
-        };
-        let split = self.main.nodes.len();
-        {
-            let mut b = lock(&w.shared.half);
-            b.now = now;
-            let len = b.nodes.len();
-            b.torque_on.copy_from_slice(&torque_on[split..split + len]);
-        }
-        self.ticks += 1;
-        w.shared.go.store(self.ticks, Ordering::Release);
-        if let Some(h) = &w.handle {
-            h.thread().unpark();
-        }
-        self.main.now = now;
-        self.main.torque_on.copy_from_slice(&torque_on[..split]);
-        self.main.tick();
-        let mut backoff = Backoff::new();
-        while w.shared.done.load(Ordering::Acquire) != self.ticks {
-            if w.handle.as_ref().is_none_or(|h| h.is_finished()) {
-                return Err("the second ring thread stopped".into());
-            }
-            backoff.wait();
-        }
-        let mut b = lock(&w.shared.half);
-        for d in std::mem::take(&mut self.main.outbox) {
-            b.deliver_deferred(d);
-        }
-        for d in std::mem::take(&mut b.outbox) {
-            self.main.deliver_deferred(d);
-        }
-        match self.main.error.take().or_else(|| b.error.take()) {
+        match self.error.take() {
             Some(e) => Err(format!("QEMU cell: {e}")),
             None => Ok(()),
         }
     }
 
-    /// Runs `f` on cell `i`'s node.
-    pub fn with_node<R>(&self, i: usize, f: impl FnOnce(&Node) -> R) -> Option<R> {
-        if self.main.contains(i) {
-            return self.main.nodes.get(i).map(f);
-        }
-        let w = self.worker.as_ref()?;
-        let b = lock(&w.shared.half);
-        let lo = b.lo;
-        b.nodes.get(i.checked_sub(lo)?).map(f)
+    fn send(&mut self, target: usize, inbox: Inbox, bytes: &[u8]) {
+        let now = self.now;
+        let node = &mut self.nodes[target];
+        let uart = match inbox {
+            Inbox::FromLeft => &mut node.from_left,
+            Inbox::FromRight => &mut node.from_right,
+        };
+        uart.send(now, bytes);
     }
 
-    /// Runs `f` on cell `i`'s node, mutably.
-    pub fn with_node_mut<R>(&mut self, i: usize, f: impl FnOnce(&mut Node) -> R) -> Option<R> {
-        if self.main.contains(i) {
-            return self.main.nodes.get_mut(i).map(f);
-        }
-        let w = self.worker.as_ref()?;
-        let mut b = lock(&w.shared.half);
-        let lo = b.lo;
-        b.nodes.get_mut(i.checked_sub(lo)?).map(f)
+    /// Cell `i`'s node.
+    pub fn node(&self, i: usize) -> Option<&Node> {
+        self.nodes.get(i)
     }
 
-    /// Runs `f` on every node in ring order.
-    pub fn for_each(&self, mut f: impl FnMut(usize, &Node)) {
-        for (i, node) in self.main.nodes.iter().enumerate() {
-            f(i, node);
-        }
-        if let Some(w) = &self.worker {
-            let b = lock(&w.shared.half);
-            for (j, node) in b.nodes.iter().enumerate() {
-                f(b.lo + j, node);
-            }
-        }
+    /// Cell `i`'s node, mutably.
+    pub fn node_mut(&mut self, i: usize) -> Option<&mut Node> {
+        self.nodes.get_mut(i)
     }
 
-    /// Runs `f` on every node in ring order, mutably.
-    pub fn for_each_mut(&mut self, mut f: impl FnMut(usize, &mut Node)) {
-        for (i, node) in self.main.nodes.iter_mut().enumerate() {
-            f(i, node);
-        }
-        if let Some(w) = &self.worker {
-            let mut b = lock(&w.shared.half);
-            let lo = b.lo;
-            for (j, node) in b.nodes.iter_mut().enumerate() {
-                f(lo + j, node);
-            }
-        }
+    /// Every node, in ring order.
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
+    /// Every node, in ring order, mutably.
+    pub fn nodes_mut(&mut self) -> &mut [Node] {
+        &mut self.nodes
     }
 
     /// Cell-ticks spent with a neighbour mirrored, summed over the ring.
     pub fn timeouts(&self) -> u64 {
-        self.main.timeouts
-            + self
-                .worker
-                .as_ref()
-                .map_or(0, |w| lock(&w.shared.half).timeouts)
+        self.timeouts
     }
 }

@@ -7,7 +7,7 @@
 //! |---|---|
 //! | [`link`] | simulated UART lines: wire time, latency, seeded faults |
 //! | [`servo`] | virtual XM430-W210 servos on simulated Dynamixel buses |
-//! | [`fidelity`] | every cell a `Cell`, every byte over the links (one or two threads) |
+//! | [`fidelity`] | every cell a `Cell`, every byte over the links |
 //! | [`ring`] | the ring in fidelity or fast mode, parameter steps, failures |
 //! | [`body`] | quasi-static body mechanics on the floor |
 //! | [`metrics`] | omega_ce, omega_me, omega_mc, lobes, turning distance, from positions |

@@ -131,10 +131,6 @@ struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Fidelity mode: 2 splits the ring over two threads (bit-identical;
-    /// faster on an idle 2-core machine, much slower on a busy one).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
-    threads: u8,
     /// Cells to run as Cortex-M4F firmware in QEMU (fidelity mode), e.g. `0,12,24`.
     #[arg(long, value_name = "ID,...", default_value = "", value_parser = parse_id_list)]
     qemu_cells: IdList,
@@ -210,7 +206,6 @@ fn ring_config(model: &ModelArgs, a: &RunArgs) -> Result<RingConfig, String> {
         ServoArg::Stiff => ServoModel::Stiff,
         ServoArg::TorqueLimited => ServoModel::TorqueLimited,
     };
-    ring.threads = usize::from(a.threads);
     if !a.qemu_cells.0.is_empty() {
         check_ids("--qemu-cells", &a.qemu_cells.0, model.cells).map_err(|e| e.to_string())?;
         if matches!(a.mode, ModeArg::Fast) {

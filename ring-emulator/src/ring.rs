@@ -73,9 +73,6 @@ pub struct RingConfig {
     pub physics_dt: f64,
     /// Seconds at the torque limit before a servo reports Overload.
     pub overload_after_s: f64,
-    /// Threads for fidelity mode: 2 or more ticks half the ring on a second
-    /// thread (bit-identical to 1).
-    pub threads: usize,
     /// Cells run as firmware in QEMU (fidelity mode, lockstep).
     pub qemu: Option<QemuSetup>,
 }
@@ -112,7 +109,6 @@ impl RingConfig {
             body: BodyConfig::default(),
             physics_dt: 0.01,
             overload_after_s: 1.0,
-            threads: 1,
             qemu: None,
         }
     }
@@ -297,7 +293,7 @@ impl Ring {
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 Engine::Fidelity(Box::new(
-                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed, cfg.threads)
+                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed)
                         .map_err(RingError::Link)?,
                 ))
             }
@@ -357,7 +353,7 @@ impl Ring {
     /// Cell `i`'s morphogens now.
     pub fn morphogens(&self, i: usize) -> Morphogens {
         match &self.engine {
-            Engine::Fidelity(f) => f.with_node(i, |n| n.state()).unwrap_or_default(),
+            Engine::Fidelity(f) => f.node(i).map(|n| n.state()).unwrap_or_default(),
             Engine::Fast(r) => Morphogens {
                 act: r.act[i],
                 inh: r.inh[i],
@@ -369,7 +365,7 @@ impl Ring {
     /// Cell `i`'s step number.
     pub fn step_number(&self, i: usize) -> u32 {
         match &self.engine {
-            Engine::Fidelity(f) => f.with_node(i, |n| n.step_number()).unwrap_or(0),
+            Engine::Fidelity(f) => f.node(i).map_or(0, |n| n.step_number()),
             Engine::Fast(r) => r.step,
         }
     }
@@ -381,7 +377,9 @@ impl Ring {
             *t = on;
         }
         if let Engine::Fidelity(f) = &mut self.engine {
-            f.with_node_mut(id, |n| n.set_torque(on));
+            if let Some(n) = f.node_mut(id) {
+                n.set_torque(on);
+            }
         }
     }
 
@@ -407,13 +405,9 @@ impl Ring {
         }
         p.validate().map_err(RingError::Params)?;
         if let Engine::Fidelity(f) = &mut self.engine {
-            let mut result = Ok(());
-            f.for_each_mut(|_, n| {
-                if let Err(e) = n.set_params(p) {
-                    result = Err(RingError::Config(e));
-                }
-            });
-            result?;
+            for n in f.nodes_mut() {
+                n.set_params(p).map_err(RingError::Config)?;
+            }
         }
         self.cfg.params = p;
         Ok(())
@@ -422,7 +416,9 @@ impl Ring {
     /// Cell `id` loses power and comes back with its state lost.
     pub fn reboot_cell(&mut self, id: usize) {
         if let Engine::Fidelity(f) = &mut self.engine {
-            f.with_node_mut(id, |n| n.reboot());
+            if let Some(n) = f.node_mut(id) {
+                n.reboot();
+            }
         }
     }
 
@@ -444,12 +440,9 @@ impl Ring {
             uart.set_faults(c.bit_flip_rate, c.drop_rate, cut)
         };
         // Link i carries cell i -> i+1 (cell i+1's left inbox) and back.
-        f.with_node_mut((i + 1) % n, |node| set(&mut node.from_left))
-            .unwrap_or(Ok(()))
-            .map_err(RingError::Link)?;
-        f.with_node_mut(i, |node| set(&mut node.from_right))
-            .unwrap_or(Ok(()))
-            .map_err(RingError::Link)?;
+        let nodes = f.nodes_mut();
+        set(&mut nodes[(i + 1) % n].from_left).map_err(RingError::Link)?;
+        set(&mut nodes[i].from_right).map_err(RingError::Link)?;
         Ok(())
     }
 
@@ -473,7 +466,9 @@ impl Ring {
         match &self.engine {
             Engine::Fidelity(f) => {
                 let (goals, enabled) = (&mut self.goals, &mut self.enabled);
-                f.for_each(|i, n| (goals[i], enabled[i]) = n.servo.goal());
+                for (i, n) in f.nodes().iter().enumerate() {
+                    (goals[i], enabled[i]) = n.servo.goal();
+                }
             }
             Engine::Fast(r) => {
                 for i in 0..self.n {
@@ -497,7 +492,9 @@ impl Ring {
             let vel = self.body.joint_velocities();
             let tau = self.body.joint_torques();
             let sat = self.body.saturated();
-            f.for_each_mut(|i, n| n.servo.report(theta[i], vel[i], tau[i], sat[i], dt));
+            for (i, n) in f.nodes_mut().iter_mut().enumerate() {
+                n.servo.report(theta[i], vel[i], tau[i], sat[i], dt);
+            }
         }
         Ok(())
     }
@@ -507,7 +504,7 @@ impl Ring {
         let mut e = LinkErrors::default();
         if let Engine::Fidelity(f) = &self.engine {
             let mut lines = LineStats::default();
-            f.for_each(|_, n| {
+            f.nodes().iter().for_each(|n| {
                 lines.add(&n.from_left.stats());
                 lines.add(&n.from_right.stats());
                 for side in [Side::Left, Side::Right] {
@@ -529,7 +526,7 @@ impl Ring {
         match &self.engine {
             Engine::Fidelity(f) => {
                 let (mut links, mut servo) = (0, 0);
-                f.for_each(|_, n| {
+                f.nodes().iter().for_each(|n| {
                     links += n.from_left.stats().bytes_sent + n.from_right.stats().bytes_sent;
                     let (a, b) = n.servo.traffic();
                     servo += a + b;
@@ -546,17 +543,12 @@ impl Ring {
         self.clamped_ticks
     }
 
-    /// Runs `f` on the virtual servo of cell `i` (fidelity mode).
-    pub fn with_servo<R>(&self, i: usize, f: impl FnOnce(&VirtualServo) -> R) -> Option<R> {
+    /// The virtual servo of cell `i` (fidelity mode).
+    pub fn servo(&self, i: usize) -> Option<&VirtualServo> {
         match &self.engine {
-            Engine::Fidelity(fid) => fid.with_node(i, |n| f(&n.servo)),
+            Engine::Fidelity(f) => f.node(i).map(|n| &n.servo),
             Engine::Fast(_) => None,
         }
-    }
-
-    /// Whether a second thread ticks half of the ring.
-    pub fn threaded(&self) -> bool {
-        matches!(&self.engine, Engine::Fidelity(f) if f.threaded())
     }
 }
 
@@ -615,42 +607,6 @@ mod tests {
         assert_eq!(fid.link_errors(), LinkErrors::default());
     }
 
-    /// Two threads give the same ring as one, byte for byte, also on noisy
-    /// links with a cut, a failed servo and a reboot.
-    #[test]
-    fn two_threads_give_a_bit_identical_ring() {
-        let build = |threads| {
-            let mut cfg = config(36);
-            cfg.threads = threads;
-            cfg.neighbour_line.bit_flip_rate = 2e-4;
-            cfg.neighbour_line.drop_rate = 2e-4;
-            let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
-            ring.set_torque(20, false);
-            ring.cut_link(17, 0.2, 0.4).unwrap();
-            ring
-        };
-        let mut one = build(1);
-        let mut two = build(2);
-        assert!(!one.threaded());
-        assert!(two.threaded());
-        for t in 0..1500 {
-            if t == 700 {
-                one.reboot_cell(18);
-                two.reboot_cell(18);
-            }
-            one.tick().unwrap();
-            two.tick().unwrap();
-        }
-        for i in 0..36 {
-            assert_eq!(bits(one.morphogens(i)), bits(two.morphogens(i)), "cell {i}");
-            assert_eq!(one.step_number(i), two.step_number(i), "cell {i}");
-        }
-        assert_eq!(one.link_errors(), two.link_errors());
-        assert_eq!(one.traffic(), two.traffic());
-        assert_eq!(one.body().positions(), two.body().positions());
-        assert!(one.link_errors().dropped_bytes > 0);
-    }
-
     #[test]
     fn goals_reach_the_servos_and_the_body_moves() {
         let mut ring = Ring::new(config(12), Mode::Fidelity).unwrap();
@@ -658,7 +614,7 @@ mod tests {
         for _ in 0..200 {
             ring.tick().unwrap();
         }
-        let s = ring.with_servo(3, |s| s.device().clone()).unwrap();
+        let s = ring.servo(3).unwrap().device();
         let expected = command(joint_angle(ring.morphogens(3)), &ring.config().limits).ticks;
         // The goal on the servo is at most a tick behind the cell's state.
         assert!((s.goal_position() - expected as i32).abs() <= 1);
@@ -682,7 +638,7 @@ mod tests {
         for _ in 0..100 {
             ring.tick().unwrap();
         }
-        let on = |i| ring.with_servo(i, |s| s.device().torque_enabled()).unwrap();
+        let on = |i| ring.servo(i).unwrap().device().torque_enabled();
         assert!(!on(5));
         assert!(on(4));
         assert!(ring.step_number(5) >= 98);

@@ -46,10 +46,8 @@ fn a_ring_with_qemu_cells_equals_the_host_ring() {
     assert!(mixed.step_number(0) >= 398);
     // The QEMU cells' goals reached their servos as Dynamixel packets.
     for i in [0, 12, 24] {
-        let goal = |r: &Ring| r.with_servo(i, |s| s.device().goal_position()).unwrap();
-        let on = mixed
-            .with_servo(i, |s| s.device().torque_enabled())
-            .unwrap();
+        let goal = |r: &Ring| r.servo(i).unwrap().device().goal_position();
+        let on = mixed.servo(i).unwrap().device().torque_enabled();
         assert!(on, "cell {i}: torque");
         assert!((goal(&host) - goal(&mixed)).abs() <= 1, "cell {i}");
     }
