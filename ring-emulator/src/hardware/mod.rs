@@ -1,5 +1,5 @@
 //! Real hardware: drive a physical Loopy over USB serial
-//! ([`drive`]), and serve the emulated servos on a pseudo-terminal so that
+//! ([`drive`](mod@drive)), and serve the emulated servos on a pseudo-terminal so that
 //! standard Dynamixel tools (and `drive`) can talk to them ([`serve_bus`]).
 //!
 //! See `docs/hardware.md` for wiring, IDs, baud rates, the USB latency timer
