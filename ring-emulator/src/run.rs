@@ -300,7 +300,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
 }
 
 /// The most common lobe count over the samples after `from` seconds.
-fn settled_lobes(samples: &[Sample], from: f64) -> usize {
+pub fn settled_lobes(samples: &[Sample], from: f64) -> usize {
     let mut counts = [0usize; 64];
     for s in samples.iter().filter(|s| s.t >= from) {
         counts[s.lobes.min(63)] += 1;

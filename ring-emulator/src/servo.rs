@@ -21,11 +21,24 @@ use hal_dynamixel::{Bus, BusConfig, BusError, Device};
 const BUS_BUF: usize = 64;
 
 /// XM430-W210 torque constant near stall, Nm per A (3.0 Nm at 2.3 A, 12 V).
-const TORQUE_PER_AMP: f64 = 1.3;
+pub const TORQUE_PER_AMP: f64 = 1.3;
 /// Present Current unit of the X series, A.
-const CURRENT_UNIT_A: f64 = 0.002_69;
-/// Present Velocity unit of the X series, rad/s (0.229 rpm).
-const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
+pub const CURRENT_UNIT_A: f64 = 0.002_69;
+/// Present Velocity unit of the X series, rad/s (0.229 rpm); also the
+/// Profile Velocity unit.
+pub const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
+
+/// Writes what the body did to a joint into its servo's control table:
+/// present position, velocity, current (from the joint torque) and Moving.
+pub fn write_present(d: &mut Device, theta: f64, velocity: f64, torque: f64) {
+    d.set_present_position(rad_to_ticks_f64(theta));
+    d.set_present_velocity((velocity / VELOCITY_UNIT_RAD_S).round() as i32);
+    let units = (torque / TORQUE_PER_AMP / CURRENT_UNIT_A)
+        .round()
+        .clamp(-32768.0, 32767.0);
+    d.set_present_current(units as i16);
+    d.set_moving(velocity.abs() > VELOCITY_UNIT_RAD_S);
+}
 /// Hardware Error Status bit for overload.
 pub const OVERLOAD_BIT: u8 = 1 << 5;
 
@@ -264,12 +277,7 @@ impl VirtualServo {
         };
         let overload = self.saturated_for_s >= self.overload_after_s;
         let d = &mut self.bus.port_mut().device;
-        d.set_present_position(rad_to_ticks_f64(theta));
-        d.set_present_velocity((velocity / VELOCITY_UNIT_RAD_S).round() as i32);
-        let amps = torque / TORQUE_PER_AMP;
-        let units = (amps / CURRENT_UNIT_A).round().clamp(-32768.0, 32767.0);
-        d.set_present_current(units as i16);
-        d.set_moving(velocity.abs() > VELOCITY_UNIT_RAD_S);
+        write_present(d, theta, velocity, torque);
         if overload && d.hardware_error() & OVERLOAD_BIT == 0 {
             d.set_hardware_error(d.hardware_error() | OVERLOAD_BIT);
         }

@@ -869,18 +869,6 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-fn settled_lobes(samples: &[Sample], from: f64) -> usize {
-    let mut counts = [0usize; 64];
-    for s in samples.iter().filter(|s| s.t >= from) {
-        counts[s.lobes.min(63)] += 1;
-    }
-    counts
-        .iter()
-        .enumerate()
-        .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
-        .map_or(0, |(k, _)| k)
-}
-
 fn mean(x: &[f64]) -> f64 {
     if x.is_empty() {
         f64::NAN
@@ -1217,7 +1205,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
 
     let samples: Vec<Sample> = tracker.series().copied().collect();
     let window = tracker.window_summary();
-    let lobes = settled_lobes(&samples, t / 2.0);
+    let lobes = crate::run::settled_lobes(&samples, t / 2.0);
     let (v, s) = (f64::from(p.v), f64::from(p.s));
     let mut notes = vec![
         "robot run (loopy drive): joint angles are the servos' present positions; world \

@@ -34,18 +34,12 @@ use serialport::{SerialPort, TTYPort};
 use crate::body::{Body, BodyConfig};
 use crate::output::trace::TraceWriter;
 use crate::output::OutputDir;
-use crate::servo::{rad_to_ticks_f64, ticks_to_rad_f64};
+use crate::servo::{rad_to_ticks_f64, ticks_to_rad_f64, write_present};
 
 /// Most servos on one emulated bus (Dynamixel IDs 0..=252).
 pub const MAX_SERVOS: usize = 253;
 
-/// Present Velocity unit of the X series, rad/s (0.229 rpm); also the
-/// Profile Velocity unit.
-pub const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
-/// XM430-W210 torque constant near stall, N m per A (as in `servo.rs`).
-const TORQUE_PER_AMP: f64 = 1.3;
-/// Present Current unit of the X series, A.
-const CURRENT_UNIT_A: f64 = 0.002_69;
+pub use crate::servo::VELOCITY_UNIT_RAD_S;
 
 /// How the emulated hardware is set up.
 #[derive(Clone, Debug)]
@@ -560,14 +554,7 @@ fn physics_step(st: &mut State, dt: f64, goals: &mut Vec<f64>, enabled: &mut Vec
         let Some(d) = st.buses[j.bus].devices_mut().get_mut(j.slot) else {
             continue;
         };
-        let t = rad_to_ticks_f64(theta[i]);
-        d.set_present_position(t);
-        j.written = t;
-        d.set_present_velocity((vel[i] / VELOCITY_UNIT_RAD_S).round() as i32);
-        let units = (tau[i] / TORQUE_PER_AMP / CURRENT_UNIT_A)
-            .round()
-            .clamp(-32768.0, 32767.0);
-        d.set_present_current(units as i16);
-        d.set_moving(vel[i].abs() > VELOCITY_UNIT_RAD_S);
+        write_present(d, theta[i], vel[i], tau[i]);
+        j.written = rad_to_ticks_f64(theta[i]);
     }
 }
