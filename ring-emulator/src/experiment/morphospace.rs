@@ -6,17 +6,16 @@
 //! whose index `i` has `i % N == K`, 0 <= K < N), e.g. one per task of a
 //! batch-scheduler array job; [`merge`] joins the shard files.
 //!
-//! Parallelism: scoped std threads pulling grid points off an atomic
-//! counter (one thread per core by default). Each point is an independent
+//! Parallelism: rayon over the grid points (one thread per core by
+//! default). Each point is an independent
 //! run with the same seed, so results do not depend on the thread count.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use cell_firmware::dispersion::analyze;
 use cell_firmware::model::count_lobes;
 use cell_firmware::Params;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
@@ -226,25 +225,16 @@ pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, RunError> {
         })
         .filter(|&(i, _, _)| spec.shard.owns(i))
         .collect();
-    let jobs = if spec.jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        spec.jobs
-    }
-    .min(todo.len().max(1));
-    let next = AtomicUsize::new(0);
-    let done = Mutex::new(Vec::with_capacity(todo.len()));
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                let j = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(i, b, g)) = todo.get(j) else { break };
-                let pt = run_point(&spec.ring, spec.seconds, i, b, g);
-                done.lock().unwrap_or_else(|e| e.into_inner()).push(pt);
-            });
-        }
+    // rayon's pool: `jobs` threads, or one per core for 0.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(spec.jobs)
+        .build()
+        .map_err(|e| RunError::Invalid(format!("cannot start the worker threads: {e}")))?;
+    let mut points: Vec<_> = pool.install(|| {
+        todo.par_iter()
+            .map(|&(i, b, g)| run_point(&spec.ring, spec.seconds, i, b, g))
+            .collect()
     });
-    let mut points = done.into_inner().unwrap_or_else(|e| e.into_inner());
     points.sort_by_key(|p| p.index);
     Ok(Morphospace {
         schema_version: MORPHOSPACE_SCHEMA,
