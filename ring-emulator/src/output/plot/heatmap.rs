@@ -134,27 +134,7 @@ pub fn heatmap_png(path: impl AsRef<Path>, map: &Heatmap) -> Result<(), OutputEr
             }
         }
 
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(60)
-            .margin_bottom(70)
-            .margin_left(10)
-            .right_y_label_area_size(70)
-            .build_cartesian_2d(0.0..1.0, v0..v1.max(v0 + 1e-12))?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .label_style(font(13.0))
-            .y_label_formatter(&super::tick)
-            .draw()?;
-        super::bar_title(&bar, &map.value_label)?;
-        let n = 120;
-        cb.draw_series((0..n).map(|k| {
-            let a = v0 + (v1 - v0) * k as f64 / n as f64;
-            let b = v0 + (v1 - v0) * (k + 1) as f64 / n as f64;
-            let c = viridis((k as f64 + 0.5) / n as f64);
-            Rectangle::new([(0.0, a), (1.0, b)], c.pc().filled())
-        }))?;
-        Ok(())
+        super::colour_bar(&bar, v0, v1, &map.value_label, 70)
     })
 }
 

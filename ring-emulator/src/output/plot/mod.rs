@@ -181,6 +181,38 @@ pub(crate) fn tick(v: &f64) -> String {
     }
 }
 
+/// A vertical viridis colour bar for values `v0..v1` in `area`, titled
+/// `label`, with `margin_bottom` pixels left below it.
+pub(crate) fn colour_bar(
+    area: &Area<'_>,
+    v0: f64,
+    v1: f64,
+    label: &str,
+    margin_bottom: u32,
+) -> DrawResult {
+    let mut cb = ChartBuilder::on(area)
+        .margin_top(60)
+        .margin_bottom(margin_bottom)
+        .margin_left(10)
+        .right_y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, v0..v1.max(v0 + 1e-12))?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .label_style(font(13.0))
+        .y_label_formatter(&tick)
+        .draw()?;
+    bar_title(area, label)?;
+    let n = 120;
+    cb.draw_series((0..n).map(|k| {
+        let a = v0 + (v1 - v0) * k as f64 / n as f64;
+        let b = v0 + (v1 - v0) * (k + 1) as f64 / n as f64;
+        let c = viridis((k as f64 + 0.5) / n as f64);
+        Rectangle::new([(0.0, a), (1.0, b)], c.pc().filled())
+    }))?;
+    Ok(())
+}
+
 /// Draws `label` horizontally, centred, above a colour bar in `area`.
 pub(crate) fn bar_title(area: &Area<'_>, label: &str) -> DrawResult {
     let (w, _) = area.dim_in_pixel();

@@ -135,26 +135,6 @@ pub fn path_png(
         ])?;
 
         // Colour bar.
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(60)
-            .margin_bottom(60)
-            .margin_left(10)
-            .right_y_label_area_size(70)
-            .build_cartesian_2d(0.0..1.0, s0..s1.max(s0 + 1e-12))?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .label_style(font(13.0))
-            .y_label_formatter(&super::tick)
-            .draw()?;
-        super::bar_title(&bar, &plot.speed_label)?;
-        let n = 120;
-        cb.draw_series((0..n).map(|k| {
-            let a = s0 + (s1 - s0) * k as f64 / n as f64;
-            let b = s0 + (s1 - s0) * (k + 1) as f64 / n as f64;
-            let c = viridis((k as f64 + 0.5) / n as f64);
-            Rectangle::new([(0.0, a), (1.0, b)], c.pc().filled())
-        }))?;
-        Ok(())
+        super::colour_bar(&bar, s0, s1, &plot.speed_label, 60)
     })
 }
