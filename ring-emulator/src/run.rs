@@ -16,7 +16,7 @@ use nalgebra::Point2;
 use crate::body::{Friction, ServoModel};
 use crate::metrics::{
     omega_mc_analytic, omega_mc_discrete, smooth_paper, turning_distance_to_regular, Sample,
-    Tracker, TrackerConfig,
+    Tracker, TrackerConfig, WindowSummary,
 };
 use crate::output::animation::{write_html, Animation};
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
@@ -249,6 +249,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
     if !spec.fail.is_empty() {
         notes.push(format!("servo torque off from the start: {:?}", spec.fail));
     }
+    let rot = Rotation::new(v, n, s, lobes, window);
     let summary = Summary {
         cells: n as u32,
         preset: spec.preset.clone(),
@@ -256,16 +257,12 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
         seconds: spec.seconds,
         mode: spec.mode.name().to_string(),
         lobes: lobes as u32,
-        omega_mc_analytic: omega_mc_analytic(v, n, s),
-        omega_mc_discrete: if lobes > 0 {
-            omega_mc_discrete(v, n, s, lobes)
-        } else {
-            0.0
-        },
-        omega_mc: window.map_or(f64::NAN, |w| w.omega_mc),
-        omega_me: window.map_or(f64::NAN, |w| w.omega_me),
-        omega_ce: window.map_or(f64::NAN, |w| w.omega_ce),
-        turning_distance: mean(&turning),
+        omega_mc_analytic: rot.omega_mc_analytic,
+        omega_mc_discrete: rot.omega_mc_discrete,
+        omega_mc: rot.omega_mc,
+        omega_me: rot.omega_me,
+        omega_ce: rot.omega_ce,
+        turning_distance: mean_or_nan(&turning),
         real_time_factor: spec.seconds / wall_s.max(1e-9),
         link_errors: LinkErrors {
             crc: errors.crc,
@@ -275,7 +272,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
             timeouts: errors.timeouts,
         },
         physics,
-        closure_offset_rad: mean(&closure),
+        closure_offset_rad: mean_or_nan(&closure),
         schema_version: SCHEMA_VERSION,
         notes,
     };
@@ -299,6 +296,47 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
     })
 }
 
+/// The mean of `x`, NaN when empty (an unmeasured value, not zero).
+pub fn mean_or_nan(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        f64::NAN
+    } else {
+        x.iter().sum::<f64>() / x.len() as f64
+    }
+}
+
+/// The summary's rotation fields: the analytic and discrete omega_mc for
+/// `lobes`, and the measured window means (NaN when there is no window).
+pub struct Rotation {
+    /// The paper's 2 pi v / (N s), signed as the module docs say.
+    pub omega_mc_analytic: f64,
+    /// The central difference's phase speed for `lobes` (0 without lobes).
+    pub omega_mc_discrete: f64,
+    /// Measured, rad/s.
+    pub omega_mc: f64,
+    /// Measured, rad/s.
+    pub omega_me: f64,
+    /// Measured, rad/s.
+    pub omega_ce: f64,
+}
+
+impl Rotation {
+    /// From the ring's `v`, `n`, `s`, its settled lobe count and window.
+    pub fn new(v: f64, n: usize, s: f64, lobes: usize, window: Option<WindowSummary>) -> Self {
+        Rotation {
+            omega_mc_analytic: omega_mc_analytic(v, n, s),
+            omega_mc_discrete: if lobes > 0 {
+                omega_mc_discrete(v, n, s, lobes)
+            } else {
+                0.0
+            },
+            omega_mc: window.map_or(f64::NAN, |w| w.omega_mc),
+            omega_me: window.map_or(f64::NAN, |w| w.omega_me),
+            omega_ce: window.map_or(f64::NAN, |w| w.omega_ce),
+        }
+    }
+}
+
 /// The most common lobe count over the samples after `from` seconds.
 pub fn settled_lobes(samples: &[Sample], from: f64) -> usize {
     let mut counts = [0usize; 64];
@@ -310,14 +348,6 @@ pub fn settled_lobes(samples: &[Sample], from: f64) -> usize {
         .enumerate()
         .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
         .map_or(0, |(k, _)| k)
-}
-
-fn mean(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        f64::NAN
-    } else {
-        x.iter().sum::<f64>() / x.len() as f64
-    }
 }
 
 fn omega_plot(summary: &Summary, samples: &[Sample], spec: &RunSpec) -> OmegaPlot {

@@ -45,7 +45,7 @@ use crate::metrics::{
 };
 use crate::output::{OutputDir, PhysicsInfo};
 use crate::ring::{Mode, Ring, RingConfig};
-use crate::run::{params_map, physics_info, RunError};
+use crate::run::{mean_or_nan, params_map, physics_info, RunError};
 
 /// Robot seconds between tracker samples.
 pub const SAMPLE_DT: f64 = 0.02;
@@ -538,14 +538,6 @@ fn progress_bar(on: bool, ticks: u64) -> indicatif::ProgressBar {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     b
-}
-
-fn mean_or_nan(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        f64::NAN
-    } else {
-        x.iter().sum::<f64>() / x.len() as f64
-    }
 }
 
 /// What the settled half of a step collects.

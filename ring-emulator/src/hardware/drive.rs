@@ -37,14 +37,11 @@ use hal_dynamixel::{Bus, BusConfig, BusError, DecodeError, PingInfo};
 use serde::Serialize;
 
 use crate::body::{Body, BodyConfig, ServoModel};
-use crate::metrics::{
-    omega_mc_analytic, omega_mc_discrete, turning_distance_to_regular, Sample, Tracker,
-    TrackerConfig,
-};
+use crate::metrics::{turning_distance_to_regular, Sample, Tracker, TrackerConfig};
 use crate::output::animation::{write_html, Animation};
 use crate::output::summary::{LinkErrors, Summary, SCHEMA_VERSION};
 use crate::output::OutputDir;
-use crate::run::{params_map, physics_info, SAMPLE_DT, TRACE_DT};
+use crate::run::{mean_or_nan, params_map, physics_info, SAMPLE_DT, TRACE_DT};
 use crate::servo::ticks_to_rad_f64;
 
 type PortBus = Bus<SerialTransport, StdClock>;
@@ -869,14 +866,6 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-fn mean(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        f64::NAN
-    } else {
-        x.iter().sum::<f64>() / x.len() as f64
-    }
-}
-
 /// Runs the robot until `seconds` of robot time have passed or `stop` is
 /// set (Ctrl-C), then holds it (or turns torque off) and writes the results.
 pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, DriveError> {
@@ -1198,7 +1187,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
     .into();
     let mut sorted = cycle_ms.clone();
     sorted.sort_by(|a, b| a.total_cmp(b));
-    stats.cycle_ms_mean = mean(&cycle_ms);
+    stats.cycle_ms_mean = mean_or_nan(&cycle_ms);
     stats.cycle_ms_p50 = percentile(&sorted, 0.5);
     stats.cycle_ms_p99 = percentile(&sorted, 0.99);
     stats.cycle_ms_max = sorted.last().copied().unwrap_or(f64::NAN);
@@ -1242,6 +1231,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
             cfg.time_scale
         ));
     }
+    let rot = crate::run::Rotation::new(v, n, s, lobes, window);
     let summary = Summary {
         cells: n as u32,
         preset: cfg.preset.clone(),
@@ -1249,16 +1239,12 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         seconds: t,
         mode: crate::output::summary::MODE_FAST.to_string(),
         lobes: lobes as u32,
-        omega_mc_analytic: omega_mc_analytic(v, n, s),
-        omega_mc_discrete: if lobes > 0 {
-            omega_mc_discrete(v, n, s, lobes)
-        } else {
-            0.0
-        },
-        omega_mc: window.map_or(f64::NAN, |w| w.omega_mc),
-        omega_me: window.map_or(f64::NAN, |w| w.omega_me),
-        omega_ce: window.map_or(f64::NAN, |w| w.omega_ce),
-        turning_distance: mean(&turning),
+        omega_mc_analytic: rot.omega_mc_analytic,
+        omega_mc_discrete: rot.omega_mc_discrete,
+        omega_mc: rot.omega_mc,
+        omega_me: rot.omega_me,
+        omega_ce: rot.omega_ce,
+        turning_distance: mean_or_nan(&turning),
         real_time_factor: t / stats.wall_s.max(1e-9),
         link_errors: LinkErrors {
             crc: stats.errors.crc,
