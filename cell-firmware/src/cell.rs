@@ -131,18 +131,13 @@ impl WireBuf {
     }
 
     fn push(&mut self, frame: &Frame) {
-        if self.len + MAX_WIRE_LEN <= self.buf.len() {
-            let mut one = [0u8; MAX_WIRE_LEN];
-            let n = frame.encode(&mut one);
-            self.buf[self.len..self.len + n].copy_from_slice(&one[..n]);
-            self.len += n;
-        }
+        self.push_encoded(&frame.to_wire());
     }
 
-    fn push_encoded(&mut self, bytes: &[u8]) {
-        if let Some(dst) = self.buf.get_mut(self.len..self.len + bytes.len()) {
-            dst.copy_from_slice(bytes);
-            self.len += bytes.len();
+    fn push_encoded(&mut self, wire: &[u8; MAX_WIRE_LEN]) {
+        if let Some(dst) = self.buf.get_mut(self.len..self.len + MAX_WIRE_LEN) {
+            dst.copy_from_slice(wire);
+            self.len += MAX_WIRE_LEN;
         }
     }
 
@@ -199,7 +194,6 @@ const HISTORY: usize = 3;
 
 #[derive(Clone, Debug)]
 struct Link {
-    decoder: FrameDecoder,
     history: [Option<(u32, Morphogens)>; HISTORY],
     /// Last frame received, in arrival order (unplaced frames excluded).
     last: Option<Frame>,
@@ -214,7 +208,6 @@ struct Link {
 impl Link {
     fn new() -> Self {
         Link {
-            decoder: FrameDecoder::new(),
             history: [None; HISTORY],
             last: None,
             peer_joining: false,
@@ -224,7 +217,6 @@ impl Link {
     }
 
     fn forget(&mut self) {
-        self.decoder.reset();
         self.history = [None; HISTORY];
         self.last = None;
         self.peer_joining = false;
@@ -247,7 +239,10 @@ impl Link {
             *slot = Some((f.step, f.state));
             return;
         }
-        self.history.rotate_right(1);
+        // Element moves: `rotate_right` would call memmove.
+        for k in (1..HISTORY).rev() {
+            self.history[k] = self.history[k - 1];
+        }
         self.history[0] = Some((f.step, f.state));
     }
 
@@ -279,6 +274,8 @@ pub struct Cell {
     /// are answered with that state.
     jump: Option<(u32, Morphogens)>,
     links: [Link; 2],
+    /// Kept apart from `links` so that a decoder can feed its link.
+    decoders: [FrameDecoder; 2],
 }
 
 impl Cell {
@@ -296,15 +293,14 @@ impl Cell {
             joining: false,
             jump: None,
             links: [Link::new(), Link::new()],
+            decoders: [FrameDecoder::new(), FrameDecoder::new()],
         })
     }
 
     /// Feeds the bytes that arrived on one side's UART, in any chunking.
     pub fn receive(&mut self, side: Side, bytes: &[u8]) {
         let link = &mut self.links[side.index()];
-        let mut decoder = core::mem::take(&mut link.decoder);
-        decoder.feed(bytes, |f| link.on_frame(f));
-        link.decoder = decoder;
+        self.decoders[side.index()].feed(bytes, |f| link.on_frame(f));
     }
 
     /// One control tick: maybe advance, then produce frames and the goal.
@@ -375,8 +371,7 @@ impl Cell {
                 buf.push(&f);
             }
         } else {
-            let mut cur_frame = [0u8; MAX_WIRE_LEN];
-            let cur_len = self.frame(self.step, self.cur).encode(&mut cur_frame);
+            let cur_frame = self.frame(self.step, self.cur).to_wire();
             for (i, buf) in out.iter_mut().enumerate() {
                 if self.config.mode == SyncMode::Lockstep {
                     // A neighbour one step behind that moved on by exactly one
@@ -392,7 +387,7 @@ impl Cell {
                         }
                     }
                 }
-                buf.push_encoded(&cur_frame[..cur_len]);
+                buf.push_encoded(&cur_frame);
             }
         }
         for (link, h) in self.links.iter_mut().zip(heard) {
@@ -527,11 +522,14 @@ impl Cell {
         for link in &mut self.links {
             link.forget();
         }
+        for decoder in &mut self.decoders {
+            decoder.reset();
+        }
     }
 
     /// Decoder counters of one side.
     pub fn link_stats(&self, side: Side) -> WireStats {
-        self.links[side.index()].decoder.stats()
+        self.decoders[side.index()].stats()
     }
 
     /// The last frame heard from one side, if any since the last reboot.

@@ -25,9 +25,10 @@ pub const VERSION: u8 = 1;
 /// Payload length before COBS encoding.
 pub const PAYLOAD_LEN: usize = 22;
 /// Bytes on the wire for one frame, COBS overhead and the `0x00` delimiter included.
-pub const MAX_WIRE_LEN: usize = cobs::max_encoding_length(PAYLOAD_LEN) + 1;
+pub const MAX_WIRE_LEN: usize = ENCODED_LEN + 1;
 
-const _: () = assert!(MAX_WIRE_LEN <= 24);
+// The fixed-length COBS below holds for payloads shorter than 254 bytes.
+const _: () = assert!(PAYLOAD_LEN < 254 && MAX_WIRE_LEN <= 24);
 
 /// On a microcontroller the 1 KiB byte table keeps flash small; on a host
 /// (`std`) the 16 KiB slice-by-16 table decodes an emulated ring's frames
@@ -105,29 +106,46 @@ pub struct WireStats {
 /// replaces the `cobs` crate's general state machine on the hot path;
 /// a test checks that both decide alike on arbitrary input.
 pub fn cobs_decode_frame(encoded: &[u8]) -> Option<[u8; PAYLOAD_LEN]> {
-    if encoded.len() != ENCODED_LEN {
+    cobs_decode_fixed(encoded.try_into().ok()?)
+}
+
+/// Below 254 bytes COBS moves every data byte up by one and turns each zero
+/// into a code byte, so decoding is one copy plus zeroing the code
+/// positions: fixed-size moves, no byte loop.
+fn cobs_decode_fixed(encoded: &[u8; ENCODED_LEN]) -> Option<[u8; PAYLOAD_LEN]> {
+    // Branch-free scan: a zero anywhere is a broken frame.
+    if encoded.iter().fold(false, |z, &b| z | (b == 0)) {
         return None;
     }
     let mut out = [0u8; PAYLOAD_LEN];
-    let (mut pos, mut len) = (0usize, 0usize);
-    while pos < ENCODED_LEN {
-        let code = usize::from(encoded[pos]);
-        if code == 0 || pos + code > ENCODED_LEN {
-            return None;
+    out.copy_from_slice(&encoded[1..]);
+    // Codes are non-zero, so `pos` strictly increases.
+    let mut pos = 0usize;
+    loop {
+        let next = pos + usize::from(encoded[pos]);
+        if next >= ENCODED_LEN {
+            return (next == ENCODED_LEN).then_some(out);
         }
-        let data = &encoded[pos + 1..pos + code];
-        if data.contains(&0) {
-            return None;
-        }
-        out.get_mut(len..len + data.len())?.copy_from_slice(data);
-        len += data.len();
-        pos += code;
-        if code < 0xFF && pos < ENCODED_LEN {
-            *out.get_mut(len)? = 0;
-            len += 1;
+        out[next - 1] = 0;
+        pos = next;
+    }
+}
+
+/// COBS-encodes one payload and appends the `0x00` delimiter: the inverse of
+/// [`cobs_decode_frame`], equal to the `cobs` crate's output (tested).
+pub fn cobs_encode_frame(payload: &[u8; PAYLOAD_LEN]) -> [u8; MAX_WIRE_LEN] {
+    let mut out = [0u8; MAX_WIRE_LEN];
+    out[1..ENCODED_LEN].copy_from_slice(payload);
+    // Each zero becomes the distance to the next code byte (or the end).
+    let mut next_code = ENCODED_LEN;
+    for j in (0..PAYLOAD_LEN).rev() {
+        if payload[j] == 0 {
+            out[j + 1] = (next_code - (j + 1)) as u8;
+            next_code = j + 1;
         }
     }
-    (len == PAYLOAD_LEN).then_some(out)
+    out[0] = next_code as u8;
+    out
 }
 
 impl Frame {
@@ -186,12 +204,16 @@ impl Frame {
     /// Encodes the frame for the wire (COBS plus the `0x00` delimiter) and
     /// returns the number of bytes used (at most [`MAX_WIRE_LEN`]).
     pub fn encode(&self, out: &mut [u8; MAX_WIRE_LEN]) -> usize {
+        *out = self.to_wire();
+        MAX_WIRE_LEN
+    }
+
+    /// The frame as it goes on the wire: always [`MAX_WIRE_LEN`] bytes, the
+    /// last one the `0x00` delimiter.
+    pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
         let mut payload = [0u8; PAYLOAD_LEN];
         self.emit(&mut payload);
-        // The buffer is sized for the worst case, so this cannot fail.
-        let n = cobs::try_encode(&payload, &mut out[..MAX_WIRE_LEN - 1]).unwrap_or(0);
-        out[n] = 0;
-        n + 1
+        cobs_encode_frame(&payload)
     }
 }
 
@@ -276,6 +298,14 @@ impl FrameDecoder {
             Some(payload) => Frame::parse(&payload),
             None => Err(WireError::Framing),
         };
+        Self::count(s, result)
+    }
+
+    /// Counts a decoded run's result and passes it on.
+    fn count(
+        s: &mut WireStats,
+        result: Result<Frame, WireError>,
+    ) -> Option<Result<Frame, WireError>> {
         let counter = match result {
             Ok(_) => &mut s.frames_ok,
             Err(WireError::Framing) => &mut s.framing_errors,
@@ -292,6 +322,23 @@ impl FrameDecoder {
     /// [`FrameDecoder::push`] byte by byte, but copies whole runs between
     /// delimiters.
     pub fn feed(&mut self, mut bytes: &[u8], mut on_frame: impl FnMut(Frame)) {
+        // Fast path for the usual chunk: whole frames, nothing pending.
+        while self.run == 0 {
+            let Some((wire, rest)) = bytes.split_first_chunk::<MAX_WIRE_LEN>() else {
+                break;
+            };
+            let Some((encoded, [0])) = wire.split_first_chunk::<ENCODED_LEN>() else {
+                break;
+            };
+            let Some(payload) = cobs_decode_fixed(encoded) else {
+                // A zero inside: not a whole frame, so take the general path.
+                break;
+            };
+            if let Some(Ok(frame)) = Self::count(&mut self.stats, Frame::parse(&payload)) {
+                on_frame(frame);
+            }
+            bytes = rest;
+        }
         while let Some(z) = bytes.iter().position(|&b| b == 0) {
             let result = if self.run == 0 {
                 // The whole run is in this chunk: decode it where it lies.

@@ -176,6 +176,17 @@ struct Burst {
     delivered: usize,
 }
 
+impl Burst {
+    fn empty(first_arrival: Nanos) -> Self {
+        Burst {
+            first_arrival,
+            bytes: [0; BURST_CAPACITY],
+            len: 0,
+            delivered: 0,
+        }
+    }
+}
+
 /// One direction of a simulated serial line.
 #[derive(Clone, Debug)]
 pub struct Uart {
@@ -260,15 +271,17 @@ impl Uart {
             .cut
             .is_some_and(|(t0, t1)| t0 < end && start < t1);
         if self.config.drop_rate == 0.0 && self.config.bit_flip_rate == 0.0 && !cut_overlaps {
-            // Clean line: one copy, no per-byte work.
-            let mut b = Burst {
-                first_arrival: start + self.byte_ns + self.config.latency_ns,
-                bytes: [0; BURST_CAPACITY],
-                len: chunk.len(),
-                delivered: 0,
-            };
-            b.bytes[..chunk.len()].copy_from_slice(chunk);
-            self.push_burst(b);
+            // Clean line: copied once, straight into the queue (a burst
+            // built on the stack and moved costs a store-forwarding stall).
+            let len = self.admit(chunk.len());
+            if len > 0 {
+                self.in_flight
+                    .push_back(Burst::empty(start + self.byte_ns + self.config.latency_ns));
+                if let Some(b) = self.in_flight.back_mut() {
+                    b.bytes[..len].copy_from_slice(&chunk[..len]);
+                    b.len = len;
+                }
+            }
             return;
         }
         let mut burst: Option<Burst> = None;
@@ -293,12 +306,7 @@ impl Uart {
                 continue;
             }
             let byte = self.corrupt(byte);
-            let b = burst.get_or_insert(Burst {
-                first_arrival: arrival,
-                bytes: [0; BURST_CAPACITY],
-                len: 0,
-                delivered: 0,
-            });
+            let b = burst.get_or_insert(Burst::empty(arrival));
             b.bytes[b.len] = byte;
             b.len += 1;
         }
@@ -320,17 +328,21 @@ impl Uart {
         byte
     }
 
-    fn push_burst(&mut self, burst: Burst) {
-        let room = self.config.rx_capacity.saturating_sub(self.queued);
-        let mut burst = burst;
-        if burst.len > room {
-            self.stats.bytes_overrun += (burst.len - room) as u64;
-            burst.len = room;
-        }
+    fn push_burst(&mut self, mut burst: Burst) {
+        burst.len = self.admit(burst.len);
         if burst.len > 0 {
-            self.queued += burst.len;
             self.in_flight.push_back(burst);
         }
+    }
+
+    /// How many of `len` new bytes the receive buffer takes; counts the
+    /// rest as overrun and the taken ones as queued.
+    fn admit(&mut self, len: usize) -> usize {
+        let room = self.config.rx_capacity.saturating_sub(self.queued);
+        let taken = len.min(room);
+        self.stats.bytes_overrun += (len - taken) as u64;
+        self.queued += taken;
+        taken
     }
 
     /// Hands every byte that has arrived by `now` to `sink`, in order, in as
