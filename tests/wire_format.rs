@@ -75,6 +75,21 @@ proptest! {
         prop_assert_eq!(got, want);
     }
 
+    /// The fixed-length COBS encoder writes exactly what the `cobs` crate
+    /// does, for any payload (biased towards zeros), and decodes back.
+    #[test]
+    fn fixed_cobs_encoder_agrees_with_the_cobs_crate(
+        payload in prop::collection::vec(prop_oneof![Just(0u8), any::<u8>()], PAYLOAD_LEN),
+    ) {
+        let payload: [u8; PAYLOAD_LEN] = payload.try_into().unwrap();
+        let mut reference = [0u8; MAX_WIRE_LEN];
+        let n = cobs::encode(&payload, &mut reference);
+        prop_assert_eq!(n, ENCODED_LEN);
+        let got = cell_firmware::wire::cobs_encode_frame(&payload);
+        prop_assert_eq!(got, reference);
+        prop_assert_eq!(cell_firmware::wire::cobs_decode_frame(&got[..ENCODED_LEN]), Some(payload));
+    }
+
     /// The run-copying `feed` decides exactly as `push` byte by byte, for
     /// garbage mixed with frames cut into random chunks.
     #[test]

@@ -101,61 +101,164 @@ pub struct WireStats {
     pub version_errors: u32,
 }
 
+/// A payload or an encoded frame as three little-endian words (bytes 0..8,
+/// 8..16, 16..24; bytes past the end are zero).
+///
+/// Frames are built, checked and COBS-coded in registers and stored with
+/// whole-word moves: assembling them byte by byte in memory and reading them
+/// back wider stalls store forwarding, which was most of an emulated ring's
+/// time.
+type Words = [u64; 3];
+
+fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
+    let word = |i: usize| {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&payload[i..i + 8]);
+        u64::from_le_bytes(w)
+    };
+    // The last word overlaps the middle one: load bytes 14..22, shift down.
+    [word(0), word(8), word(PAYLOAD_LEN - 8) >> 16]
+}
+
+fn store_payload(w: &Words) -> [u8; PAYLOAD_LEN] {
+    let mut out = [0u8; PAYLOAD_LEN];
+    out[..8].copy_from_slice(&w[0].to_le_bytes());
+    out[8..16].copy_from_slice(&w[1].to_le_bytes());
+    out[16..].copy_from_slice(&w[2].to_le_bytes()[..PAYLOAD_LEN - 16]);
+    out
+}
+
 /// COBS-decodes one frame: exactly [`ENCODED_LEN`] bytes to exactly
 /// [`PAYLOAD_LEN`]. Frames have one length, so this fixed-size decoder
 /// replaces the `cobs` crate's general state machine on the hot path;
 /// a test checks that both decide alike on arbitrary input.
 pub fn cobs_decode_frame(encoded: &[u8]) -> Option<[u8; PAYLOAD_LEN]> {
-    cobs_decode_fixed(encoded.try_into().ok()?)
+    cobs_decode_words(encoded.try_into().ok()?).map(|w| store_payload(&w))
 }
 
 /// Below 254 bytes COBS moves every data byte up by one and turns each zero
-/// into a code byte, so decoding is one copy plus zeroing the code
-/// positions: fixed-size moves, no byte loop.
-fn cobs_decode_fixed(encoded: &[u8; ENCODED_LEN]) -> Option<[u8; PAYLOAD_LEN]> {
+/// into a code byte, so decoding is a shift plus clearing the code
+/// positions.
+fn cobs_decode_words(encoded: &[u8; ENCODED_LEN]) -> Option<Words> {
     // Branch-free scan: a zero anywhere is a broken frame.
     if encoded.iter().fold(false, |z, &b| z | (b == 0)) {
         return None;
     }
-    let mut out = [0u8; PAYLOAD_LEN];
-    out.copy_from_slice(&encoded[1..]);
-    // Codes are non-zero, so `pos` strictly increases.
+    let word = |i: usize| {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&encoded[i..i + 8]);
+        u64::from_le_bytes(w)
+    };
+    // Encoded bytes 1..23 are the payload.
+    let (e0, e1, e2) = (word(0), word(8), word(ENCODED_LEN - 8));
+    let p = [
+        (e0 >> 8) | (e1 << 56),
+        (e1 >> 8) | ((e2 >> 8) << 56),
+        e2 >> 16,
+    ];
+    // Payload bytes that were code bytes, as bits. Codes are non-zero, so
+    // `pos` strictly increases.
+    let mut zeros = 0u32;
     let mut pos = 0usize;
     loop {
         let next = pos + usize::from(encoded[pos]);
         if next >= ENCODED_LEN {
-            return (next == ENCODED_LEN).then_some(out);
+            break;
         }
-        out[next - 1] = 0;
+        // The code at `next` stands for a zero at payload byte next - 1.
+        zeros |= 1 << (next - 1);
         pos = next;
     }
+    (pos + usize::from(encoded[pos]) == ENCODED_LEN).then(|| {
+        [
+            p[0] & !byte_mask(zeros as u8),
+            p[1] & !byte_mask((zeros >> 8) as u8),
+            p[2] & !byte_mask((zeros >> 16) as u8),
+        ]
+    })
+}
+
+/// 0xFF in each byte whose bit is set in `bits`, 0 elsewhere.
+fn byte_mask(bits: u8) -> u64 {
+    // Byte b keeps bit b of `bits` (at most 0x80), so adding 0x7F sets its
+    // high bit exactly when that bit was set, with no carry between bytes.
+    let t = u64::from(bits).wrapping_mul(0x0101_0101_0101_0101) & 0x8040_2010_0804_0201;
+    (((t + 0x7F7F_7F7F_7F7F_7F7F) & 0x8080_8080_8080_8080) >> 7) * 0xFF
+}
+
+/// One bit per zero byte of `x` (bit b for byte b).
+fn zero_bytes(x: u64) -> u8 {
+    const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
+    // The high bit of each byte of `t` is set exactly when the byte is non-zero.
+    let t = ((x & LOW7) + LOW7) | x;
+    let zero_high_bits = !t & !LOW7;
+    // Gathers the eight high bits into the top byte.
+    ((zero_high_bits >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u8
 }
 
 /// COBS-encodes one payload and appends the `0x00` delimiter: the inverse of
 /// [`cobs_decode_frame`], equal to the `cobs` crate's output (tested).
 pub fn cobs_encode_frame(payload: &[u8; PAYLOAD_LEN]) -> [u8; MAX_WIRE_LEN] {
-    let mut out = [0u8; MAX_WIRE_LEN];
-    out[1..ENCODED_LEN].copy_from_slice(payload);
-    // Each zero becomes the distance to the next code byte (or the end).
-    let mut next_code = ENCODED_LEN;
-    for j in (0..PAYLOAD_LEN).rev() {
-        if payload[j] == 0 {
-            out[j + 1] = (next_code - (j + 1)) as u8;
-            next_code = j + 1;
+    store_wire(&cobs_encode_words(&load_payload(payload)))
+}
+
+fn cobs_encode_words(p: &Words) -> Words {
+    // Shift up one byte: encoded byte 0 is the first code, byte 23 the
+    // delimiter (zero, as p's bytes 22 and 23 are).
+    let (mut e0, mut e1, mut e2) = (
+        p[0] << 8,
+        (p[1] << 8) | (p[0] >> 56),
+        (p[2] << 8) | (p[1] >> 56),
+    );
+    let mut zeros = (u32::from(zero_bytes(p[0]))
+        | u32::from(zero_bytes(p[1])) << 8
+        | u32::from(zero_bytes(p[2])) << 16)
+        & ((1 << PAYLOAD_LEN) - 1);
+    // From the last zero back, each becomes the distance to the next code
+    // byte (or the end).
+    let mut next_code = ENCODED_LEN as u32;
+    while zeros != 0 {
+        let j = 31 - zeros.leading_zeros();
+        zeros &= !(1 << j);
+        let k = j + 1;
+        let code = u64::from(next_code - k) << (8 * (k % 8));
+        match k / 8 {
+            0 => e0 |= code,
+            1 => e1 |= code,
+            _ => e2 |= code,
         }
+        next_code = k;
     }
-    out[0] = next_code as u8;
+    [e0 | u64::from(next_code), e1, e2]
+}
+
+fn store_wire(e: &Words) -> [u8; MAX_WIRE_LEN] {
+    let mut out = [0u8; MAX_WIRE_LEN];
+    for (chunk, w) in out.chunks_exact_mut(8).zip(e) {
+        chunk.copy_from_slice(&w.to_le_bytes());
+    }
     out
 }
+
+/// CRC-32 of payload bytes 0..18 held in words.
+fn crc_of(p: &Words) -> u32 {
+    let mut bytes = [0u8; 24];
+    for (chunk, w) in bytes.chunks_exact_mut(8).zip(p) {
+        chunk.copy_from_slice(&w.to_le_bytes());
+    }
+    CRC32.checksum(&bytes[..CRC_AT])
+}
+
+/// Offset of the CRC in the payload (and length of what it covers).
+const CRC_AT: usize = 18;
 
 impl Frame {
     /// Writes the 22-byte payload (version, fields, CRC).
     pub fn emit(&self, payload: &mut [u8; PAYLOAD_LEN]) {
-        payload[0] = VERSION;
-        payload[1..5].copy_from_slice(&self.step.to_le_bytes());
-        payload[5..9].copy_from_slice(&self.state.act.to_le_bytes());
-        payload[9..13].copy_from_slice(&self.state.inh.to_le_bytes());
-        payload[13..17].copy_from_slice(&self.state.pas.to_le_bytes());
+        *payload = store_payload(&self.to_words());
+    }
+
+    fn to_words(&self) -> Words {
         let mut flags = 0;
         if self.flags.torque_on {
             flags |= FLAG_TORQUE;
@@ -163,36 +266,49 @@ impl Frame {
         if self.flags.just_rebooted {
             flags |= FLAG_REBOOTED;
         }
-        payload[17] = flags;
-        let crc = CRC32.checksum(&payload[..18]);
-        payload[18..22].copy_from_slice(&crc.to_le_bytes());
+        let (act, inh, pas) = (
+            u64::from(self.state.act.to_bits()),
+            u64::from(self.state.inh.to_bits()),
+            u64::from(self.state.pas.to_bits()),
+        );
+        // Bytes: 0 version, 1..5 step, 5..9 act, 9..13 inh, 13..17 pas,
+        // 17 flags, 18..22 CRC.
+        let mut p = [
+            u64::from(VERSION) | (u64::from(self.step) << 8) | (act << 40),
+            (act >> 24) | (inh << 8) | (pas << 40),
+            (pas >> 24) | (u64::from(flags) << 8),
+        ];
+        p[2] |= u64::from(crc_of(&p)) << 16;
+        p
     }
 
     /// Checks and reads a decoded payload.
     pub fn parse(payload: &[u8]) -> Result<Frame, WireError> {
-        if payload.len() != PAYLOAD_LEN {
-            return Err(WireError::Framing);
-        }
-        let word = |i: usize| [payload[i], payload[i + 1], payload[i + 2], payload[i + 3]];
-        if CRC32.checksum(&payload[..18]) != u32::from_le_bytes(word(18)) {
+        let payload: &[u8; PAYLOAD_LEN] = payload.try_into().map_err(|_| WireError::Framing)?;
+        Self::from_words(&load_payload(payload))
+    }
+
+    fn from_words(p: &Words) -> Result<Frame, WireError> {
+        if crc_of(p) != (p[2] >> 16) as u32 {
             return Err(WireError::Crc);
         }
-        if payload[0] != VERSION {
-            return Err(WireError::Version(payload[0]));
+        let version = p[0] as u8;
+        if version != VERSION {
+            return Err(WireError::Version(version));
         }
         let state = Morphogens {
-            act: f32::from_le_bytes(word(5)),
-            inh: f32::from_le_bytes(word(9)),
-            pas: f32::from_le_bytes(word(13)),
+            act: f32::from_bits(((p[0] >> 40) | (p[1] << 24)) as u32),
+            inh: f32::from_bits((p[1] >> 8) as u32),
+            pas: f32::from_bits(((p[1] >> 40) | (p[2] << 24)) as u32),
         };
-        let flags = payload[17];
+        let flags = (p[2] >> 8) as u8;
         if !(state.act.is_finite() && state.inh.is_finite() && state.pas.is_finite())
             || flags & !(FLAG_TORQUE | FLAG_REBOOTED) != 0
         {
             return Err(WireError::BadValue);
         }
         Ok(Frame {
-            step: u32::from_le_bytes(word(1)),
+            step: (p[0] >> 8) as u32,
             state,
             flags: Flags {
                 torque_on: flags & FLAG_TORQUE != 0,
@@ -211,9 +327,7 @@ impl Frame {
     /// The frame as it goes on the wire: always [`MAX_WIRE_LEN`] bytes, the
     /// last one the `0x00` delimiter.
     pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
-        let mut payload = [0u8; PAYLOAD_LEN];
-        self.emit(&mut payload);
-        cobs_encode_frame(&payload)
+        store_wire(&cobs_encode_words(&self.to_words()))
     }
 }
 
@@ -294,8 +408,8 @@ impl FrameDecoder {
                 return Some(Err(WireError::Framing));
             }
         }
-        let result = match cobs_decode_frame(tail) {
-            Some(payload) => Frame::parse(&payload),
+        let result = match tail.try_into().ok().and_then(cobs_decode_words) {
+            Some(payload) => Frame::from_words(&payload),
             None => Err(WireError::Framing),
         };
         Self::count(s, result)
@@ -330,11 +444,11 @@ impl FrameDecoder {
             let Some((encoded, [0])) = wire.split_first_chunk::<ENCODED_LEN>() else {
                 break;
             };
-            let Some(payload) = cobs_decode_fixed(encoded) else {
-                // A zero inside: not a whole frame, so take the general path.
+            let Some(payload) = cobs_decode_words(encoded) else {
+                // Not a whole frame: the general path below decides.
                 break;
             };
-            if let Some(Ok(frame)) = Self::count(&mut self.stats, Frame::parse(&payload)) {
+            if let Some(Ok(frame)) = Self::count(&mut self.stats, Frame::from_words(&payload)) {
                 on_frame(frame);
             }
             bytes = rest;
@@ -403,6 +517,21 @@ mod tests {
         let mut v = std::vec::Vec::new();
         d.feed(bytes, |f| v.push(f));
         (v, d.stats())
+    }
+
+    #[test]
+    fn byte_masks_and_zero_bytes_for_every_pattern() {
+        for bits in 0..=255u8 {
+            let mask = byte_mask(bits);
+            let x = !mask & 0x0102_0304_0506_0708;
+            for b in 0..8 {
+                let set = bits >> b & 1 == 1;
+                assert_eq!((mask >> (8 * b)) as u8, if set { 0xFF } else { 0 });
+            }
+            assert_eq!(zero_bytes(x), bits);
+            // A byte with only its high bit set is not zero.
+            assert_eq!(zero_bytes(x | 0x8080_8080_8080_8080), 0);
+        }
     }
 
     #[test]
