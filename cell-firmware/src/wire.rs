@@ -255,10 +255,10 @@ const CRC_AT: usize = 18;
 impl Frame {
     /// Writes the 22-byte payload (version, fields, CRC).
     pub fn emit(&self, payload: &mut [u8; PAYLOAD_LEN]) {
-        *payload = store_payload(&self.to_words());
+        *payload = store_payload(&self.words());
     }
 
-    fn to_words(&self) -> Words {
+    fn words(&self) -> Words {
         let mut flags = 0;
         if self.flags.torque_on {
             flags |= FLAG_TORQUE;
@@ -327,7 +327,7 @@ impl Frame {
     /// The frame as it goes on the wire: always [`MAX_WIRE_LEN`] bytes, the
     /// last one the `0x00` delimiter.
     pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
-        store_wire(&cobs_encode_words(&self.to_words()))
+        store_wire(&cobs_encode_words(&self.words()))
     }
 }
 
