@@ -18,6 +18,7 @@
 
 use crate::model::Morphogens;
 use core::fmt;
+#[cfg(any(test, not(feature = "std")))]
 use crc::{Crc, Table, CRC_32_ISO_HDLC};
 
 /// The format version this crate writes and accepts.
@@ -30,13 +31,47 @@ pub const MAX_WIRE_LEN: usize = ENCODED_LEN + 1;
 // The fixed-length COBS below holds for payloads shorter than 254 bytes.
 const _: () = assert!(PAYLOAD_LEN < 254 && MAX_WIRE_LEN <= 24);
 
-/// On a microcontroller the 1 KiB byte table keeps flash small; on a host
-/// (`std`) the 16 KiB slice-by-16 table decodes an emulated ring's frames
-/// several times faster. Both give the same CRC.
-#[cfg(not(feature = "std"))]
+/// On a microcontroller the crate's 1 KiB byte table keeps flash small.
+#[cfg(any(test, not(feature = "std")))]
 const CRC32: Crc<u32, Table<1>> = Crc::<u32, Table<1>>::new(&CRC_32_ISO_HDLC);
-#[cfg(feature = "std")]
-const CRC32: Crc<u32, Table<16>> = Crc::<u32, Table<16>>::new(&CRC_32_ISO_HDLC);
+
+/// On a host (`std`) the CRC of the 18 fixed bytes is one table per byte
+/// position: 18 independent lookups (18 KiB of tables) instead of a
+/// dependent chain, for an emulated ring that checks millions of frames a
+/// second. A test checks it against the `crc` crate.
+#[cfg(any(test, feature = "std"))]
+static CRC_BY_POSITION: [[u32; 256]; CRC_AT] = crc_position_tables();
+
+#[cfg(any(test, feature = "std"))]
+const fn crc_position_tables() -> [[u32; 256]; CRC_AT] {
+    // Reflected CRC-32 (ISO-HDLC) polynomial.
+    const POLY: u32 = 0xEDB8_8320;
+    let mut t = [[0u32; 256]; CRC_AT];
+    let mut b = 0;
+    while b < 256 {
+        let mut c = b as u32;
+        let mut bit = 0;
+        while bit < 8 {
+            c = if c & 1 == 1 { (c >> 1) ^ POLY } else { c >> 1 };
+            bit += 1;
+        }
+        t[0][b] = c;
+        b += 1;
+    }
+    // t[k][b]: byte b followed by k zero bytes.
+    let mut k = 1;
+    while k < CRC_AT {
+        let mut b = 0;
+        while b < 256 {
+            let prev = t[k - 1][b];
+            t[k][b] = (prev >> 8) ^ t[0][(prev & 0xFF) as usize];
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
 const FLAG_TORQUE: u8 = 1;
 const FLAG_REBOOTED: u8 = 2;
 
@@ -240,13 +275,33 @@ fn store_wire(e: &Words) -> [u8; MAX_WIRE_LEN] {
     out
 }
 
-/// CRC-32 of payload bytes 0..18 held in words.
+/// CRC-32 (ISO-HDLC) of payload bytes 0..18 held in words.
 fn crc_of(p: &Words) -> u32 {
+    #[cfg(feature = "std")]
+    return crc_by_position(p);
+    #[cfg(not(feature = "std"))]
+    return crc_by_table(p);
+}
+
+#[cfg(any(test, not(feature = "std")))]
+fn crc_by_table(p: &Words) -> u32 {
     let mut bytes = [0u8; 24];
     for (chunk, w) in bytes.chunks_exact_mut(8).zip(p) {
         chunk.copy_from_slice(&w.to_le_bytes());
     }
     CRC32.checksum(&bytes[..CRC_AT])
+}
+
+#[cfg(any(test, feature = "std"))]
+fn crc_by_position(p: &Words) -> u32 {
+    // The initial value 0xFFFF_FFFF folds into the first four bytes.
+    let w = [p[0] ^ 0xFFFF_FFFF, p[1], p[2]];
+    let mut crc = 0;
+    for i in 0..CRC_AT {
+        let byte = (w[i / 8] >> (8 * (i % 8))) as u8;
+        crc ^= CRC_BY_POSITION[CRC_AT - 1 - i][usize::from(byte)];
+    }
+    !crc
 }
 
 /// Offset of the CRC in the payload (and length of what it covers).
@@ -519,6 +574,27 @@ mod tests {
         (v, d.stats())
     }
 
+    fn reference_crc(bytes: &[u8]) -> u32 {
+        CRC32.checksum(bytes)
+    }
+
+    #[test]
+    fn frame_crc_matches_the_crc_crate() {
+        let mut g = crate::rng::SplitMix64::new(7);
+        for _ in 0..2000 {
+            let p = [g.next_u64(), g.next_u64(), g.next_u64() & 0xFFFF];
+            let mut bytes = [0u8; 24];
+            for (chunk, w) in bytes.chunks_exact_mut(8).zip(&p) {
+                chunk.copy_from_slice(&w.to_le_bytes());
+            }
+            let want = reference_crc(&bytes[..CRC_AT]);
+            assert_eq!(crc_by_position(&p), want);
+            assert_eq!(crc_by_table(&p), want);
+        }
+        // The catalogue's check value: the reference is CRC-32/ISO-HDLC.
+        assert_eq!(reference_crc(b"123456789"), 0xCBF4_3926);
+    }
+
     #[test]
     fn byte_masks_and_zero_bytes_for_every_pattern() {
         for bits in 0..=255u8 {
@@ -561,7 +637,7 @@ mod tests {
         // Wrong version with a good CRC.
         frame().emit(&mut payload);
         payload[0] = 9;
-        let crc = CRC32.checksum(&payload[..18]);
+        let crc = reference_crc(&payload[..18]);
         payload[18..22].copy_from_slice(&crc.to_le_bytes());
         let n = cobs::encode(&payload, &mut enc);
         wire.extend_from_slice(&enc[..n]);
