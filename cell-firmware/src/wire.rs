@@ -142,9 +142,11 @@ pub struct WireStats {
 /// Frames are built, checked and COBS-coded in registers and stored with
 /// whole-word moves: assembling them byte by byte in memory and reading them
 /// back wider stalls store forwarding, which was most of an emulated ring's
-/// time.
+/// time. On hosts these helpers are inlined so that words never leave
+/// registers; the microcontroller keeps them as calls, for flash.
 type Words = [u64; 3];
 
+#[cfg_attr(feature = "std", inline(always))]
 fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
     let word = |i: usize| {
         let mut w = [0u8; 8];
@@ -155,6 +157,7 @@ fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
     [word(0), word(8), word(PAYLOAD_LEN - 8) >> 16]
 }
 
+#[cfg_attr(feature = "std", inline(always))]
 fn store_payload(w: &Words) -> [u8; PAYLOAD_LEN] {
     let mut out = [0u8; PAYLOAD_LEN];
     out[..8].copy_from_slice(&w[0].to_le_bytes());
@@ -174,6 +177,7 @@ pub fn cobs_decode_frame(encoded: &[u8]) -> Option<[u8; PAYLOAD_LEN]> {
 /// Below 254 bytes COBS moves every data byte up by one and turns each zero
 /// into a code byte, so decoding is a shift plus clearing the code
 /// positions.
+#[cfg_attr(feature = "std", inline(always))]
 fn cobs_decode_words(encoded: &[u8; ENCODED_LEN]) -> Option<Words> {
     // Branch-free scan: a zero anywhere is a broken frame.
     if encoded.iter().fold(false, |z, &b| z | (b == 0)) {
@@ -214,6 +218,7 @@ fn cobs_decode_words(encoded: &[u8; ENCODED_LEN]) -> Option<Words> {
 }
 
 /// 0xFF in each byte whose bit is set in `bits`, 0 elsewhere.
+#[cfg_attr(feature = "std", inline(always))]
 fn byte_mask(bits: u8) -> u64 {
     // Byte b keeps bit b of `bits` (at most 0x80), so adding 0x7F sets its
     // high bit exactly when that bit was set, with no carry between bytes.
@@ -222,6 +227,7 @@ fn byte_mask(bits: u8) -> u64 {
 }
 
 /// One bit per zero byte of `x` (bit b for byte b).
+#[cfg_attr(feature = "std", inline(always))]
 fn zero_bytes(x: u64) -> u8 {
     const LOW7: u64 = 0x7F7F_7F7F_7F7F_7F7F;
     // The high bit of each byte of `t` is set exactly when the byte is non-zero.
@@ -237,6 +243,7 @@ pub fn cobs_encode_frame(payload: &[u8; PAYLOAD_LEN]) -> [u8; MAX_WIRE_LEN] {
     store_wire(&cobs_encode_words(&load_payload(payload)))
 }
 
+#[cfg_attr(feature = "std", inline(always))]
 fn cobs_encode_words(p: &Words) -> Words {
     // Shift up one byte: encoded byte 0 is the first code, byte 23 the
     // delimiter (zero, as p's bytes 22 and 23 are).
@@ -267,6 +274,7 @@ fn cobs_encode_words(p: &Words) -> Words {
     [e0 | u64::from(next_code), e1, e2]
 }
 
+#[cfg_attr(feature = "std", inline(always))]
 fn store_wire(e: &Words) -> [u8; MAX_WIRE_LEN] {
     let mut out = [0u8; MAX_WIRE_LEN];
     for (chunk, w) in out.chunks_exact_mut(8).zip(e) {
@@ -276,6 +284,7 @@ fn store_wire(e: &Words) -> [u8; MAX_WIRE_LEN] {
 }
 
 /// CRC-32 (ISO-HDLC) of payload bytes 0..18 held in words.
+#[cfg_attr(feature = "std", inline(always))]
 fn crc_of(p: &Words) -> u32 {
     #[cfg(feature = "std")]
     return crc_by_position(p);
@@ -293,6 +302,7 @@ fn crc_by_table(p: &Words) -> u32 {
 }
 
 #[cfg(any(test, feature = "std"))]
+#[cfg_attr(feature = "std", inline(always))]
 fn crc_by_position(p: &Words) -> u32 {
     // The initial value 0xFFFF_FFFF folds into the first four bytes.
     let w = [p[0] ^ 0xFFFF_FFFF, p[1], p[2]];
@@ -313,6 +323,7 @@ impl Frame {
         *payload = store_payload(&self.words());
     }
 
+    #[cfg_attr(feature = "std", inline(always))]
     fn words(&self) -> Words {
         let mut flags = 0;
         if self.flags.torque_on {
@@ -343,6 +354,7 @@ impl Frame {
         Self::from_words(&load_payload(payload))
     }
 
+    #[cfg_attr(feature = "std", inline(always))]
     fn from_words(p: &Words) -> Result<Frame, WireError> {
         if crc_of(p) != (p[2] >> 16) as u32 {
             return Err(WireError::Crc);
@@ -381,6 +393,7 @@ impl Frame {
 
     /// The frame as it goes on the wire: always [`MAX_WIRE_LEN`] bytes, the
     /// last one the `0x00` delimiter.
+    #[cfg_attr(feature = "std", inline(always))]
     pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
         store_wire(&cobs_encode_words(&self.words()))
     }
