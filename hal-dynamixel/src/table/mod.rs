@@ -158,8 +158,10 @@ impl Item {
     /// Decode this item's value from its little-endian bytes.
     pub fn decode(&self, b: &[u8]) -> i32 {
         let mut a = [0u8; 4];
-        let n = usize::from(self.size).min(4).min(b.len());
-        a[..n].copy_from_slice(&b[..n]);
+        // At most four bytes: a loop, not a memcpy call.
+        for (d, s) in a.iter_mut().zip(b).take(usize::from(self.size)) {
+            *d = *s;
+        }
         let raw = u32::from_le_bytes(a);
         match (self.size, self.signed) {
             (1, true) => raw as u8 as i8 as i32,
@@ -187,7 +189,13 @@ pub struct ControlTableModel {
 impl ControlTableModel {
     /// The item starting at `address`.
     pub fn item_at(&self, address: u16) -> Option<&'static Item> {
-        self.items.iter().find(|i| i.address == address)
+        // Items are in address order (tested for every model); a virtual
+        // servo looks items up several times per tick.
+        let i = self
+            .items
+            .binary_search_by_key(&address, |i| i.address)
+            .ok()?;
+        self.items.get(i)
     }
 
     /// The item covering `address`.
@@ -456,7 +464,9 @@ impl ControlTable {
         let a = usize::from(item.address);
         let n = usize::from(item.size).min(4);
         if let Some(d) = self.bytes.get_mut(a..a + n) {
-            d.copy_from_slice(&value.to_le_bytes()[..n]);
+            for (d, s) in d.iter_mut().zip(value.to_le_bytes()) {
+                *d = s;
+            }
         }
     }
 
@@ -571,5 +581,46 @@ impl ControlTable {
             _ => return false,
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_model_lists_items_in_address_order_without_overlap() {
+        for model in MODELS {
+            for pair in model.items.windows(2) {
+                assert!(
+                    pair[0].end() <= pair[1].address,
+                    "{}: {} overlaps or follows {}",
+                    model.name,
+                    pair[0].name,
+                    pair[1].name
+                );
+            }
+            for item in model.items {
+                assert_eq!(model.item_at(item.address), Some(item), "{}", model.name);
+            }
+            assert!(
+                model.items.iter().all(|i| i.end() <= model.size),
+                "{}",
+                model.name
+            );
+        }
+    }
+
+    #[test]
+    fn items_round_trip_signed_and_unsigned_values() {
+        let mut t = ControlTable::new(&XM430_W210, 1);
+        for (address, value) in [
+            (addr::GOAL_POSITION, -1_234_567),
+            (addr::PRESENT_VELOCITY, 330),
+            (addr::MOVING, 1),
+        ] {
+            assert!(t.set_item_at(address, value));
+            assert_eq!(t.value_at(address), value);
+        }
     }
 }
