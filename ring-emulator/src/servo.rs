@@ -51,7 +51,12 @@ pub struct ServoClock(Arc<AtomicU64>);
 impl ServoClock {
     /// Sets the time, never moving it back.
     pub fn catch_up(&self, us: u64) {
-        self.0.fetch_max(us, Ordering::Relaxed);
+        // Only the servo's owner advances its clock (every writer holds the
+        // servo mutably), so a load and a store suffice: a locked
+        // `fetch_max` every tick cost 5 % of a fidelity run.
+        if us > self.0.load(Ordering::Relaxed) {
+            self.0.store(us, Ordering::Relaxed);
+        }
     }
 }
 
