@@ -8,6 +8,9 @@
 //!
 //! Faults are seeded and reproducible: independent bit flips, byte drops, and
 //! a cut between two instants (every byte sent while the line is cut is lost).
+//! Flips and drops are drawn as geometric gaps between events, which gives
+//! the same independent per-bit and per-byte statistics with one random
+//! number per fault; bytes lost to a cut do not advance them.
 //!
 //! Time is in integer nanoseconds of robot time so that long runs do not
 //! drift.
@@ -197,6 +200,11 @@ pub struct Uart {
     in_flight: VecDeque<Burst>,
     queued: usize,
     rng: fastrand::Rng,
+    /// Clean bits before the next flipped one (faults are drawn as
+    /// geometric gaps, not one coin per bit).
+    bits_to_flip: u64,
+    /// Bytes through before the next dropped one.
+    bytes_to_drop: u64,
     stats: LineStats,
 }
 
@@ -204,15 +212,35 @@ impl Uart {
     /// A line with the given behaviour; `seed` makes its faults reproducible.
     pub fn new(config: LineConfig, seed: u64) -> Result<Self, LinkError> {
         config.validate()?;
-        Ok(Uart {
+        let mut uart = Uart {
             byte_ns: config.byte_time_ns(),
             config,
             line_free_at: 0,
             in_flight: VecDeque::new(),
             queued: 0,
             rng: fastrand::Rng::with_seed(seed),
+            bits_to_flip: 0,
+            bytes_to_drop: 0,
             stats: LineStats::default(),
-        })
+        };
+        uart.draw_fault_gaps();
+        Ok(uart)
+    }
+
+    fn draw_fault_gaps(&mut self) {
+        self.bits_to_flip = self.gap(self.config.bit_flip_rate);
+        self.bytes_to_drop = self.gap(self.config.drop_rate);
+    }
+
+    /// Trials before the next event of probability `p`: geometric, so that a
+    /// faulty line draws one number per fault instead of one per bit.
+    fn gap(&mut self, p: f64) -> u64 {
+        if p <= 0.0 {
+            return u64::MAX;
+        }
+        // 1 - U is in (0, 1], so the logarithm is finite; p = 1 gives 0.
+        let u = 1.0 - self.rng.f64();
+        (u.ln() / (-p).ln_1p()).floor() as u64
     }
 
     /// The line's configuration.
@@ -235,6 +263,7 @@ impl Uart {
         };
         next.validate()?;
         self.config = next;
+        self.draw_fault_gaps();
         Ok(())
     }
 
@@ -270,9 +299,13 @@ impl Uart {
             .config
             .cut
             .is_some_and(|(t0, t1)| t0 < end && start < t1);
-        if self.config.drop_rate == 0.0 && self.config.bit_flip_rate == 0.0 && !cut_overlaps {
-            // Clean line: copied once, straight into the queue (a burst
-            // built on the stack and moved costs a store-forwarding stall).
+        let bits = 8 * chunk.len() as u64;
+        if self.bytes_to_drop >= chunk.len() as u64 && self.bits_to_flip >= bits && !cut_overlaps {
+            // No fault falls in this chunk: copied once, straight into the
+            // queue (a burst built on the stack and moved costs a
+            // store-forwarding stall).
+            self.bytes_to_drop = self.bytes_to_drop.saturating_sub(chunk.len() as u64);
+            self.bits_to_flip = self.bits_to_flip.saturating_sub(bits);
             let len = self.admit(chunk.len());
             if len > 0 {
                 self.in_flight
@@ -291,10 +324,12 @@ impl Uart {
             let lost = if self.config.is_cut(tx_start) {
                 self.stats.bytes_cut += 1;
                 true
-            } else if self.config.drop_rate > 0.0 && self.rng.f64() < self.config.drop_rate {
+            } else if self.bytes_to_drop == 0 {
                 self.stats.bytes_dropped += 1;
+                self.bytes_to_drop = self.gap(self.config.drop_rate);
                 true
             } else {
+                self.bytes_to_drop = self.bytes_to_drop.saturating_sub(1);
                 false
             };
             if lost {
@@ -315,16 +350,17 @@ impl Uart {
         }
     }
 
+    /// Flips the bits of `byte` that the flip process hits.
     fn corrupt(&mut self, mut byte: u8) -> u8 {
-        let p = self.config.bit_flip_rate;
-        if p > 0.0 {
-            for bit in 0..8 {
-                if self.rng.f64() < p {
-                    byte ^= 1 << bit;
-                    self.stats.bits_flipped += 1;
-                }
-            }
+        let mut bit = 0;
+        while self.bits_to_flip < 8 - bit {
+            bit += self.bits_to_flip;
+            byte ^= 1 << bit;
+            self.stats.bits_flipped += 1;
+            bit += 1;
+            self.bits_to_flip = self.gap(self.config.bit_flip_rate);
         }
+        self.bits_to_flip = self.bits_to_flip.saturating_sub(8 - bit);
         byte
     }
 
@@ -500,6 +536,45 @@ mod tests {
         assert_eq!(a.len() as u64, 10_000 - sa.bytes_dropped);
         let ones: u32 = a.iter().map(|b| b.count_ones()).sum();
         assert_eq!(u64::from(ones), sa.bits_flipped);
+    }
+
+    #[test]
+    fn fault_gaps_give_the_configured_rates_at_any_rate() {
+        for (p, seed) in [(1.0, 1), (0.5, 2), (0.05, 3)] {
+            let cfg = LineConfig {
+                bit_flip_rate: p,
+                drop_rate: p / 10.0,
+                rx_capacity: 1 << 20,
+                ..LineConfig::clean(1_000_000)
+            };
+            let mut u = Uart::new(cfg, seed).unwrap();
+            u.send(0, &vec![0u8; 20_000]);
+            let got = collect(&mut u, u64::MAX / 2);
+            let s = u.stats();
+            let kept = got.len() as f64;
+            // Within five standard deviations of the binomial means.
+            let bits = 8.0 * kept;
+            let sd = (bits * p * (1.0 - p)).sqrt();
+            assert!(
+                (s.bits_flipped as f64 - bits * p).abs() <= 5.0 * sd + 1.0,
+                "{p}: {s:?}"
+            );
+            let q = p / 10.0;
+            let sd = (20_000.0 * q * (1.0 - q)).sqrt();
+            assert!(
+                (s.bytes_dropped as f64 - 20_000.0 * q).abs() <= 5.0 * sd + 1.0,
+                "{p}: {s:?}"
+            );
+            // Every bit position is hit about equally often.
+            for bit in 0..8 {
+                let n = got.iter().filter(|b| *b >> bit & 1 == 1).count() as f64;
+                let sd = (kept * p * (1.0 - p)).sqrt();
+                assert!(
+                    (n - kept * p).abs() <= 5.0 * sd + 1.0,
+                    "{p}, bit {bit}: {n}"
+                );
+            }
+        }
     }
 
     #[test]
