@@ -29,7 +29,8 @@ pub const PAYLOAD_LEN: usize = 22;
 pub const MAX_WIRE_LEN: usize = ENCODED_LEN + 1;
 
 // The fixed-length COBS below holds for payloads shorter than 254 bytes.
-const _: () = assert!(PAYLOAD_LEN < 254 && MAX_WIRE_LEN <= 24);
+// A frame on the wire is exactly three words.
+const _: () = assert!(PAYLOAD_LEN < 254 && MAX_WIRE_LEN == 24);
 
 /// On a microcontroller the crate's 1 KiB byte table keeps flash small.
 #[cfg(any(test, not(feature = "std")))]
@@ -146,23 +147,37 @@ pub struct WireStats {
 /// registers; the microcontroller keeps them as calls, for flash.
 type Words = [u64; 3];
 
+/// The little-endian word at `bytes[at..at + 8]`.
 #[cfg_attr(feature = "std", inline(always))]
-fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
-    let word = |i: usize| {
-        let mut w = [0u8; 8];
-        w.copy_from_slice(&payload[i..i + 8]);
-        u64::from_le_bytes(w)
-    };
-    // The last word overlaps the middle one: load bytes 14..22, shift down.
-    [word(0), word(8), word(PAYLOAD_LEN - 8) >> 16]
+fn le_word(bytes: &[u8], at: usize) -> u64 {
+    let mut w = [0u8; 8];
+    w.copy_from_slice(&bytes[at..at + 8]);
+    u64::from_le_bytes(w)
+}
+
+/// The words' 24 bytes, each word stored whole.
+#[cfg_attr(feature = "std", inline(always))]
+fn bytes_of(w: &Words) -> [u8; 24] {
+    let mut out = [0u8; 24];
+    for (chunk, w) in out.chunks_exact_mut(8).zip(w) {
+        chunk.copy_from_slice(&w.to_le_bytes());
+    }
+    out
 }
 
 #[cfg_attr(feature = "std", inline(always))]
+fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
+    // The last word overlaps the middle one: load bytes 14..22, shift down.
+    [
+        le_word(payload, 0),
+        le_word(payload, 8),
+        le_word(payload, PAYLOAD_LEN - 8) >> 16,
+    ]
+}
+
 fn store_payload(w: &Words) -> [u8; PAYLOAD_LEN] {
     let mut out = [0u8; PAYLOAD_LEN];
-    out[..8].copy_from_slice(&w[0].to_le_bytes());
-    out[8..16].copy_from_slice(&w[1].to_le_bytes());
-    out[16..].copy_from_slice(&w[2].to_le_bytes()[..PAYLOAD_LEN - 16]);
+    out.copy_from_slice(&bytes_of(w)[..PAYLOAD_LEN]);
     out
 }
 
@@ -183,13 +198,12 @@ fn cobs_decode_words(encoded: &[u8; ENCODED_LEN]) -> Option<Words> {
     if encoded.iter().fold(false, |z, &b| z | (b == 0)) {
         return None;
     }
-    let word = |i: usize| {
-        let mut w = [0u8; 8];
-        w.copy_from_slice(&encoded[i..i + 8]);
-        u64::from_le_bytes(w)
-    };
     // Encoded bytes 1..23 are the payload.
-    let (e0, e1, e2) = (word(0), word(8), word(ENCODED_LEN - 8));
+    let (e0, e1, e2) = (
+        le_word(encoded, 0),
+        le_word(encoded, 8),
+        le_word(encoded, ENCODED_LEN - 8),
+    );
     let p = [
         (e0 >> 8) | (e1 << 56),
         (e1 >> 8) | ((e2 >> 8) << 56),
@@ -240,7 +254,7 @@ fn zero_bytes(x: u64) -> u8 {
 /// COBS-encodes one payload and appends the `0x00` delimiter: the inverse of
 /// [`cobs_decode_frame`], equal to the `cobs` crate's output (tested).
 pub fn cobs_encode_frame(payload: &[u8; PAYLOAD_LEN]) -> [u8; MAX_WIRE_LEN] {
-    store_wire(&cobs_encode_words(&load_payload(payload)))
+    bytes_of(&cobs_encode_words(&load_payload(payload)))
 }
 
 #[cfg_attr(feature = "std", inline(always))]
@@ -274,15 +288,6 @@ fn cobs_encode_words(p: &Words) -> Words {
     [e0 | u64::from(next_code), e1, e2]
 }
 
-#[cfg_attr(feature = "std", inline(always))]
-fn store_wire(e: &Words) -> [u8; MAX_WIRE_LEN] {
-    let mut out = [0u8; MAX_WIRE_LEN];
-    for (chunk, w) in out.chunks_exact_mut(8).zip(e) {
-        chunk.copy_from_slice(&w.to_le_bytes());
-    }
-    out
-}
-
 /// CRC-32 (ISO-HDLC) of payload bytes 0..18 held in words.
 #[cfg_attr(feature = "std", inline(always))]
 fn crc_of(p: &Words) -> u32 {
@@ -294,11 +299,7 @@ fn crc_of(p: &Words) -> u32 {
 
 #[cfg(any(test, not(feature = "std")))]
 fn crc_by_table(p: &Words) -> u32 {
-    let mut bytes = [0u8; 24];
-    for (chunk, w) in bytes.chunks_exact_mut(8).zip(p) {
-        chunk.copy_from_slice(&w.to_le_bytes());
-    }
-    CRC32.checksum(&bytes[..CRC_AT])
+    CRC32.checksum(&bytes_of(p)[..CRC_AT])
 }
 
 #[cfg(any(test, feature = "std"))]
@@ -395,7 +396,7 @@ impl Frame {
     /// last one the `0x00` delimiter.
     #[cfg_attr(feature = "std", inline(always))]
     pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
-        store_wire(&cobs_encode_words(&self.words()))
+        bytes_of(&cobs_encode_words(&self.words()))
     }
 }
 
@@ -596,11 +597,7 @@ mod tests {
         let mut g = crate::rng::SplitMix64::new(7);
         for _ in 0..2000 {
             let p = [g.next_u64(), g.next_u64(), g.next_u64() & 0xFFFF];
-            let mut bytes = [0u8; 24];
-            for (chunk, w) in bytes.chunks_exact_mut(8).zip(&p) {
-                chunk.copy_from_slice(&w.to_le_bytes());
-            }
-            let want = reference_crc(&bytes[..CRC_AT]);
+            let want = reference_crc(&bytes_of(&p)[..CRC_AT]);
             assert_eq!(crc_by_position(&p), want);
             assert_eq!(crc_by_table(&p), want);
         }
