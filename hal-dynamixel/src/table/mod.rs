@@ -200,9 +200,12 @@ impl ControlTableModel {
 
     /// The item covering `address`.
     pub fn item_covering(&self, address: u16) -> Option<&'static Item> {
-        self.items
-            .iter()
-            .find(|i| i.address <= address && address < i.end())
+        // Items are in address order without overlap (tested for every
+        // model), so only the last item starting at or before `address`
+        // can cover it. `check_write` asks this once per item written.
+        let i = self.items.partition_point(|it| it.address <= address);
+        let item = self.items.get(i.checked_sub(1)?)?;
+        (address < item.end()).then_some(item)
     }
 
     /// The item with this e-manual name.
@@ -608,6 +611,25 @@ mod tests {
                 "{}",
                 model.name
             );
+        }
+    }
+
+    #[test]
+    fn item_covering_agrees_with_a_linear_scan_at_every_address() {
+        for model in MODELS {
+            for address in 0..=model.size + 1 {
+                let scan = model
+                    .items
+                    .iter()
+                    .find(|i| i.address <= address && address < i.end());
+                assert_eq!(
+                    model.item_covering(address),
+                    scan,
+                    "{} at {}",
+                    model.name,
+                    address
+                );
+            }
         }
     }
 
