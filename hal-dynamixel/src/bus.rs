@@ -832,10 +832,18 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             ) {
                 return Ok(());
             }
-            if self.clock.now_us() >= deadline || have == N {
-                return Ok(());
+            // Parsing depends only on `self.buf[..have]`, so parse again
+            // only once more bytes have arrived.
+            loop {
+                if self.clock.now_us() >= deadline || have == N {
+                    return Ok(());
+                }
+                let n = Self::read_some(&mut self.port, &mut self.buf[have..])?;
+                have += n;
+                if n > 0 {
+                    break;
+                }
             }
-            have += Self::read_some(&mut self.port, &mut self.buf[have..])?;
         }
     }
 }
