@@ -80,7 +80,8 @@ fn read_write_typed_and_signed() {
     data[4..8].copy_from_slice(&253u32.to_le_bytes()); // profile acceleration 108: FF FF FF FF FD
     data[12..16].copy_from_slice(&0x000A_FFFD_u32.to_le_bytes()); // goal position 116 = ..FD FF 0A
     data[8..12].copy_from_slice(&0xFFFF_u32.to_le_bytes()); // profile velocity 112
-    let _ = bus.write_raw(1, 104, &data);
+    let mut before = [0u8; 16];
+    bus.read_raw(1, 104, &mut before).unwrap();
     // Profile velocity 65535 is out of range: nothing applied.
     assert_eq!(
         bus.write_raw(1, 104, &data),
@@ -89,6 +90,9 @@ fn read_write_typed_and_signed() {
             error: StatusError::DataRange
         })
     );
+    let mut after = [0u8; 16];
+    bus.read_raw(1, 104, &mut after).unwrap();
+    assert_eq!(after, before);
     data[8..12].copy_from_slice(&0x7FFF_u32.to_le_bytes());
     bus.write_raw(1, 104, &data).unwrap();
     assert_eq!(bus.read_i32(1, 104).unwrap(), -1);

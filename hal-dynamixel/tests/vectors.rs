@@ -177,17 +177,19 @@ fn fast_sync_read_reply_encode() {
     buf[..8].copy_from_slice(&head);
     let mut pos = 8;
     let mut crc = packet::crc16(&head);
+    let mut running = Vec::new();
     for (id, v) in [(3u8, 166u32), (7, 2079), (4, 1023)] {
         let (n, c) =
             status::emit_fast_slot(crc, ErrorByte(0), id, &v.to_le_bytes(), &mut buf[pos..])
                 .unwrap();
         pos += n;
+        running.push(c);
         crc = packet::crc16_update(c, &c.to_le_bytes());
     }
     assert_eq!(&buf[..pos], &want[..]);
-    // The running CRCs as in the vector.
-    assert_eq!(&want[14..16], &[0x84, 0x08]);
-    assert_eq!(&want[22..24], &[0x16, 0xCA]);
+    // The running CRC each slot returns is its CRC field in the vector
+    // (84 08, 16 CA, and D1 9E, the packet CRC).
+    assert_eq!(running, [0x0884, 0xCA16, 0x9ED1]);
 }
 
 #[test]
