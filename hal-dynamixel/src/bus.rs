@@ -332,11 +332,17 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         if n != 3 {
             return Err(BusError::WrongLength);
         }
-        Ok(PingInfo {
+        Ok(self.ping_info(id))
+    }
+
+    /// The PING reply parameters of `id`, as `wait_status` left them at
+    /// the start of `self.buf`.
+    fn ping_info(&self, id: u8) -> PingInfo {
+        PingInfo {
             id,
             model_number: u16::from_le_bytes([self.buf[0], self.buf[1]]),
             firmware: self.buf[2],
-        })
+        }
     }
 
     /// Model of `id` by PING (`None`: answered, but unknown model).
@@ -357,11 +363,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             match self.wait_status(deadline) {
                 Ok((id, _, 3)) => {
                     if let Some(slot) = out.get_mut(count) {
-                        *slot = PingInfo {
-                            id,
-                            model_number: u16::from_le_bytes([self.buf[0], self.buf[1]]),
-                            firmware: self.buf[2],
-                        };
+                        *slot = self.ping_info(id);
                         count += 1;
                     }
                 }
