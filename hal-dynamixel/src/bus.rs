@@ -150,15 +150,7 @@ fn io<E: embedded_io::Error>(e: E) -> BusError {
 impl<T: Read + Write, C: Clock> Bus<T, C, NoPin, 1024> {
     /// A bus without direction pin.
     pub fn new(port: T, clock: C, cfg: BusConfig) -> Self {
-        Bus {
-            port,
-            clock,
-            pin: NoPin,
-            cfg,
-            buf: [0; 1024],
-            rx: Decoder::new(),
-            last_alert: false,
-        }
+        Self::with_pin(port, clock, NoPin, cfg)
     }
 
     /// Add a direction pin (high while sending) for half-duplex boards.
