@@ -673,7 +673,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         )?;
         self.send(len)?;
         self.collect(&slots, data, results);
-        Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
+        Ok(answered(results, ids.len()))
     }
 
     /// SYNC_READ typed values; `out[i]` is the value of `ids[i]` or why not.
@@ -738,11 +738,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let len = self.bulk_read_packet(code::BULK_READ, entries)?;
         self.send(len)?;
         self.collect(&slots, data, results);
-        Ok(results
-            .iter()
-            .take(entries.len())
-            .filter(|r| r.is_ok())
-            .count())
+        Ok(answered(results, entries.len()))
     }
 
     fn bulk_read_packet(&mut self, inst: u8, entries: &[BulkReadEntry]) -> Result<usize, BusError> {
@@ -778,7 +774,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         )?;
         self.send(len)?;
         self.fast_collect(&slots, data, results)?;
-        Ok(results.iter().take(ids.len()).filter(|r| r.is_ok()).count())
+        Ok(answered(results, ids.len()))
     }
 
     /// FAST_BULK_READ raw: like [`Bus::bulk_read_raw`], one combined reply.
@@ -795,11 +791,7 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
         let len = self.bulk_read_packet(code::FAST_BULK_READ, entries)?;
         self.send(len)?;
         self.fast_collect(&slots, data, results)?;
-        Ok(results
-            .iter()
-            .take(entries.len())
-            .filter(|r| r.is_ok())
-            .count())
+        Ok(answered(results, entries.len()))
     }
 
     /// Receive a fast reply into `self.buf` and walk its slots by ID, so a
@@ -840,6 +832,11 @@ impl<T: Read + Write, C: Clock, P: OutputPin, const N: usize> Bus<T, C, P, N> {
             }
         }
     }
+}
+
+/// How many of the first `n` slots answered.
+fn answered(results: &[SlotResult], n: usize) -> usize {
+    results.iter().take(n).filter(|r| r.is_ok()).count()
 }
 
 /// Parse a (possibly partial) fast reply; true once every slot is known.
