@@ -415,13 +415,13 @@ impl Preset {
                 "the paper's printed values verbatim (gamma_pas = 1 assumed); forms no pattern"
             }
             Preset::Calibrated => {
-                "paper values with gamma_inh = 500, the calibration that forms patterns"
+                "paper values with gamma_inh = 500, s = 0.75, dt = 1e-3: the calibration that forms patterns"
             }
             Preset::Calibrated3Lobes => {
                 "calibrated, gamma_act = 1.3: 3 lobes (the paper's rotation experiments)"
             }
-            Preset::Calibrated4Lobes => "calibrated, gamma_act = 0.9: 4 lobes",
-            Preset::Calibrated5Lobes => "calibrated, gamma_act for 5 lobes",
+            Preset::Calibrated4Lobes => "calibrated, gamma_act = 0.85: 4 lobes",
+            Preset::Calibrated5Lobes => "calibrated, gamma_act = 0.5: 5 lobes",
             Preset::CalibratedLargeLobes => "calibrated, beta = 100: large lobes",
             Preset::CalibratedConvex => "calibrated, beta = 300: weak lobes, convex shape",
             Preset::CalibratedCircle => "calibrated, beta = 500: no lobes, a circle",
