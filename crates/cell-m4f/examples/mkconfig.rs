@@ -18,6 +18,30 @@ use std::process::ExitCode;
 use cell_firmware::{Preset, SyncMode};
 use cell_m4f::config::Config;
 
+/// An unsigned field of the config block.
+trait Field: TryFrom<u64> + Into<u64> {
+    const MAX: Self;
+}
+
+impl Field for u8 {
+    const MAX: u8 = u8::MAX;
+}
+
+impl Field for u16 {
+    const MAX: u16 = u16::MAX;
+}
+
+impl Field for u32 {
+    const MAX: u32 = u32::MAX;
+}
+
+/// `value` as the integer type of `key`'s field; a value that does not fit
+/// is an error naming the key and the allowed range, never truncated.
+fn int<T: Field>(key: &str, value: &str) -> Result<T, String> {
+    let n = value.parse::<u64>().map_err(|e| format!("{key}: {e}"))?;
+    T::try_from(n).map_err(|_| format!("{key}: {n} is out of range 0..={}", T::MAX.into()))
+}
+
 fn main() -> ExitCode {
     let mut args = std::env::args().skip(1);
     let Some(out) = args.next() else {
@@ -35,18 +59,12 @@ fn main() -> ExitCode {
         let num = |v: &str| v.parse::<u64>().map_err(|e| format!("{k}: {e}"));
         let r: Result<(), String> = (|| {
             match k {
-                "id" => c.cell.id = num(v)? as u16,
-                "cells" => cells = num(v)? as u16,
-                "preset" => {
-                    preset = Preset::ALL
-                        .iter()
-                        .copied()
-                        .find(|p| p.name() == v)
-                        .ok_or(format!("unknown preset {v}"))?
-                }
+                "id" => c.cell.id = int(k, v)?,
+                "cells" => cells = int(k, v)?,
+                "preset" => preset = Preset::from_name(v).ok_or(format!("unknown preset {v}"))?,
                 "seed" => c.cell.seed = num(v)?,
                 "noise" => c.cell.noise = v.parse().map_err(|e| format!("{k}: {e}"))?,
-                "timeout" => c.cell.neighbour_timeout_ticks = num(v)? as u32,
+                "timeout" => c.cell.neighbour_timeout_ticks = int(k, v)?,
                 "mode" => {
                     c.cell.mode = match v {
                         "lockstep" => SyncMode::Lockstep,
@@ -54,18 +72,18 @@ fn main() -> ExitCode {
                         _ => return Err(format!("mode: {v}")),
                     }
                 }
-                "servo" => c.board.servo_id = num(v)? as u8,
-                "level" => c.board.status_return_level = num(v)? as u8,
+                "servo" => c.board.servo_id = int(k, v)?,
+                "level" => c.board.status_return_level = int(k, v)?,
                 "torque" => c.board.torque_at_start = num(v)? != 0,
-                "period" => c.board.tick_period_us = num(v)? as u32,
-                "servo-baud" => c.board.servo_baud = num(v)? as u32,
-                "return-delay" => c.board.return_delay_us = num(v)? as u32,
-                "margin" => c.board.margin_us = num(v)? as u32,
-                "neighbour-baud" => c.board.neighbour_baud = num(v)? as u32,
-                "max-ticks" => c.board.max_ticks = num(v)? as u32,
+                "period" => c.board.tick_period_us = int(k, v)?,
+                "servo-baud" => c.board.servo_baud = int(k, v)?,
+                "return-delay" => c.board.return_delay_us = int(k, v)?,
+                "margin" => c.board.margin_us = int(k, v)?,
+                "neighbour-baud" => c.board.neighbour_baud = int(k, v)?,
+                "max-ticks" => c.board.max_ticks = int(k, v)?,
                 "bench" => c.board.bench = num(v)? != 0,
                 "host-clock" => c.board.host_clock = num(v)? != 0,
-                "host-timeout" => c.board.host_timeout_ms = num(v)? as u32,
+                "host-timeout" => c.board.host_timeout_ms = int(k, v)?,
                 _ => return Err(format!("unknown key {k}")),
             }
             Ok(())
