@@ -80,7 +80,6 @@ pub struct PacketWriter<'a> {
     pos: usize,
     // Last three bytes written since the instruction; stuffing looks here.
     window: [u8; 3],
-    stuff: bool,
     failed: bool,
 }
 
@@ -102,15 +101,8 @@ impl<'a> PacketWriter<'a> {
             buf,
             pos: PREFIX_LEN + 1,
             window: [0, 0, inst],
-            stuff: true,
             failed: false,
         })
-    }
-
-    /// Turn stuffing off (Fast Sync/Bulk Read replies are not stuffed).
-    pub fn without_stuffing(mut self) -> Self {
-        self.stuff = false;
-        self
     }
 
     fn put_raw(&mut self, b: u8) {
@@ -127,7 +119,7 @@ impl<'a> PacketWriter<'a> {
     pub fn push(&mut self, b: u8) {
         self.put_raw(b);
         self.window = [self.window[1], self.window[2], b];
-        if self.stuff && self.window == [0xFF, 0xFF, 0xFD] {
+        if self.window == [0xFF, 0xFF, 0xFD] {
             self.put_raw(0xFD);
             // The stuffing FD never starts a new pattern.
             self.window = [0, 0, 0xFD];
@@ -149,17 +141,6 @@ impl<'a> PacketWriter<'a> {
     /// Bytes written so far (prefix included).
     pub fn written(&self) -> &[u8] {
         self.buf.get(..self.pos).unwrap_or(&[])
-    }
-
-    /// Running CRC over everything written so far.
-    pub fn crc_so_far(&self) -> u16 {
-        crc16(self.written())
-    }
-
-    /// Append a raw byte: no stuffing, not seen by the stuffing window.
-    /// Used for the per-slot CRCs of fast replies.
-    pub fn push_raw(&mut self, b: u8) {
-        self.put_raw(b);
     }
 
     /// Fill in LEN and CRC; returns the packet length.
