@@ -96,6 +96,17 @@ impl State {
         }
     }
 
+    /// A packet for `id` failed its CRC: if it was for this device and the
+    /// device is not silent, answer with the CRC error. Whether it was this
+    /// device's to answer (even if its status return level keeps it quiet).
+    fn ack_crc_error(&self, id: u8, reply: &mut impl FnMut(&[u8])) -> bool {
+        if id != self.id() || self.silent {
+            return false;
+        }
+        self.ack(id, true, Err(StatusError::Crc), reply);
+        true
+    }
+
     fn read_reply(&self, id: u8, address: u16, len: u16, reply: &mut impl FnMut(&[u8])) {
         if self.srl() < 1 {
             return;
@@ -470,9 +481,7 @@ impl Device {
                     continue;
                 }
                 Err(DecodeError::Crc { id }) => {
-                    if id == self.st.id() && !self.st.silent {
-                        self.st.ack(id, true, Err(StatusError::Crc), reply);
-                    }
+                    self.st.ack_crc_error(id, reply);
                     continue;
                 }
                 Err(_) => continue,
@@ -710,19 +719,19 @@ impl<const N: usize> DeviceBus<N> {
         self.rx.feed(bytes, |r| match r {
             Ok(frame) => Self::dispatch(devs, &frame, reply),
             Err(DecodeError::Crc { id }) => {
-                if let Some(s) = devs
-                    .iter()
-                    .map(|d| &d.st)
-                    .find(|s| s.id() == id && !s.silent)
-                {
+                // Only the first device with that ID answers.
+                for s in devs.iter().map(|d| &d.st) {
                     let d = s.delay_us();
-                    s.ack(id, true, Err(StatusError::Crc), &mut |b| {
+                    let answered = s.ack_crc_error(id, &mut |b| {
                         reply(Reply {
                             id,
                             bytes: b,
                             delay_us: d,
                         })
                     });
+                    if answered {
+                        break;
+                    }
                 }
             }
             Err(_) => {}
