@@ -215,19 +215,10 @@ impl VirtualServo {
         Ok(())
     }
 
-    /// Sends the goal (if it changed) and the torque state (if it changed),
-    /// as real packets, at time `now_us` of this servo's bus.
+    /// Sends the torque state (if it changed), then the goal (if it
+    /// changed), as real packets, at time `now_us` of this servo's bus.
     pub fn command(&mut self, now_us: u64, goal_ticks: u32, torque_on: bool) {
-        self.bus.clock().catch_up(now_us);
-        if self.torque_written != Some(torque_on) {
-            match self
-                .bus
-                .write_u8(self.id, addr::TORQUE_ENABLE, u8::from(torque_on))
-            {
-                Ok(()) => self.torque_written = Some(torque_on),
-                Err(_) => self.errors += 1,
-            }
-        }
+        self.set_torque(now_us, torque_on);
         if self.last_goal != Some(goal_ticks) {
             match self.bus.write_u32(self.id, addr::GOAL_POSITION, goal_ticks) {
                 Ok(()) => self.last_goal = Some(goal_ticks),
