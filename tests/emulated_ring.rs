@@ -184,10 +184,7 @@ fn lockstep_ring_equals_centralized_loop() {
     for c in &ring.cells {
         for side in [Side::Left, Side::Right] {
             let s = c.link_stats(side);
-            assert_eq!(
-                s.crc_errors + s.framing_errors + s.bad_values + s.version_errors,
-                0
-            );
+            assert_eq!(s.rejected(), 0);
         }
     }
     // The run formed the 3-lobe pattern.

@@ -137,6 +137,17 @@ pub struct WireStats {
     pub version_errors: u32,
 }
 
+impl WireStats {
+    /// Frames rejected for any reason: CRC, framing, bad value and version
+    /// errors together. Wraps like the counters it adds.
+    pub fn rejected(&self) -> u32 {
+        self.crc_errors
+            .wrapping_add(self.framing_errors)
+            .wrapping_add(self.bad_values)
+            .wrapping_add(self.version_errors)
+    }
+}
+
 /// A payload or an encoded frame as three little-endian words (bytes 0..8,
 /// 8..16, 16..24; bytes past the end are zero).
 ///

@@ -132,7 +132,7 @@ fn run_in(elf: &str, dir: &std::path::Path) -> Result<(), String> {
             steps.len(),
             steps.first(),
             steps.last(),
-            s.crc_errors + s.framing_errors + s.bad_values + s.version_errors
+            s.rejected()
         );
         if steps.len() != TICKS as usize || s.crc_errors + s.framing_errors != 0 {
             return Err(format!("{side}: expected {TICKS} clean frames"));

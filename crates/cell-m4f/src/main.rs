@@ -176,9 +176,9 @@ fn main() -> ! {
             hprintln!(
                 "links: left ok {} bad {}, right ok {} bad {}; bus errors {}; stack used {} B",
                 l.frames_ok,
-                l.crc_errors + l.framing_errors + l.bad_values + l.version_errors,
+                l.rejected(),
                 r.frames_ok,
-                r.crc_errors + r.framing_errors + r.bad_values + r.version_errors,
+                r.rejected(),
                 bus_errors,
                 stack::used_bytes()
             );
