@@ -217,11 +217,7 @@ impl Link {
     }
 
     fn forget(&mut self) {
-        self.history = [None; HISTORY];
-        self.last = None;
-        self.peer_joining = false;
-        self.silent = 0;
-        self.heard_last_tick = None;
+        *self = Link::new();
     }
 
     fn on_frame(&mut self, f: Frame) {
@@ -366,10 +362,9 @@ impl Cell {
         }
         let mut out = [WireBuf::new(), WireBuf::new()];
         if self.joining {
-            let f = self.frame(UNPLACED_STEP, self.cur);
-            for buf in &mut out {
-                buf.push(&f);
-            }
+            // The same frame on both sides: encode it once.
+            out[0].push(&self.frame(UNPLACED_STEP, self.cur));
+            out[1] = out[0];
         } else {
             let cur_frame = self.frame(self.step, self.cur).to_wire();
             for (i, buf) in out.iter_mut().enumerate() {
