@@ -20,8 +20,13 @@ use crate::params::Params;
 
 /// Growth rate (largest real eigenvalue part, per time unit) of ring mode `k`.
 pub fn growth_rate(p: &Params, k: u16) -> f32 {
+    growth_rate_at_rest(p, rest_state(p).act, k)
+}
+
+/// [`growth_rate`] with the rest state's q (a Newton iteration) computed
+/// once by the caller, for scans over every mode.
+fn growth_rate_at_rest(p: &Params, q: f32, k: u16) -> f32 {
     let n = p.cells.max(1) as f32;
-    let q = rest_state(p).act;
     let fa = 1.0 - 3.0 * q * q;
     let theta = core::f32::consts::TAU * k as f32 / n;
     let lambda = (2.0 - 2.0 * libm::cosf(theta)) / (2.0 * p.s);
@@ -47,8 +52,9 @@ pub fn mode_count(p: &Params) -> usize {
 /// at most N/2 + 1) and returns how many were written.
 pub fn fill_growth_rates(p: &Params, out: &mut [f32]) -> usize {
     let count = mode_count(p).min(out.len());
+    let q = rest_state(p).act;
     for (k, slot) in out[..count].iter_mut().enumerate() {
-        *slot = growth_rate(p, k as u16);
+        *slot = growth_rate_at_rest(p, q, k as u16);
     }
     count
 }
@@ -70,12 +76,15 @@ pub struct Report {
 
 /// Scans every mode k = 0..=N/2 (no storage needed).
 pub fn analyze(p: &Params) -> Report {
-    let top = (p.cells / 2).max(1);
+    // Every mode k = 0..=N/2, and k = 1 even below 2 cells, so that
+    // `fastest` always names a mode.
+    let modes = mode_count(p).max(2) as u16;
+    let q = rest_state(p).act;
     let mut fastest = (1u16, f32::NEG_INFINITY);
     let mut band: Option<(u16, u16)> = None;
     let mut unstable = 0u16;
-    for k in 0..=top {
-        let g = growth_rate(p, k);
+    for k in 0..modes {
+        let g = growth_rate_at_rest(p, q, k);
         if k > 0 && g > fastest.1 {
             fastest = (k, g);
         }
@@ -103,6 +112,18 @@ pub fn analyze(p: &Params) -> Report {
 mod tests {
     use super::*;
     use crate::params::Preset;
+
+    #[test]
+    fn mode_scans_equal_growth_rate_bit_for_bit() {
+        for &preset in Preset::ALL {
+            let p = preset.params(36);
+            let mut rates = [0.0f32; 19];
+            assert_eq!(fill_growth_rates(&p, &mut rates), 19);
+            for (k, g) in rates.iter().enumerate() {
+                assert_eq!(g.to_bits(), growth_rate(&p, k as u16).to_bits(), "k {k}");
+            }
+        }
+    }
 
     #[test]
     fn paper_preset_has_no_unstable_mode() {
