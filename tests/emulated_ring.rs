@@ -3,7 +3,7 @@
 //! reboots never deadlock the ring.
 // Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
 #![allow(clippy::needless_range_loop)]
-use cell_firmware::model::step_cells;
+use cell_firmware::model::{count_lobes, step_cells};
 use cell_firmware::rng::SplitMix64;
 use cell_firmware::{
     Cell, CellConfig, Morphogens, NeighbourStatus, Preset, Side, SyncMode, TickOutput,
@@ -187,9 +187,14 @@ fn lockstep_ring_equals_centralized_loop() {
             assert_eq!(s.rejected(), 0);
         }
     }
-    // The run formed the 3-lobe pattern.
-    let act: Vec<f32> = got.iter().map(|m| m.act).collect();
-    assert!(act.iter().any(|&a| (a - 0.1).abs() > 1e-3));
+    // By now the start's noise (12 maxima of q_act) has sorted into the
+    // fastest-growing mode: 3 lobes, still small.
+    let lobes = |m: &[Morphogens]| {
+        let act: Vec<f32> = m.iter().map(|m| m.act).collect();
+        count_lobes(&act, 1e-3)
+    };
+    assert_ne!(lobes(&ring.initial_states()), 3);
+    assert_eq!(lobes(&got), 3);
 }
 
 #[test]
