@@ -132,7 +132,7 @@ proptest! {
     #[test]
     fn round_trip_in_any_chunking(frames in prop::collection::vec(frame(), 1..6), cuts in prop::collection::vec(any::<usize>(), 0..10)) {
         let wire: Vec<u8> = frames.iter().flat_map(encode).collect();
-        prop_assert!(wire.len() <= frames.len() * MAX_WIRE_LEN);
+        prop_assert_eq!(wire.len(), frames.len() * MAX_WIRE_LEN);
         let mut points: Vec<usize> = cuts.iter().map(|c| c % (wire.len() + 1)).collect();
         points.push(0);
         points.push(wire.len());
@@ -276,7 +276,13 @@ proptest! {
                 cell.reboot();
             }
             let out = cell.tick();
-            prop_assert!(out.to_left.len() <= 2 * MAX_WIRE_LEN);
+            // Each side gets one or two whole frames that decode cleanly.
+            for bytes in [out.to_left.as_bytes(), out.to_right.as_bytes()] {
+                let (sent, d) = decode(bytes);
+                prop_assert!((1..=2).contains(&sent.len()), "{} frames", sent.len());
+                prop_assert_eq!(sent.len() * MAX_WIRE_LEN, bytes.len());
+                prop_assert_eq!(d.stats().rejected(), 0);
+            }
             prop_assert!(cell.state().act.is_finite());
         }
     }
