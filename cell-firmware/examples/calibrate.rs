@@ -1,26 +1,37 @@
 //! Nonlinear calibration runs: a ring settles from noisy rest and the lobes
 //! (maxima of q_act around the ring) are counted.
 //!
-//! `cargo run --release -p cell-firmware --example calibrate -- [time] [seeds]`
-//! runs the paper's sweeps (gamma_act 0.4/0.9/1.0/1.3 at beta 225, beta
-//! 100/225/300/500 at gamma_act 1.0) for a few gamma_inh, s and noise sizes.
+//! ```text
+//! cargo run --release -p cell-firmware --example calibrate -- \
+//!     [time] [seeds] [gamma_inhs] [ss] [noises] [vs] [gamma_acts] [betas] [beta_gamma_acts]
+//! ```
+//!
+//! runs the paper's sweeps on top of `calibrated` (each gamma_act of
+//! `gamma_acts` at beta 225, each beta of `betas` at each gamma_act of
+//! `beta_gamma_acts`) for every combination of gamma_inh, s, noise size and
+//! v. Lists are comma-separated. Defaults: time 200, seeds 5, gamma_inh 500,
+//! s 1, noise 0.01, v 0 and 1, gamma_act 0.4,0.9,1.0,1.3, beta
+//! 100,300,500 at gamma_act 1.0.
 use cell_firmware::dispersion::analyze;
-use cell_firmware::model::{count_lobes, rest_state, step_ring};
-use cell_firmware::rng::SplitMix64;
-use cell_firmware::{Params, Preset};
+use cell_firmware::model::{count_lobes, step_ring};
+use cell_firmware::{CellConfig, Params, Preset};
 
 /// Settles a ring and returns (lobes, activator range, smallest joint angle).
 fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32, f32) {
     let n = p.cells as usize;
-    let r = rest_state(p);
-    let mut a = vec![0.0f32; n];
-    let mut i = vec![0.0f32; n];
-    let mut q = vec![r.pas; n];
-    for c in 0..n {
-        let mut g = SplitMix64::for_cell(seed, c as u16);
-        a[c] = r.act + noise * g.next_signed_unit();
-        i[c] = r.inh + noise * g.next_signed_unit();
-    }
+    let init: Vec<_> = (0..n)
+        .map(|c| {
+            CellConfig {
+                seed,
+                noise,
+                ..CellConfig::new(c as u16, *p)
+            }
+            .initial_state()
+        })
+        .collect();
+    let mut a: Vec<f32> = init.iter().map(|m| m.act).collect();
+    let mut i: Vec<f32> = init.iter().map(|m| m.inh).collect();
+    let mut q: Vec<f32> = init.iter().map(|m| m.pas).collect();
     let (mut a2, mut i2, mut q2) = (a.clone(), i.clone(), q.clone());
     let steps = (time / p.dt) as usize;
     for _ in 0..steps {
@@ -39,27 +50,15 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let time: f32 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200.0);
     let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
-    let gis: Vec<f32> = args
-        .get(3)
-        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![500.0]);
-    let ss: Vec<f32> = args
-        .get(4)
-        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![1.0]);
-    let noises: Vec<f32> = args
-        .get(5)
-        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![0.01]);
-    let vs: Vec<f32> = args
-        .get(6)
-        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![0.0, 1.0]);
     let list = |i: usize, d: &[f32]| -> Vec<f32> {
         args.get(i)
             .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
             .unwrap_or(d.to_vec())
     };
+    let gis = list(3, &[500.0]);
+    let ss = list(4, &[1.0]);
+    let noises = list(5, &[0.01]);
+    let vs = list(6, &[0.0, 1.0]);
     let base = Preset::Calibrated.params(36);
     let mut cases: Vec<(f32, f32)> = Vec::new();
     for ga in list(7, &[0.4, 0.9, 1.0, 1.3]) {
