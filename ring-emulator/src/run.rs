@@ -367,7 +367,6 @@ fn omega_plot(summary: &Summary, samples: &[Sample], spec: &RunSpec) -> OmegaPlo
         omega_me: OmegaSeries::new(pick(|s| s.omega_me)),
         omega_ce: OmegaSeries::with_sigma(pick(|s| s.omega_ce), pick(|s| s.omega_ce_std)),
         omega_mc_analytic: vec![summary.omega_mc_analytic; t.len()],
-        analytic_label: "ω_mc analytic −2πv/(Ns)".into(),
         t,
         ..OmegaPlot::default()
     }

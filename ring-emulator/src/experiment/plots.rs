@@ -90,7 +90,6 @@ pub(super) fn write_figures(
                 omega_me: OmegaSeries::new(col(|r| r.omega_me)),
                 omega_ce: OmegaSeries::with_sigma(col(|r| r.omega_ce), col(|r| r.omega_ce_std)),
                 omega_mc_analytic: analytic,
-                analytic_label: "ω_mc analytic −2πv/(Ns)".into(),
                 steps: steps
                     .iter()
                     .map(|st| StepWindow {

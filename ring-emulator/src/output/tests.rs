@@ -350,6 +350,7 @@ fn synthetic_omega() -> OmegaPlot {
         omega_me: OmegaSeries::with_sigma(me, sig(0.012)),
         omega_ce: OmegaSeries::with_sigma(ce, sig(0.006)),
         omega_mc_analytic: t.iter().map(|&t| 2.0 * PI * v_of(t) / 36.0).collect(),
+        analytic_label: "ω_mc analytic 2πv/(Ns)".into(),
         steps: vec![
             StepWindow {
                 t0: 0.0,

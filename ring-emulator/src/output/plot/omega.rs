@@ -83,7 +83,7 @@ impl Default for OmegaPlot {
             omega_me: OmegaSeries::default(),
             omega_ce: OmegaSeries::default(),
             omega_mc_analytic: Vec::new(),
-            analytic_label: "ω_mc analytic 2πv/(Ns)".into(),
+            analytic_label: "ω_mc analytic −2πv/(Ns)".into(),
             steps: Vec::new(),
             size: (1100, 600),
         }
