@@ -113,11 +113,6 @@ impl Node {
             Brain::Qemu(_) => WireStats::default(),
         }
     }
-
-    /// True when QEMU runs this cell.
-    pub fn is_qemu(&self) -> bool {
-        matches!(self.brain, Brain::Qemu(_))
-    }
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -405,43 +405,10 @@ impl Uart {
         }
     }
 
-    /// Arrival time of the next undelivered byte, if any.
-    pub fn next_arrival(&self) -> Option<Nanos> {
-        self.in_flight
-            .front()
-            .map(|b| b.first_arrival + self.byte_ns * b.delivered as u64)
-    }
-
     /// Drops everything in flight (the far end lost power).
     pub fn flush(&mut self) {
         self.in_flight.clear();
         self.queued = 0;
-    }
-}
-
-/// A full-duplex line between two ends, `a` and `b`.
-#[derive(Clone, Debug)]
-pub struct DuplexLink {
-    /// Bytes from end a to end b.
-    pub a_to_b: Uart,
-    /// Bytes from end b to end a.
-    pub b_to_a: Uart,
-}
-
-impl DuplexLink {
-    /// Two independent directions with the same behaviour and distinct seeds.
-    pub fn new(config: LineConfig, seed: u64) -> Result<Self, LinkError> {
-        Ok(DuplexLink {
-            a_to_b: Uart::new(config, seed)?,
-            b_to_a: Uart::new(config, seed ^ 0x9E37_79B9_7F4A_7C15)?,
-        })
-    }
-
-    /// Both directions' counters added.
-    pub fn stats(&self) -> LineStats {
-        let mut s = self.a_to_b.stats();
-        s.add(&self.b_to_a.stats());
-        s
     }
 }
 

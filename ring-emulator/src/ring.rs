@@ -241,7 +241,6 @@ pub struct Ring {
     torque_on: Vec<bool>,
     goals: Vec<f64>,
     enabled: Vec<bool>,
-    clamped_ticks: u64,
 }
 
 impl Ring {
@@ -311,7 +310,6 @@ impl Ring {
             torque_on: vec![true; n],
             goals: vec![0.0; n],
             enabled: vec![true; n],
-            clamped_ticks: 0,
         })
     }
 
@@ -478,7 +476,6 @@ impl Ring {
                         pas: r.pas[i],
                     };
                     let c = command(joint_angle(m), &self.cfg.limits);
-                    self.clamped_ticks += u64::from(c.clamped);
                     self.goals[i] = ticks_to_rad_f64(c.ticks as i32);
                     self.enabled[i] = self.torque_on[i];
                 }
@@ -535,12 +532,6 @@ impl Ring {
             }
             Engine::Fast(_) => (0, 0),
         }
-    }
-
-    /// Physics steps in which a goal was clamped by the joint limits (fast
-    /// mode; in fidelity mode the cell flags it on its own command).
-    pub fn clamped_ticks(&self) -> u64 {
-        self.clamped_ticks
     }
 
     /// The virtual servo of cell `i` (fidelity mode).

@@ -53,7 +53,6 @@ pub struct Compliant {
     kk: Vec<f64>,
     bb: Vec<f64>,
     pub tau: Vec<f64>,
-    pub sat: Vec<bool>,
     /// Friction coefficient of each sample point (N s/m), `kp` per link.
     pub c: Vec<f64>,
     kp: usize,
@@ -99,7 +98,6 @@ impl Compliant {
             kk: vec![0.0; n],
             bb: vec![0.0; n],
             tau: vec![0.0; n],
-            sat: vec![false; n],
             c: vec![0.0; n * kp],
             kp,
             frac: frac.to_vec(),
@@ -114,7 +112,6 @@ impl Compliant {
         for i in 0..self.n {
             let mut t = 0.0;
             let mut k = 0.0;
-            let mut sat = false;
             if sp.enabled[i] {
                 let e = sp.goal[i] - theta[i];
                 t = sp.stiffness * e;
@@ -122,7 +119,6 @@ impl Compliant {
                 if t.abs() > sp.torque_limit {
                     t = sp.torque_limit.copysign(t);
                     k = 0.0;
-                    sat = true;
                 }
             }
             let th = theta[i];
@@ -136,7 +132,6 @@ impl Compliant {
             self.tau[i] = t;
             self.kk[i] = k;
             self.bb[i] = if sp.enabled[i] { sp.damping } else { 0.0 };
-            self.sat[i] = sat;
         }
     }
 

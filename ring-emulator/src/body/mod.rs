@@ -72,7 +72,6 @@ mod friction;
 mod shape;
 
 pub use friction::{procrustes, Rigid};
-pub use shape::exterior_angles_from_points;
 
 use core::f64::consts::{PI, TAU};
 use nalgebra::Point2;
@@ -302,7 +301,6 @@ pub struct Body {
     sub_goal: Vec<f64>,
     inv_w: Vec<f64>,
     local: Vec<[f64; 2]>,
-    heads: Vec<f64>,
     wbuf: Vec<f64>,
     speeds: Vec<f64>,
     frac: Vec<f64>,
@@ -326,10 +324,9 @@ impl Body {
         let l = config.link_length;
         let theta = vec![TAU / n as f64; n];
         let mut local = vec![[0.0; 2]; n + 1];
-        let mut heads = vec![0.0; n];
         let r = l / (2.0 * (PI / n as f64).sin());
         let apothem = r * (PI / n as f64).cos();
-        shape::forward(&theta, l, -l / 2.0, -apothem, 0.0, &mut local, &mut heads);
+        shape::forward(&theta, l, -l / 2.0, -apothem, 0.0, &mut local);
         let world: Vec<[f64; 2]> = local[..n].to_vec();
         let frac: Vec<f64> = match config.friction_points_per_link {
             0 => vec![0.0],
@@ -352,7 +349,6 @@ impl Body {
             have_last_goal: false,
             inv_w: vec![1.0; n],
             local,
-            heads,
             wbuf: vec![0.0; n * kp],
             speeds: vec![0.0; n * kp],
             samp_local: vec![[0.0; 2]; n * kp],
@@ -558,15 +554,7 @@ impl Body {
             // Pose of the chain from the world points.
             let (x0, y0) = (self.world[0][0], self.world[0][1]);
             let mut phi0 = (self.world[1][1] - y0).atan2(self.world[1][0] - x0);
-            shape::forward(
-                &self.theta,
-                l,
-                x0,
-                y0,
-                phi0,
-                &mut self.local,
-                &mut self.heads,
-            );
+            shape::forward(&self.theta, l, x0, y0, phi0, &mut self.local);
             let sp = compliant::ServoParams {
                 goal: &self.goal_buf,
                 enabled,
@@ -620,7 +608,6 @@ impl Body {
                 y0 + h * vy,
                 phi0,
                 &mut self.local,
-                &mut self.heads,
             );
             // Closure correction: minimal-norm change of theta_1..N-1 (theta_0
             // compensates, keeping the winding) that closes the chain, two
@@ -653,15 +640,7 @@ impl Body {
                     dsum += d;
                 }
                 self.theta[0] -= dsum;
-                shape::forward(
-                    &self.theta,
-                    l,
-                    x1,
-                    y1,
-                    phi0,
-                    &mut self.local,
-                    &mut self.heads,
-                );
+                shape::forward(&self.theta, l, x1, y1, phi0, &mut self.local);
             }
             if self
                 .local

@@ -20,16 +20,7 @@ use core::f64::consts::TAU;
 /// Forward kinematics: fills `pts[0..=N]` (length N + 1) with the joint
 /// positions of the open chain starting at `(x0, y0)` with link-0 heading
 /// `phi0`. `pts[N]` is the chain end; it equals `pts[0]` when the shape closes.
-/// `heads[m]` receives the world heading of link `m` (length N).
-pub fn forward(
-    theta: &[f64],
-    l: f64,
-    x0: f64,
-    y0: f64,
-    phi0: f64,
-    pts: &mut [[f64; 2]],
-    heads: &mut [f64],
-) {
+pub fn forward(theta: &[f64], l: f64, x0: f64, y0: f64, phi0: f64, pts: &mut [[f64; 2]]) {
     let n = theta.len();
     let mut phi = phi0;
     let (mut x, mut y) = (x0, y0);
@@ -38,7 +29,6 @@ pub fn forward(
         if m > 0 {
             phi += theta[m];
         }
-        heads[m] = phi;
         let (s, c) = phi.sin_cos();
         x += l * c;
         y += l * s;
@@ -92,7 +82,6 @@ pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
 #[derive(Debug, Clone)]
 pub struct Projector {
     pts: Vec<[f64; 2]>,
-    heads: Vec<f64>,
     /// Rows 1 and 2 of the closure Jacobian (row 0 is all ones).
     jx: Vec<f64>,
     jy: Vec<f64>,
@@ -102,7 +91,6 @@ impl Projector {
     pub fn new(n: usize) -> Self {
         Projector {
             pts: vec![[0.0; 2]; n + 1],
-            heads: vec![0.0; n],
             jx: vec![0.0; n],
             jy: vec![0.0; n],
         }
@@ -136,7 +124,7 @@ impl Projector {
         let mut iters = 0;
         let mut res;
         loop {
-            forward(theta, 1.0, 0.0, 0.0, 0.0, &mut self.pts, &mut self.heads);
+            forward(theta, 1.0, 0.0, 0.0, 0.0, &mut self.pts);
             res = residual(theta, &self.pts);
             // Jacobian rows in unit-link coordinates (the constraint is scaled by 1/l).
             let end = self.pts[n];
@@ -185,25 +173,9 @@ impl Projector {
                 break;
             }
         }
-        forward(theta, 1.0, 0.0, 0.0, 0.0, &mut self.pts, &mut self.heads);
+        forward(theta, 1.0, 0.0, 0.0, 0.0, &mut self.pts);
         res = residual(theta, &self.pts);
-        let _ = l;
         let gmax = res[0].abs().max(res[1].abs() * l).max(res[2].abs() * l);
         (iters, gmax)
-    }
-}
-
-/// Exterior angles of a closed polygon given by its vertices (CCW), each in
-/// `(-pi, pi]`: `out[i]` is the turn at vertex `i` from edge `i-1 -> i` to edge
-/// `i -> i+1`.
-pub fn exterior_angles_from_points(pts: &[[f64; 2]], out: &mut [f64]) {
-    let n = pts.len();
-    for i in 0..n {
-        let a = pts[(i + n - 1) % n];
-        let b = pts[i];
-        let c = pts[(i + 1) % n];
-        let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
-        let (vx, vy) = (c[0] - b[0], c[1] - b[1]);
-        out[i] = (ux * vy - uy * vx).atan2(ux * vx + uy * vy);
     }
 }
