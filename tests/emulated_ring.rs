@@ -3,19 +3,18 @@
 //! reboots never deadlock the ring.
 // Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
 #![allow(clippy::needless_range_loop)]
-use cell_firmware::model::{count_lobes, step_cells};
+mod common;
+
+use cell_firmware::model::count_lobes;
 use cell_firmware::rng::SplitMix64;
 use cell_firmware::{
     Cell, CellConfig, Morphogens, NeighbourStatus, Preset, Side, SyncMode, TickOutput,
 };
+use common::{bits, run};
 use std::collections::VecDeque;
 
 const N: usize = 36;
 const STEPS: u32 = 10_000;
-
-fn bits(m: Morphogens) -> [u32; 3] {
-    [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
-}
 
 /// A ring of cells with one byte queue per direction of each link.
 struct Ring {
@@ -142,13 +141,7 @@ impl Ring {
 
 fn centralized(init: &[Morphogens], steps: u32) -> Vec<Morphogens> {
     let p = Preset::Calibrated3Lobes.params(init.len() as u16);
-    let mut a = init.to_vec();
-    let mut b = init.to_vec();
-    for _ in 0..steps {
-        step_cells(&a, &mut b, &p).unwrap();
-        std::mem::swap(&mut a, &mut b);
-    }
-    a
+    run(init, &p, steps as usize)
 }
 
 /// Runs until every cell has passed `STEPS`, recording each state at `STEPS`.

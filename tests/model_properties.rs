@@ -3,13 +3,12 @@
 //! kernel's bit-identity with the per-cell step.
 // Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
 #![allow(clippy::needless_range_loop)]
+mod common;
+
 use cell_firmware::model::{count_lobes, step_cells, step_ring};
 use cell_firmware::{step, CellConfig, Morphogens, Params, Preset};
+use common::{bits, run};
 use proptest::prelude::*;
-
-fn bits(m: Morphogens) -> [u32; 3] {
-    [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
-}
 
 fn ring_distance(a: usize, b: usize, n: usize) -> usize {
     let d = a.abs_diff(b);
@@ -46,16 +45,6 @@ fn morphogens() -> impl Strategy<Value = Morphogens> {
 
 fn ring(min: usize, max: usize) -> impl Strategy<Value = Vec<Morphogens>> {
     prop::collection::vec(morphogens(), min..max)
-}
-
-fn run(cur: &[Morphogens], p: &Params, steps: usize) -> Vec<Morphogens> {
-    let mut a = cur.to_vec();
-    let mut b = cur.to_vec();
-    for _ in 0..steps {
-        step_cells(&a, &mut b, p).unwrap();
-        std::mem::swap(&mut a, &mut b);
-    }
-    a
 }
 
 proptest! {

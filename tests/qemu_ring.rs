@@ -14,6 +14,7 @@
 // Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
 #[allow(dead_code)]
 #[path = "../ring-emulator/src/qemu.rs"]
 mod qemu;
@@ -22,16 +23,13 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use cell_firmware::{Cell, CellConfig, FrameDecoder, Morphogens, Preset, Side, TickOutput};
+use common::bits;
 use qemu::{BoardSettings, QemuCell, QemuCells, QemuTick};
 
 const N: usize = 36;
 const STEPS: u32 = 2_000;
 const QEMU_CELLS: [usize; 3] = [0, 12, 24];
 const SEED: u64 = 42;
-
-fn bits(m: Morphogens) -> [u32; 3] {
-    [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
-}
 
 fn config(i: usize) -> CellConfig {
     let mut c = CellConfig::new(i as u16, Preset::Calibrated.params(N as u16));
