@@ -832,7 +832,7 @@ fn bus_cycle(
             .collect();
         vec![ports[0].cycle(&recs, &mut parts[0], retries, auto)]
     } else {
-        std::thread::scope(|sc| {
+        let joined: Vec<Option<PortCycle>> = std::thread::scope(|sc| {
             let hs: Vec<_> = ports
                 .iter_mut()
                 .zip(parts.iter_mut())
@@ -845,10 +845,14 @@ fn bus_cycle(
                     sc.spawn(move || p.cycle(&recs, part, retries, auto))
                 })
                 .collect();
-            hs.into_iter()
-                .map(|h| h.join().unwrap_or_default())
-                .collect()
-        })
+            hs.into_iter().map(|h| h.join().ok()).collect()
+        });
+        joined
+            .into_iter()
+            .zip(ports.iter())
+            .zip(parts.iter_mut())
+            .map(|((r, p), part)| r.unwrap_or_else(|| panicked_cycle(&p.ids, part)))
+            .collect()
     };
     for (p, part) in ports.iter().zip(parts) {
         for &id in &p.ids {
@@ -856,6 +860,19 @@ fn bus_cycle(
         }
     }
     results
+}
+
+/// The cycle of a port whose thread panicked: none of its servos counts as
+/// read (whatever the thread wrote is dropped), each a failed reading of
+/// kind "other", so the cycle shows up as one with missing readings.
+fn panicked_cycle(ids: &[u8], part: &mut [Option<i32>]) -> PortCycle {
+    let mut pc = PortCycle::default();
+    for &id in ids {
+        part[usize::from(id)] = None;
+        pc.errors.other += 1;
+        pc.failed_ids.push(id);
+    }
+    pc
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -1280,4 +1297,19 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         samples,
         files,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicked_port_counts_its_servos_as_missing() {
+        let mut part = vec![Some(1), Some(2), Some(3), Some(4)];
+        let pc = panicked_cycle(&[2, 3], &mut part);
+        assert_eq!(part, vec![Some(1), Some(2), None, None]);
+        assert_eq!(pc.failed_ids, vec![2, 3]);
+        assert_eq!(pc.errors.other, 2);
+        assert_eq!(pc.errors.total(), 2);
+    }
 }
