@@ -1,6 +1,8 @@
 //! The paper's qualitative claims on short default runs (fast mode, the
 //! calibrated 3-lobe preset, stiff servos, viscous friction).
 
+use std::sync::OnceLock;
+
 use cell_firmware::Preset;
 use ring_emulator::output::Summary;
 use ring_emulator::ring::{Mode, RingConfig};
@@ -24,9 +26,16 @@ fn summary(preset: Preset, edit: impl FnOnce(&mut RingConfig)) -> Summary {
     run(&spec, None).expect("run").summary
 }
 
+/// The default 3-lobe run, shared by the tests that read it (run once per
+/// test process).
+fn default_3_lobes() -> &'static Summary {
+    static DEFAULT: OnceLock<Summary> = OnceLock::new();
+    DEFAULT.get_or_init(|| summary(Preset::Calibrated3Lobes, |_| {}))
+}
+
 #[test]
 fn cells_rotate_opposite_to_the_pattern_and_everything_flips_with_v() {
-    let fwd = summary(Preset::Calibrated3Lobes, |_| {});
+    let fwd = default_3_lobes();
     let back = summary(Preset::Calibrated3Lobes, |r| r.params.v = -1.0);
     assert_eq!(fwd.lobes, 3, "{fwd:?}");
     assert_eq!(back.lobes, 3, "{back:?}");
@@ -48,7 +57,7 @@ fn cells_rotate_opposite_to_the_pattern_and_everything_flips_with_v() {
 
 #[test]
 fn omega_mc_matches_the_central_difference_phase_speed() {
-    let s = summary(Preset::Calibrated3Lobes, |_| {});
+    let s = default_3_lobes();
     let rel = (s.omega_mc - s.omega_mc_discrete).abs() / s.omega_mc_discrete.abs();
     assert!(
         rel < 0.02,
