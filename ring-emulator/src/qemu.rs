@@ -231,29 +231,6 @@ pub fn config_block(cell: &CellConfig, board: &BoardSettings) -> [u8; CONFIG_LEN
     b
 }
 
-/// Parses a `--qemu-cells` list ("0,12,24") for a ring of `n` cells:
-/// sorted, distinct, each below `n`.
-pub fn parse_cell_list(s: &str, n: usize) -> Result<Vec<usize>, String> {
-    let mut ids = Vec::new();
-    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let id: usize = part
-            .parse()
-            .map_err(|_| format!("--qemu-cells: {part:?} is not a cell index"))?;
-        if id >= n {
-            return Err(format!("--qemu-cells: cell {id} is not in a ring of {n}"));
-        }
-        if ids.contains(&id) {
-            return Err(format!("--qemu-cells: cell {id} is listed twice"));
-        }
-        ids.push(id);
-    }
-    if ids.is_empty() {
-        return Err("--qemu-cells: no cell given".into());
-    }
-    ids.sort_unstable();
-    Ok(ids)
-}
-
 /// What a QEMU cell sent during one tick.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct QemuTick {
@@ -613,7 +590,7 @@ pub struct QemuCells {
 }
 
 impl QemuCells {
-    /// Spawns one QEMU per ID in `ids` (see [`parse_cell_list`]), cell `i`
+    /// Spawns one QEMU per ID in `ids` (ring positions), cell `i`
     /// configured by `config(i)` and driving servo ID `servo_id(i)`, clocked
     /// by the host. On an error the cells already started are reaped.
     pub fn spawn(
@@ -712,15 +689,6 @@ fn write_all(s: &mut TcpStream, mut bytes: &[u8], timeout: Duration) -> Result<(
 mod tests {
     use super::*;
     use cell_firmware::Preset;
-
-    #[test]
-    fn cell_lists() {
-        assert_eq!(parse_cell_list("24, 0,12", 36), Ok(vec![0, 12, 24]));
-        assert!(parse_cell_list("0,36", 36).is_err());
-        assert!(parse_cell_list("1,1", 36).is_err());
-        assert!(parse_cell_list("", 36).is_err());
-        assert!(parse_cell_list("a", 36).is_err());
-    }
 
     #[test]
     fn crc32_is_zlib() {
