@@ -8,7 +8,7 @@ use cell_firmware::dispersion::{analyze, growth_rate};
 use cell_firmware::{Params, Preset, SyncMode};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use ring_emulator::bench;
-use ring_emulator::body::{Friction, ServoModel};
+use ring_emulator::body::{BodyConfig, Friction, ServoModel};
 use ring_emulator::cli_args::{
     check_ids, parse_ids, parse_param, parse_rate, parse_seconds, ParamOverride,
 };
@@ -559,8 +559,8 @@ fn print_morphospace(m: &ring_emulator::experiment::morphospace::Morphospace) {
 }
 
 /// The body model of a morphospace sweep (always the default one).
-fn morph_physics(ring: &RingConfig) -> String {
-    let p = ring_emulator::run::physics_info(ring);
+fn morph_physics(body: &BodyConfig) -> String {
+    let p = ring_emulator::run::physics_info(body);
     format!("{} friction, {} servos", p.friction, p.servo)
 }
 
@@ -584,7 +584,7 @@ fn cmd_morphospace(a: MorphospaceArgs) -> Result<(), String> {
         jobs: a.jobs,
     };
     let m = sweep(&spec).map_err(|e| e.to_string())?;
-    let physics = morph_physics(&spec.ring);
+    let physics = morph_physics(&spec.ring.body);
     write(&a.out, &m, &physics).map_err(|e| e.to_string())?;
     print_morphospace(&m);
     println!(
@@ -606,7 +606,7 @@ fn cmd_merge(a: MergeArgs) -> Result<(), String> {
         .map(|p| read(p))
         .collect::<Result<Vec<_>, _>>()?;
     let m = merge(&parts)?;
-    let physics = morph_physics(&RingConfig::new(Preset::Calibrated.params(m.cells as u16)));
+    let physics = morph_physics(&BodyConfig::default());
     write(&a.out, &m, &physics).map_err(|e| e.to_string())?;
     print_morphospace(&m);
     let total = m.betas.len() * m.gamma_acts.len();

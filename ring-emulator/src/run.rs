@@ -13,7 +13,7 @@ use std::time::Instant;
 use cell_firmware::Params;
 use nalgebra::Point2;
 
-use crate::body::{Friction, ServoModel};
+use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::metrics::{
     omega_mc_analytic, omega_mc_discrete, smooth_paper, turning_distance_to_regular, Sample,
     Tracker, TrackerConfig, WindowSummary,
@@ -103,19 +103,19 @@ pub fn params_map(p: &Params) -> BTreeMap<String, f64> {
 }
 
 /// How the physics model is named in summaries and captions.
-pub fn physics_info(ring: &RingConfig) -> PhysicsInfo {
+pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
     PhysicsInfo {
-        friction: match ring.body.friction {
+        friction: match body.friction {
             Friction::Viscous => "viscous",
             Friction::Coulomb => "coulomb",
         }
         .into(),
-        servo: match ring.body.servo {
+        servo: match body.servo {
             ServoModel::Stiff => "stiff",
             ServoModel::TorqueLimited => "torque-limited",
         }
         .into(),
-        link_length_m: ring.body.link_length,
+        link_length_m: body.link_length,
     }
 }
 
@@ -165,7 +165,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
         },
     )
     .map_err(|e| RunError::Invalid(e.to_string()))?;
-    let physics = physics_info(&spec.ring);
+    let physics = physics_info(&spec.ring.body);
     let mut anim = Animation::new(
         format!("Loopy: {} cells, preset {}", n, spec.preset),
         format!("{} mode, {}", spec.mode.name(), physics.describe()),

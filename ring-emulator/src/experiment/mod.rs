@@ -474,7 +474,7 @@ pub fn run_experiment(
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
 
-    let physics = physics_info(&spec.ring);
+    let physics = physics_info(&spec.ring.body);
     let mut notes = vec![
         "omega values are rad/s of robot time, counter-clockwise positive; the paper's \
          transport term moves the pattern towards lower cell index, so omega_mc < 0 for \

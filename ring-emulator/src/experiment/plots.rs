@@ -35,7 +35,7 @@ pub(super) fn write_figures(
     spec: &ExperimentSpec,
     out: &ExperimentOutcome,
 ) -> Result<(), RunError> {
-    let physics = physics_info(&spec.ring).describe();
+    let physics = physics_info(&spec.ring.body).describe();
     let runs: Vec<(usize, Option<String>)> = if spec.kind == Kind::Failure {
         spec.orders
             .iter()

@@ -1048,10 +1048,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         ),
         None => None,
     };
-    let physics = physics_info(&crate::ring::RingConfig {
-        body: host_body.config().clone(),
-        ..crate::ring::RingConfig::new(p)
-    });
+    let physics = physics_info(host_body.config());
     let mut anim = Animation::new(
         format!("Loopy robot: {n} servos, preset {}", cfg.preset),
         "present positions; world positions reconstructed with the stiff body model".to_string(),
