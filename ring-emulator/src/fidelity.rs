@@ -125,12 +125,8 @@ enum Inbox {
 #[derive(Debug)]
 pub struct Fidelity {
     nodes: Vec<Node>,
-    /// Time of the tick being run.
-    now: Nanos,
     /// Cell-ticks with a neighbour mirrored.
     timeouts: u64,
-    /// The first QEMU failure of the tick.
-    error: Option<QemuError>,
 }
 
 impl Fidelity {
@@ -155,19 +151,15 @@ impl Fidelity {
                 from_right: Uart::new(line, from_right)?,
             });
         }
-        Ok(Fidelity {
-            nodes,
-            now: 0,
-            timeouts: 0,
-            error: None,
-        })
+        Ok(Fidelity { nodes, timeouts: 0 })
     }
 
     /// One tick of every cell at time `now`; `torque_on[i]` is what cell i
     /// commands its servo.
     pub fn tick(&mut self, now: Nanos, torque_on: &[bool]) -> Result<(), String> {
-        self.now = now;
         let now_us = now / 1000;
+        // The first QEMU failure of the tick.
+        let mut error: Option<QemuError> = None;
         let n = self.nodes.len();
         // QEMU cells get their input first so that they compute while the
         // host cells tick; what they send is collected in the second pass.
@@ -187,7 +179,7 @@ impl Fidelity {
             from_right.deliver(now, |b| q.inbox.1.extend_from_slice(b));
             if q.booted {
                 if let Err(e) = q.cell.send(&q.inbox.0, &q.inbox.1) {
-                    self.error.get_or_insert(e);
+                    error.get_or_insert(e);
                 }
             }
         }
@@ -207,8 +199,13 @@ impl Fidelity {
                     servo.command(now_us, out.command.ticks, torque_on);
                     self.timeouts += u64::from(out.left != NeighbourStatus::Live)
                         + u64::from(out.right != NeighbourStatus::Live);
-                    self.send((i + n - 1) % n, Inbox::FromRight, out.to_left.as_bytes());
-                    self.send((i + 1) % n, Inbox::FromLeft, out.to_right.as_bytes());
+                    self.send(
+                        now,
+                        (i + n - 1) % n,
+                        Inbox::FromRight,
+                        out.to_left.as_bytes(),
+                    );
+                    self.send(now, (i + 1) % n, Inbox::FromLeft, out.to_right.as_bytes());
                 }
                 Brain::Qemu(q) => {
                     let result = if q.booted {
@@ -220,7 +217,7 @@ impl Fidelity {
                     let out = match result {
                         Ok(out) => out,
                         Err(e) => {
-                            self.error.get_or_insert(e);
+                            error.get_or_insert(e);
                             continue;
                         }
                     };
@@ -233,19 +230,18 @@ impl Fidelity {
                     // The firmware drives its own servo; a failure is
                     // injected from the host side of the bus.
                     servo.set_torque(now_us, torque_on);
-                    self.send((i + n - 1) % n, Inbox::FromRight, &out.to_left);
-                    self.send((i + 1) % n, Inbox::FromLeft, &out.to_right);
+                    self.send(now, (i + n - 1) % n, Inbox::FromRight, &out.to_left);
+                    self.send(now, (i + 1) % n, Inbox::FromLeft, &out.to_right);
                 }
             }
         }
-        match self.error.take() {
+        match error {
             Some(e) => Err(format!("QEMU cell: {e}")),
             None => Ok(()),
         }
     }
 
-    fn send(&mut self, target: usize, inbox: Inbox, bytes: &[u8]) {
-        let now = self.now;
+    fn send(&mut self, now: Nanos, target: usize, inbox: Inbox, bytes: &[u8]) {
         let node = &mut self.nodes[target];
         let uart = match inbox {
             Inbox::FromLeft => &mut node.from_left,
