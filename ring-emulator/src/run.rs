@@ -119,6 +119,20 @@ pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
     }
 }
 
+/// A progress bar on stderr over `ticks` in the indicatif `template`, or a
+/// hidden one when `on` is false.
+pub(crate) fn progress_bar(on: bool, ticks: u64, template: &str) -> indicatif::ProgressBar {
+    if !on {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(ticks);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
 /// Positions as plain arrays (for the trace and the animation).
 fn as_arrays(pts: &[Point2<f64>], out: &mut Vec<[f64; 2]>) {
     out.clear();
@@ -170,18 +184,11 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
         format!("Loopy: {} cells, preset {}", n, spec.preset),
         format!("{} mode, {}", spec.mode.name(), physics.describe()),
     );
-    let bar = if spec.progress {
-        let b = indicatif::ProgressBar::new(total_ticks);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} robot time {msg} [{bar:30}] {percent}% eta {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(
+        spec.progress,
+        total_ticks,
+        "{spinner} robot time {msg} [{bar:30}] {percent}% eta {eta}",
+    );
 
     let mut pts = Vec::with_capacity(n);
     let mut turning = Vec::new();
@@ -337,11 +344,18 @@ impl Rotation {
     }
 }
 
-/// The most common lobe count over the samples after `from` seconds.
+/// The most common lobe count over the samples after `from` seconds (ties:
+/// fewer lobes).
 pub fn settled_lobes(samples: &[Sample], from: f64) -> usize {
+    most_common_lobes(samples.iter().filter(|s| s.t >= from).map(|s| s.lobes))
+}
+
+/// The most common of the lobe counts `lobes` (ties: fewer lobes; counts
+/// above 63 are taken as 63; 0 when there are none).
+pub fn most_common_lobes(lobes: impl IntoIterator<Item = usize>) -> usize {
     let mut counts = [0usize; 64];
-    for s in samples.iter().filter(|s| s.t >= from) {
-        counts[s.lobes.min(63)] += 1;
+    for l in lobes {
+        counts[l.min(63)] += 1;
     }
     counts
         .iter()

@@ -45,10 +45,12 @@ use crate::metrics::{
 };
 use crate::output::{OutputDir, PhysicsInfo};
 use crate::ring::{Mode, Ring, RingConfig};
-use crate::run::{mean_or_nan, params_map, physics_info, RunError};
+use crate::run::{
+    mean_or_nan, most_common_lobes, params_map, physics_info, progress_bar, RunError,
+};
 
-/// Robot seconds between tracker samples.
-pub const SAMPLE_DT: f64 = 0.02;
+/// Robot seconds between tracker samples (the same as a run's).
+pub use crate::run::SAMPLE_DT;
 /// Robot seconds per row of `timeseries.csv` (block means of the samples).
 pub const BLOCK_DT: f64 = 0.5;
 /// Default robot seconds per step (the paper's five minutes).
@@ -401,7 +403,11 @@ pub fn run_experiment(
     let dt = f64::from(spec.ring.params.dt);
     let per_run = spec.warmup_seconds + spec.step_seconds * values.len() as f64;
     let total_s = per_run * orders.len() as f64 + spec.path_max_seconds;
-    let bar = progress_bar(spec.progress, (total_s / dt) as u64);
+    let bar = progress_bar(
+        spec.progress,
+        (total_s / dt) as u64,
+        "{spinner} {msg} [{bar:30}] {percent}% eta {eta}",
+    );
 
     let started = Instant::now();
     let mut simulated = 0.0;
@@ -528,18 +534,6 @@ pub fn run_experiment(
     Ok(outcome)
 }
 
-fn progress_bar(on: bool, ticks: u64) -> indicatif::ProgressBar {
-    if !on {
-        return indicatif::ProgressBar::hidden();
-    }
-    let b = indicatif::ProgressBar::new(ticks);
-    b.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {percent}% eta {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    b
-}
-
 /// What the settled half of a step collects.
 #[derive(Default)]
 struct StepAcc {
@@ -553,15 +547,7 @@ struct StepAcc {
 impl StepAcc {
     /// The most common lobe count (ties: fewer lobes).
     fn lobes(&self) -> usize {
-        let mut counts = [0usize; 64];
-        for &l in &self.lobe_counts {
-            counts[l.min(63)] += 1;
-        }
-        counts
-            .iter()
-            .enumerate()
-            .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
-            .map_or(0, |(k, _)| k)
+        most_common_lobes(self.lobe_counts.iter().copied())
     }
 }
 
