@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::metrics::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
 use crate::output::plot::{heatmap_png, Heatmap};
+use crate::output::summary::nullable;
 use crate::output::OutputDir;
 use crate::ring::{Mode, Ring, RingConfig};
 use crate::run::RunError;
@@ -96,12 +97,12 @@ pub struct Point {
     /// Lobes of the final shape (exterior-angle maxima, see metrics).
     pub lobes: u32,
     /// RMS exterior-angle deviation of the final shape (rad).
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "nullable::deserialize")]
     pub amplitude: f64,
     /// Lobes of the final q_act profile (maxima, range above 1e-3).
     pub lobes_chem: u32,
     /// Range of q_act around the ring at the end.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "nullable::deserialize")]
     pub q_act_range: f64,
     /// Linear theory: predicted lobes (fastest unstable mode), `null` for a
     /// circle.
@@ -109,15 +110,10 @@ pub struct Point {
     /// Linear theory: unstable band (lowest, highest mode).
     pub theory_band: Option<(u16, u16)>,
     /// Linear theory: growth rate of the fastest mode k > 0 (1/s).
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "nullable::deserialize")]
     pub theory_growth: f64,
     /// Set if the point could not run (e.g. dt beyond the stability bound).
     pub error: Option<String>,
-}
-
-/// serde_json writes a non-finite number as `null`; read it back as NaN.
-fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// `morphospace.json`.

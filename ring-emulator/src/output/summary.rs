@@ -193,7 +193,7 @@ impl Summary {
 }
 
 /// f64 that is written as `null` when not finite and read back as NaN.
-mod nullable {
+pub(crate) mod nullable {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
