@@ -3,6 +3,10 @@
 
 use std::fmt;
 
+use cell_firmware::{Params, Preset};
+
+use crate::experiment::Kind;
+
 /// A command-line value that does not parse, with the reason.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ArgError(pub String);
@@ -46,6 +50,35 @@ pub fn parse_param(s: &str) -> Result<ParamOverride, ArgError> {
         key: key.to_string(),
         value,
     })
+}
+
+/// Parses a preset name (see `loopy presets`).
+pub fn parse_preset(s: &str) -> Result<Preset, String> {
+    Preset::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+        format!("unknown preset {s:?}; choose one of: {}", names.join(", "))
+    })
+}
+
+/// The parameters of a command: `preset` for `cells` cells, prepared for
+/// the experiment `kind` if one is given, then the `--param` overrides, then
+/// validated.
+pub fn build_params(
+    preset: Preset,
+    cells: u16,
+    kind: Option<Kind>,
+    overrides: &[ParamOverride],
+) -> Result<Params, String> {
+    let mut p = preset.params(cells);
+    if let Some(k) = kind {
+        k.prepare(&mut p);
+    }
+    for o in overrides {
+        p.set(&o.key, o.value)
+            .map_err(|e| format!("--param {}: {e}", o.key))?;
+    }
+    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    Ok(p)
 }
 
 /// Parses a comma-separated list of cell IDs, e.g. `0,12,24`. Empty means

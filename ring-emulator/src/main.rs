@@ -10,7 +10,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use ring_emulator::bench;
 use ring_emulator::body::{BodyConfig, Friction, ServoModel};
 use ring_emulator::cli_args::{
-    check_ids, parse_ids, parse_param, parse_rate, parse_seconds, ParamOverride,
+    build_params, check_ids, parse_ids, parse_param, parse_preset, parse_rate, parse_seconds,
+    ParamOverride,
 };
 use ring_emulator::ring::{Mode, RingConfig};
 use ring_emulator::run::{run, RunSpec};
@@ -63,13 +64,7 @@ struct ModelArgs {
 
 impl ModelArgs {
     fn params(&self) -> Result<Params, String> {
-        let mut p = self.preset.params(self.cells);
-        for o in &self.params {
-            p.set(&o.key, o.value)
-                .map_err(|e| format!("--param {}: {e}", o.key))?;
-        }
-        p.validate().map_err(|e| format!("parameters: {e}"))?;
-        Ok(p)
+        build_params(self.preset, self.cells, None, &self.params)
     }
 }
 
@@ -155,13 +150,6 @@ struct IdList(Vec<u16>);
 
 fn parse_id_list(s: &str) -> Result<IdList, String> {
     parse_ids(s).map(IdList).map_err(|e| e.to_string())
-}
-
-fn parse_preset(s: &str) -> Result<Preset, String> {
-    Preset::from_name(s).ok_or_else(|| {
-        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-        format!("unknown preset {s:?}; choose one of: {}", names.join(", "))
-    })
 }
 
 fn main() -> ExitCode {
@@ -401,13 +389,7 @@ fn cmd_experiment(a: ExperimentArgs) -> Result<(), String> {
         ExperimentKindArg::LobeCount => Kind::LobeCount,
         ExperimentKindArg::Failure => Kind::Failure,
     };
-    let mut p = a.model.preset.params(a.model.cells);
-    kind.prepare(&mut p);
-    for o in &a.model.params {
-        p.set(&o.key, o.value)
-            .map_err(|e| format!("--param {}: {e}", o.key))?;
-    }
-    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    let p = build_params(a.model.preset, a.model.cells, Some(kind), &a.model.params)?;
     let mut ring = RingConfig::new(p);
     ring.seed = a.seed;
     let (friction, servo) = kind.default_physics();
@@ -566,12 +548,7 @@ fn morph_physics(body: &BodyConfig) -> String {
 
 fn cmd_morphospace(a: MorphospaceArgs) -> Result<(), String> {
     use ring_emulator::experiment::morphospace::{sweep, write, MorphospaceSpec};
-    let mut p = a.preset.params(a.cells);
-    for o in &a.params {
-        p.set(&o.key, o.value)
-            .map_err(|e| format!("--param {}: {e}", o.key))?;
-    }
-    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    let p = build_params(a.preset, a.cells, None, &a.params)?;
     let mut ring = RingConfig::new(p);
     ring.seed = a.seed;
     let spec = MorphospaceSpec {

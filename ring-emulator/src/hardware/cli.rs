@@ -7,13 +7,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use cell_firmware::{JointLimits, Params, Preset};
+use cell_firmware::{JointLimits, Params};
 use clap::{Args, ValueEnum};
 
 use super::drive::{drive, Change, DriveConfig, OnStop, ReadMode, Step};
 use super::serve_bus::{ServeBus, ServeConfig};
 use crate::body::{Friction, ServoModel};
-use crate::cli_args::{parse_ids, parse_param, ParamOverride};
+use crate::cli_args::{build_params, parse_ids, parse_param, parse_preset, ParamOverride};
 use crate::experiment::Kind;
 
 /// Arguments of `loopy serve-bus`.
@@ -272,23 +272,8 @@ pub fn cmd_serve_bus(a: ServeBusArgs) -> Result<(), String> {
 }
 
 fn params(a: &DriveArgs) -> Result<(Params, String), String> {
-    let preset = Preset::from_name(&a.preset).ok_or_else(|| {
-        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-        format!(
-            "unknown preset {:?}; choose one of: {}",
-            a.preset,
-            names.join(", ")
-        )
-    })?;
-    let mut p = preset.params(a.cells);
-    if let Some(k) = a.experiment {
-        k.prepare(&mut p);
-    }
-    for o in &a.params {
-        p.set(&o.key, o.value)
-            .map_err(|e| format!("--param {}: {e}", o.key))?;
-    }
-    p.validate().map_err(|e| format!("parameters: {e}"))?;
+    let preset = parse_preset(&a.preset)?;
+    let p = build_params(preset, a.cells, a.experiment, &a.params)?;
     Ok((p, preset.name().to_string()))
 }
 
