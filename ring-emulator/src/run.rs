@@ -180,10 +180,13 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
     )
     .map_err(|e| RunError::Invalid(e.to_string()))?;
     let physics = physics_info(&spec.ring.body);
-    let mut anim = Animation::new(
-        format!("Loopy: {} cells, preset {}", n, spec.preset),
-        format!("{} mode, {}", spec.mode.name(), physics.describe()),
-    );
+    // The animation is only written with an output directory.
+    let mut anim = dir.is_some().then(|| {
+        Animation::new(
+            format!("Loopy: {} cells, preset {}", n, spec.preset),
+            format!("{} mode, {}", spec.mode.name(), physics.describe()),
+        )
+    });
     let bar = progress_bar(
         spec.progress,
         total_ticks,
@@ -208,8 +211,10 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
                 }
                 closure.push(ring.body().closure_offset());
             }
-            as_arrays(positions, &mut pts);
-            anim.push(t, &pts, ring.body().joint_angles());
+            if let Some(anim) = &mut anim {
+                as_arrays(positions, &mut pts);
+                anim.push(t, &pts, ring.body().joint_angles());
+            }
         }
         if tick == window_tick {
             tracker.start_window();
@@ -284,7 +289,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, RunError> {
         notes,
     };
 
-    if let Some(mut dir) = dir {
+    if let (Some(mut dir), Some(anim)) = (dir, anim) {
         if let Some(tr) = trace {
             tr.finish()
                 .map_err(|e| RunError::Invalid(format!("writing trace.csv failed: {e}")))?;
