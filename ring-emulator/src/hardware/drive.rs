@@ -42,7 +42,7 @@ use crate::output::animation::{write_html, Animation};
 use crate::output::summary::{LinkErrors, Summary, SCHEMA_VERSION};
 use crate::output::OutputDir;
 use crate::run::{mean_or_nan, params_map, physics_info, SAMPLE_DT, TRACE_DT};
-use crate::servo::ticks_to_rad_f64;
+use crate::servo::{rad_to_ticks_f64, ticks_to_rad_f64};
 
 type PortBus = Bus<SerialTransport, StdClock>;
 
@@ -307,6 +307,17 @@ impl BusErrors {
     /// All errors.
     pub fn total(&self) -> u64 {
         self.timeouts + self.crc + self.framing + self.status + self.io + self.other
+    }
+}
+
+impl std::ops::AddAssign for BusErrors {
+    fn add_assign(&mut self, o: BusErrors) {
+        self.timeouts += o.timeouts;
+        self.crc += o.crc;
+        self.framing += o.framing;
+        self.status += o.status;
+        self.io += o.io;
+        self.other += o.other;
     }
 }
 
@@ -622,10 +633,6 @@ impl Chemistry {
     }
 }
 
-fn rad_ticks(r: f32) -> i32 {
-    2048 + (f64::from(r) * 4096.0 / std::f64::consts::TAU).round() as i32
-}
-
 /// Scan all ports; every ID 0..N-1 must answer exactly once as an XM430-W210.
 fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(), DriveError> {
     let mut owner: Vec<Option<usize>> = vec![None; n];
@@ -708,8 +715,8 @@ fn with_retry<T>(mut f: impl FnMut() -> Result<T, BusError>) -> Result<T, BusErr
 /// Position mode, limits, profile velocity, Status Return Level and Return
 /// Delay as the servos have them.
 fn setup(ports: &mut [Port], cfg: &DriveConfig, stats: &mut DriveStats) -> Result<(), DriveError> {
-    let lo = rad_ticks(cfg.limits.min_rad).clamp(0, 4095) as u32;
-    let hi = rad_ticks(cfg.limits.max_rad).clamp(0, 4095) as u32;
+    let lo = rad_to_ticks_f64(f64::from(cfg.limits.min_rad)).clamp(0, 4095) as u32;
+    let hi = rad_to_ticks_f64(f64::from(cfg.limits.max_rad)).clamp(0, 4095) as u32;
     for p in ports.iter_mut() {
         let mut delay = 0u32;
         let mut level = 2u8;
@@ -980,8 +987,8 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
     // Goal = present (inside the position limits, else the servo would
     // refuse it and keep an old goal), torque on (failed servos off), then
     // the ramp.
-    let lo = rad_ticks(cfg.limits.min_rad).clamp(0, 4095);
-    let hi = rad_ticks(cfg.limits.max_rad).clamp(0, 4095);
+    let lo = rad_to_ticks_f64(f64::from(cfg.limits.min_rad)).clamp(0, 4095);
+    let hi = rad_to_ticks_f64(f64::from(cfg.limits.max_rad)).clamp(0, 4095);
     for port in ports.iter_mut() {
         let rec: Vec<(u8, u32)> = port
             .driven
@@ -1055,6 +1062,8 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
     );
     let mut last_good: Vec<i32> = start.clone();
     let mut theta = vec![0.0; n];
+    // Every joint of the shape reconstruction is enabled (allocated once).
+    let all_enabled = vec![true; n];
     let mut pts: Vec<[f64; 2]> = Vec::with_capacity(n);
     let mut cycle_ms: Vec<f64> = Vec::new();
     let mut turning = Vec::new();
@@ -1098,12 +1107,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         stats.cycles += 1;
         let mut missing = 0usize;
         for r in &res {
-            stats.errors.timeouts += r.errors.timeouts;
-            stats.errors.crc += r.errors.crc;
-            stats.errors.framing += r.errors.framing;
-            stats.errors.status += r.errors.status;
-            stats.errors.io += r.errors.io;
-            stats.errors.other += r.errors.other;
+            stats.errors += r.errors;
             stats.retries += r.retries;
             stats.retry_successes += r.retry_ok;
             stats.write_errors += u64::from(r.write_error);
@@ -1131,7 +1135,7 @@ pub fn drive(cfg: &DriveConfig, stop: &AtomicBool) -> Result<DriveOutcome, Drive
         // World positions from the present angles.
         if t > last_body_t {
             host_body
-                .step(&theta, &vec![true; n], t - last_body_t)
+                .step(&theta, &all_enabled, t - last_body_t)
                 .map_err(|e| err(format!("shape reconstruction: {e}")))?;
             last_body_t = t;
         }
