@@ -1,5 +1,5 @@
 //! The neighbour wire format: round trip, repair, resync, counters.
-use cell_firmware::wire::{fec, field, PAYLOAD_LEN};
+use cell_firmware::wire::{fec, PAYLOAD_LEN};
 use cell_firmware::{Flags, Frame, FrameDecoder, Morphogens, WireError, MAX_WIRE_LEN};
 use proptest::prelude::*;
 
@@ -79,8 +79,8 @@ proptest! {
         d.feed(&wire[at..], |f| got.push(f));
         prop_assert_eq!(got.len(), 1);
         prop_assert!(same(&got[0], &f));
-        let payload_hit = errors.keys().any(|k| field::PAYLOAD.contains(k));
-        prop_assert_eq!(d.stats().corrected, u32::from(payload_hit));
+        // Every corrupted frame counts, whichever bytes were hit.
+        prop_assert_eq!(d.stats().corrected, 1);
     }
 
     /// The run-copying `feed` decides exactly as `push` byte by byte, for

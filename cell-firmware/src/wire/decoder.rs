@@ -193,6 +193,16 @@ impl FrameDecoder {
                 Some(fixed) => (Frame::from_words(&load_payload(&fixed)), true),
                 None => (Err(WireError::Crc), false),
             },
+            // An intact payload still counts as repaired when its parity or
+            // sync arrived corrupted: every corrupted frame shows.
+            Ok(frame) => {
+                let parity = fec::parity_of_words(&payload);
+                let intact = parity as u64 == words[3]
+                    && (parity >> 64) as u64 == words[4]
+                    && window[0] == SYNC[0]
+                    && window[1] == SYNC[1];
+                (Ok(frame), !intact)
+            }
             other => (other, false),
         };
         if result.is_ok() {

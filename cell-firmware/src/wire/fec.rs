@@ -236,12 +236,19 @@ const fn parity_byte_table() -> [[u128; 256]; PAYLOAD_LEN] {
 #[cfg(any(test, feature = "std"))]
 #[cfg_attr(feature = "std", inline(always))]
 fn parity_by_table(words: &[u64; 3]) -> u128 {
-    let mut acc = 0u128;
-    for (k, row) in PARITY_BY_BYTE.iter().enumerate() {
-        let byte = (words[k / 8] >> (8 * (k % 8))) as u8;
-        acc ^= row[usize::from(byte)];
+    // Two independent chains (even and odd bytes) halve the dependency
+    // length; the loops have constant bounds, so they unroll.
+    let (mut even, mut odd) = (0u128, 0u128);
+    for (w, &word) in words.iter().enumerate() {
+        for b in (0..8).step_by(2) {
+            let k = 8 * w + b;
+            if k < PAYLOAD_LEN {
+                even ^= PARITY_BY_BYTE[k][((word >> (8 * b)) & 0xFF) as usize];
+                odd ^= PARITY_BY_BYTE[k + 1][((word >> (8 * b + 8)) & 0xFF) as usize];
+            }
+        }
     }
-    acc
+    even ^ odd
 }
 
 #[cfg(any(test, not(feature = "std")))]

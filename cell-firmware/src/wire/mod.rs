@@ -130,7 +130,8 @@ pub struct WireStats {
     /// Copies of the frame just accepted (sent twice when the link has
     /// room): counted, not reported again.
     pub copies: u32,
-    /// Frames accepted after Reed-Solomon repaired corrupted bytes.
+    /// Frames that arrived with corrupted bytes (payload, parity or sync)
+    /// and were accepted, repaired by the parity where the payload was hit.
     pub corrected: u32,
     /// Frames whose CRC did not match and that could not be repaired.
     pub crc_errors: u32,

@@ -1,0 +1,614 @@
+//! N cells in a ring, in one of two modes that share the step function.
+//!
+//! - [`Mode::Fidelity`]: every cell is a `cell_firmware::Cell`. The bytes it
+//!   emits cross simulated UARTs ([`super::link`]) to its neighbours, and its
+//!   goal reaches its virtual servo ([`super::servo`]) as Dynamixel packets.
+//!   The body reads the goals out of the servos' control tables.
+//! - [`Mode::Fast`]: the ring kernel advances all cells at once
+//!   ([`RingChemistry`]) and the goals go straight to the body.
+//!
+//! Both start from the same per-cell initial state, so in lockstep over clean
+//! links the morphogen traces are bit-identical step for step (a test checks
+//! it). Fidelity lags one tick: a cell needs its neighbours' frames of step t,
+//! which arrive during the tick after they were sent.
+//!
+//! Robot time advances `dt` (the chemistry's time step, in seconds) per tick;
+//! the body moves every `physics_every` ticks.
+
+use std::fmt;
+
+use cell_firmware::{
+    config::Board, frames_per_tick, Cell, CellConfig, JointLimits, ModelError, Morphogens,
+    ParamError, Params, Side, SyncMode, WireStats,
+};
+use hal_dynamixel::BusError;
+
+use super::chemistry::RingChemistry;
+use super::fidelity::{Brain, Fidelity, QemuBrain, QemuCellError};
+use super::link::{LineConfig, LineStats, LinkError, Nanos, Uart};
+use super::qemu::{QemuBoard, QemuCell, HOST_TIMEOUT_MS};
+use super::servo::{ticks_to_rad_f64, VirtualServo};
+use crate::body::{Body, BodyConfig, BodyError};
+use crate::output::{BusErrors, Chemistry, LinkErrors};
+
+/// How the ring is simulated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Every byte through links and servo buses; each cell a `Cell`.
+    Fidelity,
+    /// Direct neighbour exchange through the same step function.
+    Fast,
+}
+
+impl Mode {
+    /// `"fidelity"` or `"fast"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Fidelity => "fidelity",
+            Mode::Fast => "fast",
+        }
+    }
+}
+
+/// Everything that defines a ring.
+#[derive(Clone, Debug)]
+pub struct RingConfig {
+    /// Model parameters (the ring size is `params.cells`).
+    pub params: Params,
+    /// Lockstep (default) or free-running cells (fidelity mode only).
+    pub sync: SyncMode,
+    /// Seed of the initial noise and of the link faults.
+    pub seed: u64,
+    /// Amplitude of the initial noise on q_act and q_inh.
+    pub noise: f32,
+    /// Ticks of silence after which a neighbour is mirrored.
+    pub neighbour_timeout_ticks: u32,
+    /// Joint limits of the angle command.
+    pub limits: JointLimits,
+    /// Each direction of each neighbour link.
+    pub neighbour_line: LineConfig,
+    /// Baud rate of each cell's servo bus.
+    pub servo_baud: u32,
+    /// Body mechanics.
+    pub body: BodyConfig,
+    /// Robot seconds between body steps (rounded to whole ticks).
+    pub physics_dt: f64,
+    /// Seconds at the torque limit before a servo reports Overload.
+    pub overload_after_s: f64,
+    /// Cells run as firmware in QEMU (fidelity mode, lockstep).
+    pub qemu: Option<QemuSetup>,
+}
+
+/// Which cells run in QEMU, and on what image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QemuSetup {
+    /// The board the image is built for.
+    pub board: QemuBoard,
+    /// The release ELF of that board's image.
+    pub firmware: std::path::PathBuf,
+    /// Ring positions of the QEMU cells.
+    pub cells: Vec<usize>,
+    /// How long one QEMU tick may take before the run fails.
+    pub timeout: std::time::Duration,
+}
+
+impl RingConfig {
+    /// Defaults: lockstep, seed 0, the cell's default noise and timeout,
+    /// 1 Mbaud neighbour links with 2 us latency, 4 Mbaud servo buses,
+    /// default body, a body step every 10 ms.
+    pub fn new(params: Params) -> Self {
+        let cell = CellConfig::new(0, params);
+        RingConfig {
+            params,
+            sync: SyncMode::Lockstep,
+            seed: 0,
+            noise: cell.noise,
+            neighbour_timeout_ticks: cell.neighbour_timeout_ticks,
+            limits: cell.limits,
+            neighbour_line: LineConfig {
+                latency_ns: 2_000,
+                ..LineConfig::clean(1_000_000)
+            },
+            servo_baud: 4_000_000,
+            body: BodyConfig::default(),
+            physics_dt: 0.01,
+            overload_after_s: 1.0,
+            qemu: None,
+        }
+    }
+
+    fn cell_config(&self, id: u16) -> CellConfig {
+        CellConfig {
+            id,
+            params: self.params,
+            mode: self.sync,
+            neighbour_timeout_ticks: self.neighbour_timeout_ticks,
+            seed: self.seed,
+            noise: self.noise,
+            limits: self.limits,
+            link_frames_per_tick: frames_per_tick(self.neighbour_line.baud, self.params.dt),
+        }
+    }
+
+    /// Nanoseconds of robot time per tick.
+    pub fn tick_ns(&self) -> Nanos {
+        (f64::from(self.params.dt) * 1e9).round() as Nanos
+    }
+
+    /// Ticks per body step (at least 1).
+    pub fn physics_every(&self) -> u64 {
+        ((self.physics_dt / f64::from(self.params.dt)).round() as u64).max(1)
+    }
+
+    /// Checks every part; the error says what to change.
+    pub fn validate(&self) -> Result<(), RingError> {
+        self.params.validate().map_err(RingError::Params)?;
+        self.body.validate().map_err(RingError::Body)?;
+        self.neighbour_line.validate().map_err(RingError::Link)?;
+        if self.params.cells > 253 {
+            return Err(RingError::TooManyCells(self.params.cells));
+        }
+        if self.servo_baud == 0 {
+            return Err(RingError::ZeroServoBaud);
+        }
+        if !(self.physics_dt.is_finite() && self.physics_dt > 0.0) {
+            return Err(RingError::PhysicsStep(self.physics_dt));
+        }
+        if self.tick_ns() == 0 {
+            return Err(RingError::TickTooShort);
+        }
+        Ok(())
+    }
+}
+
+/// Why a ring cannot be built or advanced.
+#[derive(Debug)]
+pub enum RingError {
+    /// Bad model parameters.
+    Params(ParamError),
+    /// Bad body mechanics settings, or the body failed.
+    Body(BodyError),
+    /// Bad link settings.
+    Link(LinkError),
+    /// A virtual servo did not come up.
+    Servo {
+        /// The servo's ID.
+        id: u8,
+        /// What the bus reported.
+        error: BusError,
+    },
+    /// The ring kernel refused the state.
+    Chemistry(ModelError),
+    /// More cells than Dynamixel IDs.
+    TooManyCells(u16),
+    /// A servo baud rate of zero.
+    ZeroServoBaud,
+    /// A body step that is not a positive number of seconds.
+    PhysicsStep(f64),
+    /// A dt below one nanosecond.
+    TickTooShort,
+    /// A cell named that the ring does not have.
+    NoSuchCell {
+        /// Where it was named (a flag or a call).
+        what: &'static str,
+        /// The cell.
+        cell: usize,
+        /// Cells in the ring.
+        cells: usize,
+    },
+    /// QEMU cells run in lockstep only.
+    QemuNeedsLockstep,
+    /// A QEMU cell failed.
+    Qemu(QemuCellError),
+    /// A QEMU cell keeps the parameters of its config block.
+    QemuKeepsParams(usize),
+    /// A running ring cannot change its size.
+    CellsChanged {
+        /// Its size.
+        from: u16,
+        /// The size asked for.
+        to: u16,
+    },
+    /// dt sets the tick rate and cannot change during a run.
+    DtChanged,
+    /// Links exist only in fidelity mode.
+    NoLinks,
+}
+
+impl fmt::Display for RingError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RingError::Params(e) => write!(f, "parameters: {e}"),
+            RingError::Body(e) => write!(f, "body mechanics: {e}"),
+            RingError::Link(e) => write!(f, "neighbour link: {e}"),
+            RingError::Servo { id, error } => write!(f, "servo {id} did not start: {error}"),
+            RingError::Chemistry(e) => write!(f, "chemistry: {e}"),
+            RingError::TooManyCells(n) => write!(
+                f,
+                "{n} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells"
+            ),
+            RingError::ZeroServoBaud => f.write_str("the servo baud rate must be positive"),
+            RingError::PhysicsStep(dt) => write!(
+                f,
+                "the physics step must be a positive number of seconds, got {dt}"
+            ),
+            RingError::TickTooShort => f.write_str("dt is below one nanosecond"),
+            RingError::NoSuchCell { what, cell, cells } => write!(
+                f,
+                "{what}: cell {cell} does not exist in a ring of {cells} cells (IDs run 0..{})",
+                cells.saturating_sub(1)
+            ),
+            RingError::QemuNeedsLockstep => {
+                f.write_str("QEMU cells run in lockstep; drop --sync free-running")
+            }
+            RingError::Qemu(e) => write!(f, "{e}"),
+            RingError::QemuKeepsParams(i) => write!(
+                f,
+                "QEMU cell {i} keeps the parameters of its config block; a parameter step needs host cells"
+            ),
+            RingError::CellsChanged { from, to } => {
+                write!(f, "a running ring of {from} cells cannot become {to} cells")
+            }
+            RingError::DtChanged => {
+                f.write_str("dt sets the tick rate and cannot change during a run")
+            }
+            RingError::NoLinks => f.write_str("links exist only in fidelity mode"),
+        }
+    }
+}
+
+impl std::error::Error for RingError {}
+
+enum Engine {
+    Fidelity(Box<Fidelity>),
+    Fast(RingChemistry),
+}
+
+/// A running ring: cells, links, servos and the body on the floor.
+pub struct Ring {
+    cfg: RingConfig,
+    mode: Mode,
+    n: usize,
+    tick: u64,
+    tick_ns: Nanos,
+    physics_every: u64,
+    engine: Engine,
+    body: Body,
+    torque_on: Vec<bool>,
+    goal_ticks: Vec<u32>,
+    goals: Vec<f64>,
+    enabled: Vec<bool>,
+}
+
+impl Ring {
+    /// Builds the ring with every cell at its initial state and the body a
+    /// regular polygon.
+    pub fn new(cfg: RingConfig, mode: Mode) -> Result<Ring, RingError> {
+        cfg.validate()?;
+        let n = usize::from(cfg.params.cells);
+        let configs: Vec<CellConfig> = (0..n as u16).map(|id| cfg.cell_config(id)).collect();
+        let engine = match mode {
+            Mode::Fast => Engine::Fast(RingChemistry::new(&configs)),
+            Mode::Fidelity => {
+                let qemu_ids = cfg.qemu.as_ref().map_or(&[][..], |q| &q.cells[..]);
+                if !qemu_ids.is_empty() && cfg.sync != SyncMode::Lockstep {
+                    return Err(RingError::QemuNeedsLockstep);
+                }
+                if let Some(&cell) = qemu_ids.iter().find(|&&i| i >= n) {
+                    return Err(RingError::NoSuchCell {
+                        what: "--qemu-cells",
+                        cell,
+                        cells: n,
+                    });
+                }
+                let mut cells = Vec::with_capacity(n);
+                for (i, c) in configs.iter().enumerate() {
+                    cells.push(match &cfg.qemu {
+                        Some(q) if q.cells.contains(&i) => {
+                            let board = Board {
+                                // The image derives its frames per tick from it.
+                                neighbour_baud: cfg.neighbour_line.baud,
+                                ..Board::host_clocked(i as u8, HOST_TIMEOUT_MS)
+                            };
+                            let cell = QemuCell::spawn(q.board, &q.firmware, c, &board, q.timeout)
+                                .map_err(|error| {
+                                    RingError::Qemu(QemuCellError { cell: i, error })
+                                })?;
+                            Brain::Qemu(Box::new(QemuBrain::new(cell)))
+                        }
+                        _ => Brain::Host(Box::new(Cell::new(*c).map_err(RingError::Params)?)),
+                    });
+                }
+                let servos = (0..n as u8)
+                    .map(|id| {
+                        VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
+                            .map_err(|error| RingError::Servo { id, error })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                Engine::Fidelity(Box::new(
+                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed)
+                        .map_err(RingError::Link)?,
+                ))
+            }
+        };
+        let body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
+        Ok(Ring {
+            tick_ns: cfg.tick_ns(),
+            physics_every: cfg.physics_every(),
+            cfg,
+            mode,
+            n,
+            tick: 0,
+            engine,
+            body,
+            torque_on: vec![true; n],
+            goal_ticks: vec![0; n],
+            goals: vec![0.0; n],
+            enabled: vec![true; n],
+        })
+    }
+
+    /// The configuration the ring was built with (parameters as now set).
+    pub fn config(&self) -> &RingConfig {
+        &self.cfg
+    }
+
+    /// Fidelity or fast.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Always false: a ring has at least 3 cells.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Ticks so far.
+    pub fn ticks(&self) -> u64 {
+        self.tick
+    }
+
+    /// Robot time in seconds.
+    pub fn time_s(&self) -> f64 {
+        (self.tick * self.tick_ns) as f64 * 1e-9
+    }
+
+    /// The body on the floor.
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// Cell `i`'s morphogens now.
+    pub fn morphogens(&self, i: usize) -> Morphogens {
+        match &self.engine {
+            Engine::Fidelity(f) => f.node(i).map(|n| n.state()).unwrap_or_default(),
+            Engine::Fast(r) => r.state(i),
+        }
+    }
+
+    /// Cell `i`'s step number.
+    pub fn step_number(&self, i: usize) -> u32 {
+        match &self.engine {
+            Engine::Fidelity(f) => f.node(i).map_or(0, |n| n.step_number()),
+            Engine::Fast(r) => r.steps() as u32,
+        }
+    }
+
+    /// Turns cell `id`'s servo torque on or off (the paper's actuator
+    /// failure). The cell keeps computing and talking.
+    pub fn set_torque(&mut self, id: usize, on: bool) {
+        if let Some(t) = self.torque_on.get_mut(id) {
+            *t = on;
+        }
+        if let Engine::Fidelity(f) = &mut self.engine {
+            if let Some(n) = f.node_mut(id) {
+                n.set_torque(on);
+            }
+        }
+    }
+
+    /// Whether cell `id`'s torque is commanded on.
+    pub fn torque_on(&self, id: usize) -> bool {
+        self.torque_on.get(id).copied().unwrap_or(false)
+    }
+
+    /// Changes the parameters of every cell from the next tick on (a live
+    /// parameter step, as in the paper's experiments). The ring size cannot
+    /// change.
+    pub fn set_params(&mut self, p: Params) -> Result<(), RingError> {
+        if p.cells != self.cfg.params.cells {
+            return Err(RingError::CellsChanged {
+                from: self.cfg.params.cells,
+                to: p.cells,
+            });
+        }
+        if p.dt != self.cfg.params.dt {
+            return Err(RingError::DtChanged);
+        }
+        p.validate().map_err(RingError::Params)?;
+        if let Engine::Fidelity(f) = &mut self.engine {
+            for (i, n) in f.nodes_mut().iter_mut().enumerate() {
+                if !n.set_params(p).map_err(RingError::Params)? {
+                    return Err(RingError::QemuKeepsParams(i));
+                }
+            }
+        }
+        self.cfg.params = p;
+        Ok(())
+    }
+
+    /// Cell `id` loses power and comes back with its state lost.
+    pub fn reboot_cell(&mut self, id: usize) {
+        if let Engine::Fidelity(f) = &mut self.engine {
+            if let Some(n) = f.node_mut(id) {
+                n.reboot();
+            }
+        }
+    }
+
+    /// Cuts both directions of the link between cell `i` and cell `i+1`
+    /// from `t0` to `t1` seconds of robot time (fidelity mode).
+    pub fn cut_link(&mut self, i: usize, t0: f64, t1: f64) -> Result<(), RingError> {
+        let Engine::Fidelity(f) = &mut self.engine else {
+            return Err(RingError::NoLinks);
+        };
+        let n = self.n;
+        if i >= n {
+            return Err(RingError::NoSuchCell {
+                what: "link",
+                cell: i,
+                cells: n,
+            });
+        }
+        let cut = Some(((t0 * 1e9) as Nanos, (t1 * 1e9) as Nanos));
+        let set = |uart: &mut Uart| {
+            let c = *uart.config();
+            uart.set_faults(c.bit_flip_rate, c.drop_rate, cut)
+        };
+        // Link i carries cell i -> i+1 (cell i+1's left inbox) and back.
+        let nodes = f.nodes_mut();
+        set(&mut nodes[(i + 1) % n].from_left).map_err(RingError::Link)?;
+        set(&mut nodes[i].from_right).map_err(RingError::Link)?;
+        Ok(())
+    }
+
+    /// Advances one tick: the chemistry one step (fidelity: every cell's
+    /// tick), and the body when its step is due.
+    pub fn tick(&mut self) -> Result<(), RingError> {
+        let now = self.tick * self.tick_ns;
+        match &mut self.engine {
+            Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
+            Engine::Fast(r) => r.step(&self.cfg.params).map_err(RingError::Chemistry)?,
+        }
+        self.tick += 1;
+        if self.tick.is_multiple_of(self.physics_every) {
+            self.physics()?;
+        }
+        Ok(())
+    }
+
+    fn physics(&mut self) -> Result<(), RingError> {
+        let dt = self.physics_every as f64 * self.tick_ns as f64 * 1e-9;
+        match &self.engine {
+            Engine::Fidelity(f) => {
+                let (goals, enabled) = (&mut self.goals, &mut self.enabled);
+                for (i, n) in f.nodes().iter().enumerate() {
+                    (goals[i], enabled[i]) = n.servo.goal();
+                }
+            }
+            Engine::Fast(r) => {
+                r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
+                for i in 0..self.n {
+                    self.goals[i] = ticks_to_rad_f64(self.goal_ticks[i] as i32);
+                    self.enabled[i] = self.torque_on[i];
+                }
+            }
+        }
+        self.body
+            .step(&self.goals, &self.enabled, dt)
+            .map_err(RingError::Body)?;
+        if let Engine::Fidelity(f) = &mut self.engine {
+            let theta = self.body.joint_angles();
+            let vel = self.body.joint_velocities();
+            let tau = self.body.joint_torques();
+            let sat = self.body.saturated();
+            for (i, n) in f.nodes_mut().iter_mut().enumerate() {
+                n.servo.report(theta[i], vel[i], tau[i], sat[i], dt);
+            }
+        }
+        Ok(())
+    }
+
+    /// Errors on the neighbour links so far.
+    pub fn link_errors(&self) -> LinkErrors {
+        let mut e = LinkErrors::default();
+        if let Engine::Fidelity(f) = &self.engine {
+            let mut lines = LineStats::default();
+            f.nodes().iter().for_each(|n| {
+                lines.add(&n.from_left.stats());
+                lines.add(&n.from_right.stats());
+                for side in [Side::Left, Side::Right] {
+                    let s: WireStats = n.link_stats(side);
+                    e.crc += u64::from(s.crc_errors);
+                    e.corrected += u64::from(s.corrected);
+                    e.framing += u64::from(s.framing_errors);
+                    e.bad_values += u64::from(s.bad_values) + u64::from(s.version_errors);
+                }
+            });
+            e.dropped_bytes = lines.bytes_lost();
+            e.timeouts = f.timeouts();
+        }
+        e
+    }
+
+    /// How the chemistry kept its pace so far.
+    pub fn chemistry(&self) -> Chemistry {
+        let ticks = self.tick;
+        match &self.engine {
+            Engine::Fidelity(f) => {
+                let cell_ticks = (ticks * f.nodes().len() as u64).max(1);
+                let (mut self_resets, mut forced_steps) = (0, 0);
+                for n in f.nodes() {
+                    let s = n.cell_stats();
+                    self_resets += u64::from(s.self_resets);
+                    forced_steps += u64::from(s.forced_steps);
+                }
+                Chemistry {
+                    ticks,
+                    advanced_share: f.advances() as f64 / cell_ticks as f64,
+                    self_resets,
+                    forced_steps,
+                }
+            }
+            // The ring kernel steps every cell every tick.
+            _ => Chemistry {
+                ticks,
+                advanced_share: 1.0,
+                ..Chemistry::default()
+            },
+        }
+    }
+
+    /// Errors on the servo buses so far.
+    pub fn servo_errors(&self) -> BusErrors {
+        let mut e = BusErrors::default();
+        if let Engine::Fidelity(f) = &self.engine {
+            for n in f.nodes() {
+                e += n.servo.errors();
+            }
+        }
+        e
+    }
+
+    /// Bytes carried by all neighbour links and all servo buses.
+    pub fn traffic(&self) -> (u64, u64) {
+        match &self.engine {
+            Engine::Fidelity(f) => {
+                let (mut links, mut servo) = (0, 0);
+                f.nodes().iter().for_each(|n| {
+                    links += n.from_left.stats().bytes_sent + n.from_right.stats().bytes_sent;
+                    let (a, b) = n.servo.traffic();
+                    servo += a + b;
+                });
+                (links, servo)
+            }
+            Engine::Fast(_) => (0, 0),
+        }
+    }
+
+    /// The virtual servo of cell `i` (fidelity mode).
+    pub fn servo(&self, i: usize) -> Option<&VirtualServo> {
+        match &self.engine {
+            Engine::Fidelity(f) => f.node(i).map(|n| &n.servo),
+            Engine::Fast(_) => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
