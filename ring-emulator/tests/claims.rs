@@ -25,6 +25,7 @@ fn summary(preset: Preset, edit: impl FnOnce(&mut RingConfig)) -> Summary {
         progress: false,
         trace_every: TRACE_DT,
         guard: Guard::default(),
+        faults: Default::default(),
     };
     run(&spec, None).expect("run").summary
 }

@@ -192,6 +192,7 @@ fn a_stopped_job_returns_interrupted_and_writes_nothing() {
         progress: false,
         trace_every: TRACE_DT,
         guard,
+        faults: Default::default(),
     };
     match run(&spec, Some(&out)) {
         Err(JobError::Interrupted { signal: 15 }) => {}

@@ -33,7 +33,7 @@ impl fmt::Display for Figures<'_> {
         if let Some(c) = &s.chemistry {
             writeln!(
                 f,
-                "chemistry          advanced on {:.1} % of cell-ticks, {} self-resets, {} forced steps",
+                "chemistry          advanced on {:.2} % of cell-ticks, {} self-resets, {} forced steps",
                 100.0 * c.advanced_share,
                 c.self_resets,
                 c.forced_steps
@@ -45,6 +45,18 @@ impl fmt::Display for Figures<'_> {
             "link errors        crc {}, framing {}, bad values {}, dropped bytes {}, timeouts {}; repaired {}",
             e.crc, e.framing, e.bad_values, e.dropped_bytes, e.timeouts, e.corrected
         )?;
+        for o in &s.faults {
+            let back = if o.recovered_after_s.is_finite() {
+                format!("back {:.2} s after it ended", o.recovered_after_s)
+            } else {
+                "not back by the end".to_string()
+            };
+            write!(
+                f,
+                "\nfault              {}: {} steps lost, {back}",
+                o.fault, o.steps_lost
+            )?;
+        }
         if !s.servo_bus.is_zero() {
             let b = &s.servo_bus;
             write!(

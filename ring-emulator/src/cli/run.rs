@@ -14,7 +14,8 @@ use super::CliError;
 use crate::body::{Friction, ServoModel};
 use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
-use crate::jobs::Stop;
+use crate::jobs::{JobError, Stop};
+use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};
 
@@ -64,6 +65,28 @@ pub struct RunArgs {
     /// The board image's release ELF for --qemu-cells (built when not given).
     #[arg(long, value_name = "ELF")]
     firmware: Option<PathBuf>,
+    /// A fault to inject (fidelity mode): KIND:TARGET@SECONDS[+DURATION],
+    /// KIND one of reboot, silent, cut, dead, poison, servo-silent,
+    /// servo-alert; TARGET a cell (for cut: link TARGET, between cell
+    /// TARGET and TARGET+1); e.g. `reboot:5@100`, `cut:3@50+2` (repeatable).
+    #[arg(long, value_name = "KIND:TARGET@S[+D]", value_parser = parse_fault)]
+    fault: Vec<Fault>,
+    /// A file of faults, one per line as for --fault (`#` comments).
+    #[arg(long, value_name = "FILE")]
+    faults: Option<PathBuf>,
+}
+
+fn parse_fault(text: &str) -> Result<Fault, String> {
+    text.parse().map_err(|e: FaultError| e.to_string())
+}
+
+/// The faults of --fault and --faults, in time order.
+fn fault_schedule(a: &RunArgs) -> Result<FaultSchedule, CliError> {
+    let mut faults = a.fault.clone();
+    if let Some(path) = &a.faults {
+        faults.extend(FaultSchedule::read(path).map_err(JobError::from)?);
+    }
+    Ok(FaultSchedule::new(faults))
 }
 
 /// The QEMU cells of `a`, the image built if needed.
@@ -111,6 +134,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
 pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
     let ring = ring_config(&a)?;
     let mode: Mode = a.mode.into();
+    let faults = fault_schedule(&a)?;
     let spec = RunSpec {
         ring,
         mode,
@@ -120,6 +144,7 @@ pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
         progress: true,
         trace_every: a.trace.trace_every.unwrap_or(TRACE_DT),
         guard: a.trace.budget.guard(stop),
+        faults,
     };
     let outcome = run(&spec, Some(&a.output.out))?;
     let s = &outcome.summary;

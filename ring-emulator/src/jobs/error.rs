@@ -7,6 +7,7 @@ use cell_firmware::ParamError;
 use crate::measure::MetricsError;
 use crate::output::OutputError;
 use crate::recording::RecordingError;
+use crate::sim::faults::FaultError;
 use crate::sim::RingError;
 
 /// Why a job refused to start or failed.
@@ -25,6 +26,8 @@ pub enum JobError {
     },
     /// A recording could not be read.
     Recording(RecordingError),
+    /// A fault schedule that cannot be read or cannot happen.
+    Fault(FaultError),
     /// A number outside its bound.
     OutOfRange {
         /// The flag or setting.
@@ -93,6 +96,7 @@ impl fmt::Display for JobError {
             JobError::Output(e) => write!(f, "{e}"),
             JobError::Metrics { t, error } => write!(f, "metrics at t = {t:.3} s: {error}"),
             JobError::Recording(e) => write!(f, "{e}"),
+            JobError::Fault(e) => write!(f, "{e}"),
             JobError::OutOfRange { what, value, bound } => {
                 write!(f, "{what} must be {bound}, got {value}")
             }
@@ -147,6 +151,12 @@ impl From<RingError> for JobError {
 impl From<OutputError> for JobError {
     fn from(e: OutputError) -> Self {
         JobError::Output(e)
+    }
+}
+
+impl From<FaultError> for JobError {
+    fn from(e: FaultError) -> Self {
+        JobError::Fault(e)
     }
 }
 

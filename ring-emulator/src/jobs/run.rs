@@ -18,6 +18,7 @@ use crate::output::animation::{write_html, Animation};
 use crate::output::budget::{check_trace, trace_stopped_note};
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
 use crate::output::{OutputDir, Summary};
+use crate::sim::faults::{FaultInjector, FaultSchedule, Recovery};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
 
 /// Robot seconds between rows of `trace.csv` by default.
@@ -43,6 +44,8 @@ pub struct RunSpec {
     pub trace_every: f64,
     /// The limits the run is held to.
     pub guard: Guard,
+    /// Faults to inject (fidelity mode), each at its time.
+    pub faults: FaultSchedule,
 }
 
 /// A finished run.
@@ -130,6 +133,8 @@ fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String>
 /// Runs the ring and, if `out` is given, writes the results there.
 pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let mut ring = build_ring(spec)?;
+    let mut injector = FaultInjector::new(spec.faults.clone(), &mut ring, spec.seconds)?;
+    let mut recovery = (!spec.faults.is_empty()).then(|| Recovery::new(&ring));
     let n = ring.len();
     let dt = f64::from(spec.ring.params.dt);
     let total_ticks = (spec.seconds / dt).round() as u64;
@@ -175,7 +180,15 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let mut pts = Vec::with_capacity(n);
     let started = Instant::now();
     for tick in 1..=total_ticks {
+        for fault in injector.apply_due(&mut ring)? {
+            if let Some(r) = &mut recovery {
+                r.started(fault, &ring);
+            }
+        }
         ring.tick()?;
+        if let Some(r) = &mut recovery {
+            r.observe(&ring);
+        }
         if tick % sample_every == 0 || tick == total_ticks {
             let t = ring.time_s();
             let body = ring.body();
@@ -212,6 +225,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         notes: notes(spec, &ring, trace.as_ref().and_then(|t| t.stopped_at())),
     });
     measured.summary.chemistry = Some(ring.chemistry());
+    if let Some(r) = recovery {
+        measured.summary.faults = r.finish(&ring);
+    }
     if let Some(dir) = dir {
         if let Some(tr) = trace {
             tr.finish().map_err(|e| dir_error("trace.csv", e))?;

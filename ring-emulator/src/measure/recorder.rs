@@ -205,6 +205,7 @@ impl Recorder {
             servo_bus: about.servo_bus,
             servo_alerts: BTreeMap::new(),
             chemistry: None,
+            faults: Vec::new(),
         };
         Measured {
             summary,

@@ -47,7 +47,8 @@ pub use budget::TooLarge;
 pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
 pub use error::OutputError;
 pub use summary::{
-    BusErrors, Chemistry, LinkErrors, PhysicsInfo, ServoAlerts, Summary, SCHEMA_VERSION,
+    BusErrors, Chemistry, FaultOutcome, LinkErrors, PhysicsInfo, ServoAlerts, Summary,
+    SCHEMA_VERSION,
 };
 pub use trace::{read_trace, Trace, TraceWriter};
 

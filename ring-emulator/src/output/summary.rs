@@ -124,6 +124,10 @@ pub struct Summary {
     /// How the cells' chemistry kept its pace (emulated rings only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chemistry: Option<Chemistry>,
+    /// Every fault of the run's schedule, what it cost and when the ring
+    /// was back. Omitted without a schedule.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultOutcome>,
 }
 
 /// What one servo's hardware alerts came to (event counts).
@@ -154,6 +158,28 @@ impl ServoAlerts {
             _ => {}
         }
     }
+}
+
+/// What one fault of a `--fault` schedule cost (`sim::faults::recovery`
+/// measures it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultOutcome {
+    /// The fault as written (`reboot:5@100`).
+    pub fault: String,
+    /// Its kind (`reboot`, `silent`, ...).
+    pub kind: String,
+    /// The cell, or for `cut` the link.
+    pub target: usize,
+    /// When it started, s.
+    pub at_s: f64,
+    /// How long it lasted, s (0 for one-off faults).
+    pub duration_s: f64,
+    /// Cell-steps lost (servo faults: ticks the servo did not follow).
+    pub steps_lost: u64,
+    /// Seconds from the fault's end until the ring was back; `null` when it
+    /// was not back by the end of the run.
+    #[serde(with = "nullable")]
+    pub recovered_after_s: f64,
 }
 
 /// How the cells' chemistry kept its pace: in lockstep a cell advances

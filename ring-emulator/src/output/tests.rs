@@ -50,6 +50,7 @@ fn sample_summary() -> Summary {
         servo_alerts: Default::default(),
         notes: vec![],
         chemistry: None,
+        faults: Vec::new(),
     }
 }
 

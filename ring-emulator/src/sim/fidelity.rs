@@ -83,6 +83,9 @@ pub struct Node {
     pub from_left: Uart,
     /// Bytes from cell i+1 to this cell.
     pub from_right: Uart,
+    /// The cell sends nothing before this time (a fault: silent, or dead
+    /// for good at `Nanos::MAX`); it still ticks.
+    pub muted_until: Nanos,
 }
 
 impl Node {
@@ -185,6 +188,7 @@ impl Fidelity {
                 servo,
                 from_left: Uart::new(line, from_left)?,
                 from_right: Uart::new(line, from_right)?,
+                muted_until: 0,
             });
         }
         Ok(Fidelity {
@@ -230,7 +234,9 @@ impl Fidelity {
                 servo,
                 from_left,
                 from_right,
+                muted_until,
             } = &mut self.nodes[i];
+            let muted = now < *muted_until;
             match brain {
                 Brain::Host(cell) => {
                     from_left.deliver(now, |b| cell.receive(Side::Left, b));
@@ -240,13 +246,9 @@ impl Fidelity {
                     self.timeouts += u64::from(out.left != NeighbourStatus::Live)
                         + u64::from(out.right != NeighbourStatus::Live);
                     self.advances += u64::from(out.advanced);
-                    self.send(
-                        now,
-                        (i + n - 1) % n,
-                        Inbox::FromRight,
-                        out.to_left.as_bytes(),
-                    );
-                    self.send(now, (i + 1) % n, Inbox::FromLeft, out.to_right.as_bytes());
+                    if !muted {
+                        self.send_both(now, i, out.to_left.as_bytes(), out.to_right.as_bytes());
+                    }
                 }
                 Brain::Qemu(q) => {
                     let result = if q.booted {
@@ -274,8 +276,9 @@ impl Fidelity {
                     // The firmware drives its own servo; a failure is
                     // injected from the host side of the bus.
                     servo.set_torque(now_us, torque_on);
-                    self.send(now, (i + n - 1) % n, Inbox::FromRight, &out.to_left);
-                    self.send(now, (i + 1) % n, Inbox::FromLeft, &out.to_right);
+                    if !muted {
+                        self.send_both(now, i, &out.to_left, &out.to_right);
+                    }
                 }
             }
         }
@@ -283,6 +286,18 @@ impl Fidelity {
             Some(e) => Err(e),
             None => Ok(()),
         }
+    }
+
+    /// Cell `i` puts `to_left` on the wire to cell i-1 and `to_right` to
+    /// cell i+1 at time `now`. Also how a fault injects bytes as if the
+    /// cell had sent them.
+    pub fn send_both(&mut self, now: Nanos, i: usize, to_left: &[u8], to_right: &[u8]) {
+        let n = self.nodes.len();
+        if i >= n {
+            return;
+        }
+        self.send(now, (i + n - 1) % n, Inbox::FromRight, to_left);
+        self.send(now, (i + 1) % n, Inbox::FromLeft, to_right);
     }
 
     fn send(&mut self, now: Nanos, target: usize, inbox: Inbox, bytes: &[u8]) {

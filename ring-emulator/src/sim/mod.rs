@@ -10,8 +10,10 @@
 //! | [`fidelity`] | every cell a `Cell` (or QEMU firmware) with its inboxes and servo |
 //! | [`qemu`] | cells as board images in QEMU, over sockets on 127.0.0.1 |
 //! | [`ring`] | the ring: either engine, the body, parameter steps, failures, cuts |
+//! | [`faults`] | fault schedules (`--fault`), applied to a running ring, and how the ring recovered |
 
 pub mod chemistry;
+pub mod faults;
 pub mod fidelity;
 pub mod link;
 pub mod qemu;

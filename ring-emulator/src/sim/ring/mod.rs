@@ -117,6 +117,13 @@ impl RingConfig {
         }
     }
 
+    /// Every cell's configuration, cell i at index i.
+    pub fn cell_configs(&self) -> Vec<CellConfig> {
+        (0..self.params.cells)
+            .map(|id| self.cell_config(id))
+            .collect()
+    }
+
     fn cell_config(&self, id: u16) -> CellConfig {
         CellConfig {
             id,
@@ -286,7 +293,7 @@ impl Ring {
     pub fn new(cfg: RingConfig, mode: Mode) -> Result<Ring, RingError> {
         cfg.validate()?;
         let n = usize::from(cfg.params.cells);
-        let configs: Vec<CellConfig> = (0..n as u16).map(|id| cfg.cell_config(id)).collect();
+        let configs = cfg.cell_configs();
         let engine = match mode {
             Mode::Fast => Engine::Fast(RingChemistry::new(&configs)),
             Mode::Fidelity => {
@@ -546,6 +553,15 @@ impl Ring {
         e
     }
 
+    /// Cell-steps taken so far (a clean lockstep ring: every cell every
+    /// tick but the first).
+    pub fn advances(&self) -> u64 {
+        match &self.engine {
+            Engine::Fidelity(f) => f.advances(),
+            Engine::Fast(_) => self.tick * self.n as u64,
+        }
+    }
+
     /// How the chemistry kept its pace so far.
     pub fn chemistry(&self) -> Chemistry {
         let ticks = self.tick;
@@ -607,6 +623,19 @@ impl Ring {
             Engine::Fidelity(f) => f.node(i).map(|n| &n.servo),
             Engine::Fast(_) => None,
         }
+    }
+
+    /// The fidelity engine, for fault injection (none in fast mode).
+    pub fn fidelity_mut(&mut self) -> Option<&mut Fidelity> {
+        match &mut self.engine {
+            Engine::Fidelity(f) => Some(f),
+            Engine::Fast(_) => None,
+        }
+    }
+
+    /// Robot time of the next tick, ns.
+    pub fn now_ns(&self) -> Nanos {
+        self.tick * self.tick_ns
     }
 }
 

@@ -1,0 +1,382 @@
+//! Fault schedules: what goes wrong, where and when, in robot seconds.
+//!
+//! One fault is written `KIND:TARGET@SECONDS[+DURATION]` (`loopy run
+//! --fault`, repeatable); a file of such lines (`--faults FILE`, `#` starts
+//! a comment) holds a schedule for combinations:
+//!
+//! | kind | target | duration | what happens |
+//! |---|---|---|---|
+//! | `reboot` | cell | none | the cell restarts with a fresh state |
+//! | `silent` | cell | needed | the cell sends nothing for the duration (it still ticks) |
+//! | `cut` | link | needed | link LINK, between cell LINK and cell LINK+1, carries nothing |
+//! | `dead` | cell | none | the cell goes silent for good |
+//! | `poison` | cell | none | the cell sends one CRC-valid frame with out-of-range values |
+//! | `servo-silent` | cell | needed | the cell's servo does not answer |
+//! | `servo-alert` | cell | none | the servo raises Overload and drops its torque, as an XM430 does |
+//!
+//! [`inject::FaultInjector`] applies a schedule to a running ring;
+//! [`recovery::Recovery`] measures, per fault, the steps lost and the time
+//! until the ring is back in the pattern of a clean run with the same seed.
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+pub mod inject;
+pub mod recovery;
+
+pub use inject::FaultInjector;
+pub use recovery::{Recovery, RECOVERY_SETTLE_S, RECOVERY_TOLERANCE};
+
+/// What goes wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum FaultKind {
+    /// The cell restarts with a fresh state.
+    Reboot,
+    /// The cell sends nothing for a while.
+    Silent,
+    /// A link carries nothing for a while.
+    Cut,
+    /// The cell goes silent for good.
+    Dead,
+    /// The cell sends one CRC-valid frame with out-of-range values.
+    Poison,
+    /// The cell's servo does not answer for a while.
+    ServoSilent,
+    /// The servo raises a hardware alert (overload) and drops its torque.
+    ServoAlert,
+}
+
+impl FaultKind {
+    /// Every kind, in the order of the table above.
+    pub const ALL: [FaultKind; 7] = [
+        FaultKind::Reboot,
+        FaultKind::Silent,
+        FaultKind::Cut,
+        FaultKind::Dead,
+        FaultKind::Poison,
+        FaultKind::ServoSilent,
+        FaultKind::ServoAlert,
+    ];
+
+    /// The name scripts use.
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::Reboot => "reboot",
+            FaultKind::Silent => "silent",
+            FaultKind::Cut => "cut",
+            FaultKind::Dead => "dead",
+            FaultKind::Poison => "poison",
+            FaultKind::ServoSilent => "servo-silent",
+            FaultKind::ServoAlert => "servo-alert",
+        }
+    }
+
+    /// Whether the fault lasts (`+DURATION` is required) or is one event
+    /// (`+DURATION` is refused).
+    pub fn lasts(self) -> bool {
+        matches!(
+            self,
+            FaultKind::Silent | FaultKind::Cut | FaultKind::ServoSilent
+        )
+    }
+
+    /// What the target number names: a cell, or a link.
+    pub fn target_is_link(self) -> bool {
+        self == FaultKind::Cut
+    }
+}
+
+/// One fault of a schedule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    /// What goes wrong.
+    pub kind: FaultKind,
+    /// The cell, or for `cut` the link (between cell TARGET and TARGET+1).
+    pub target: usize,
+    /// When, in robot seconds from the start.
+    pub at_s: f64,
+    /// For how long (0 for one-off faults).
+    pub duration_s: f64,
+}
+
+impl Fault {
+    /// When the fault is over: `at_s + duration_s`.
+    pub fn end_s(&self) -> f64 {
+        self.at_s + self.duration_s
+    }
+
+    /// Checks the fault against a ring of `cells` cells run for `seconds`.
+    pub fn check(&self, cells: usize, seconds: f64) -> Result<(), FaultError> {
+        if self.target >= cells {
+            return Err(FaultError::Target {
+                fault: *self,
+                cells,
+            });
+        }
+        if self.at_s > seconds {
+            return Err(FaultError::AfterRun {
+                fault: *self,
+                seconds,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}@{}", self.kind.name(), self.target, self.at_s)?;
+        if self.kind.lasts() {
+            write!(f, "+{}", self.duration_s)?;
+        }
+        Ok(())
+    }
+}
+
+/// A fault that cannot be read or cannot happen in this run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FaultError {
+    /// Not of the form `KIND:TARGET@SECONDS[+DURATION]`.
+    Syntax {
+        /// The text.
+        text: String,
+    },
+    /// An unknown kind.
+    Kind {
+        /// The name given.
+        name: String,
+    },
+    /// A target that is not a whole number.
+    TargetNumber {
+        /// The text.
+        text: String,
+    },
+    /// A time or duration that is not a finite number of seconds, or out of
+    /// its range (times at least 0, durations above 0).
+    Seconds {
+        /// Which one: "time" or "duration".
+        what: &'static str,
+        /// The text.
+        text: String,
+    },
+    /// A lasting fault without `+DURATION`.
+    NeedsDuration {
+        /// The kind.
+        kind: FaultKind,
+    },
+    /// A one-off fault with `+DURATION`.
+    NoDuration {
+        /// The kind.
+        kind: FaultKind,
+    },
+    /// The target is not in the ring.
+    Target {
+        /// The fault.
+        fault: Fault,
+        /// Cells (and links) in the ring.
+        cells: usize,
+    },
+    /// The fault starts after the run ends.
+    AfterRun {
+        /// The fault.
+        fault: Fault,
+        /// Length of the run.
+        seconds: f64,
+    },
+    /// A line of a schedule file.
+    Line {
+        /// The file.
+        file: String,
+        /// Line number, from 1.
+        line: usize,
+        /// What is wrong with it.
+        error: Box<FaultError>,
+    },
+    /// The schedule file could not be read.
+    Read {
+        /// The file.
+        file: String,
+        /// Why.
+        reason: String,
+    },
+    /// Faults need the frames of fidelity mode.
+    NeedsFidelity,
+}
+
+impl fmt::Display for FaultError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let kinds = FaultKind::ALL.map(FaultKind::name).join(", ");
+        match self {
+            FaultError::Syntax { text } => write!(
+                f,
+                "fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2"
+            ),
+            FaultError::Kind { name } => {
+                write!(f, "unknown fault kind {name:?} (expected one of {kinds})")
+            }
+            FaultError::TargetNumber { text } => write!(
+                f,
+                "fault target {text:?} is not a cell or link number (0, 1, 2, ...)"
+            ),
+            FaultError::Seconds { what, text } if *what == "duration" => write!(
+                f,
+                "fault duration {text:?} must be a finite number of seconds above 0"
+            ),
+            FaultError::Seconds { what, text } => write!(
+                f,
+                "fault {what} {text:?} must be a finite number of seconds, at least 0"
+            ),
+            FaultError::NeedsDuration { kind } => write!(
+                f,
+                "a {} fault lasts: give its duration, e.g. {}:3@10+2",
+                kind.name(),
+                kind.name()
+            ),
+            FaultError::NoDuration { kind } => write!(
+                f,
+                "a {} fault is one event: drop the +DURATION, e.g. {}:3@10",
+                kind.name(),
+                kind.name()
+            ),
+            FaultError::Target { fault, cells } => {
+                let what = if fault.kind.target_is_link() {
+                    "link"
+                } else {
+                    "cell"
+                };
+                write!(
+                    f,
+                    "fault {fault}: {what} {} is not in the ring ({what}s 0 to {})",
+                    fault.target,
+                    cells.saturating_sub(1)
+                )
+            }
+            FaultError::AfterRun { fault, seconds } => write!(
+                f,
+                "fault {fault} starts after the run ends at {seconds} s"
+            ),
+            FaultError::Line { file, line, error } => write!(f, "{file}:{line}: {error}"),
+            FaultError::Read { file, reason } => {
+                write!(f, "cannot read the fault schedule {file}: {reason}")
+            }
+            FaultError::NeedsFidelity => write!(
+                f,
+                "faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for FaultError {}
+
+fn seconds(what: &'static str, text: &str, above_zero: bool) -> Result<f64, FaultError> {
+    let bad = || FaultError::Seconds {
+        what,
+        text: text.to_string(),
+    };
+    let v: f64 = text.trim().parse().map_err(|_| bad())?;
+    let in_range = v.is_finite() && if above_zero { v > 0.0 } else { v >= 0.0 };
+    in_range.then_some(v).ok_or_else(bad)
+}
+
+impl FromStr for Fault {
+    type Err = FaultError;
+
+    fn from_str(text: &str) -> Result<Fault, FaultError> {
+        let syntax = || FaultError::Syntax {
+            text: text.to_string(),
+        };
+        let (name, rest) = text.trim().split_once(':').ok_or_else(syntax)?;
+        let kind = FaultKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name.trim())
+            .ok_or_else(|| FaultError::Kind {
+                name: name.trim().to_string(),
+            })?;
+        let (target, when) = rest.split_once('@').ok_or_else(syntax)?;
+        let target = target
+            .trim()
+            .parse::<usize>()
+            .map_err(|_| FaultError::TargetNumber {
+                text: target.trim().to_string(),
+            })?;
+        let (at, duration) = match when.split_once('+') {
+            Some((at, d)) => (at, Some(d)),
+            None => (when, None),
+        };
+        let at_s = seconds("time", at, false)?;
+        let duration_s = match (kind.lasts(), duration) {
+            (true, Some(d)) => seconds("duration", d, true)?,
+            (true, None) => return Err(FaultError::NeedsDuration { kind }),
+            (false, Some(_)) => return Err(FaultError::NoDuration { kind }),
+            (false, None) => 0.0,
+        };
+        Ok(Fault {
+            kind,
+            target,
+            at_s,
+            duration_s,
+        })
+    }
+}
+
+/// Faults in time order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FaultSchedule {
+    faults: Vec<Fault>,
+}
+
+impl FaultSchedule {
+    /// A schedule of `faults`, sorted by start time (stable).
+    pub fn new(mut faults: Vec<Fault>) -> Self {
+        faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        FaultSchedule { faults }
+    }
+
+    /// Reads a schedule file: one fault per line, `#` to the end of a line
+    /// is a comment, blank lines are skipped.
+    pub fn read(path: &Path) -> Result<Vec<Fault>, FaultError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| FaultError::Read {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
+        Self::parse_lines(&file, &text)
+    }
+
+    /// The faults of a schedule file's text.
+    pub fn parse_lines(file: &str, text: &str) -> Result<Vec<Fault>, FaultError> {
+        let mut faults = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            faults.push(line.parse().map_err(|e| FaultError::Line {
+                file: file.to_string(),
+                line: i + 1,
+                error: Box::new(e),
+            })?);
+        }
+        Ok(faults)
+    }
+
+    /// Checks every fault against a ring of `cells` cells run for `seconds`.
+    pub fn check(&self, cells: usize, seconds: f64) -> Result<(), FaultError> {
+        self.faults.iter().try_for_each(|f| f.check(cells, seconds))
+    }
+
+    /// The faults, in time order.
+    pub fn faults(&self) -> &[Fault] {
+        &self.faults
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.faults.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests;
