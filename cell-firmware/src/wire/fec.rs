@@ -150,7 +150,7 @@ pub(super) fn parity_of_words(words: &[u64; 3]) -> u128 {
     #[cfg(feature = "std")]
     return parity_by_table(words);
     #[cfg(not(feature = "std"))]
-    return parity_by_field(words);
+    return parity_by_lfsr(words);
 }
 
 /// On a host parity is one lookup per payload byte in an 88 KiB table:
@@ -158,11 +158,11 @@ pub(super) fn parity_of_words(words: &[u64; 3]) -> u128 {
 /// of each of its bytes alone, and the 22 lookups are independent (every
 /// frame sent is encoded; an emulated ring sends millions a second; this
 /// takes about 8 ns, dividing takes 50). A test checks it against
-/// [`parity_by_field`], which the microcontroller keeps for flash.
+/// [`parity_by_lfsr`], which the microcontroller keeps for flash.
 #[cfg(any(test, feature = "std"))]
 static PARITY_BY_BYTE: [[u128; 256]; PAYLOAD_LEN] = parity_byte_table();
 
-/// [`parity_by_field`] at compile time.
+/// The generator division at compile time, one byte at a time.
 #[cfg(any(test, feature = "std"))]
 const fn parity_const(payload: &[u8; PAYLOAD_LEN]) -> [u8; PARITY_LEN] {
     let t = tables();
@@ -251,23 +251,52 @@ fn parity_by_table(words: &[u64; 3]) -> u128 {
     even ^ odd
 }
 
+/// On a microcontroller: the division's remainder register, shifted one
+/// byte per payload byte and XORed with the generator times the byte that
+/// leaves it, one lookup in a 3 KiB table (field products by logs cost a
+/// Cortex-M0 about 11,000 instructions a frame; this about 500).
 #[cfg(any(test, not(feature = "std")))]
-fn parity_by_field(words: &[u64; 3]) -> u128 {
-    let mut rem = [0u8; PARITY_LEN];
-    for k in 0..PAYLOAD_LEN {
-        let byte = (words[k / 8] >> (8 * (k % 8))) as u8;
-        let coef = byte ^ rem[0];
-        rem.copy_within(1.., 0);
-        rem[PARITY_LEN - 1] = 0;
-        if coef != 0 {
-            for (r, &g) in rem.iter_mut().zip(&GENERATOR[1..]) {
-                *r ^= mul(g, coef);
-            }
-        }
+fn parity_by_lfsr(words: &[u64; 3]) -> u128 {
+    let mut payload = [0u8; 24];
+    for (chunk, word) in payload.chunks_exact_mut(8).zip(words) {
+        chunk.copy_from_slice(&word.to_le_bytes());
     }
-    let mut bytes = [0u8; 16];
-    bytes[..PARITY_LEN].copy_from_slice(&rem);
-    u128::from_le_bytes(bytes)
+    // Byte i of the remainder is byte i % 4 of r[i / 4]; byte 0 leaves.
+    let mut r = [0u32; 3];
+    for &byte in &payload[..PAYLOAD_LEN] {
+        let t = &GENERATOR_TIMES[usize::from(byte ^ r[0] as u8)];
+        r = [
+            ((r[0] >> 8) | (r[1] << 24)) ^ t[0],
+            ((r[1] >> 8) | (r[2] << 24)) ^ t[1],
+            (r[2] >> 8) ^ t[2],
+        ];
+    }
+    u128::from(r[0]) | u128::from(r[1]) << 32 | u128::from(r[2]) << 64
+}
+
+/// `GENERATOR_TIMES[c]`: c times the generator's coefficients below its
+/// leading 1, packed as [`parity_by_lfsr`]'s remainder.
+#[cfg(any(test, not(feature = "std")))]
+static GENERATOR_TIMES: [[u32; 3]; 256] = generator_times();
+
+#[cfg(any(test, not(feature = "std")))]
+const fn generator_times() -> [[u32; 3]; 256] {
+    let t = tables();
+    let mut out = [[0u32; 3]; 256];
+    let mut c = 1;
+    while c < 256 {
+        let mut i = 0;
+        while i < PARITY_LEN {
+            let g = GENERATOR[i + 1];
+            if g != 0 {
+                let p = t.exp[t.log[c] as usize + t.log[g as usize] as usize];
+                out[c][i / 4] |= (p as u32) << (8 * (i % 4));
+            }
+            i += 1;
+        }
+        c += 1;
+    }
+    out
 }
 
 /// The syndromes S_j = c(alpha^j), j < 12; all zero for a codeword.
@@ -456,7 +485,7 @@ mod tests {
     }
 
     #[test]
-    fn parity_table_equals_the_field_arithmetic() {
+    fn parity_table_equals_the_division_register() {
         let mut g = SplitMix64::new(8);
         for _ in 0..2000 {
             let word = codeword(&mut g);
@@ -464,7 +493,7 @@ mod tests {
             for (k, &b) in word[..PAYLOAD_LEN].iter().enumerate() {
                 words[k / 8] |= u64::from(b) << (8 * (k % 8));
             }
-            assert_eq!(parity_by_table(&words), parity_by_field(&words));
+            assert_eq!(parity_by_table(&words), parity_by_lfsr(&words));
         }
     }
 
