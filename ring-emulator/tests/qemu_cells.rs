@@ -72,3 +72,29 @@ fn a_ring_with_mps2_an386_cells_equals_the_host_ring() {
 fn a_ring_with_netduinoplus2_cells_equals_the_host_ring() {
     mixed_ring_equals_the_host_ring(QemuBoard::Netduinoplus2, 400);
 }
+
+#[test]
+fn a_reboot_of_a_qemu_cell_is_refused_before_the_run() {
+    use ring_emulator::sim::faults::{FaultError, FaultInjector, FaultSchedule};
+    qemu::qemu_version(QemuBoard::Mps2An386).unwrap_or_else(|e| {
+        panic!("this test needs QEMU and cannot run it: {e} (scripts/test-all.sh installs qemu-system-arm)")
+    });
+    let mut cfg = RingConfig::new(Preset::Calibrated3Lobes.params(12));
+    cfg.qemu = Some(QemuSetup {
+        board: QemuBoard::Mps2An386,
+        firmware: firmware(QemuBoard::Mps2An386),
+        cells: vec![4],
+        timeout: Duration::from_secs(30),
+    });
+    let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
+    let schedule = |text: &str| FaultSchedule::new(vec![text.parse().unwrap()]);
+    let refused = FaultInjector::new(schedule("reboot:4@1"), &mut ring, 2.0).unwrap_err();
+    assert!(
+        matches!(refused, FaultError::QemuReboot { .. }),
+        "{refused}"
+    );
+    assert!(refused.to_string().contains("runs as firmware in QEMU"));
+    // Faults the host applies on the cell's wires still work.
+    FaultInjector::new(schedule("silent:4@1+0.5"), &mut ring, 2.0).unwrap();
+    FaultInjector::new(schedule("reboot:5@1"), &mut ring, 2.0).unwrap();
+}

@@ -122,6 +122,11 @@ impl Node {
         }
     }
 
+    /// Whether the cell runs as firmware in QEMU.
+    pub fn is_qemu(&self) -> bool {
+        matches!(self.brain, Brain::Qemu(_))
+    }
+
     /// Power cycle (host cells only).
     pub fn reboot(&mut self) {
         if let Brain::Host(c) = &mut self.brain {

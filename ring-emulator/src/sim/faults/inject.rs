@@ -36,6 +36,16 @@ impl FaultInjector {
             return Err(FaultError::NeedsFidelity);
         }
         schedule.check(ring.len(), seconds)?;
+        if let Some(f) = ring.fidelity_mut() {
+            let firmware = |i: usize| f.nodes().get(i).is_some_and(|n| n.is_qemu());
+            if let Some(&fault) = schedule
+                .faults()
+                .iter()
+                .find(|x| x.kind == FaultKind::Reboot && firmware(x.target))
+            {
+                return Err(FaultError::QemuReboot { fault });
+            }
+        }
         Ok(FaultInjector {
             schedule,
             next: 0,

@@ -202,6 +202,12 @@ pub enum FaultError {
     },
     /// Faults need the frames of fidelity mode.
     NeedsFidelity,
+    /// A reboot of a cell that runs as firmware in QEMU (the host cannot
+    /// restart it in the middle of a run).
+    QemuReboot {
+        /// The fault.
+        fault: Fault,
+    },
 }
 
 impl fmt::Display for FaultError {
@@ -263,6 +269,11 @@ impl fmt::Display for FaultError {
             FaultError::NeedsFidelity => write!(
                 f,
                 "faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses"
+            ),
+            FaultError::QemuReboot { fault } => write!(
+                f,
+                "fault {fault}: cell {} runs as firmware in QEMU, which the host cannot restart mid-run (leave it out of --qemu-cells)",
+                fault.target
             ),
         }
     }
