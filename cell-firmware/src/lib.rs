@@ -16,6 +16,7 @@
 //! | [`cell`] | the tick state machine: lockstep or free-running, timeouts, reboots, self-reset |
 //! | [`config`] | the 96-byte board config block (cell ID, parameters, board settings, CRC) |
 //! | [`rng`] | a tiny seeded PRNG for the initial noise |
+//! | `invariants` | (feature `invariants`) what the decoder and a cell guarantee on any input, checked; shared by the fuzz targets and the property tests |
 //!
 //! The update uses only `+ - * /` on `f32`, so host and target give
 //! bit-identical results. `libm` is used only by [`dispersion`].
@@ -50,6 +51,8 @@ pub mod band;
 pub mod cell;
 pub mod config;
 pub mod dispersion;
+#[cfg(feature = "invariants")]
+pub mod invariants;
 pub mod model;
 pub mod params;
 pub mod rng;

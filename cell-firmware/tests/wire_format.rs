@@ -1,4 +1,5 @@
 //! The neighbour wire format: round trip, repair, resync, counters.
+use cell_firmware::invariants::{check_decoders, same_frame as same};
 use cell_firmware::wire::{fec, PAYLOAD_LEN};
 use cell_firmware::{Flags, Frame, FrameDecoder, Morphogens, WireError, MAX_WIRE_LEN};
 use proptest::prelude::*;
@@ -39,15 +40,6 @@ fn decode(bytes: &[u8]) -> (Vec<Frame>, FrameDecoder) {
     let mut v = Vec::new();
     d.feed(bytes, |f| v.push(f));
     (v, d)
-}
-
-/// Frames compared by bits, so -0.0 and 0.0 differ.
-fn same(a: &Frame, b: &Frame) -> bool {
-    a.step == b.step
-        && a.flags == b.flags
-        && a.state.act.to_bits() == b.state.act.to_bits()
-        && a.state.inh.to_bits() == b.state.inh.to_bits()
-        && a.state.pas.to_bits() == b.state.pas.to_bits()
 }
 
 #[test]
@@ -94,33 +86,10 @@ proptest! {
             ],
             0..8,
         ),
-        cuts in prop::collection::vec(any::<usize>(), 0..12),
+        cuts in prop::collection::vec(0usize..=96, 0..12),
     ) {
-        let bytes: Vec<u8> = parts.concat();
-        let mut by_byte = FrameDecoder::new();
-        let mut want = Vec::new();
-        for &b in &bytes {
-            if let Some(Ok(f)) = by_byte.push(b) {
-                want.push(f);
-            }
-        }
-        let mut chunked = FrameDecoder::new();
-        let mut got = Vec::new();
-        let mut rest: &[u8] = &bytes;
-        for c in cuts {
-            let at = if rest.is_empty() { 0 } else { c % (rest.len() + 1) };
-            let (head, tail) = rest.split_at(at);
-            chunked.feed(head, |f| got.push(f));
-            rest = tail;
-        }
-        chunked.feed(rest, |f| got.push(f));
-        prop_assert_eq!(got.len(), want.len());
-        for (a, b) in got.iter().zip(&want) {
-            prop_assert!(same(a, b));
-        }
-        prop_assert_eq!(chunked.stats(), by_byte.stats());
+        check_decoders(&parts.concat(), cuts);
     }
-
 
     #[test]
     fn round_trip_in_any_chunking(frames in prop::collection::vec(frame(), 1..6), cuts in prop::collection::vec(any::<usize>(), 0..10)) {
@@ -167,17 +136,6 @@ proptest! {
         prop_assert!(got.len() >= 2);
         prop_assert!(same(&got[0], &a));
         prop_assert!(same(got.last().unwrap(), &b));
-    }
-
-    /// Arbitrary bytes never panic the decoder and yield only finite states.
-    #[test]
-    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
-        let mut d = FrameDecoder::new();
-        for &b in &bytes {
-            if let Some(Ok(f)) = d.push(b) {
-                prop_assert!(f.state.act.is_finite() && f.state.inh.is_finite() && f.state.pas.is_finite());
-            }
-        }
     }
 }
 
@@ -243,45 +201,4 @@ fn counters_count_crc_and_framing_errors() {
     assert_eq!(s.frames_ok, 1);
     assert!(s.crc_errors >= 1, "{s:?}");
     assert!(s.framing_errors >= 1, "{s:?}");
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
-
-    /// A cell fed arbitrary bytes (garbage, valid frames with wild steps)
-    /// never panics and keeps a finite state.
-    #[test]
-    fn cell_survives_arbitrary_input(
-        chunks in prop::collection::vec((any::<bool>(), prop::collection::vec(any::<u8>(), 0..60)), 0..40),
-        frames in prop::collection::vec(frame(), 0..10),
-    ) {
-        use cell_firmware::{Cell, CellConfig, Preset, Side};
-        let mut cell = Cell::new(CellConfig::new(3, Preset::Calibrated.params(36))).unwrap();
-        for (i, (left, bytes)) in chunks.iter().enumerate() {
-            let side = if *left { Side::Left } else { Side::Right };
-            cell.receive(side, bytes);
-            if let Some(f) = frames.get(i) {
-                // Any values: those outside the band are refused.
-                cell.receive(side, &encode(f));
-            }
-            if i % 7 == 3 {
-                cell.reboot();
-            }
-            let out = cell.tick();
-            // Each side gets whole frames that decode cleanly, within the
-            // link's room.
-            for bytes in [out.to_left.as_bytes(), out.to_right.as_bytes()] {
-                let (sent, d) = decode(bytes);
-                let copies = d.stats().copies as usize;
-                prop_assert!((1..=2).contains(&(sent.len() + copies)), "{} frames", sent.len());
-                prop_assert_eq!((sent.len() + copies) * MAX_WIRE_LEN, bytes.len());
-                prop_assert_eq!(d.stats().rejected(), 0);
-                for f in &sent {
-                    prop_assert!(cell.band().contains(&f.state) || f.step == cell_firmware::UNPLACED_STEP);
-                }
-            }
-            prop_assert!(cell.band().contains(&cell.state()));
-            prop_assert!(out.command.ticks <= 4095);
-        }
-    }
 }
