@@ -8,7 +8,9 @@
 //! (streaming, resyncing, packet timeout), [`table`] and [`hardware_error`]
 //! (models, items, the fault bits), [`device`] and [`bus`] (the two ends of
 //! the wire), [`supervisor`] (keeping a servo through its faults), [`sim`]
-//! and `serial` (transports).
+//! and `serial` (transports). With the feature `invariants`,
+//! `invariants` checks what the Bus guarantees on any reply (shared by the
+//! fuzz target and the property tests).
 //!
 //! ```
 //! use core::cell::Cell;
@@ -42,6 +44,8 @@ pub mod device;
 pub mod error;
 pub mod hardware_error;
 pub mod instruction;
+#[cfg(feature = "invariants")]
+pub mod invariants;
 pub mod packet;
 #[cfg(feature = "std")]
 pub mod serial;

@@ -1,15 +1,13 @@
-//! Property tests: round trip of every instruction, and no panic on
-//! arbitrary input for the decoder, Device, DeviceBus and Bus.
+//! Property tests: round trip of every instruction, no panic on arbitrary
+//! input for the decoder, Device and DeviceBus, and the Bus's invariants on
+//! arbitrary replies.
 
-use std::cell::Cell;
-
-use hal_dynamixel::bus::{Bus, BusConfig};
 use hal_dynamixel::decoder::Decoder;
-use hal_dynamixel::instruction::{BulkReadEntry, Instruction};
+use hal_dynamixel::instruction::Instruction;
 use hal_dynamixel::packet::{code, PacketWriter};
 use hal_dynamixel::status::Status;
-use hal_dynamixel::table::{regs, Reg, XL330_M288, XL430_W250, XM430_W210};
-use hal_dynamixel::{Clock, Device, DeviceBus, ErrorByte, Frame};
+use hal_dynamixel::table::{XL330_M288, XL430_W250, XM430_W210};
+use hal_dynamixel::{Device, DeviceBus, ErrorByte, Frame};
 use proptest::prelude::*;
 
 /// Bytes rich in FF and FD so stuffing is hit often.
@@ -227,63 +225,16 @@ proptest! {
     }
 }
 
-/// A transport that answers anything with the given bytes.
-struct Junk(Vec<u8>, usize);
-
-impl embedded_io::ErrorType for Junk {
-    type Error = core::convert::Infallible;
-}
-impl embedded_io::Read for Junk {
-    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        let rest = &self.0[self.1.min(self.0.len())..];
-        let n = rest.len().min(buf.len()).min(7);
-        buf[..n].copy_from_slice(&rest[..n]);
-        self.1 += n;
-        Ok(n)
-    }
-}
-impl embedded_io::ReadReady for Junk {
-    fn read_ready(&mut self) -> Result<bool, Self::Error> {
-        Ok(self.1 < self.0.len())
-    }
-}
-impl embedded_io::Write for Junk {
-    fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
-        Ok(buf.len())
-    }
-    fn flush(&mut self) -> Result<(), Self::Error> {
-        Ok(())
-    }
-}
-
-struct Tick(Cell<u64>);
-impl Clock for Tick {
-    fn now_us(&self) -> u64 {
-        let t = self.0.get() + 100;
-        self.0.set(t);
-        t
-    }
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
+    /// The Bus reading arbitrary replies (raw, or status packets and fast
+    /// replies with any IDs, errors and lengths) to PING, READ, WRITE, the
+    /// four multi-device reads and a scan: it always returns, with typed
+    /// errors, and every value it returns was carried by a packet of the ID
+    /// asked (`hal_dynamixel::invariants`, shared with the fuzz target).
     #[test]
-    fn bus_never_panics_on_garbage_replies(reply in proptest::collection::vec(byte(), 0..300), op in 0u8..6) {
-        let mut bus = Bus::new(Junk(reply, 0), Tick(Cell::new(0)), BusConfig::with_baud(1_000_000));
-        let ids = [1u8, 2, 3];
-        match op {
-            0 => { let _ = bus.ping(1); }
-            1 => { let _ = bus.get(1, Reg::<i32>::new(132)); }
-            2 => { let mut o = [Ok(0i32); 3]; let _ = bus.sync_read(regs::PRESENT_POSITION, &ids, &mut o); }
-            3 => { let mut o = [Ok(0i32); 3]; let _ = bus.fast_sync_read(regs::PRESENT_POSITION, &ids, &mut o); }
-            4 => {
-                let e = [BulkReadEntry { id: 1, address: 0, length: 3 }, BulkReadEntry { id: 2, address: 7, length: 1 }];
-                let mut d = [0u8; 4];
-                let mut r = [Ok(()); 2];
-                let _ = bus.fast_bulk_read_raw(&e, &mut d, &mut r);
-            }
-            _ => { let mut f = [Default::default(); 4]; let _ = bus.scan(&mut f); }
-        }
+    fn bus_keeps_its_invariants_on_arbitrary_replies(script in proptest::collection::vec(byte(), 0..1500)) {
+        hal_dynamixel::invariants::run_bus(&script);
     }
 }
