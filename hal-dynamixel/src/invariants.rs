@@ -1,7 +1,8 @@
-//! What the controller-side [`Bus`] guarantees whatever the servos answer,
-//! written once for the fuzz target (`crates/fuzz-dynamixel`, target
-//! `bus`) and the property tests (`tests/`). Feature `invariants`; never in
-//! a board image.
+//! What the controller-side [`Bus`], the streaming decoder and the
+//! [`Device`](crate::Device) guarantee on any input, written once for the
+//! fuzz targets (`crates/fuzz-dynamixel`: `bus`, `decoder`, `device`) and
+//! the property tests (`tests/props.rs`). Feature `invariants`; never in a
+//! board image. [`run_decoder`] and [`run_device`] say theirs.
 //!
 //! [`run_bus`] reads a script from arbitrary bytes (missing bytes read as
 //! zero): a bus configuration, then requests (PING, READ, WRITE, SYNC_READ,
@@ -576,4 +577,208 @@ fn check_scan(bus: &mut ScriptedBus, room: usize, r: &[u8]) -> u32 {
         );
     }
     count as u32
+}
+
+/// A running digest of decoder results, to compare two decoders' results
+/// without keeping them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Digest {
+    results: u32,
+    crc: u16,
+}
+
+impl Digest {
+    fn add(&mut self, r: &Result<crate::packet::Frame<'_>, crate::error::DecodeError>) {
+        self.results += 1;
+        let mut head = [0u8; 4];
+        match r {
+            Ok(f) => {
+                let n = (f.params.len() as u16).to_le_bytes();
+                head = [f.id, f.instruction, n[0], n[1]];
+                self.crc = crate::packet::crc16_update(self.crc, &head);
+                self.crc = crate::packet::crc16_update(self.crc, f.params);
+            }
+            Err(e) => {
+                head[0] = 0xEE;
+                if let crate::error::DecodeError::Crc { id } = e {
+                    head[1] = *id;
+                }
+                head[2] = matches!(e, crate::error::DecodeError::Length) as u8;
+                self.crc = crate::packet::crc16_update(self.crc, &head);
+            }
+        }
+    }
+}
+
+/// The streaming decoder on arbitrary bytes: byte 0 gives the chunk length
+/// of one decoder (1 to 32), which another fed byte by byte must agree
+/// with after every chunk (results and counters); the counters match the
+/// results; an instruction or status packet it hands out parses, and
+/// emitted again decodes to itself. Fast replies are walked.
+pub fn run_decoder(data: &[u8]) -> crate::decoder::RxStats {
+    let Some((&chunk, rest)) = data.split_first() else {
+        return crate::decoder::RxStats::ZERO;
+    };
+    let mut chunked = Decoder::<256>::new();
+    let mut by_byte = Decoder::<256>::new();
+    let (mut a, mut b) = (Digest::default(), Digest::default());
+    let (mut ok, mut errors) = (0u32, 0u32);
+    for c in rest.chunks(usize::from(chunk % 32) + 1) {
+        chunked.feed(c, |r| {
+            a.add(&r);
+            match r {
+                Ok(f) => {
+                    ok += 1;
+                    check_round_trip(&f);
+                }
+                Err(_) => errors += 1,
+            }
+        });
+        for byte in c {
+            by_byte.feed(core::slice::from_ref(byte), |r| b.add(&r));
+        }
+        assert_eq!(
+            a, b,
+            "chunked and byte-by-byte decoders gave different results"
+        );
+        assert_eq!(
+            chunked.stats(),
+            by_byte.stats(),
+            "chunked and byte-by-byte counted apart"
+        );
+        let s = chunked.stats();
+        assert_eq!(
+            (s.packets, s.crc_errors + s.length_errors),
+            (ok, errors),
+            "{s:?}"
+        );
+        assert!(chunked.buffered() <= 256);
+    }
+    let _ = crate::packet::Packet::new_checked(rest).map(|p| (p.params_raw().len(), p.crc()));
+    crate::status::parse_fast_reply(rest, |id| Some(usize::from(id % 8)), |_| {});
+    chunked.stats()
+}
+
+/// A decoded frame that parses as an instruction or a status packet comes
+/// back as itself when emitted and decoded again (fast replies, which are
+/// not stuffed, excepted).
+fn check_round_trip(f: &crate::packet::Frame<'_>) {
+    let mut buf = [0u8; 1024];
+    let n = if f.id == BROADCAST_ID && f.instruction == crate::packet::code::STATUS {
+        return;
+    } else if let Ok(s) = Status::from_frame(f) {
+        s.emit(&mut buf)
+    } else if let Ok(i) = crate::instruction::Instruction::parse(f.instruction, f.params) {
+        i.emit(f.id, &mut buf)
+    } else {
+        return;
+    };
+    let Ok(n) = n else { return };
+    let back = crate::packet::decode_in_place(&mut buf[..n]);
+    assert!(
+        back.is_ok_and(|(g, len, _)| len == n && g == *f),
+        "{f:?} emitted again decodes as {back:?}"
+    );
+}
+
+/// Every read-write item of `d`'s table holds a value in its range: no
+/// value from the wire got in unchecked.
+pub fn check_device(d: &crate::Device) {
+    let table = d.table();
+    for item in d.model().items {
+        if item.access == crate::table::Access::RW {
+            let v = table.item_value(item);
+            assert!(
+                (item.min..=item.max).contains(&v),
+                "{} = {v}, outside {}..={} (device {})",
+                item.name,
+                item.min,
+                item.max,
+                d.id()
+            );
+        }
+    }
+}
+
+/// A device's reply: one whole status packet, or a fast reply's header (a
+/// fast reply's later slots come alone).
+fn check_device_reply(bytes: &[u8]) {
+    let header = bytes.starts_with(&crate::packet::HEADER);
+    if header && bytes.get(4) == Some(&BROADCAST_ID) {
+        assert!(
+            crate::status::FastReplyReader::new(bytes).is_some(),
+            "a broadcast reply that is no fast reply: {bytes:?}"
+        );
+        return;
+    }
+    if header {
+        let mut copy = [0u8; 2048];
+        let Some(buf) = copy.get_mut(..bytes.len()) else {
+            panic!("a {}-byte reply", bytes.len());
+        };
+        buf.copy_from_slice(bytes);
+        let back = crate::packet::decode_in_place(buf);
+        assert!(
+            back.is_ok_and(|(f, len, _)| len == bytes.len()
+                && f.instruction == crate::packet::code::STATUS
+                && !f.params.is_empty()),
+            "a reply that is no single status packet: {bytes:?}"
+        );
+    } else {
+        // A slot: error byte, ID, data, CRC.
+        assert!(bytes.len() >= 4, "a {}-byte fast-reply slot", bytes.len());
+    }
+}
+
+/// The Device and a DeviceBus of three models on arbitrary input. Byte 0
+/// picks raw bytes, or records (ID, instruction, n, n parameter bytes) sent
+/// as packets with valid CRCs so that any instruction reaches the
+/// handlers. Every reply is a whole status packet or fast-reply piece, and
+/// every device's writable items stay in range ([`check_device`]).
+pub fn run_device(data: &[u8]) -> u32 {
+    use crate::packet::PacketWriter;
+    use crate::table::{XL330_M288, XL430_W250, XM430_W210};
+    use crate::{Device, DeviceBus};
+
+    let Some((&mode, rest)) = data.split_first() else {
+        return 0;
+    };
+    let mut one = Device::new(1, &XM430_W210);
+    let mut bus = DeviceBus::<3>::new();
+    for (id, model) in [(1, &XM430_W210), (2, &XL430_W250), (3, &XL330_M288)] {
+        assert!(bus.push(Device::new(id, model)).is_ok(), "room for three");
+    }
+    let mut replies = 0u32;
+    let mut feed = |bytes: &[u8]| {
+        one.receive(bytes, &mut |b| {
+            check_device_reply(b);
+            replies += 1;
+        });
+        bus.receive(bytes, &mut |r| {
+            check_device_reply(r.bytes);
+            replies += 1;
+        });
+        check_device(&one);
+        for d in bus.devices() {
+            check_device(d);
+        }
+    };
+    if mode & 1 == 0 {
+        feed(rest);
+    } else {
+        let mut r = rest;
+        while let [id, inst, n, tail @ ..] = r {
+            let n = usize::from(*n).min(tail.len());
+            let (params, next) = tail.split_at(n);
+            r = next;
+            let mut buf = [0u8; 512];
+            let Ok(mut w) = PacketWriter::new(&mut buf, *id, *inst) else {
+                continue;
+            };
+            w.extend(params);
+            let Ok(len) = w.finish() else { continue };
+            feed(&buf[..len]);
+        }
+    }
+    replies
 }

@@ -4,10 +4,9 @@
 
 use hal_dynamixel::decoder::Decoder;
 use hal_dynamixel::instruction::Instruction;
-use hal_dynamixel::packet::{code, PacketWriter};
+use hal_dynamixel::packet::code;
 use hal_dynamixel::status::Status;
-use hal_dynamixel::table::{XL330_M288, XL430_W250, XM430_W210};
-use hal_dynamixel::{Device, DeviceBus, ErrorByte, Frame};
+use hal_dynamixel::{ErrorByte, Frame};
 use proptest::prelude::*;
 
 /// Bytes rich in FF and FD so stuffing is hit often.
@@ -177,13 +176,12 @@ proptest! {
         prop_assert_eq!(s.error.alert(), err & 0x80 != 0);
     }
 
+    /// Any bytes, any chunking: the chunked and the byte-by-byte decoder
+    /// agree, the counters match, packets round-trip
+    /// (`hal_dynamixel::invariants::run_decoder`, shared with the fuzz target).
     #[test]
-    fn decoder_never_panics(data in proptest::collection::vec(any::<u8>(), 0..600), chunk in 1usize..64) {
-        let mut d = Decoder::<128>::new();
-        for c in data.chunks(chunk) {
-            d.feed(c, |r| { let _ = r.map(|f| Instruction::parse(f.instruction, f.params)); });
-        }
-        prop_assert!(d.buffered() <= 128);
+    fn decoder_never_panics(data in proptest::collection::vec(byte(), 0..600)) {
+        hal_dynamixel::invariants::run_decoder(&data);
     }
 
     #[test]
@@ -198,30 +196,12 @@ proptest! {
         decode_all(&s, 5);
     }
 
+    /// Raw bytes, or packets with valid CRCs so that random instructions
+    /// reach the handlers: every reply is a whole packet, every writable
+    /// item stays in range (`hal_dynamixel::invariants::run_device`).
     #[test]
-    fn device_never_panics(
-        packets in proptest::collection::vec((id(), any::<u8>(), proptest::collection::vec(any::<u8>(), 0..40)), 0..30),
-        noise in proptest::collection::vec(any::<u8>(), 0..100),
-    ) {
-        // Valid CRCs so random instructions reach the handlers.
-        let models = [&XM430_W210, &XL430_W250, &XL330_M288];
-        let mut devs = DeviceBus::<3>::new();
-        let mut single = Device::new(1, &XM430_W210);
-        for (i, m) in models.iter().enumerate() {
-            devs.push(Device::new(i as u8 + 1, m)).unwrap();
-        }
-        let mut replies = 0usize;
-        for (pid, inst, params) in &packets {
-            let mut buf = [0u8; 256];
-            let mut w = PacketWriter::new(&mut buf, *pid, *inst).unwrap();
-            w.extend(params);
-            let n = w.finish().unwrap();
-            single.receive(&buf[..n], &mut |b| { replies += b.len(); });
-            devs.receive(&buf[..n], &mut |r| { replies += r.bytes.len(); });
-        }
-        single.receive(&noise, &mut |_| {});
-        devs.receive(&noise, &mut |_| {});
-        let _ = replies;
+    fn device_never_panics(data in proptest::collection::vec(byte(), 0..800)) {
+        hal_dynamixel::invariants::run_device(&data);
     }
 }
 
