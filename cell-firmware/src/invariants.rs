@@ -17,8 +17,9 @@
 //!   the state's, in 0..=4095 and within the joint limits; each side's
 //!   bytes decode cleanly at a fresh decoder (no error of any kind), in
 //!   the band, with the cell's flags, the current frame last.
-//! - [`run_cell`]: no receive changes the state, and no cell goes without
-//!   a step for more than [`max_stall_ticks`] ticks, whatever it hears.
+//! - [`run_cell`]: no receive changes the state, every frame a receive
+//!   takes in is in the band, and no cell goes without a step for more
+//!   than [`max_stall_ticks`] ticks, whatever it hears.
 
 use crate::angle::command;
 use crate::band::Band;
@@ -555,12 +556,21 @@ struct Runner {
 
 impl Runner {
     fn receive(&mut self, cell: &mut Cell, side: Side, bytes: &[u8]) {
-        let (state, step) = (cell.state(), cell.step_number());
+        let (state, step, heard) = (cell.state(), cell.step_number(), cell.last_heard(side));
         cell.receive(side, bytes);
         assert!(
             same_state(&cell.state(), &state) && cell.step_number() == step,
             "receive changed the state"
         );
+        // A frame taken in was checked at the door.
+        let now = cell.last_heard(side);
+        if let Some(f) = now.filter(|f| heard.is_none_or(|h| !same_frame(&h, f))) {
+            assert!(
+                cell.band().contains(&f.state),
+                "took in {f:?}, outside {:?}",
+                cell.band()
+            );
+        }
     }
 
     fn tick(&mut self, cell: &mut Cell) -> TickOutput {
