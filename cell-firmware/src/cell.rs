@@ -327,7 +327,8 @@ pub struct Cell {
 pub struct CellStats {
     /// Frames refused per side (left, right) for values outside the band.
     pub band_rejects: [u32; 2],
-    /// Reboots because the cell's own state left the band.
+    /// Reboots because the cell's own state left the band (or new
+    /// parameters gave a band that refuses it).
     pub self_resets: u32,
     /// Steps taken with a live but unhelpful side mirrored, after
     /// `neighbour_timeout_ticks` ticks without a step.
@@ -573,11 +574,21 @@ impl Cell {
     }
 
     /// Replaces the parameters (a live step change in an experiment). The
-    /// state is kept; invalid parameters are rejected and nothing changes.
+    /// state is kept, unless the new band refuses a state the cell holds
+    /// (its current, previous or jump state): then it reboots, as when its
+    /// state leaves the band. Invalid parameters are rejected and nothing
+    /// changes.
     pub fn set_params(&mut self, p: Params) -> Result<(), ParamError> {
         p.validate()?;
         self.config.params = p;
         self.band = Band::of(&p);
+        // Kept, such a state would go out in frames the neighbours refuse
+        // until the next step; a stalled cell takes no step for a while.
+        let held = [Some(self.cur), Some(self.prev), self.jump.map(|(_, s)| s)];
+        if held.iter().flatten().any(|s| !self.band.contains(s)) {
+            self.stats.self_resets = self.stats.self_resets.wrapping_add(1);
+            self.reboot();
+        }
         Ok(())
     }
 

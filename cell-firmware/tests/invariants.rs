@@ -27,3 +27,70 @@ proptest! {
         prop_assert!(run.ticks > 0);
     }
 }
+
+// ---- what fuzzing found ----
+
+/// A cell script (`run_cell`) of the 3-lobe preset with alpha = 1 and
+/// v = 20 (band 3.24), two neighbours at q_act = -3.19 and +3.19 pushing
+/// its q_act up by transport for 27 steps, then alpha = 0 (band 2.83) and
+/// a tick with no frames: the cell kept a state its new band refuses, and
+/// sent it until its next step.
+fn new_band_script() -> Vec<u8> {
+    let mut s = vec![2, 33, 3, 255, 85, 0, 68, 0, 0, 0, 0, 3, 0xC0, 0x40, 7];
+    for _ in 0..27 {
+        s.extend_from_slice(&[1, 8, 0, 156, 0, 6, 36, 9, 8, 0, 100, 0, 6, 36, 7]);
+    }
+    s.extend_from_slice(&[6, 1, 0, 0, 7]);
+    s
+}
+
+#[test]
+fn regression_new_parameters_whose_band_refuses_the_state() {
+    run_cell(&new_band_script());
+}
+
+#[test]
+fn new_parameters_whose_band_refuses_the_state_reset_the_cell() {
+    use cell_firmware::{Cell, CellConfig, Flags, Frame, Morphogens, Params, Preset, Side};
+    let p = Params {
+        alpha: 1.0,
+        v: 20.0,
+        ..Preset::Calibrated3Lobes.params(36)
+    };
+    let mut cell = Cell::new(CellConfig::new(0, p)).unwrap();
+    cell.tick();
+    while cell.state().act < 2.9 {
+        let frame = |act: f32| {
+            let state = Morphogens {
+                act,
+                inh: 0.0,
+                pas: 0.17,
+            };
+            let step = cell.step_number();
+            Frame {
+                step,
+                state,
+                flags: Flags::default(),
+            }
+            .to_wire()
+        };
+        let (left, right) = (frame(-3.2), frame(3.2));
+        cell.receive(Side::Left, &left);
+        cell.receive(Side::Right, &right);
+        assert!(cell.tick().advanced);
+        assert_eq!(cell.stats().self_resets, 0, "left the band on its own");
+    }
+    let narrower = Params { alpha: 0.0, ..p };
+    cell.set_params(narrower).unwrap();
+    assert!(cell.band().contains(&cell.state()), "{:?}", cell.state());
+    assert_eq!(cell.stats().self_resets, 1);
+    assert!(cell.just_rebooted() && cell.step_number() == 0);
+    // Parameters whose band holds the state keep it.
+    let before = cell.state();
+    cell.set_params(Params {
+        alpha: 0.5,
+        ..narrower
+    })
+    .unwrap();
+    assert_eq!((cell.state(), cell.stats().self_resets), (before, 1));
+}
