@@ -17,11 +17,11 @@
 //! - fails a call with an error the call cannot have (a request's own
 //!   errors are argument errors and `ReplyDisabled`; each reply's are
 //!   `Timeout`, `Decode`, `WrongLength` and `Status` naming the ID asked);
-//! - returns a value no status packet of the reply carried: a PING's
-//!   model and firmware, READ data, each sync or bulk slot's data, a scan's
-//!   IDs (all in 0..=252) come from a packet of the ID asked, with the
-//!   length asked and no error number, and its alert bit is the one the
-//!   Bus reports;
+//! - returns a value the reply did not carry: a PING's model and firmware,
+//!   READ data and each sync or bulk slot's data come from a packet (or
+//!   fast-reply slot) of the ID asked, with the length asked and no error
+//!   number, whose alert bit is the one the Bus reports for that ID; a
+//!   scan's answers are PING replies of IDs in 0..=252;
 //! - counts answers that are not its `Ok` slots.
 
 use core::cell::Cell;
