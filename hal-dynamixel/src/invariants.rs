@@ -97,8 +97,6 @@ pub struct ScriptedPort<'t> {
     len: usize,
     /// Bytes of the reply read so far.
     pub read: usize,
-    /// Bytes written so far.
-    pub written: usize,
     chunk: usize,
     ready: u8,
     idle_us: u64,
@@ -113,7 +111,6 @@ impl<'t> ScriptedPort<'t> {
             reply: [0; REPLY_MAX],
             len: 0,
             read: 0,
-            written: 0,
             chunk: chunk.max(1),
             ready,
             idle_us: idle_us.max(1),
@@ -157,7 +154,6 @@ impl embedded_io::Read for ScriptedPort<'_> {
 
 impl embedded_io::Write for ScriptedPort<'_> {
     fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
-        self.written += buf.len();
         Ok(buf.len())
     }
     fn flush(&mut self) -> Result<(), Self::Error> {
