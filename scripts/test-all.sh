@@ -124,3 +124,25 @@ echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the hos
     "$crates_board" target/thumbv6m-none-eabi/release/cell-m0 64 16
     cargo run --locked -q --example check --target "$host" -- target/thumbv6m-none-eabi/release/cell-m0
 )
+
+# ---- fuzz crates (crates/fuzz-*, each its own workspace) ----
+# On stable: fmt, clippy of the targets and seed generators, and the
+# committed seeds compared with their generators, which run each seed
+# through its target's checks (libFuzzer's C++ is not built for these).
+# With nightly: every target built with cargo-fuzz (installed when
+# missing, about 40 s) and its seeds run once; FUZZ_SECONDS=N fuzzes each
+# target N s instead. The long run is scripts/fuzz.sh.
+for c in fuzz-cell fuzz-dynamixel; do
+    echo "== crates/$c: fmt, clippy, seeds"
+    (
+        cd "crates/$c"
+        cargo fmt --check
+        cargo clippy --locked --all-targets --no-default-features -- -D warnings
+        cargo run --locked -q --no-default-features --example seeds -- --check
+    )
+done
+if cargo +nightly --version >/dev/null 2>&1; then
+    scripts/fuzz.sh "${FUZZ_SECONDS:-0}"
+else
+    echo "== no nightly toolchain: the fuzz targets are checked on stable, not built with cargo-fuzz"
+fi
