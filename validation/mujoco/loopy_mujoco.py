@@ -103,6 +103,11 @@ class ModelOptions:
     # i.e. at the joints).
     contacts: str = "along"
     self_collision: bool = False    # link-link contacts (the emulator has none)
+    # Out-of-plane compliance (N m/rad, N m s/rad) of each joint about the
+    # horizontal axis normal to the link; 0 = rigid (ideal hinges: the ring
+    # is then one rigid plate out of plane and rests on a few contacts).
+    pitch_stiffness: float = 0.0
+    pitch_damping: float = 0.01
     # Contact softness (MuJoCo defaults).
     contact_solref: tuple = (0.02, 1.0)
     contact_solimp: tuple = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -120,6 +125,12 @@ class ModelOptions:
     # Viscous floor in the "friction": "viscous" case: frictionless, no
     # gravity, planar root, explicit -c v at the sample points ("explicit").
     viscous_planar: bool = True
+    # Coulomb floor: "contacts" = MuJoCo's contacts (gravity, normal loads
+    # from the contact solver); "uniform" = planar root, no contacts, the
+    # emulator's law applied explicitly at the sample points with equal
+    # loads: -(coulomb_force / K) v / max(|v|, coulomb_eps).
+    coulomb_model: str = "contacts"
+    coulomb_eps: float = 5e-3       # m/s; explicit forces need f dt / (m eps) < 2
 
 
 def _fmt(v) -> str:
@@ -155,7 +166,7 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
     m = float(body["mass_per_cell_kg"]) * opt.mass_scale
     r = opt.capsule_radius
     viscous = body["friction"] == "viscous"
-    planar = viscous and opt.viscous_planar
+    planar = (viscous and opt.viscous_planar) or (not viscous and opt.coulomb_model == "uniform")
     # mass_scale changes the inertia only: gravity is scaled by 1/mass_scale
     # so that the weight, and with it the Coulomb friction force, stays.
     g = 0.0 if planar else float(body["gravity_m_s2"]) / opt.mass_scale
@@ -171,7 +182,7 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
 
     # Floor contact geoms of a link (contype 2 collides with the floor only,
     # unless self_collision).
-    if viscous:
+    if viscous or planar:
         fr = "0 0 0"
         condim = 1
     else:
@@ -204,6 +215,15 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
 
     hinge = (f'type="hinge" axis="0 0 1" damping="{b_servo:g}" armature="0" '
              f'limited="false"')
+    def pitch(i: int) -> str:
+        """Out-of-plane compliance at joint i (a hinge about the link's
+        horizontal normal), so that each link rests on the floor with its
+        own weight instead of the ring resting as one rigid plate."""
+        if opt.pitch_stiffness <= 0:
+            return ""
+        return (f'<joint name="p{i}" type="hinge" axis="0 1 0" stiffness="{opt.pitch_stiffness:g}" '
+                f'damping="{opt.pitch_damping:g}" limited="false"/>')
+
     parts = []
     # The root is the second half of link 0 (from its midpoint to joint 1).
     if planar:
@@ -218,10 +238,10 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
     for i in range(1, n):
         off = l / 2 if i == 1 else l
         parts.append(f'<body name="link{i}" pos="{off:.12g} 0 0">'
-                     f'<joint name="j{i}" {hinge}/>{piece(0.0, 1.0)}')
+                     f'<joint name="j{i}" {hinge}/>{pitch(i)}{piece(0.0, 1.0)}')
     # The first half of link 0, carrying joint 0 at the end of link N-1,
     # is welded to link0b at the midpoint of link 0: the ring closure.
-    parts.append(f'<body name="link0a" pos="{l:.12g} 0 0"><joint name="j0" {hinge}/>{piece(0.0, 0.5)}</body>')
+    parts.append(f'<body name="link0a" pos="{l:.12g} 0 0"><joint name="j0" {hinge}/>{pitch(0)}{piece(0.0, 0.5)}</body>')
     parts.append("</body>" * n)
     bodies = "\n".join(parts)
 
@@ -303,6 +323,9 @@ class Ring:
         # Viscous floor: sample points on each link (local coordinates) and
         # their weights c l / K.
         self.viscous = body["friction"] == "viscous"
+        self.explicit = self.viscous or opt.coulomb_model == "uniform"
+        if opt.coulomb_model not in ("contacts", "uniform"):
+            raise SystemExit(f"coulomb_model must be contacts or uniform, got {opt.coulomb_model!r}")
         l = float(body["link_length_m"])
         self.l = l
         fr = sample_fractions(int(body["friction_points_per_link"]))
@@ -318,6 +341,7 @@ class Ring:
         self.samp_body = np.array(pb)                                        # (P,)
         self.samp_local = np.array(loc)                                      # (P, 3)
         self.samp_w = float(body["viscous_coeff_ns_per_m2"]) * l / len(fr)   # N s/m per point
+        self.samp_f = float(body["coulomb_force_n"]) / len(fr)               # N per point
 
     def set_enabled(self, on: np.ndarray):
         """Torque Enable per servo: a limp servo has no stiffness and no
@@ -334,7 +358,8 @@ class Ring:
         self.on = on.copy()
 
     def _viscous_forces(self):
-        """-c v at every sample point, as applied forces (explicit)."""
+        """The floor's force at every sample point, as applied forces
+        (explicit): -c v (viscous) or -f v / max(|v|, eps) (uniform Coulomb)."""
         m, d = self.m, self.d
         pb = self.samp_body
         R = d.xmat[pb].reshape(-1, 3, 3)                          # (P, 3, 3)
@@ -343,7 +368,11 @@ class Ring:
         cv = d.cvel[pb]                                           # [rot, lin] at c
         vp = cv[:, 3:] + np.cross(cv[:, :3], p - c)
         vp[:, 2] = 0.0
-        f = -self.samp_w * vp
+        if self.viscous:
+            f = -self.samp_w * vp
+        else:
+            sp = np.maximum(np.linalg.norm(vp, axis=1), self.opt.coulomb_eps)
+            f = -(self.samp_f / sp)[:, None] * vp
         tq = np.cross(p - d.xipos[pb], f)
         d.xfrc_applied[:] = 0.0
         np.add.at(d.xfrc_applied, (pb, slice(0, 3)), f)
@@ -355,7 +384,7 @@ class Ring:
         n = self.n
         self.d.ctrl[:n] = np.clip(goals, -self.lim, self.lim)
         k = max(1, int(round(dt / self.m.opt.timestep)))
-        if self.viscous:
+        if self.explicit:
             for _ in range(k):
                 self._viscous_forces()
                 mujoco.mj_step(self.m, self.d)
