@@ -508,7 +508,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
                 th = ring.thetas()
                 e = np.clip(goals[k], -ring.lim, ring.lim) - th
                 en = ring.on
-                acc["sat"] += float(np.mean((np.abs(kp * e) > tl) & en))
+                if body["servo"] == "torque-limited":
+                    acc["sat"] += float(np.mean((np.abs(kp * e) > tl) & en))
                 acc["trk"] += float(np.sqrt(np.mean(e[en] ** 2))) if en.any() else 0.0
                 acc["off"] += float(np.mean(goals[k] - th))
                 acc["cnt"] += 1
