@@ -398,6 +398,24 @@ class Ring:
     def thetas(self) -> np.ndarray:
         return self.d.qpos[self.jnt_qadr].copy()
 
+    def cell_loads(self) -> np.ndarray | None:
+        """Normal contact force on each cell's link divided by its weight
+        (link 0's two halves together); None without contacts."""
+        m, d = self.m, self.d
+        if d.ncon == 0 or self.explicit:
+            return None
+        f6 = np.zeros(6)
+        nf = np.zeros(m.nbody)
+        for c in range(d.ncon):
+            mujoco.mj_contactForce(m, d, c, f6)
+            g1, g2 = d.contact.geom[c]
+            b = m.geom_bodyid[g1] if m.geom_bodyid[g1] != 0 else m.geom_bodyid[g2]
+            nf[b] += f6[0]
+        cell = nf[self.link_ids].copy()
+        cell[0] += nf[self.root_id]
+        w = float(self.body["mass_per_cell_kg"]) * float(self.body["gravity_m_s2"])
+        return cell / w
+
     def closure_gap(self) -> float:
         """Gap of the weld: the end of link0a against the origin of link0b (m)."""
         a = self.link_ids[0]
@@ -480,6 +498,7 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
              "closure_offset_rad": 0.0, "max_penetration_m": 0.0}
     half = len(t_rows) // 2
     acc = {"sat": 0.0, "trk": 0.0, "off": 0.0, "ca": 0.0, "cnt": 0}
+    loads = []
     tl = float(body["torque_limit_nm"])
     kp = ring.kp
     try:
@@ -517,6 +536,10 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
                 ca = abs(float(th.sum()) - TAU)
                 stats["closure_angle_max_rad"] = max(stats["closure_angle_max_rad"], ca)
                 acc["ca"] += ca
+                if k % 50 == 0:
+                    ld = ring.cell_loads()
+                    if ld is not None:
+                        loads.append(ld)
                 if ring.d.ncon:
                     stats["max_penetration_m"] = max(stats["max_penetration_m"], float(-ring.d.contact.dist[:ring.d.ncon].min()))
             if progress and k % 6000 == 0:
@@ -533,6 +556,12 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
     stats["tracking_rms_rad"] = acc["trk"] / c
     stats["closure_offset_rad"] = acc["off"] / c
     stats["closure_angle_mean_rad"] = acc["ca"] / c
+    if loads:
+        ld = np.array(loads)
+        # How unevenly the contacts share the weight (1 = a cell's own weight).
+        stats["cell_load_max"] = float(ld.max())
+        stats["cell_load_cv"] = float(ld.std() / ld.mean())
+        stats["cell_load_zero_fraction"] = float(np.mean(ld < 0.05))
     stats.update({
         "engine": "mujoco " + mujoco.__version__,
         "wall_s": time.time() - started,
@@ -598,7 +627,7 @@ def main(argv=None):
     if a.summary:
         write_json_atomic(a.summary, s)
     print(json.dumps({k: s[k] for k in ("wall_s", "robot_s", "closure_gap_max_m", "closure_angle_max_rad", "saturated_fraction",
-                                          "tracking_rms_rad", "closure_offset_rad", "max_penetration_m")}))
+                                          "tracking_rms_rad", "closure_offset_rad", "max_penetration_m", "cell_load_cv") if k in s}))
 
 
 if __name__ == "__main__":

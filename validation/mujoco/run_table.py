@@ -60,6 +60,9 @@ MUJOCO_VARIANTS = {
     # The full rigid-body model: capsule links, contact spheres, gravity,
     # Coulomb contacts solved by MuJoCo.
     "mujoco-contacts": ("coulomb", "torque-limited", {}),
+    # The same with out-of-plane compliance at every joint (2 N m/rad), so
+    # that each cell rests on the floor with about its own weight.
+    "mujoco-contacts-compliant": ("coulomb", "torque-limited", {"pitch_stiffness": 2.0}),
     # The matched settings: MuJoCo's dynamics (inertia, servo compliance,
     # weld closure) with the emulator's floor laws at the same points.
     "mujoco-uniform-coulomb": ("coulomb", "torque-limited", {"coulomb_model": "uniform"}),
@@ -177,12 +180,13 @@ def run_condition(c: dict, a, cli: dict) -> list[dict]:
                 s = json.load(f)
             r["wall_s"] = s["wall_s"]
             r["closure_angle_max_rad"] = s["closure_angle_max_rad"]
+            r["cell_load_cv"] = s.get("cell_load_cv")
     return rows
 
 
 def write_outputs(rows: list[dict], a) -> None:
     cols = ["condition", "sweeps", "v", "beta", "failed", "engine", "model", "omega_ce", "omega_ce_std",
-            "omega_me", "omega_mc", "lobes", "turning_distance", "trace"]
+            "omega_me", "omega_mc", "lobes", "turning_distance", "cell_load_cv", "trace"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
