@@ -131,6 +131,12 @@ class ModelOptions:
     # loads: -(coulomb_force / K) v / max(|v|, coulomb_eps).
     coulomb_model: str = "contacts"
     coulomb_eps: float = 5e-3       # m/s; explicit forces need f dt / (m eps) < 2
+    # Experiment: uneven loads in the uniform model. Each sample point's load
+    # is its share times a gamma-distributed factor of mean 1 and this
+    # coefficient of variation, drawn anew every load_redraw_s (0 = once).
+    load_cv: float = 0.0
+    load_redraw_s: float = 0.0
+    load_seed: int = 1
 
 
 def _fmt(v) -> str:
@@ -342,6 +348,17 @@ class Ring:
         self.samp_local = np.array(loc)                                      # (P, 3)
         self.samp_w = float(body["viscous_coeff_ns_per_m2"]) * l / len(fr)   # N s/m per point
         self.samp_f = float(body["coulomb_force_n"]) / len(fr)               # N per point
+        self.rng = np.random.default_rng(opt.load_seed)
+        self.load_factor = np.ones(len(pb))
+        self.next_redraw = 0.0
+        self._redraw()
+
+    def _redraw(self):
+        cv = self.opt.load_cv
+        if cv > 0:
+            k = 1.0 / (cv * cv)
+            self.load_factor = self.rng.gamma(k, 1.0 / k, size=self.load_factor.shape)
+        self.next_redraw += self.opt.load_redraw_s if self.opt.load_redraw_s > 0 else math.inf
 
     def set_enabled(self, on: np.ndarray):
         """Torque Enable per servo: a limp servo has no stiffness and no
@@ -372,7 +389,9 @@ class Ring:
             f = -self.samp_w * vp
         else:
             sp = np.maximum(np.linalg.norm(vp, axis=1), self.opt.coulomb_eps)
-            f = -(self.samp_f / sp)[:, None] * vp
+            if d.time >= self.next_redraw:
+                self._redraw()
+            f = -(self.samp_f * self.load_factor / sp)[:, None] * vp
         tq = np.cross(p - d.xipos[pb], f)
         d.xfrc_applied[:] = 0.0
         np.add.at(d.xfrc_applied, (pb, slice(0, 3)), f)
