@@ -18,7 +18,6 @@ documented default (ModelOptions). Run `loopy_mujoco.py replay -h`.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import json
 import math
@@ -26,7 +25,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -374,10 +373,10 @@ class Ring:
             m.dof_damping[self.jnt_dadr[i]] = self.b_servo if on[i] else 0.0
         self.on = on.copy()
 
-    def _viscous_forces(self):
+    def _floor_forces(self):
         """The floor's force at every sample point, as applied forces
         (explicit): -c v (viscous) or -f v / max(|v|, eps) (uniform Coulomb)."""
-        m, d = self.m, self.d
+        d = self.d
         pb = self.samp_body
         R = d.xmat[pb].reshape(-1, 3, 3)                          # (P, 3, 3)
         p = d.xpos[pb] + np.einsum("pij,pj->pi", R, self.samp_local)
@@ -405,7 +404,7 @@ class Ring:
         k = max(1, int(round(dt / self.m.opt.timestep)))
         if self.explicit:
             for _ in range(k):
-                self._viscous_forces()
+                self._floor_forces()
                 mujoco.mj_step(self.m, self.d)
         else:
             mujoco.mj_step(self.m, self.d, nstep=k)
@@ -513,8 +512,10 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
     ring = Ring(body, opt)
     w = AtomicWriter(trace_path)
     started = time.time()
-    stats = {"closure_gap_max_m": 0.0, "closure_angle_max_rad": 0.0, "closure_angle_mean_rad": 0.0, "saturated_fraction": 0.0, "tracking_rms_rad": 0.0,
-             "closure_offset_rad": 0.0, "max_penetration_m": 0.0}
+    # Diagnostics over the second half of the schedule (README, "Replay summary").
+    stats = {"closure_gap_max_m": 0.0, "closure_angle_max_rad": 0.0, "closure_angle_mean_rad": 0.0,
+             "saturated_fraction": 0.0, "tracking_rms_rad": 0.0, "closure_offset_rad": 0.0,
+             "max_penetration_m": 0.0}
     half = len(t_rows) // 2
     acc = {"sat": 0.0, "trk": 0.0, "off": 0.0, "ca": 0.0, "cnt": 0}
     loads = []
