@@ -217,19 +217,24 @@ def write_outputs(rows: list[dict], a) -> None:
 def ci_checks(rows: list[dict]) -> list[str]:
     """What the CI mode asserts: every trace exists and parses, every metric
     is finite, and the viscous MuJoCo trace stays within 5 mm of the
-    emulator's torque-limited viscous one (the two models agree there)."""
+    emulator's torque-limited viscous one (the models agree there)."""
     errs = []
     for r in rows:
         for k in ("omega_ce", "omega_me", "omega_mc", "turning_distance"):
             if not (isinstance(r[k], (int, float)) and math.isfinite(r[k])):
                 errs.append(f"{r['model']}: {k} = {r[k]!r}")
-    emu = next((r for r in rows if r["model"] == "viscous/torque-limited"), None)
-    mj = next((r for r in rows if r["model"] == "mujoco-viscous"), None)
-    if emu and mj:
-        d = trace_distance(emu["trace"], mj["trace"])
-        print(f"viscous: max distance between emulator and MuJoCo cells {d * 1e3:.2f} mm")
-        if not d < 5e-3:
-            errs.append(f"viscous traces differ by {d * 1e3:.1f} mm (> 5 mm)")
+    # Only viscous: under Coulomb friction the shape of a limp segment is
+    # path dependent (FINDINGS.md: two emulator runs that differ only in the
+    # regularisation speed are 8 cm apart after 30 s), so only window means
+    # compare there.
+    for emu_model, mj_model in (("viscous/torque-limited", "mujoco-viscous"),):
+        emu = next((r for r in rows if r["model"] == emu_model), None)
+        mj = next((r for r in rows if r["model"] == mj_model), None)
+        if emu and mj:
+            d = trace_distance(emu["trace"], mj["trace"])
+            print(f"{emu_model} against {mj_model}: cells at most {d * 1e3:.2f} mm apart")
+            if not d < 5e-3:
+                errs.append(f"{emu_model} and {mj_model} traces differ by {d * 1e3:.1f} mm (> 5 mm)")
     return errs
 
 
@@ -272,7 +277,8 @@ def main(argv=None):
     if a.seconds is None:
         a.seconds = 30.0 if a.ci else 600.0
     if a.mujoco is None:
-        a.mujoco = ["mujoco-contacts", "mujoco-viscous"] if a.ci else list(MUJOCO_VARIANTS)
+        a.mujoco = (["mujoco-contacts", "mujoco-uniform-coulomb", "mujoco-viscous"] if a.ci
+                    else list(MUJOCO_VARIANTS))
     if a.ci and a.timestep is None:
         a.timestep = 0.002
     cli = dict(LOOPY_CLI)
