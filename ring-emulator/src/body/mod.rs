@@ -68,9 +68,11 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 mod compliant;
+pub mod file;
 mod friction;
 mod shape;
 
+pub use file::{BodyFile, BodyFileError};
 pub use friction::{procrustes, Rigid};
 
 use core::f64::consts::{PI, TAU};
@@ -170,8 +172,15 @@ impl Default for BodyConfig {
 /// Errors of the body model.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BodyError {
-    /// A configuration value is out of range; names the field.
-    InvalidConfig(&'static str),
+    /// A configuration value is out of its bound.
+    InvalidConfig {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        bound: FieldBound,
+    },
     /// Fewer than 3 cells.
     TooFewCells(usize),
     /// A slice passed to [`Body::step`] has the wrong length.
@@ -185,7 +194,13 @@ pub enum BodyError {
 impl core::fmt::Display for BodyError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            BodyError::InvalidConfig(field) => write!(f, "invalid body config: {field}"),
+            BodyError::InvalidConfig {
+                field,
+                value,
+                bound,
+            } => {
+                write!(f, "invalid body config: {field} = {value} {bound}")
+            }
             BodyError::TooFewCells(n) => write!(f, "a ring needs at least 3 cells, got {n}"),
             BodyError::LengthMismatch { expected, got } => {
                 write!(f, "expected {expected} values, got {got}")
@@ -198,50 +213,127 @@ impl core::fmt::Display for BodyError {
 
 impl std::error::Error for BodyError {}
 
+/// The values one [`BodyConfig`] number may take: `min..=max`, `min`
+/// itself excluded when `min_open`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldBound {
+    /// The field's name in [`BodyConfig`].
+    pub field: &'static str,
+    /// Smallest value.
+    pub min: f64,
+    /// Whether `min` is excluded.
+    pub min_open: bool,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl FieldBound {
+    /// `0 < value <= max`.
+    pub const fn positive(field: &'static str, max: f64) -> FieldBound {
+        FieldBound {
+            field,
+            min: 0.0,
+            min_open: true,
+            max,
+        }
+    }
+
+    /// `min <= value <= max`.
+    pub const fn closed(field: &'static str, min: f64, max: f64) -> FieldBound {
+        FieldBound {
+            field,
+            min,
+            min_open: false,
+            max,
+        }
+    }
+
+    /// Whether `v` is in the bound (NaN is not).
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite()
+            && (if self.min_open {
+                v > self.min
+            } else {
+                v >= self.min
+            })
+            && v <= self.max
+    }
+}
+
+impl core::fmt::Display for FieldBound {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let op = if self.min_open { ">" } else { ">=" };
+        if self.max.is_finite() {
+            write!(f, "must be {op} {} and <= {}", self.min, self.max)
+        } else {
+            write!(f, "must be a finite number {op} {}", self.min)
+        }
+    }
+}
+
 impl BodyConfig {
-    /// Check every field is finite and in range.
+    /// Every number's bound, checked by [`validate`](Self::validate) (and
+    /// named by `body.json`'s errors). The upper bounds keep a step finite:
+    /// a longer link or more substeps than these is no robot on a table.
+    pub const BOUNDS: [FieldBound; 13] = [
+        FieldBound::positive("link_length", 10.0),
+        FieldBound::positive("stiffness", f64::INFINITY),
+        FieldBound::positive("torque_limit", f64::INFINITY),
+        FieldBound::closed("servo_damping", 0.0, f64::INFINITY),
+        FieldBound::closed("friction_points_per_link", 0.0, 64.0),
+        FieldBound::positive("viscous_coeff", f64::INFINITY),
+        FieldBound::positive("coulomb_force", f64::INFINITY),
+        FieldBound::positive("coulomb_eps_speed", 1.0),
+        FieldBound::closed("coulomb_iterations", 1.0, 100.0),
+        FieldBound {
+            field: "joint_limit",
+            min: 0.0,
+            min_open: true,
+            // Strictly below pi: a joint at pi folds its links onto each other.
+            max: PI - 1e-9,
+        },
+        FieldBound::closed("limit_stiffness", 0.0, f64::INFINITY),
+        FieldBound::closed("max_substep", 1e-5, 1.0),
+        FieldBound::closed("max_goal_step", 1e-4, PI),
+    ];
+
+    /// The value of the number field `field` (a name in [`BOUNDS`](Self::BOUNDS)).
+    fn number(&self, field: &str) -> Option<f64> {
+        Some(match field {
+            "link_length" => self.link_length,
+            "stiffness" => self.stiffness,
+            "torque_limit" => self.torque_limit,
+            "servo_damping" => self.servo_damping,
+            "friction_points_per_link" => self.friction_points_per_link as f64,
+            "viscous_coeff" => self.viscous_coeff,
+            "coulomb_force" => self.coulomb_force,
+            "coulomb_eps_speed" => self.coulomb_eps_speed,
+            "coulomb_iterations" => self.coulomb_iterations as f64,
+            "joint_limit" => self.joint_limit,
+            "limit_stiffness" => self.limit_stiffness,
+            "max_substep" => self.max_substep,
+            "max_goal_step" => self.max_goal_step,
+            _ => return None,
+        })
+    }
+
+    /// The bound of `field`, if it is a number field.
+    pub fn bound(field: &str) -> Option<&'static FieldBound> {
+        Self::BOUNDS.iter().find(|b| b.field == field)
+    }
+
+    /// Check every field is finite and in range ([`BOUNDS`](Self::BOUNDS)).
     pub fn validate(&self) -> Result<(), BodyError> {
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !pos(self.link_length) {
-            return Err(BodyError::InvalidConfig("link_length must be > 0"));
-        }
-        if !pos(self.stiffness) {
-            return Err(BodyError::InvalidConfig("stiffness must be > 0"));
-        }
-        if !pos(self.torque_limit) {
-            return Err(BodyError::InvalidConfig("torque_limit must be > 0"));
-        }
-        if !(self.servo_damping.is_finite() && self.servo_damping >= 0.0) {
-            return Err(BodyError::InvalidConfig("servo_damping must be >= 0"));
-        }
-        if !pos(self.viscous_coeff) {
-            return Err(BodyError::InvalidConfig("viscous_coeff must be > 0"));
-        }
-        if !pos(self.coulomb_force) {
-            return Err(BodyError::InvalidConfig("coulomb_force must be > 0"));
-        }
-        if !pos(self.coulomb_eps_speed) {
-            return Err(BodyError::InvalidConfig("coulomb_eps_speed must be > 0"));
-        }
-        if self.friction_points_per_link > 64 {
-            return Err(BodyError::InvalidConfig(
-                "friction_points_per_link must be <= 64",
-            ));
-        }
-        if self.coulomb_iterations == 0 {
-            return Err(BodyError::InvalidConfig("coulomb_iterations must be >= 1"));
-        }
-        if !(pos(self.joint_limit) && self.joint_limit < PI) {
-            return Err(BodyError::InvalidConfig("joint_limit must be in (0, pi)"));
-        }
-        if !(self.limit_stiffness.is_finite() && self.limit_stiffness >= 0.0) {
-            return Err(BodyError::InvalidConfig("limit_stiffness must be >= 0"));
-        }
-        if !pos(self.max_substep) {
-            return Err(BodyError::InvalidConfig("max_substep must be > 0"));
-        }
-        if !pos(self.max_goal_step) {
-            return Err(BodyError::InvalidConfig("max_goal_step must be > 0"));
+        for b in &Self::BOUNDS {
+            if let Some(v) = self.number(b.field) {
+                if !b.contains(v) {
+                    return Err(BodyError::InvalidConfig {
+                        field: b.field,
+                        value: v,
+                        bound: *b,
+                    });
+                }
+            }
         }
         Ok(())
     }

@@ -522,7 +522,10 @@ fn bad_inputs_are_rejected() {
         link_length: -1.0,
         ..Default::default()
     };
-    assert!(matches!(bad.validate(), Err(BodyError::InvalidConfig(_))));
+    assert_eq!(
+        bad.validate().unwrap_err().to_string(),
+        "invalid body config: link_length = -1 must be > 0 and <= 10"
+    );
     let bad = BodyConfig {
         joint_limit: 4.0,
         ..Default::default()
