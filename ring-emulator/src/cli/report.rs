@@ -3,6 +3,7 @@
 
 use std::fmt;
 
+use crate::output::summary::MODE_RECORDING;
 use crate::output::Summary;
 
 /// The measured figures of a summary, one per line.
@@ -12,14 +13,24 @@ impl fmt::Display for Figures<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let s = self.0;
         writeln!(f, "lobes              {}", s.lobes)?;
-        writeln!(
-            f,
-            "omega_mc           {:+.4} rad/s (discrete theory {:+.4}, paper's continuum {:+.4})",
-            s.omega_mc, s.omega_mc_discrete, s.omega_mc_analytic
-        )?;
+        write!(f, "omega_mc           {:+.4} rad/s", s.omega_mc)?;
+        // A recording's theory values are unknown unless v and s are given.
+        if s.omega_mc_analytic.is_finite() {
+            write!(
+                f,
+                " (discrete theory {:+.4}, paper's continuum {:+.4})",
+                s.omega_mc_discrete, s.omega_mc_analytic
+            )?;
+        }
+        writeln!(f)?;
         writeln!(f, "omega_me           {:+.4} rad/s", s.omega_me)?;
         writeln!(f, "omega_ce           {:+.4} rad/s", s.omega_ce)?;
-        writeln!(f, "turning distance   {:.4}", s.turning_distance)?;
+        write!(f, "turning distance   {:.4}", s.turning_distance)?;
+        if s.mode == MODE_RECORDING {
+            // Nothing was commanded or simulated: no closure, speed or links.
+            return Ok(());
+        }
+        writeln!(f)?;
         writeln!(
             f,
             "closure offset     {:.4} rad per joint",

@@ -215,13 +215,14 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
 
     let mut measured = recorder.finish(RunAbout {
         preset: &spec.preset,
-        params: &spec.ring.params,
+        params: crate::measure::recorder::params_map(&spec.ring.params),
+        transport: crate::measure::recorder::transport(&spec.ring.params),
         mode: spec.mode.name(),
         seconds: spec.seconds,
         wall_s,
         link_errors: ring.link_errors(),
         servo_bus: ring.servo_errors(),
-        body: &spec.ring.body,
+        physics: crate::measure::recorder::physics_info(&spec.ring.body),
         notes: notes(spec, &ring, trace.as_ref().and_then(|t| t.stopped_at())),
     });
     measured.summary.chemistry = Some(ring.chemistry());

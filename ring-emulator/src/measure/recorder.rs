@@ -21,7 +21,9 @@ use super::tracker::{Sample, Tracker, TrackerConfig, WindowSummary};
 use super::MetricsError;
 use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::output::animation::Animation;
-use crate::output::summary::{BusErrors, LinkErrors, PhysicsInfo, Summary, SCHEMA_VERSION};
+use crate::output::summary::{
+    BusErrors, LinkErrors, PhysicsInfo, Summary, MODEL_EMULATOR, SCHEMA_VERSION,
+};
 
 /// Robot seconds between metric samples.
 pub const SAMPLE_DT: f64 = 0.02;
@@ -42,8 +44,13 @@ pub struct RecorderConfig {
 pub struct RunAbout<'a> {
     /// Name of the preset the parameters came from.
     pub preset: &'a str,
-    /// The parameters at the end of the run.
-    pub params: &'a Params,
+    /// The parameters at the end of the run, by name ([`params_map`]);
+    /// empty when unknown (a recording).
+    pub params: BTreeMap<String, f64>,
+    /// The transport speed `v` and grid spacing `s` for the analytic
+    /// omega_mc ([`transport`]); NaN when unknown, which leaves the
+    /// analytic values unmeasured (`null`).
+    pub transport: (f64, f64),
     /// `"fidelity"`, `"fast"`, `"robot"` or `"recording"`.
     pub mode: &'a str,
     /// Robot seconds covered.
@@ -54,8 +61,9 @@ pub struct RunAbout<'a> {
     pub link_errors: LinkErrors,
     /// Servo-bus errors.
     pub servo_bus: BusErrors,
-    /// The body model that made (or reconstructed) the motion.
-    pub body: &'a BodyConfig,
+    /// The model that made (or reconstructed) the motion
+    /// ([`physics_info`] of the body for emulated rings).
+    pub physics: PhysicsInfo,
     /// Remarks for the summary.
     pub notes: Vec<String>,
 }
@@ -140,6 +148,12 @@ impl Recorder {
         Ok(s)
     }
 
+    /// A gap in the samples: the frames until the next sample were excluded
+    /// (see [`Tracker::gap`]).
+    pub fn gap(&mut self) {
+        self.tracker.gap();
+    }
+
     /// The closure offset of the body at the latest sample (rad per joint:
     /// how far the goals were from closing the loop); averaged over the
     /// settled window.
@@ -175,18 +189,12 @@ impl Recorder {
                 .map(|s| s.lobes),
         );
         let n = self.reference.len();
-        let p = about.params;
-        let rot = Rotation::new(
-            f64::from(p.v),
-            n,
-            f64::from(p.s),
-            lobes,
-            self.tracker.window_summary(),
-        );
+        let (v, s) = about.transport;
+        let rot = Rotation::new(v, n, s, lobes, self.tracker.window_summary());
         let summary = Summary {
             cells: n as u32,
             preset: about.preset.to_string(),
-            params: params_map(p),
+            params: about.params,
             seconds: about.seconds,
             mode: about.mode.to_string(),
             lobes: lobes as u32,
@@ -198,7 +206,7 @@ impl Recorder {
             turning_distance: mean_or_nan(&self.turning),
             real_time_factor: about.seconds / about.wall_s.max(1e-9),
             link_errors: about.link_errors,
-            physics: physics_info(about.body),
+            physics: about.physics,
             closure_offset_rad: mean_or_nan(&self.closure),
             schema_version: SCHEMA_VERSION,
             notes: about.notes,
@@ -206,6 +214,7 @@ impl Recorder {
             servo_alerts: BTreeMap::new(),
             chemistry: None,
             faults: Vec::new(),
+            source: None,
         };
         Measured {
             summary,
@@ -271,6 +280,11 @@ pub fn mean_or_nan(x: &[f64]) -> f64 {
     }
 }
 
+/// `v` and `s` of `p`, for [`RunAbout::transport`].
+pub fn transport(p: &Params) -> (f64, f64) {
+    (f64::from(p.v), f64::from(p.s))
+}
+
 /// The parameters as a name -> value map, in the paper's names.
 pub fn params_map(p: &Params) -> BTreeMap<String, f64> {
     let mut m: BTreeMap<String, f64> = Params::KEYS
@@ -295,5 +309,6 @@ pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
         }
         .into(),
         link_length_m: body.link_length,
+        model: MODEL_EMULATOR.to_string(),
     }
 }

@@ -68,6 +68,9 @@ pub struct Sample {
 pub struct WindowSummary {
     pub t0: f64,
     pub t1: f64,
+    /// Seconds from t0 to t1 outside gaps ([`Tracker::gap`]): the means'
+    /// denominator.
+    pub span: f64,
     /// Mean cell rotation rate: mean over cells of (total rotation / time).
     pub omega_ce: f64,
     /// Std across cells of each cell's mean rotation rate.
@@ -142,6 +145,11 @@ pub struct Tracker {
     win_cells: Vec<f64>,
     win_me: f64,
     win_mc: f64,
+    /// Seconds spent in gaps ([`Tracker::gap`]) so far, and at the window start.
+    gap_s: f64,
+    win_gap_s: f64,
+    /// The next sample starts a new segment (after a gap).
+    after_gap: bool,
     series: VecDeque<Sample>,
     last: Sample,
 }
@@ -175,6 +183,9 @@ impl Tracker {
             win_cells: vec![0.0; n],
             win_me: 0.0,
             win_mc: 0.0,
+            gap_s: 0.0,
+            win_gap_s: 0.0,
+            after_gap: false,
             last: Sample::default(),
         })
     }
@@ -204,18 +215,27 @@ impl Tracker {
             self.cur_angle[i] = d.y.atan2(d.x);
             self.cur_r[i] = d.norm();
         }
-        if self.count == 0 {
+        if self.count == 0 || self.after_gap {
+            if self.count == 0 {
+                self.win_t0 = t;
+            } else {
+                // Nothing is known between the samples either side of a gap.
+                self.gap_s += t - self.prev_t;
+            }
             self.cell_prev_angle.copy_from_slice(&self.cur_angle);
             self.prev_r.copy_from_slice(&self.cur_r);
             self.prev_theta.copy_from_slice(&self.theta);
             self.cache = None;
             self.prev_t = t;
-            self.win_t0 = t;
-            self.count = 1;
+            self.count += 1;
+            self.after_gap = false;
             self.last = Sample {
                 t,
                 lobes,
                 amplitude,
+                angle_ce: self.last.angle_ce,
+                angle_me: self.angle_me,
+                angle_mc: self.angle_mc,
                 ..Default::default()
             };
             return Ok(None);
@@ -315,9 +335,19 @@ impl Tracker {
         &self.cell_angle
     }
 
+    /// Marks a gap in the samples (frames a recording had to exclude): the
+    /// next sample starts a new segment, no rate is taken across the gap,
+    /// and its time does not count in the window means.
+    pub fn gap(&mut self) {
+        if self.count > 0 {
+            self.after_gap = true;
+        }
+    }
+
     /// Start a new averaging window at the latest sample.
     pub fn start_window(&mut self) {
         self.win_t0 = self.prev_t;
+        self.win_gap_s = self.gap_s;
         self.win_cells.copy_from_slice(&self.cell_angle);
         self.win_me = self.angle_me;
         self.win_mc = self.angle_mc;
@@ -325,9 +355,10 @@ impl Tracker {
 
     /// Means from the window start (the first sample, or the last
     /// [`Tracker::start_window`]) to the latest sample, from the unwrapped
-    /// angles (exact, no smoothing needed). `None` if the window is empty.
+    /// angles (exact, no smoothing needed), over the time outside gaps.
+    /// `None` if the window is empty.
     pub fn window_summary(&self) -> Option<WindowSummary> {
-        let span = self.prev_t - self.win_t0;
+        let span = self.prev_t - self.win_t0 - (self.gap_s - self.win_gap_s);
         if self.count < 2 || !(span > 0.0) {
             return None;
         }
@@ -338,6 +369,7 @@ impl Tracker {
         Some(WindowSummary {
             t0: self.win_t0,
             t1: self.prev_t,
+            span,
             omega_ce: m,
             omega_ce_std: var.sqrt(),
             omega_me: (self.angle_me - self.win_me) / span,
@@ -418,6 +450,37 @@ mod tests {
             s.omega_mc,
             expect
         );
+    }
+
+    #[test]
+    fn a_gap_is_left_out_of_the_window_means() {
+        // A rigid rotation at w whose samples 100..150 are missing; the
+        // ring turns by 2.5 rad meanwhile, more than unwrapping could follow.
+        let n = 36;
+        let base = lobed(n, 3, 0.3, 0.2, 0.0);
+        let w = 0.5;
+        let dt = 0.1;
+        let mut tr = Tracker::new(n, TrackerConfig::default()).unwrap();
+        let mut skipped = false;
+        for s in 0..300 {
+            if (100..150).contains(&s) {
+                if !skipped {
+                    tr.gap();
+                    skipped = true;
+                }
+                continue;
+            }
+            let t = s as f64 * dt;
+            let a = if s >= 150 { w * t + 10.0 } else { w * t };
+            let r = tr.push(t, &rotate(&base, a, 1.0, 0.3)).unwrap();
+            assert_eq!(r.is_none(), s == 0 || s == 150, "sample {s}");
+        }
+        let s = tr.window_summary().unwrap();
+        assert!((s.omega_ce - w).abs() < 1e-9, "{s:?}");
+        assert!((s.omega_me - w).abs() < 1e-9, "{s:?}");
+        // 29.9 s of samples, 5.1 s of them the gap (from sample 99 to 150).
+        assert!((s.t1 - s.t0 - 29.9).abs() < 1e-9);
+        assert!((s.span - 24.8).abs() < 1e-9, "{s:?}");
     }
 
     #[test]

@@ -48,7 +48,7 @@ pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
 pub use error::OutputError;
 pub use summary::{
     BusErrors, Chemistry, FaultOutcome, LinkErrors, PhysicsInfo, ServoAlerts, Summary,
-    SCHEMA_VERSION,
+    MODEL_EMULATOR, MODEL_RECORDING, NO_BODY_MODEL, SCHEMA_VERSION,
 };
 pub use trace::{read_trace, Trace, TraceWriter};
 

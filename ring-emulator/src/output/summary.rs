@@ -29,7 +29,19 @@ use super::error::OutputError;
 ///   counts runs of bytes that formed no frame, `bad_values` includes
 ///   values outside the state band; `chemistry` (the share of cell-ticks
 ///   that advanced, self-resets, forced steps) is added at the end.
-pub const SCHEMA_VERSION: u32 = 3;
+/// - 4: `physics.model` names what produced the motion (`"emulator"`,
+///   `"recording"` or the name given to `loopy analyze --model`); `source`
+///   (the recording `loopy analyze` read) is added at the end.
+pub const SCHEMA_VERSION: u32 = 4;
+
+/// The value of [`PhysicsInfo::model`] for the emulator's quasi-static body.
+pub const MODEL_EMULATOR: &str = "emulator";
+/// The value of [`PhysicsInfo::model`] for a recorded motion of unnamed
+/// origin (`loopy analyze` without `--model`).
+pub const MODEL_RECORDING: &str = "recording";
+/// [`PhysicsInfo::friction`] and [`PhysicsInfo::servo`] of a motion that no
+/// body model of this crate produced.
+pub const NO_BODY_MODEL: &str = "none";
 
 /// The value of [`Summary::mode`] for a run where every byte goes through
 /// the simulated links and servo buses.
@@ -128,6 +140,11 @@ pub struct Summary {
     /// was back. Omitted without a schedule.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<FaultOutcome>,
+    /// The recording the motion came from (`loopy analyze`): file, format,
+    /// frame rate, markers, floor and gaps, as `recording::SourceInfo`
+    /// writes it (schema 4). Omitted for runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<serde_json::Value>,
 }
 
 /// What one servo's hardware alerts came to (event counts).
@@ -277,24 +294,48 @@ impl std::ops::AddAssign for BusErrors {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsInfo {
     /// Ground friction model: `"viscous"` (isotropic viscous, the default)
-    /// or `"coulomb"` (isotropic Coulomb).
+    /// or `"coulomb"` (isotropic Coulomb); `"none"` for a recording.
     pub friction: String,
-    /// Servo model, e.g. `"compliant"` (torque-limited springs) or
-    /// `"rigid"` (closest closed shape to the goal angles).
+    /// Servo model: `"stiff"` (closest closed shape to the goal angles) or
+    /// `"torque-limited"` (compliant); `"none"` for a recording.
     pub servo: String,
-    /// Physical length of one link (joint to joint), in metres.
+    /// Physical length of one link (joint to joint), in metres; for a
+    /// recording the mean measured distance between neighbouring markers.
     #[serde(with = "nullable")]
     pub link_length_m: f64,
+    /// What produced the motion: [`MODEL_EMULATOR`] (this crate's
+    /// quasi-static body, with the friction and servo above),
+    /// [`MODEL_RECORDING`], or the name given to `loopy analyze --model`
+    /// (e.g. `"mujoco-contacts"`). Schema 4; older files read as emulator.
+    #[serde(default = "emulator_model")]
+    pub model: String,
+}
+
+fn emulator_model() -> String {
+    MODEL_EMULATOR.to_string()
 }
 
 impl PhysicsInfo {
     /// A one-line description for figure captions and titles, e.g.
-    /// `"viscous friction, compliant servos, link 0.100 m"`.
+    /// `"viscous friction, stiff servos, link 0.100 m"`, or for a recording
+    /// `"recording, no body model, link 0.100 m measured"`.
     pub fn describe(&self) -> String {
-        format!(
-            "{} friction, {} servos, link {:.3} m",
-            self.friction, self.servo, self.link_length_m
-        )
+        if self.friction == NO_BODY_MODEL {
+            format!(
+                "{}, no body model, link {:.3} m measured",
+                self.model, self.link_length_m
+            )
+        } else if self.model == MODEL_EMULATOR {
+            format!(
+                "{} friction, {} servos, link {:.3} m",
+                self.friction, self.servo, self.link_length_m
+            )
+        } else {
+            format!(
+                "{}: {} friction, {} servos, link {:.3} m",
+                self.model, self.friction, self.servo, self.link_length_m
+            )
+        }
     }
 }
 

@@ -43,6 +43,7 @@ fn sample_summary() -> Summary {
             friction: "viscous".into(),
             servo: "compliant".into(),
             link_length_m: 0.1,
+            model: "emulator".into(),
         },
         closure_offset_rad: 1e-3,
         schema_version: SCHEMA_VERSION,
@@ -51,6 +52,7 @@ fn sample_summary() -> Summary {
         notes: vec![],
         chemistry: None,
         faults: Vec::new(),
+        source: None,
     }
 }
 
@@ -125,9 +127,18 @@ fn summary_round_trip_and_key_order() {
         "\"link_errors\": {\n    \"crc\": 1,\n    \"framing\": 2,\n    \"bad_values\": 3,\n    \"dropped_bytes\": 4,\n    \"timeouts\": 5,\n    \"corrected\": 6\n  }"
     ));
     assert!(json.contains(
-        "\"physics\": {\n    \"friction\": \"viscous\",\n    \"servo\": \"compliant\",\n    \"link_length_m\": 0.1\n  }"
+        "\"physics\": {\n    \"friction\": \"viscous\",\n    \"servo\": \"compliant\",\n    \"link_length_m\": 0.1,\n    \"model\": \"emulator\"\n  }"
     ));
-    assert_eq!(v["schema_version"], 3);
+    assert_eq!(v["schema_version"], 4);
+    // A schema-3 file (no physics.model) reads as the emulator's.
+    let old = json.replace(",\n    \"model\": \"emulator\"", "");
+    assert_eq!(Summary::from_json(&old).unwrap().physics.model, "emulator");
+    // A recording's source block comes last.
+    let mut rec = s.clone();
+    rec.source = Some(serde_json::json!({"file": "x.c3d", "format": "c3d"}));
+    let json = rec.to_json_pretty();
+    assert_eq!(top_keys(&json).last().unwrap(), "source");
+    assert_eq!(Summary::from_json(&json).unwrap(), rec);
 }
 
 #[test]

@@ -49,7 +49,9 @@ pub use stats::DriveStats;
 
 use crate::body::{Body, BodyConfig, ServoModel};
 use crate::jobs::Stop;
-use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
+use crate::measure::recorder::{
+    params_map, physics_info, transport, Measured, RecorderConfig, RunAbout,
+};
 use crate::measure::{Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
 use crate::output::budget::trace_stopped_note;
@@ -463,13 +465,14 @@ pub fn drive(cfg: &DriveConfig, stop: &Stop) -> Result<DriveOutcome, DriveError>
     .into();
     let measured = watch.recorder.finish(RunAbout {
         preset: &cfg.preset,
-        params: &cells.params,
+        params: params_map(&cells.params),
+        transport: transport(&cells.params),
         mode: MODE_ROBOT,
         seconds: t,
         wall_s: stats.wall_s,
         link_errors: LinkErrors::default(),
         servo_bus: stats.errors,
-        body: &body_cfg,
+        physics: physics_info(&body_cfg),
         notes: notes(
             cfg,
             &stats,
