@@ -26,6 +26,7 @@ fn summary(preset: Preset, edit: impl FnOnce(&mut RingConfig)) -> Summary {
         trace_every: TRACE_DT,
         guard: Guard::default(),
         faults: Default::default(),
+        goals: false,
     };
     run(&spec, None).expect("run").summary
 }

@@ -24,6 +24,7 @@ fn summary(seconds: f64, faults: &[&str], edit: impl FnOnce(&mut RingConfig)) ->
         trace_every: TRACE_DT,
         guard: Guard::default(),
         faults: FaultSchedule::new(faults),
+        goals: false,
     };
     run(&spec, None).expect("run").summary
 }

@@ -193,6 +193,7 @@ fn a_stopped_job_returns_interrupted_and_writes_nothing() {
         trace_every: TRACE_DT,
         guard,
         faults: Default::default(),
+        goals: false,
     };
     match run(&spec, Some(&out)) {
         Err(JobError::Interrupted { signal: 15 }) => {}

@@ -74,6 +74,11 @@ pub struct RunArgs {
     /// A file of faults, one per line as for --fault (`#` comments).
     #[arg(long, value_name = "FILE")]
     faults: Option<PathBuf>,
+    /// Also write goals.csv: every body step's servo goals (rad, after the
+    /// tick quantisation) and torque flags, for `loopy replay` and
+    /// validation/mujoco.
+    #[arg(long)]
+    goals: bool,
 }
 
 fn parse_fault(text: &str) -> Result<Fault, String> {
@@ -145,6 +150,7 @@ pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
         trace_every: a.trace.trace_every.unwrap_or(TRACE_DT),
         guard: a.trace.budget.guard(stop),
         faults,
+        goals: a.goals,
     };
     let outcome = run(&spec, Some(&a.output.out))?;
     let s = &outcome.summary;

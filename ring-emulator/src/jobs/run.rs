@@ -1,6 +1,10 @@
 //! The main job: run a ring for a while, measure it as motion capture would,
 //! and write `summary.json`, `trace.csv`, the angular-velocity figure and the
-//! animation.
+//! animation (and, asked for, `goals.csv`: what the body was told).
+//!
+//! The trace holds the initial pose at t = 0 and, by default, a row at every
+//! metric sample ([`TRACE_DT`] = [`SAMPLE_DT`]), so `loopy analyze` on it
+//! reproduces the run's own summary exactly.
 //!
 //! Everything is written through [`OutputDir`], so a run that fails leaves no
 //! file that looks like a result.
@@ -15,14 +19,19 @@ use super::guard::{check_seconds, Guard, Stop};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::{smooth_paper, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
-use crate::output::budget::{check_trace, trace_stopped_note};
+use crate::output::budget::{check_goals, check_trace, trace_stopped_note};
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
+use crate::output::GoalsWriter;
 use crate::output::{OutputDir, Summary};
 use crate::sim::faults::{FaultInjector, FaultSchedule, Recovery};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
 
-/// Robot seconds between rows of `trace.csv` by default.
-pub const TRACE_DT: f64 = 0.05;
+/// Robot seconds between rows of `trace.csv` by default: the metric
+/// sampling, so the trace holds every sample the summary was made from.
+pub const TRACE_DT: f64 = SAMPLE_DT;
+
+/// The file of [`RunSpec::goals`].
+pub const GOALS_FILE: &str = "goals.csv";
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -46,6 +55,8 @@ pub struct RunSpec {
     pub guard: Guard,
     /// Faults to inject (fidelity mode), each at its time.
     pub faults: FaultSchedule,
+    /// Also write `goals.csv`: each body step's goals and torque flags.
+    pub goals: bool,
 }
 
 /// A finished run.
@@ -74,7 +85,7 @@ pub(crate) fn progress_bar(on: bool, ticks: u64, template: &str) -> indicatif::P
 }
 
 /// Positions as plain arrays (for the trace).
-fn as_arrays(pts: &[Point2<f64>], out: &mut Vec<[f64; 2]>) {
+pub(crate) fn as_arrays(pts: &[Point2<f64>], out: &mut Vec<[f64; 2]>) {
     out.clear();
     out.extend(pts.iter().map(|p| [p.x, p.y]));
 }
@@ -140,11 +151,16 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let total_ticks = (spec.seconds / dt).round() as u64;
     let sample_every = ((SAMPLE_DT / dt).round() as u64).max(1);
     let trace_every = ((spec.trace_every / dt).round() as u64).max(1);
+    let physics_every = spec.ring.physics_every();
     let limit = spec.guard.max_output_bytes;
     if out.is_some() {
         let every = trace_every as f64 * dt;
-        check_trace(n, every, total_ticks / trace_every, limit)
+        check_trace(n, every, 1 + total_ticks / trace_every, limit)
             .map_err(crate::output::OutputError::TooLarge)?;
+        if spec.goals {
+            check_goals(n, total_ticks / physics_every, limit)
+                .map_err(crate::output::OutputError::TooLarge)?;
+        }
     }
     let mut dir = match out {
         Some(p) => Some(OutputDir::create(p)?),
@@ -153,6 +169,13 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let mut trace = match &mut dir {
         Some(d) => Some(d.trace_writer("trace.csv", n)?.with_limit(limit)),
         None => None,
+    };
+    let mut goals = match &mut dir {
+        Some(d) if spec.goals => Some(
+            GoalsWriter::new(d.create_file(GOALS_FILE)?, n)
+                .map_err(|e| dir_error(GOALS_FILE, e))?,
+        ),
+        _ => None,
     };
 
     let window_tick = total_ticks / 2;
@@ -179,6 +202,16 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
 
     let mut pts = Vec::with_capacity(n);
     let started = Instant::now();
+    // The initial pose, as the first sample and the first trace row.
+    let body = ring.body();
+    recorder
+        .sample(0.0, body.positions(), body.joint_angles())
+        .map_err(metrics_at(0.0))?;
+    if let Some(tr) = &mut trace {
+        as_arrays(body.positions(), &mut pts);
+        tr.push(0.0, &pts, body.joint_angles())
+            .map_err(|e| dir_error("trace.csv", e))?;
+    }
     for tick in 1..=total_ticks {
         for fault in injector.apply_due(&mut ring)? {
             if let Some(r) = &mut recovery {
@@ -196,6 +229,13 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
                 .sample(t, body.positions(), body.joint_angles())
                 .map_err(metrics_at(t))?;
             recorder.closure_offset(body.closure_offset());
+        }
+        if tick % physics_every == 0 {
+            if let Some(g) = &mut goals {
+                let (goal, on) = ring.body_input();
+                g.push(ring.time_s(), goal, on)
+                    .map_err(|e| dir_error(GOALS_FILE, e))?;
+            }
         }
         if tick % trace_every == 0 {
             if let Some(tr) = &mut trace {
@@ -232,6 +272,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     if let Some(dir) = dir {
         if let Some(tr) = trace {
             tr.finish().map_err(|e| dir_error("trace.csv", e))?;
+        }
+        if let Some(g) = goals {
+            g.finish().map_err(|e| dir_error(GOALS_FILE, e))?;
         }
         let title = format!(
             "Loopy, {} cells, preset {}, v = {}",

@@ -40,6 +40,8 @@ pub enum Remedy {
     TraceEvery(f64),
     /// Fewer or shorter steps.
     FewerSteps,
+    /// A shorter run (a file with a row per body step).
+    Shorter,
     /// Only a higher limit: not even one row fits.
     RaiseLimit,
 }
@@ -81,6 +83,7 @@ impl fmt::Display for TooLarge {
             Remedy::FewerSteps => {
                 f.write_str("run fewer or shorter steps, or raise --max-output-mb")
             }
+            Remedy::Shorter => f.write_str("run shorter, or raise --max-output-mb"),
             Remedy::RaiseLimit => f.write_str("raise --max-output-mb"),
         }
     }
@@ -172,6 +175,15 @@ pub fn check_trace(cells: usize, every: f64, rows: u64, limit: u64) -> Result<u6
         Remedy::TraceEvery(TwoDigits::ceil(every * rows as f64 / fit as f64))
     };
     check_rows("trace.csv", header, rows, row, limit, remedy)
+}
+
+/// Checks a `goals.csv` of `cells` cells with `rows` rows (one per body
+/// step) against `limit` bytes. Its row estimate is an upper bound
+/// ([`goals_row_bytes`](super::goals::goals_row_bytes)).
+pub fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+    let header = super::goals::goals_header(cells).len() as u64;
+    let row = super::goals::goals_row_bytes(cells);
+    check_rows("goals.csv", header, rows, row, limit, Remedy::Shorter)
 }
 
 #[cfg(test)]

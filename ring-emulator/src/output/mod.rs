@@ -39,6 +39,7 @@ pub mod animation;
 pub mod budget;
 mod dir;
 mod error;
+pub mod goals;
 pub mod plot;
 pub mod summary;
 pub mod trace;
@@ -46,6 +47,7 @@ pub mod trace;
 pub use budget::TooLarge;
 pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
 pub use error::OutputError;
+pub use goals::{GoalRow, GoalsReader, GoalsWriter};
 pub use summary::{
     BusErrors, Chemistry, FaultOutcome, LinkErrors, PhysicsInfo, ServoAlerts, Summary,
     MODEL_EMULATOR, MODEL_RECORDING, NO_BODY_MODEL, SCHEMA_VERSION,

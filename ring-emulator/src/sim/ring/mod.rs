@@ -390,6 +390,13 @@ impl Ring {
         &self.body
     }
 
+    /// What the body was told at its latest step: each servo's goal (rad,
+    /// after the tick quantisation) and whether its torque was on; the
+    /// initial zeros before the first step.
+    pub fn body_input(&self) -> (&[f64], &[bool]) {
+        (&self.goals, &self.enabled)
+    }
+
     /// Cell `i`'s morphogens now.
     pub fn morphogens(&self, i: usize) -> Morphogens {
         match &self.engine {
