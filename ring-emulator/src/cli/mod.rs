@@ -8,9 +8,11 @@
 //! | [`run`] | `run`, `bench`, `dispersion`, `presets` |
 //! | [`experiment`] | `experiment`, `morphospace`, `merge` |
 //! | [`hardware`] | `serve-bus`, `drive` |
+//! | [`analyze`] | `analyze`, `replay`, `export` |
 //! | [`report`] | the figures of a summary, printed the same by every job |
 //! | [`signals`] | Ctrl-C, SIGTERM and SIGHUP end a command cleanly |
 
+pub mod analyze;
 pub mod args;
 pub mod experiment;
 pub mod hardware;
@@ -61,6 +63,14 @@ enum Command {
     Morphospace(experiment::MorphospaceArgs),
     /// Join morphospace shard files into one result with its heatmaps.
     Merge(experiment::MergeArgs),
+    /// The paper's metrics and figures of a recorded motion (trace.csv,
+    /// Vicon Nexus CSV, C3D): summary.json, omega.png, ring.html.
+    Analyze(analyze::AnalyzeArgs),
+    /// Move the emulator's body on a goal schedule (goals.csv) and write
+    /// its trace.csv.
+    Replay(analyze::ReplayArgs),
+    /// Write the body's parameters as a file (body.json).
+    Export(analyze::ExportArgs),
 }
 
 /// Why a command failed.
@@ -128,7 +138,9 @@ pub fn main() -> ExitCode {
     // Only the commands that poll a Stop catch the signals; the others
     // (quick, or bench's tight loops) are ended by them as usual.
     let stop = match cli.command {
-        Command::Bench(_) | Command::Dispersion(_) | Command::Presets => Ok(Stop::default()),
+        Command::Bench(_) | Command::Dispersion(_) | Command::Presets | Command::Export(_) => {
+            Ok(Stop::default())
+        }
         _ => signals::stop_on_signals(),
     };
     let result = stop.and_then(|stop| {
@@ -142,6 +154,9 @@ pub fn main() -> ExitCode {
             Command::Experiment(a) => experiment::cmd_experiment(a, &stop),
             Command::Morphospace(a) => experiment::cmd_morphospace(a, &stop),
             Command::Merge(a) => experiment::cmd_merge(a, &stop),
+            Command::Analyze(a) => analyze::cmd_analyze(a, &stop),
+            Command::Replay(a) => analyze::cmd_replay(a, &stop),
+            Command::Export(a) => analyze::cmd_export(a),
         };
         // Whatever failed after a stop signal (QEMU cells die of the same
         // Ctrl-C) counts as stopped.

@@ -73,6 +73,8 @@ pub enum ArgError {
     },
     /// Parameters that do not validate together.
     Params(ParamError),
+    /// A `--param` of `analyze` other than `v` or `s`.
+    NotTransport(String),
     /// A bad `--shard`.
     Shard(ShardError),
 }
@@ -137,6 +139,10 @@ impl fmt::Display for ArgError {
             ),
             ArgError::Param { key, error } => write!(f, "--param {key}: {error}"),
             ArgError::Params(e) => write!(f, "parameters: {e}"),
+            ArgError::NotTransport(k) => write!(
+                f,
+                "--param {k}: analyze takes only v=VALUE and s=VALUE (what the motion's chemistry used)"
+            ),
             ArgError::Shard(e) => write!(f, "{e}"),
         }
     }

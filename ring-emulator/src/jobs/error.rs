@@ -4,6 +4,7 @@ use std::fmt;
 
 use cell_firmware::ParamError;
 
+use crate::body::BodyFileError;
 use crate::measure::MetricsError;
 use crate::output::OutputError;
 use crate::recording::RecordingError;
@@ -26,6 +27,25 @@ pub enum JobError {
     },
     /// A recording could not be read.
     Recording(RecordingError),
+    /// A `body.json` could not be read or holds a value out of its bound.
+    BodyFile(BodyFileError),
+    /// A goal schedule and a body file of different ring sizes.
+    CellsDiffer {
+        /// Cells of the schedule.
+        goals: usize,
+        /// Cells of the body file.
+        body: usize,
+    },
+    /// An analysis window with no usable frame.
+    EmptyWindow {
+        /// The window asked for, s.
+        from: f64,
+        /// Its end, s.
+        to: f64,
+        /// The recording's first and last frame times, s.
+        first: f64,
+        last: f64,
+    },
     /// A fault schedule that cannot be read or cannot happen.
     Fault(FaultError),
     /// A number outside its bound.
@@ -96,6 +116,21 @@ impl fmt::Display for JobError {
             JobError::Output(e) => write!(f, "{e}"),
             JobError::Metrics { t, error } => write!(f, "metrics at t = {t:.3} s: {error}"),
             JobError::Recording(e) => write!(f, "{e}"),
+            JobError::BodyFile(e) => write!(f, "{e}"),
+            JobError::CellsDiffer { goals, body } => write!(
+                f,
+                "the goal schedule has {goals} cells, the body file {body}; they must be the same ring"
+            ),
+            JobError::EmptyWindow {
+                from,
+                to,
+                first,
+                last,
+            } => write!(
+                f,
+                "no valid frame from {from} s to {to} s; the recording runs from {first} s to {last} s \
+                 (--from must be before --to, both within it, and not all in a gap)"
+            ),
             JobError::Fault(e) => write!(f, "{e}"),
             JobError::OutOfRange { what, value, bound } => {
                 write!(f, "{what} must be {bound}, got {value}")
@@ -157,6 +192,12 @@ impl From<OutputError> for JobError {
 impl From<FaultError> for JobError {
     fn from(e: FaultError) -> Self {
         JobError::Fault(e)
+    }
+}
+
+impl From<BodyFileError> for JobError {
+    fn from(e: BodyFileError) -> Self {
+        JobError::BodyFile(e)
     }
 }
 

@@ -6,13 +6,17 @@
 //! | [`run`] | `loopy run`: the emulated ring for a while |
 //! | [`experiment`] | the paper's four experiments, the morphology space |
 //! | [`bench`] | `loopy bench`: kernel throughput and real-time factors |
+//! | [`analyze`] | `loopy analyze`: the metrics and figures of a recorded motion |
+//! | [`replay`] | `loopy replay`: the body on a goal schedule |
 //! | [`error`] | the jobs' one error type |
 //! | [`guard`] | what keeps a job safe to leave running: its longest time, its output limit |
 
+pub mod analyze;
 pub mod bench;
 pub mod error;
 pub mod experiment;
 pub mod guard;
+pub mod replay;
 pub mod run;
 
 pub use error::JobError;

@@ -1,0 +1,301 @@
+//! `loopy analyze`, `loopy replay` and `loopy export body`: motion from
+//! elsewhere measured, a goal schedule replayed, the body as a file.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use cell_firmware::Params;
+use clap::{Args, Subcommand, ValueEnum};
+
+use super::args::{BodyArgs, BudgetArgs};
+use super::parse::{duration, parse_cells, parse_param, real, seconds, ArgError, Range};
+use super::report::Figures;
+use super::signals::JOB_STOP_HELP;
+use super::CliError;
+use crate::body::{BodyFile, Friction, ServoModel};
+use crate::jobs::analyze::{analyze, write, AnalyzeSpec};
+use crate::jobs::replay::{replay, split_file, ReplaySpec};
+use crate::jobs::run::TRACE_DT;
+use crate::jobs::{JobError, Stop};
+use crate::measure::recorder::physics_info;
+use crate::output::{OutputDir, MODEL_RECORDING};
+use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
+
+/// Arguments of `loopy analyze`.
+#[derive(Args, Debug)]
+#[command(after_help = JOB_STOP_HELP)]
+pub struct AnalyzeArgs {
+    /// The recording: a loopy trace.csv, a Vicon Nexus CSV (Trajectories)
+    /// or a C3D file, told apart by their content.
+    file: PathBuf,
+    /// Output directory for summary.json, omega.png and ring.html
+    /// [default: analysis, unless only --json is given].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also write the window's figures and the summary as one JSON file
+    /// (for scripts); alone, only this file is written.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// The cells' markers in ring order, e.g. `C00,C01,...` or
+    /// `Loopy:C00,...` (at least 3) [default: every labelled marker in
+    /// file order].
+    #[arg(long, value_name = "NAME,...", value_parser = parse_markers)]
+    markers: Option<Markers>,
+    /// Start of the settled window, s of the recording's time, from 0 to
+    /// 100000 [default: the midpoint of the frames analysed].
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = duration("--from"))]
+    from: Option<f64>,
+    /// Last time analysed, s, > 0 and <= 100000 [default: the end].
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = seconds("--to"))]
+    to: Option<f64>,
+    /// What produced the motion, named in the summary and the figures,
+    /// e.g. `mujoco-contacts`; 1 to 64 printable characters.
+    #[arg(long, value_name = "NAME", default_value = MODEL_RECORDING, value_parser = parse_model)]
+    model: String,
+    /// The motion's transport speed or grid spacing, `v=VALUE` or
+    /// `s=VALUE` (repeatable, bounds as for run); with both, the analytic
+    /// omega_mc is given.
+    #[arg(long = "param", value_name = "v=|s=VALUE", value_parser = parse_transport)]
+    params: Vec<(String, f64)>,
+    /// Longest gap of a marker that is filled by interpolation, s, from 0
+    /// to 100000; longer gaps are excluded from the metrics.
+    #[arg(long, value_name = "SECONDS", default_value = "0.5", allow_negative_numbers = true, value_parser = duration("--max-gap"))]
+    max_gap: f64,
+    /// The file's up axis (+X, -X, +Y, -Y, +Z, -Z) [default: found from the
+    /// floor plane].
+    #[arg(long, value_name = "AXIS", allow_hyphen_values = true, value_parser = parse_axis)]
+    vertical: Option<SignedAxis>,
+    /// Read the file as this format instead of telling it from the content.
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
+}
+
+/// The formats `--format` forces.
+#[derive(Copy, Clone, Debug, ValueEnum)]
+pub enum FormatArg {
+    /// The emulator's trace.csv.
+    Trace,
+    /// Vicon Nexus CSV.
+    Vicon,
+    /// C3D.
+    C3d,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Format {
+        match f {
+            FormatArg::Trace => Format::TraceCsv,
+            FormatArg::Vicon => Format::ViconCsv,
+            FormatArg::C3d => Format::C3d,
+        }
+    }
+}
+
+/// A `--markers` list.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Markers(pub Vec<String>);
+
+fn parse_markers(s: &str) -> Result<Markers, String> {
+    let names: Vec<String> = s.split(',').map(|m| m.trim().to_string()).collect();
+    if names.iter().any(String::is_empty) {
+        return Err(format!(
+            "{s:?} has an empty entry; list marker names like C00,C01,C02"
+        ));
+    }
+    Ok(Markers(names))
+}
+
+/// Longest `--model` name.
+const MODEL_MAX: usize = 64;
+
+fn parse_model(s: &str) -> Result<String, String> {
+    let ok = (1..=MODEL_MAX).contains(&s.chars().count()) && !s.chars().any(char::is_control);
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "must be 1 to {MODEL_MAX} printable characters, got {} characters",
+            s.chars().count()
+        ))
+    }
+}
+
+fn parse_axis(s: &str) -> Result<SignedAxis, String> {
+    SignedAxis::parse(s)
+        .ok_or_else(|| format!("{s:?} is not an axis; one of +X, -X, +Y, -Y, +Z, -Z"))
+}
+
+/// `v=VALUE` or `s=VALUE`, checked against the parameter's bound.
+fn parse_transport(s: &str) -> Result<(String, f64), ArgError> {
+    let o = parse_param(s)?;
+    let limit = match o.key.as_str() {
+        "v" | "s" => Params::limit(&o.key),
+        _ => None,
+    };
+    let Some(limit) = limit else {
+        return Err(ArgError::NotTransport(o.key));
+    };
+    limit.check(o.value).map_err(|error| ArgError::Param {
+        key: o.key.clone(),
+        error,
+    })?;
+    Ok((o.key, f64::from(o.value)))
+}
+
+/// `loopy analyze`: nothing is written unless the whole analysis succeeds.
+pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
+    let opts = ReadOptions {
+        format: a.format.map(Format::from),
+        markers: a.markers.map(|m| m.0),
+        max_gap: MaxGap::Seconds(a.max_gap),
+        vertical: a.vertical,
+        ..ReadOptions::default()
+    };
+    let rec = read(&a.file, &opts).map_err(JobError::from)?;
+    let spec = AnalyzeSpec {
+        from: a.from,
+        to: a.to,
+        model: a.model,
+        params: a.params.into_iter().collect::<BTreeMap<_, _>>(),
+    };
+    let analysis = analyze(&rec, &spec, stop)?;
+    let out = match (&a.out, &a.json) {
+        (None, None) => Some(PathBuf::from("analysis")),
+        (o, _) => o.clone(),
+    };
+    write(&analysis, &rec, out.as_deref(), a.json.as_deref(), stop)?;
+    let s = &analysis.measured.summary;
+    let src = &rec.source;
+    println!(
+        "{}: {}, {:.4} Hz, {} frames, {} markers; {} frames interpolated, {} excluded in {} gaps",
+        a.file.display(),
+        src.format,
+        src.frame_rate_hz,
+        src.frames,
+        src.marker_count,
+        src.interpolated_frames,
+        src.excluded_frames,
+        src.gaps.len()
+    );
+    let w = &analysis.window;
+    println!(
+        "window             t = {} to {} s ({} s measured; {})",
+        w.t0,
+        w.t1,
+        w.measured_s,
+        s.physics.describe()
+    );
+    println!("{}", Figures(s));
+    for p in out.iter().chain(a.json.iter()) {
+        println!("wrote              {}", p.display());
+    }
+    Ok(())
+}
+
+/// Arguments of `loopy replay`.
+#[derive(Args, Debug)]
+#[command(after_help = JOB_STOP_HELP)]
+pub struct ReplayArgs {
+    /// The goal schedule (goals.csv of `loopy run --goals`).
+    #[arg(long, value_name = "FILE")]
+    goals: PathBuf,
+    /// The body (body.json of `loopy export body`) [default: the default
+    /// body with --friction and --servo].
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["friction", "servo"])]
+    body: Option<PathBuf>,
+    #[command(flatten)]
+    models: BodyArgs,
+    /// The trace to write.
+    #[arg(long, value_name = "FILE", default_value = "trace.csv")]
+    out: PathBuf,
+    /// Robot seconds between rows of the trace, > 0 and <= 100000.
+    #[arg(long, value_name = "SECONDS", default_value_t = TRACE_DT, allow_negative_numbers = true, value_parser = seconds("--trace-every"))]
+    trace_every: f64,
+    #[command(flatten)]
+    budget: BudgetArgs,
+}
+
+/// `loopy replay`.
+pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
+    let (cells, body) = match &a.body {
+        Some(p) => {
+            let (c, b) = BodyFile::read(p).map_err(JobError::from)?;
+            (Some(c), b)
+        }
+        None => (None, a.models.body((Friction::Viscous, ServoModel::Stiff))),
+    };
+    let spec = ReplaySpec {
+        goals: a.goals,
+        body,
+        cells,
+        out: a.out,
+        trace_every: a.trace_every,
+        guard: a.budget.guard(stop),
+    };
+    let o = replay(&spec)?;
+    println!(
+        "replayed           {} steps, {:.3} s of robot time, {} cells ({}) in {:.1} s",
+        o.steps,
+        o.seconds,
+        o.cells,
+        physics_info(&spec.body).describe(),
+        o.wall_s
+    );
+    println!(
+        "wrote              {} ({} rows)",
+        spec.out.display(),
+        o.trace_rows
+    );
+    Ok(())
+}
+
+/// Arguments of `loopy export`.
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    #[command(subcommand)]
+    what: ExportWhat,
+}
+
+#[derive(Subcommand, Debug)]
+enum ExportWhat {
+    /// The body's parameters as body.json (for `loopy replay` and
+    /// validation/mujoco).
+    Body(ExportBodyArgs),
+}
+
+/// Arguments of `loopy export body`.
+#[derive(Args, Debug)]
+pub struct ExportBodyArgs {
+    /// Number of cells in the ring, 3 to 253.
+    #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
+    cells: u16,
+    #[command(flatten)]
+    models: BodyArgs,
+    /// Mass of one cell, kg, > 0 and <= 100 (only engines with inertia
+    /// use it) [default: 0.12, an estimate].
+    #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Range::positive_to(100.0)))]
+    mass_per_cell: Option<f64>,
+    /// Where to write it.
+    #[arg(long, value_name = "FILE", default_value = "body.json")]
+    out: PathBuf,
+}
+
+/// `loopy export`.
+pub fn cmd_export(a: ExportArgs) -> Result<(), CliError> {
+    match a.what {
+        ExportWhat::Body(b) => {
+            let cfg = b.models.body((Friction::Viscous, ServoModel::Stiff));
+            let mut file = BodyFile::new(usize::from(b.cells), &cfg);
+            if let Some(m) = b.mass_per_cell {
+                file.mass_per_cell_kg = m;
+            }
+            let (dir, name) = split_file(&b.out)?;
+            let mut d = OutputDir::create(&dir).map_err(JobError::from)?;
+            d.write(&name, file.to_json_pretty().as_bytes())
+                .map_err(JobError::from)?;
+            d.commit().map_err(JobError::from)?;
+            println!("wrote              {}", b.out.display());
+            Ok(())
+        }
+    }
+}
