@@ -280,7 +280,7 @@ fn long_runs_and_large_outputs_are_refused_up_front() {
     refused(
         "run",
         &["--mode", "fast", "--seconds", "1e5"],
-        "trace.csv would grow to about 5232 MB",
+        "trace.csv would grow to about 13080 MB",
         Some(&out),
     );
     refused(
@@ -362,11 +362,13 @@ fn trace_every_thins_the_trace() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let trace = ring_emulator::output::read_trace(out.join("trace.csv")).unwrap();
-    assert_eq!(trace.len(), 40);
+    // The initial pose at t = 0, then a row every 0.5 s.
+    assert_eq!(trace.len(), 41);
+    assert_eq!(trace.t[0], 0.0);
     assert!(
-        (trace.t[1] - trace.t[0] - 0.5).abs() < 1e-6,
+        (trace.t[2] - trace.t[1] - 0.5).abs() < 1e-6,
         "{:?}",
-        &trace.t[..2]
+        &trace.t[..3]
     );
     let _ = std::fs::remove_dir_all(&out);
 }
