@@ -24,6 +24,12 @@ if ! python3 -c 'import dynamixel_sdk' >/dev/null 2>&1; then
     python3 -m pip install --quiet --disable-pip-version-check \
         -r validation/dynamixel-sdk/requirements.txt
 fi
+# MuJoCo and pytest, for the validation's short check (validation/mujoco).
+if ! python3 -c 'import mujoco, pytest' >/dev/null 2>&1; then
+    echo "== installing MuJoCo (validation/mujoco/requirements.txt)"
+    python3 -m pip install --quiet --disable-pip-version-check \
+        -r validation/mujoco/requirements.txt
+fi
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
 
@@ -45,6 +51,14 @@ else
     cargo test --workspace --locked --no-fail-fast --lib --bins --tests
 fi
 cargo test --workspace --locked --doc
+
+# The full table is its own command (hours): docs/validation.md.
+echo "== validation/mujoco: pytest, and the pipeline on 30 s of robot time (run_table.py --ci)"
+python3 -m pytest -q -p no:cacheprovider validation/mujoco
+cargo build --locked -q -p ring-emulator --bin loopy
+vt=$(mktemp -d)
+python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
+rm -rf "$vt"
 
 # ---- board images (crates/*, each its own workspace) ----
 host=$(rustc -vV | sed -n 's/^host: //p')

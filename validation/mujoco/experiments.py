@@ -4,8 +4,8 @@ experiments, on short cut schedules.
 
   python3 experiments.py --loopy target/release/loopy --out runs/mujoco-experiments [--only NAME ...]
 
-Needs, besides the table's commands (run_table.LOOPY_CLI), an emulator replay
-of an arbitrary goal schedule ("replay" below; not in loopy yet):
+Needs, besides the table's commands (run_table.LOOPY_CLI), the emulator's
+replay of an arbitrary goal schedule:
 
   loopy replay --goals goals.csv --body body.json --out trace.csv
 
@@ -150,9 +150,9 @@ def main(argv=None):
                 lm.write_json_atomic(p, b)
         return p
 
-    def analyze(trace, t0, t1):
+    def analyze(trace, t0, t1, model):
         js = os.path.splitext(trace)[0] + ".analysis.json"
-        rt.sh(rt.fill(cli["analyze"], loopy=a.loopy, trace=trace, json=js,
+        rt.sh(rt.fill(cli["analyze"], loopy=a.loopy, trace=trace, json=js, model=model,
                       **{"from": f"{t0:g}", "to": f"{t1:g}"}), log)
         return rt.analysis_fields(js)
 
@@ -162,7 +162,7 @@ def main(argv=None):
         if not os.path.exists(os.path.join(srcdir, "goals.csv")):
             rt.sh(rt.fill(cli["run"], loopy=a.loopy, preset=rt.PRESET, v=f"{v:g}", beta=f"{beta:g}",
                           fail=",".join(map(str, range(k))), seconds=secs, seed=1,
-                          friction="viscous", servo="stiff", out=srcdir), log)
+                          friction="viscous", servo="stiff", out=srcdir) + rt.GOALS_FLAG, log)
         goals = os.path.join(a.out, f"{src}.goals.csv")
         if not os.path.exists(goals):
             cut(os.path.join(srcdir, "goals.csv"), goals, t0, t1)
@@ -172,17 +172,20 @@ def main(argv=None):
             trace = os.path.join(a.out, f"{src}.emulator-{name.replace('/', '-').replace(' ', '-')}.trace.csv")
             if not os.path.exists(trace):
                 rt.sh(rt.fill(cli["replay"], loopy=a.loopy, goals=goals, body=bj, out=trace), log)
-            rows.append({"schedule": src, "engine": "emulator", "experiment": name, **analyze(trace, w0, t1 - t0)})
+            model = "emulator-" + name.replace("/", "-").replace(" ", "-")
+            rows.append({"schedule": src, "engine": "emulator", "experiment": name,
+                         **analyze(trace, w0, t1 - t0, model)})
     for name in names:
         src, (fr, sv), over = MUJOCO[name]
         _, _, _, _, (t0, t1, w0) = SOURCES[src]
         goals = os.path.join(a.out, f"{src}.goals.csv")
         trace = os.path.join(a.out, f"{src}.mujoco-{name.split(':')[-1]}.trace.csv")
         if not os.path.exists(trace):
-            s = lm.replay(goals, lm.load_body(body_json(fr, sv)), lm.ModelOptions(**over), trace)
+            s = lm.replay(goals, lm.load_body(body_json(fr, sv)), lm.ModelOptions(**over), trace,
+                          trace_dt=rt.TRACE_DT)
             lm.write_json_atomic(trace.replace(".trace.csv", ".replay.json"), s)
         rows.append({"schedule": src, "engine": "mujoco", "experiment": name.split(":")[-1],
-                     **analyze(trace, w0, t1 - t0)})
+                     **analyze(trace, w0, t1 - t0, "mujoco-" + name.split(":")[-1])})
         print(f"{name}: omega_ce {rows[-1]['omega_ce']:+.5f}", flush=True)
     cols = ["schedule", "engine", "experiment", "omega_ce", "omega_ce_std", "omega_me", "omega_mc", "lobes",
             "turning_distance"]

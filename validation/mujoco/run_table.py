@@ -8,7 +8,8 @@ For each condition (v, beta, failed motors) it
   3. replays the goals through MuJoCo (loopy_mujoco.py) for each MuJoCo
      variant, writing trace.csv;
   4. computes every metric with `loopy analyze` on every trace (one
-     definition for both engines: ring-emulator/src/metrics.rs);
+     definition for both engines: ring-emulator/src/measure/, the Recorder
+     that `loopy run` measures with), each summary naming its model;
   5. writes table.csv, table.json and table.md into --out (atomically).
 
   python3 run_table.py --loopy target/release/loopy --out runs/validation
@@ -17,7 +18,7 @@ For each condition (v, beta, failed motors) it
 The `loopy` command lines are the templates in LOOPY_CLI below; if the Rust
 side names an option differently, pass --cli FILE.json with the templates
 to replace (same keys). Placeholders: {loopy} {preset} {v} {beta} {fail}
-{seconds} {seed} {friction} {servo} {out} {trace} {from} {to} {json}.
+{seconds} {seed} {friction} {servo} {out} {trace} {from} {to} {json} {model}.
 """
 from __future__ import annotations
 
@@ -37,20 +38,26 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import loopy_mujoco as lm  # noqa: E402
 
-# The contract's commands (see README.md, "Contract"). `run` must write
-# {out}/goals.csv and {out}/trace.csv; `export_body` writes body.json to
-# {json}; `analyze` writes its summary JSON to {json}.
+# The contract's commands (see README.md, "Contract"). `run` writes
+# {out}/trace.csv, and with GOALS_FLAG appended {out}/goals.csv;
+# `export_body` writes body.json to {json}; `analyze` writes its window and
+# summary JSON to {json}.
 LOOPY_CLI = {
     "run": ["{loopy}", "run", "--mode", "fast", "--preset", "{preset}",
             "--param", "v={v}", "--param", "beta={beta}", "--fail", "{fail}",
             "--seconds", "{seconds}", "--seed", "{seed}",
-            "--friction", "{friction}", "--servo", "{servo}",
-            "--goals", "--out", "{out}"],
+            "--friction", "{friction}", "--servo", "{servo}", "--out", "{out}"],
     "export_body": ["{loopy}", "export", "body", "--friction", "{friction}",
                     "--servo", "{servo}", "--out", "{json}"],
     "analyze": ["{loopy}", "analyze", "{trace}", "--from", "{from}", "--to", "{to}",
-                "--json", "{json}"],
+                "--model", "{model}", "--json", "{json}"],
 }
+# Appended to the first emulator run of a condition: the chemistry does not
+# depend on the body (fast mode), so one goals.csv serves every engine.
+GOALS_FLAG = ["--goals"]
+# Trace rows every 20 ms, as `loopy run` samples its metrics, so that both
+# engines are measured at the same instants.
+TRACE_DT = 0.02
 
 EMULATOR_MODELS = [("viscous", "stiff"), ("viscous", "torque-limited"),
                    ("coulomb", "stiff"), ("coulomb", "torque-limited")]
@@ -142,11 +149,16 @@ def run_condition(c: dict, a, cli: dict) -> list[dict]:
     goals = None
     for fr, sv in EMULATOR_MODELS:
         out = os.path.join(base, f"emulator-{fr}-{sv}")
-        if not (a.resume and os.path.exists(os.path.join(out, "trace.csv"))):
+        first = goals is None
+        done = os.path.exists(os.path.join(out, "trace.csv")) and (
+            not first or os.path.exists(os.path.join(out, "goals.csv")))
+        if not (a.resume and done):
             sh(fill(cli["run"], loopy=a.loopy, preset=PRESET, v=f"{c['v']:g}", beta=f"{c['beta']:g}",
-                    fail=fail, seconds=f"{a.seconds:g}", seed=a.seed, friction=fr, servo=sv, out=out), log)
+                    fail=fail, seconds=f"{a.seconds:g}", seed=a.seed, friction=fr, servo=sv, out=out)
+               + (GOALS_FLAG if first else []), log)
         goals = goals or os.path.join(out, "goals.csv")
-        rows.append({"engine": "emulator", "model": f"{fr}/{sv}", "trace": os.path.join(out, "trace.csv")})
+        rows.append({"engine": "emulator", "model": f"{fr}/{sv}", "trace": os.path.join(out, "trace.csv"),
+                     "model_name": f"emulator-{fr}-{sv}"})
     # 2-3. MuJoCo replays of the same goals.
     for var in a.mujoco:
         fr, sv, over = MUJOCO_VARIANTS[var]
@@ -163,13 +175,13 @@ def run_condition(c: dict, a, cli: dict) -> list[dict]:
         os.makedirs(out, exist_ok=True)
         trace = os.path.join(out, "trace.csv")
         if not (a.resume and os.path.exists(trace)):
-            s = lm.replay(goals, body, opt, trace)
+            s = lm.replay(goals, body, opt, trace, trace_dt=TRACE_DT)
             lm.write_json_atomic(os.path.join(out, "replay.json"), s)
-        rows.append({"engine": "mujoco", "model": var, "trace": trace})
+        rows.append({"engine": "mujoco", "model": var, "trace": trace, "model_name": var})
     # 4. One analysis for all traces.
     for r in rows:
         js = os.path.join(os.path.dirname(r["trace"]), "analysis.json")
-        sh(fill(cli["analyze"], loopy=a.loopy, trace=r["trace"], json=js,
+        sh(fill(cli["analyze"], loopy=a.loopy, trace=r["trace"], json=js, model=r.pop("model_name"),
                 **{"from": f"{t_from:g}", "to": f"{t_to:g}"}), log)
         r.update(analysis_fields(js))
         r.update({"condition": name, "v": c["v"], "beta": c["beta"], "failed": c["failed"],
