@@ -150,16 +150,8 @@ impl BodyFile {
             cells: cells as u64,
             link_length_m: cfg.link_length,
             mass_per_cell_kg: MASS_PER_CELL_KG,
-            friction: match cfg.friction {
-                Friction::Viscous => "viscous",
-                Friction::Coulomb => "coulomb",
-            }
-            .into(),
-            servo: match cfg.servo {
-                ServoModel::Stiff => "stiff",
-                ServoModel::TorqueLimited => "torque-limited",
-            }
-            .into(),
+            friction: cfg.friction.name().into(),
+            servo: cfg.servo.name().into(),
             stiffness_nm_per_rad: cfg.stiffness,
             torque_limit_nm: cfg.torque_limit,
             servo_damping_nms_per_rad: cfg.servo_damping,
@@ -223,28 +215,20 @@ impl BodyFile {
                 return Err(err(key, v.to_string(), b.to_string()));
             }
         }
-        let friction = match self.friction.as_str() {
-            "viscous" => Friction::Viscous,
-            "coulomb" => Friction::Coulomb,
-            other => {
-                return Err(err(
-                    "friction",
-                    format!("{other:?}"),
-                    "must be \"viscous\" or \"coulomb\"".into(),
-                ))
-            }
-        };
-        let servo = match self.servo.as_str() {
-            "stiff" => ServoModel::Stiff,
-            "torque-limited" => ServoModel::TorqueLimited,
-            other => {
-                return Err(err(
-                    "servo",
-                    format!("{other:?}"),
-                    "must be \"stiff\" or \"torque-limited\"".into(),
-                ))
-            }
-        };
+        let friction = Friction::from_name(&self.friction).ok_or_else(|| {
+            err(
+                "friction",
+                format!("{:?}", self.friction),
+                "must be \"viscous\" or \"coulomb\"".into(),
+            )
+        })?;
+        let servo = ServoModel::from_name(&self.servo).ok_or_else(|| {
+            err(
+                "servo",
+                format!("{:?}", self.servo),
+                "must be \"stiff\" or \"torque-limited\"".into(),
+            )
+        })?;
         // Counts beyond any bound would wrap in a usize cast; the bounds
         // below name them.
         let count = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);

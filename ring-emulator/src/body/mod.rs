@@ -88,6 +88,25 @@ pub enum Friction {
     Coulomb,
 }
 
+impl Friction {
+    /// Both laws.
+    pub const ALL: [Friction; 2] = [Friction::Viscous, Friction::Coulomb];
+
+    /// `"viscous"` or `"coulomb"`, as summaries, captions and body.json
+    /// name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Friction::Viscous => "viscous",
+            Friction::Coulomb => "coulomb",
+        }
+    }
+
+    /// The law of this name.
+    pub fn from_name(s: &str) -> Option<Friction> {
+        Friction::ALL.into_iter().find(|f| f.name() == s)
+    }
+}
+
 /// How the servos hold their goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ServoModel {
@@ -96,6 +115,25 @@ pub enum ServoModel {
     Stiff,
     /// Compliant servos with stiffness and a torque limit.
     TorqueLimited,
+}
+
+impl ServoModel {
+    /// Both models.
+    pub const ALL: [ServoModel; 2] = [ServoModel::Stiff, ServoModel::TorqueLimited];
+
+    /// `"stiff"` or `"torque-limited"`, as summaries, captions and body.json
+    /// name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ServoModel::Stiff => "stiff",
+            ServoModel::TorqueLimited => "torque-limited",
+        }
+    }
+
+    /// The model of this name.
+    pub fn from_name(s: &str) -> Option<ServoModel> {
+        ServoModel::ALL.into_iter().find(|m| m.name() == s)
+    }
 }
 
 /// Parameters of the body. All fields are public; call [`BodyConfig::validate`]

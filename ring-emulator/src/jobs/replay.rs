@@ -128,7 +128,7 @@ pub fn replay(spec: &ReplaySpec) -> Result<ReplayOutcome, JobError> {
         if !(1..=nanos(MAX_STEP_S)).contains(&step) {
             return Err(bad(format!(
                 "a step of {} s from the row before, expected 1 ns to {MAX_STEP_S} s",
-                (row.t - t_last)
+                step as f64 / 1e9
             )));
         }
         // The same expression as the ring's body step: ns as f64 times 1e-9.

@@ -19,7 +19,7 @@ use super::modes::{omega_mc_analytic, omega_mc_discrete};
 use super::shape::{regular_polygon, turning_distance};
 use super::tracker::{Sample, Tracker, TrackerConfig, WindowSummary};
 use super::MetricsError;
-use crate::body::{BodyConfig, Friction, ServoModel};
+use crate::body::BodyConfig;
 use crate::output::animation::Animation;
 use crate::output::summary::{
     BusErrors, LinkErrors, PhysicsInfo, Summary, MODEL_EMULATOR, SCHEMA_VERSION,
@@ -298,16 +298,8 @@ pub fn params_map(p: &Params) -> BTreeMap<String, f64> {
 /// How the body model is named in summaries and captions.
 pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
     PhysicsInfo {
-        friction: match body.friction {
-            Friction::Viscous => "viscous",
-            Friction::Coulomb => "coulomb",
-        }
-        .into(),
-        servo: match body.servo {
-            ServoModel::Stiff => "stiff",
-            ServoModel::TorqueLimited => "torque-limited",
-        }
-        .into(),
+        friction: body.friction.name().into(),
+        servo: body.servo.name().into(),
         link_length_m: body.link_length,
         model: MODEL_EMULATOR.to_string(),
     }
