@@ -224,6 +224,68 @@ def write_outputs(rows: list[dict], a) -> None:
     wr = lm.AtomicWriter(os.path.join(a.out, "table.md"))
     wr.write("\n".join(lines) + "\n")
     wr.commit()
+    wr = lm.AtomicWriter(os.path.join(a.out, "table-wide.md"))
+    wr.write(wide_tables(rows, a))
+    wr.commit()
+
+
+def wide_tables(rows: list[dict], a) -> str:
+    """One table per metric: a row per condition, a column per model (the
+    layout of docs/validation.md), and each MuJoCo model's omega_ce against
+    the emulator model it is matched with."""
+    models = []
+    for r in rows:
+        if r["model"] not in models:
+            models.append(r["model"])
+    conds = []
+    for r in rows:
+        if r["condition"] not in conds:
+            conds.append(r["condition"])
+    at = {(r["condition"], r["model"]): r for r in rows}
+
+    def num(x, fmt):
+        return "nan" if not isinstance(x, (int, float)) or math.isnan(x) else format(x, fmt)
+
+    out = [f"Preset `{PRESET}`, seed {a.seed}, {a.seconds:g} s per run, metrics over "
+           f"[{a.seconds * a.window_from:g}, {a.seconds:g}] s by `loopy analyze` on each trace.", ""]
+    head = "| v | beta | failed | " + " | ".join(models) + " |"
+    rule = "|---|---|---|" + "---|" * len(models)
+    for key, fmt, title in (("omega_ce", "+.5f", "omega_ce (rad/s)"), ("omega_me", "+.4f", "omega_me (rad/s)"),
+                            ("omega_mc", "+.4f", "omega_mc (rad/s)"), ("lobes", "d", "lobes"),
+                            ("turning_distance", ".3f", "turning distance")):
+        out += [f"**{title}**", "", head, rule]
+        for c in conds:
+            r0 = next(r for r in rows if r["condition"] == c)
+            cells = [num(at[(c, m)][key], fmt) if (c, m) in at else "" for m in models]
+            out.append(f"| {r0['v']:g} | {r0['beta']:g} | {r0['failed']} | " + " | ".join(cells) + " |")
+        out.append("")
+    pairs = [(m, MATCHED.get(m)) for m in models if m in MATCHED]
+    if pairs:
+        out += ["**MuJoCo omega_ce against the emulator model it is matched with** "
+                "(MuJoCo / emulator - 1)", "",
+                "| v | beta | failed | " + " | ".join(f"{m} / {e}" for m, e in pairs) + " |",
+                "|---|---|---|" + "---|" * len(pairs)]
+        for c in conds:
+            r0 = next(r for r in rows if r["condition"] == c)
+            cells = []
+            for m, e in pairs:
+                x, y = at.get((c, m)), at.get((c, e))
+                if x and y and abs(y["omega_ce"]) > 0:
+                    cells.append(f"{100 * (x['omega_ce'] / y['omega_ce'] - 1):+.0f} %")
+                else:
+                    cells.append("")
+            out.append(f"| {r0['v']:g} | {r0['beta']:g} | {r0['failed']} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+# Each MuJoCo variant and the emulator model whose floor and servo it has.
+MATCHED = {
+    "mujoco-contacts": "coulomb/torque-limited",
+    "mujoco-contacts-compliant": "coulomb/torque-limited",
+    "mujoco-uniform-coulomb": "coulomb/torque-limited",
+    "mujoco-viscous": "viscous/torque-limited",
+}
 
 
 def ci_checks(rows: list[dict]) -> list[str]:
@@ -269,7 +331,7 @@ def trace_distance(a: str, b: str) -> float:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--loopy", required=True, help="path of a loopy binary implementing the contract")
-    ap.add_argument("--out", default="runs/validation-table")
+    ap.add_argument("--out", default="runs/validation")
     ap.add_argument("--ci", action="store_true",
                     help="one condition (v=1, beta=225, 6 failed), 30 s of robot time, 2 ms MuJoCo step: "
                          "checks the pipeline end to end in under a minute")
@@ -283,6 +345,8 @@ def main(argv=None):
     ap.add_argument("--mass", type=float, help="override mass_per_cell_kg of the exported body.json")
     ap.add_argument("--cli", help="JSON file with loopy command templates to replace (keys of LOOPY_CLI)")
     ap.add_argument("--resume", action="store_true", help="keep traces that already exist")
+    ap.add_argument("--conditions", nargs="*", metavar="NAME",
+                    help="only these conditions, by folder name (e.g. v+1_beta225_failed0)")
     a = ap.parse_args(argv)
     if lm.mujoco is None:
         raise SystemExit("the mujoco package is missing: pip install -r validation/mujoco/requirements.txt")
@@ -300,6 +364,12 @@ def main(argv=None):
     os.makedirs(a.out, exist_ok=True)
     started = time.time()
     conds = conditions(a.ci)
+    if a.conditions:
+        unknown = set(a.conditions) - {cond_name(c) for c in conds}
+        if unknown:
+            raise SystemExit(f"unknown conditions {sorted(unknown)}; "
+                             f"choose from {[cond_name(c) for c in conds]}")
+        conds = [c for c in conds if cond_name(c) in a.conditions]
     rows = []
     with cf.ProcessPoolExecutor(max_workers=max(1, a.jobs)) as ex:
         for res in ex.map(run_condition, conds, [a] * len(conds), [cli] * len(conds)):

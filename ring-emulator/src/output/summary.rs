@@ -317,14 +317,23 @@ fn emulator_model() -> String {
 
 impl PhysicsInfo {
     /// A one-line description for figure captions and titles, e.g.
-    /// `"viscous friction, stiff servos, link 0.100 m"`, or for a recording
-    /// `"recording, no body model, link 0.100 m measured"`.
+    /// `"viscous friction, stiff servos, link 0.100 m"` (the emulator's
+    /// body); for a recording `"recorded motion, no body model, link 0.100 m
+    /// measured"`, or with a model name `"mujoco-contacts (recorded motion,
+    /// link 0.100 m measured)"`.
     pub fn describe(&self) -> String {
         if self.friction == NO_BODY_MODEL {
-            format!(
-                "{}, no body model, link {:.3} m measured",
-                self.model, self.link_length_m
-            )
+            if self.model == MODEL_RECORDING {
+                format!(
+                    "recorded motion, no body model, link {:.3} m measured",
+                    self.link_length_m
+                )
+            } else {
+                format!(
+                    "{} (recorded motion, link {:.3} m measured)",
+                    self.model, self.link_length_m
+                )
+            }
         } else if self.model == MODEL_EMULATOR {
             format!(
                 "{} friction, {} servos, link {:.3} m",

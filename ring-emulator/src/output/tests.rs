@@ -592,3 +592,24 @@ fn viridis_ends() {
     assert_eq!(plot::viridis(1.0), plot::Rgb(253, 231, 37));
     assert_eq!(plot::viridis(7.0), plot::Rgb(253, 231, 37));
 }
+
+#[test]
+fn captions_name_the_model() {
+    let mut p = sample_summary().physics;
+    assert_eq!(
+        p.describe(),
+        "viscous friction, compliant servos, link 0.100 m"
+    );
+    p.friction = "none".into();
+    p.servo = "none".into();
+    p.model = "recording".into();
+    assert_eq!(
+        p.describe(),
+        "recorded motion, no body model, link 0.100 m measured"
+    );
+    p.model = "mujoco-contacts".into();
+    assert_eq!(
+        p.describe(),
+        "mujoco-contacts (recorded motion, link 0.100 m measured)"
+    );
+}
