@@ -167,10 +167,10 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
     let s = &analysis.measured.summary;
     let src = &rec.source;
     println!(
-        "{}: {}, {:.4} Hz, {} frames, {} markers; {} frames interpolated, {} excluded in {} gaps",
+        "{}: {}, {} Hz, {} frames, {} markers; {} frames interpolated, {} excluded in {} gaps",
         a.file.display(),
         src.format,
-        src.frame_rate_hz,
+        (src.frame_rate_hz * 1e4).round() / 1e4,
         src.frames,
         src.marker_count,
         src.interpolated_frames,
@@ -179,7 +179,7 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
     );
     let w = &analysis.window;
     println!(
-        "window             t = {} to {} s ({} s measured; {})",
+        "window             t = {} to {} s ({:.3} s measured; {})",
         w.t0,
         w.t1,
         w.measured_s,

@@ -260,7 +260,8 @@ pub fn write(
     if let Some(out) = out {
         let dir = OutputDir::create(out)?;
         let m = &analysis.measured;
-        let plot = omega_plot(&m.summary, &m.samples, title(rec), "recorded motion");
+        let source = format!("{} recording", rec.source.format);
+        let plot = omega_plot(&m.summary, &m.samples, title(rec), &source);
         write_results(dir, m, &plot, stop)?;
     }
     if let Some(d) = json_dir {
@@ -276,9 +277,11 @@ fn title(rec: &Recording) -> String {
     let name = Path::new(&s.file)
         .file_name()
         .map_or(s.file.clone(), |n| n.to_string_lossy().into_owned());
+    // The rate to 4 decimals, without trailing zeros (100 Hz, 119.88 Hz).
+    let rate = (s.frame_rate_hz * 1e4).round() / 1e4;
     format!(
-        "Loopy recording {name}: {}, {:.4} Hz, {} markers",
-        s.format, s.frame_rate_hz, s.marker_count
+        "Loopy recording {name}: {}, {rate} Hz, {} markers",
+        s.format, s.marker_count
     )
 }
 

@@ -17,7 +17,7 @@ use nalgebra::Point2;
 use super::error::{metrics_at, JobError};
 use super::guard::{check_seconds, Guard, Stop};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
-use crate::measure::{smooth_paper, Recorder, Sample, SAMPLE_DT};
+use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
 use crate::output::budget::{check_goals, check_trace, trace_stopped_note};
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
@@ -321,26 +321,63 @@ pub(crate) fn write_results(
 }
 
 /// The angular-velocity figure of any measured motion: smoothed with the
-/// paper's kernel, the analytic omega_mc beside the measured ones.
+/// paper's kernel (5 % of all samples), the analytic omega_mc beside the
+/// measured ones. A recording's gaps break the lines: each stretch between
+/// gaps is smoothed on its own.
 pub(crate) fn omega_plot(
     summary: &Summary,
     samples: &[Sample],
     title: String,
     source: &str,
 ) -> OmegaPlot {
-    let t: Vec<f64> = samples.iter().map(|s| s.t).collect();
-    let pick = |f: fn(&Sample) -> f64| smooth_paper(&samples.iter().map(f).collect::<Vec<_>>());
+    let width = kernel_width(samples.len(), 0.05);
+    let mut t = Vec::with_capacity(samples.len());
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    let pick: [fn(&Sample) -> f64; 4] = [
+        |s| s.omega_mc,
+        |s| s.omega_me,
+        |s| s.omega_ce,
+        |s| s.omega_ce_std,
+    ];
+    for seg in segments(samples) {
+        if !t.is_empty() {
+            // A point of no value ends the line before the gap.
+            t.push(seg[0].t);
+            cols.iter_mut().for_each(|c| c.push(f64::NAN));
+        }
+        t.extend(seg.iter().map(|s| s.t));
+        for (c, f) in cols.iter_mut().zip(pick) {
+            c.extend(smooth(&seg.iter().map(f).collect::<Vec<_>>(), width));
+        }
+    }
+    let [mc, me, ce, ce_std] = cols;
     OmegaPlot {
         title,
         caption: format!(
             "{source}; {}; smoothed with a centred 5 % rectangular kernel; ±σ across cells",
             summary.physics.describe()
         ),
-        omega_mc: OmegaSeries::new(pick(|s| s.omega_mc)),
-        omega_me: OmegaSeries::new(pick(|s| s.omega_me)),
-        omega_ce: OmegaSeries::with_sigma(pick(|s| s.omega_ce), pick(|s| s.omega_ce_std)),
+        omega_mc: OmegaSeries::new(mc),
+        omega_me: OmegaSeries::new(me),
+        omega_ce: OmegaSeries::with_sigma(ce, ce_std),
         omega_mc_analytic: vec![summary.omega_mc_analytic; t.len()],
         t,
         ..OmegaPlot::default()
     }
+}
+
+/// The stretches of `samples` between gaps ([`Sample::gap_before`]).
+fn segments(samples: &[Sample]) -> Vec<&[Sample]> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.gap_before && i > start {
+            out.push(&samples[start..i]);
+            start = i;
+        }
+    }
+    if start < samples.len() {
+        out.push(&samples[start..]);
+    }
+    out
 }

@@ -61,6 +61,9 @@ pub struct Sample {
     pub lobes: usize,
     /// Lobe amplitude (RMS exterior-angle deviation) at `t`.
     pub amplitude: f64,
+    /// The first sample with rates after a gap ([`Tracker::gap`]): the
+    /// series breaks before it.
+    pub gap_before: bool,
 }
 
 /// Means over a window (from [`Tracker::start_window`] to the last sample).
@@ -150,6 +153,8 @@ pub struct Tracker {
     win_gap_s: f64,
     /// The next sample starts a new segment (after a gap).
     after_gap: bool,
+    /// The next sample with rates is the first of a segment.
+    segment_start: bool,
     series: VecDeque<Sample>,
     last: Sample,
 }
@@ -186,6 +191,7 @@ impl Tracker {
             gap_s: 0.0,
             win_gap_s: 0.0,
             after_gap: false,
+            segment_start: false,
             last: Sample::default(),
         })
     }
@@ -221,6 +227,7 @@ impl Tracker {
             } else {
                 // Nothing is known between the samples either side of a gap.
                 self.gap_s += t - self.prev_t;
+                self.segment_start = true;
             }
             self.cell_prev_angle.copy_from_slice(&self.cur_angle);
             self.prev_r.copy_from_slice(&self.cur_r);
@@ -296,6 +303,7 @@ impl Tracker {
             mode: k,
             lobes,
             amplitude,
+            gap_before: std::mem::take(&mut self.segment_start),
         };
         if self.cfg.capacity > 0 {
             if self.series.len() == self.cfg.capacity {
@@ -474,6 +482,7 @@ mod tests {
             let a = if s >= 150 { w * t + 10.0 } else { w * t };
             let r = tr.push(t, &rotate(&base, a, 1.0, 0.3)).unwrap();
             assert_eq!(r.is_none(), s == 0 || s == 150, "sample {s}");
+            assert_eq!(r.is_some_and(|r| r.gap_before), s == 151, "sample {s}");
         }
         let s = tr.window_summary().unwrap();
         assert!((s.omega_ce - w).abs() < 1e-9, "{s:?}");
