@@ -95,7 +95,14 @@ fn first_at(times: &[f64], t: f64, tol: f64) -> usize {
 pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analysis, JobError> {
     let times = &rec.times_s;
     let n = rec.cells();
-    let (first, last) = (times[0], times[times.len() - 1]);
+    let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
+        return Err(JobError::EmptyWindow {
+            from: spec.from.unwrap_or(0.0),
+            to: spec.to.unwrap_or(0.0),
+            first: f64::NAN,
+            last: f64::NAN,
+        });
+    };
     let tol = TIME_TOLERANCE / rec.source.frame_rate_hz;
     let empty = || JobError::EmptyWindow {
         from: spec.from.unwrap_or(first),
@@ -165,8 +172,8 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
          positive, means over t = {} to {} s{}",
         rec.source.file,
         rec.source.format,
-        window_from,
-        times[end - 1],
+        window_summary.map_or(window_from, |w| w.t0),
+        window_summary.map_or(times[end - 1], |w| w.t1),
         if excluded > 0 {
             format!(" without the {excluded} frames excluded in gaps")
         } else {
