@@ -23,7 +23,7 @@ use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::{exterior_angles, Recorder};
 use crate::output::animation::Animation;
 use crate::output::summary::{MODE_RECORDING, NO_BODY_MODEL};
-use crate::output::{OutputDir, PhysicsInfo};
+use crate::output::{OutputDir, PhysicsInfo, MODEL_RECORDING};
 use crate::recording::Recording;
 
 /// How to analyse a recording.
@@ -132,7 +132,7 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         capacity: end + 2,
     })
     .map_err(metrics_at(first))?;
-    let title = title(rec);
+    let title = title(rec, &spec.model);
     let physics = PhysicsInfo {
         friction: NO_BODY_MODEL.into(),
         servo: NO_BODY_MODEL.into(),
@@ -268,7 +268,12 @@ pub fn write(
         let dir = OutputDir::create(out)?;
         let m = &analysis.measured;
         let source = format!("{} recording", rec.source.format);
-        let plot = omega_plot(&m.summary, &m.samples, title(rec), &source);
+        let plot = omega_plot(
+            &m.summary,
+            &m.samples,
+            title(rec, &m.summary.physics.model),
+            &source,
+        );
         write_results(dir, m, &plot, stop)?;
     }
     if let Some(d) = json_dir {
@@ -278,16 +283,21 @@ pub fn write(
     Ok(())
 }
 
-/// The figures' title.
-fn title(rec: &Recording) -> String {
+/// The figures' title, with the model when it is named.
+fn title(rec: &Recording, model: &str) -> String {
     let s = &rec.source;
     let name = Path::new(&s.file)
         .file_name()
         .map_or(s.file.clone(), |n| n.to_string_lossy().into_owned());
     // The rate to 4 decimals, without trailing zeros (100 Hz, 119.88 Hz).
     let rate = (s.frame_rate_hz * 1e4).round() / 1e4;
+    let what = if model == MODEL_RECORDING {
+        "recording".to_string()
+    } else {
+        model.to_string()
+    };
     format!(
-        "Loopy recording {name}: {}, {rate} Hz, {} markers",
+        "Loopy {what}: {name}, {}, {rate} Hz, {} markers",
         s.format, s.marker_count
     )
 }
