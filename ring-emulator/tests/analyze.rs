@@ -276,6 +276,8 @@ fn with_the_same_gaps_every_format_gives_the_traces_metrics() {
             (got.omega_mc, want.omega_mc),
             (got.turning_distance, want.turning_distance),
             (got.measured_s, want.measured_s),
+            (got.speed_tips_m_s, want.speed_tips_m_s),
+            (got.speed_valleys_m_s, want.speed_valleys_m_s),
         ];
         for (g, w) in pairs {
             assert!(
@@ -292,6 +294,60 @@ fn with_the_same_gaps_every_format_gives_the_traces_metrics() {
         assert!((got.measured_s - 1.3).abs() < 1e-9, "{got:?}");
         assert!(full.measured_s > got.measured_s);
     }
+}
+
+#[test]
+fn a_rigidly_turning_ring_has_each_cells_speed_omega_r_at_tips_and_valleys() {
+    use ring_emulator::measure::{centroid, exterior_angles};
+    let mut rec = read(&fixture("trace.csv"), &ReadOptions::default()).unwrap();
+    let n = rec.cells();
+    let first: Vec<_> = rec.positions[0]
+        .iter()
+        .map(|p| nalgebra::Point2::new(p[0], p[1]))
+        .collect();
+    let c = centroid(&first);
+    let omega = 0.1;
+    for (row, &t) in rec.positions.iter_mut().zip(&rec.times_s) {
+        let (sin, cos) = (omega * t).sin_cos();
+        for (q, p) in row.iter_mut().zip(&first) {
+            let (dx, dy) = (p.x - c.x, p.y - c.y);
+            *q = [c.x + cos * dx - sin * dy, c.y + sin * dx + cos * dy];
+        }
+    }
+    // The shape does not change, so the tips and valleys are the same cells
+    // throughout, each moving at omega r along its chord.
+    let mut angles = vec![0.0; n];
+    exterior_angles(&first, &mut angles);
+    let mut sorted = angles.clone();
+    sorted.sort_by(f64::total_cmp);
+    let dt = rec.times_s[1] - rec.times_s[0];
+    let chord = 2.0 * (omega * dt / 2.0).sin() / dt;
+    let mean_speed = |pick: &dyn Fn(f64) -> bool| {
+        let r: Vec<f64> = (0..n)
+            .filter(|&i| pick(angles[i]))
+            .map(|i| chord * (first[i] - c).norm())
+            .collect();
+        r.iter().sum::<f64>() / r.len() as f64
+    };
+    let (lo, hi) = (sorted[n / 4], sorted[3 * n / 4]);
+    let spec = AnalyzeSpec {
+        from: None,
+        to: None,
+        model: "recording".into(),
+        params: Default::default(),
+    };
+    let w = analyze(&rec, &spec, &Stop::default()).unwrap().window;
+    let tips = mean_speed(&|a| a >= hi);
+    let valleys = mean_speed(&|a| a <= lo && a < hi);
+    assert!(
+        (w.speed_tips_m_s - tips).abs() < 1e-9 * tips,
+        "{w:?} {tips}"
+    );
+    assert!(
+        (w.speed_valleys_m_s - valleys).abs() < 1e-9 * valleys,
+        "{w:?} {valleys}"
+    );
+    assert!((w.omega_ce - omega).abs() < 1e-6, "{w:?}");
 }
 
 /// Runs `loopy analyze FILE ARGS --out DIR --json DIR.json` and checks it

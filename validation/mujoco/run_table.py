@@ -129,7 +129,8 @@ def analysis_fields(path: str) -> dict:
     for key in ("window", "summary"):
         if isinstance(d.get(key), dict):
             d = {**d, **d[key]}
-    want = ["omega_ce", "omega_ce_std", "omega_me", "omega_mc", "lobes", "turning_distance"]
+    want = ["omega_ce", "omega_ce_std", "omega_me", "omega_mc", "lobes", "turning_distance",
+            "speed_valleys_m_s", "speed_tips_m_s"]
     out = {}
     for k in want:
         v = d.get(k)
@@ -198,7 +199,8 @@ def run_condition(c: dict, a, cli: dict) -> list[dict]:
 
 def write_outputs(rows: list[dict], a) -> None:
     cols = ["condition", "sweeps", "v", "beta", "failed", "engine", "model", "omega_ce", "omega_ce_std",
-            "omega_me", "omega_mc", "lobes", "turning_distance", "cell_load_cv", "trace"]
+            "omega_me", "omega_mc", "lobes", "turning_distance", "speed_valleys_m_s", "speed_tips_m_s",
+            "cell_load_cv", "trace"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
@@ -252,7 +254,9 @@ def wide_tables(rows: list[dict], a) -> str:
     rule = "|---|---|---|" + "---|" * len(models)
     for key, fmt, title in (("omega_ce", "+.5f", "omega_ce (rad/s)"), ("omega_me", "+.4f", "omega_me (rad/s)"),
                             ("omega_mc", "+.4f", "omega_mc (rad/s)"), ("lobes", "d", "lobes"),
-                            ("turning_distance", ".3f", "turning distance")):
+                            ("turning_distance", ".3f", "turning distance"),
+                            ("speed_valleys_m_s", ".4f", "mean |tangential speed| in the valleys (m/s)"),
+                            ("speed_tips_m_s", ".4f", "mean |tangential speed| at the lobe tips (m/s)")):
         out += [f"**{title}**", "", head, rule]
         for c in conds:
             r0 = next(r for r in rows if r["condition"] == c)
@@ -294,7 +298,7 @@ def ci_checks(rows: list[dict]) -> list[str]:
     emulator's torque-limited viscous one (the models agree there)."""
     errs = []
     for r in rows:
-        for k in ("omega_ce", "omega_me", "omega_mc", "turning_distance"):
+        for k in ("omega_ce", "omega_me", "omega_mc", "turning_distance", "speed_valleys_m_s", "speed_tips_m_s"):
             if not (isinstance(r[k], (int, float)) and math.isfinite(r[k])):
                 errs.append(f"{r['model']}: {k} = {r[k]!r}")
     # Only viscous: under Coulomb friction the shape of a limp segment is

@@ -186,6 +186,10 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
         s.physics.describe()
     );
     println!("{}", Figures(s));
+    println!(
+        "tangential speed   {:.4} m/s in the valleys, {:.4} m/s at the lobe tips (mean |v| about the centroid)",
+        w.speed_valleys_m_s, w.speed_tips_m_s
+    );
     for p in out.iter().chain(a.json.iter()) {
         println!("wrote              {}", p.display());
     }

@@ -20,7 +20,7 @@ use super::guard::Stop;
 use super::replay::split_file;
 use super::run::{omega_plot, write_results};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
-use crate::measure::{exterior_angles, Recorder};
+use crate::measure::{exterior_angles, tangential_speeds, Recorder, TipValleySpeeds};
 use crate::output::animation::Animation;
 use crate::output::summary::{MODE_RECORDING, NO_BODY_MODEL};
 use crate::output::{OutputDir, PhysicsInfo, MODEL_RECORDING};
@@ -61,6 +61,11 @@ pub struct WindowReport {
     pub turning_distance: f64,
     /// Mean lobe amplitude (RMS exterior-angle deviation) in the window, rad.
     pub amplitude: f64,
+    /// Mean |tangential speed| about the centroid of the cells at the lobe
+    /// tips and in the valleys (top and bottom quarter of the exterior
+    /// angles) over the window, m/s: the paper's claim 2.
+    pub speed_tips_m_s: f64,
+    pub speed_valleys_m_s: f64,
     /// Frames in the window, and how many of them were excluded.
     pub frames: usize,
     pub excluded_frames: usize,
@@ -142,6 +147,10 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
     recorder = recorder.with_animation(Animation::new(title.clone(), physics.describe()));
     let mut pts = vec![Point2::origin(); n];
     let mut angles = vec![0.0; n];
+    let mut speeds = vec![0.0; n];
+    let mut tip_valley = TipValleySpeeds::default();
+    // The previous frame, when it was valid (no speed is taken across a gap).
+    let mut prev: Option<(f64, Vec<Point2<f64>>)> = None;
     let mut in_gap = false;
     let frames = times[..end].iter().zip(&rec.valid).zip(&rec.positions);
     for (i, ((&t, &valid), row)) in frames.enumerate() {
@@ -150,6 +159,7 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
                 recorder.gap();
                 in_gap = true;
             }
+            prev = None;
             continue;
         }
         in_gap = false;
@@ -158,6 +168,19 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         }
         exterior_angles(&pts, &mut angles);
         recorder.sample(t, &pts, &angles).map_err(metrics_at(t))?;
+        if i >= start {
+            if let Some((t_prev, p_prev)) = &prev {
+                tangential_speeds(p_prev, &pts, t - t_prev, &mut speeds);
+                tip_valley.add(&angles, &speeds, 0..n);
+            }
+        }
+        match &mut prev {
+            Some((t_prev, p_prev)) => {
+                *t_prev = t;
+                p_prev.copy_from_slice(&pts);
+            }
+            None => prev = Some((t, pts.clone())),
+        }
         if i % 4096 == 0 {
             stop.check()?;
         }
@@ -231,6 +254,8 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         lobes: sm.lobes,
         turning_distance: sm.turning_distance,
         amplitude,
+        speed_tips_m_s: tip_valley.tips(),
+        speed_valleys_m_s: tip_valley.valleys(),
         frames: end - start,
         excluded_frames: excluded,
     };

@@ -49,7 +49,7 @@ pub use modes::{
 pub use recorder::{most_common_lobes, Recorder, RecorderConfig, Rotation, SAMPLE_DT};
 pub use shape::{
     centroid, exterior_angles, radius_ratio, regular_polygon, tangential_speeds, turning_distance,
-    turning_distance_to_regular,
+    turning_distance_to_regular, TipValleySpeeds,
 };
 pub use smoothing::{kernel_width, mean_std, smooth, smooth_paper};
 pub use tracker::{Sample, SeriesColumns, Tracker, TrackerConfig, WindowSummary};

@@ -62,6 +62,64 @@ pub fn tangential_speeds(prev: &[Point2<f64>], cur: &[Point2<f64>], dt: f64, out
     }
 }
 
+/// Mean |tangential speed| at the lobe tips and in the valleys (the
+/// paper's claim 2). A cell is at a tip when its exterior angle is in the
+/// top quarter of the ring's angles at that instant, in a valley when in the
+/// bottom quarter (a tip first, should the two overlap).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TipValleySpeeds {
+    tips: (f64, usize),
+    valleys: (f64, usize),
+    sorted: Vec<f64>,
+}
+
+impl TipValleySpeeds {
+    /// Counts the cells `cells` of one instant: `angles` are the ring's
+    /// exterior angles, `speeds` its tangential speeds (indexed alike).
+    pub fn add(&mut self, angles: &[f64], speeds: &[f64], cells: impl IntoIterator<Item = usize>) {
+        let n = angles.len();
+        if n == 0 {
+            return;
+        }
+        self.sorted.clear();
+        self.sorted.extend_from_slice(angles);
+        self.sorted.sort_by(f64::total_cmp);
+        let (lo, hi) = (self.sorted[n / 4], self.sorted[3 * n / 4]);
+        for cell in cells {
+            let (Some(&a), Some(&v)) = (angles.get(cell), speeds.get(cell)) else {
+                continue;
+            };
+            let bin = if a >= hi {
+                &mut self.tips
+            } else if a <= lo {
+                &mut self.valleys
+            } else {
+                continue;
+            };
+            bin.0 += v.abs();
+            bin.1 += 1;
+        }
+    }
+
+    /// Mean |speed| at the tips, m/s (NaN when none was counted).
+    pub fn tips(&self) -> f64 {
+        mean_of(self.tips)
+    }
+
+    /// Mean |speed| in the valleys, m/s (NaN when none was counted).
+    pub fn valleys(&self) -> f64 {
+        mean_of(self.valleys)
+    }
+}
+
+fn mean_of((sum, n): (f64, usize)) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        sum / n as f64
+    }
+}
+
 /// Unwrapped headings of the edges `i -> i+1` of a closed polygon, starting
 /// at edge 0's heading and increasing by the exterior angles.
 fn headings(pts: &[Point2<f64>], out: &mut [f64]) {
@@ -167,6 +225,21 @@ mod tests {
         let a2 = lobed(36, 3, 0.4, 0.0, 0.0);
         assert!(turning_distance_to_regular(&a2).unwrap() > d);
         assert!(turning_distance(&a, &reg[..35]).is_err());
+    }
+
+    #[test]
+    fn tips_are_the_top_quarter_of_angles_and_valleys_the_bottom() {
+        let angles: Vec<f64> = (0..12).map(f64::from).collect();
+        let speeds: Vec<f64> = angles.iter().map(|a| -2.0 * a).collect();
+        let mut tv = TipValleySpeeds::default();
+        assert!(tv.tips().is_nan() && tv.valleys().is_nan());
+        tv.add(&angles, &speeds, 0..12);
+        // Tips: angles 9, 10, 11; valleys: 0 to 3.
+        assert_eq!(tv.tips(), 20.0);
+        assert_eq!(tv.valleys(), 3.0);
+        // One cell of a second instant, and a cell out of range, ignored.
+        tv.add(&angles, &speeds, [11, 40]);
+        assert_eq!(tv.tips(), 20.5);
     }
 
     #[test]

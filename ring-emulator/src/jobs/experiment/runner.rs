@@ -6,10 +6,10 @@ use nalgebra::Point2;
 use super::{CellPath, ExperimentSpec, Row, BLOCK_DT, SAMPLE_DT};
 use crate::jobs::error::{metrics_at, JobError};
 use crate::jobs::guard::Stop;
-use crate::measure::recorder::{mean_or_nan, RecorderConfig};
+use crate::measure::recorder::RecorderConfig;
 use crate::measure::{
     exterior_angles, most_common_lobes, tangential_speeds, turning_distance_to_regular, Recorder,
-    Sample,
+    Sample, TipValleySpeeds,
 };
 use crate::sim::Ring;
 
@@ -199,7 +199,7 @@ impl<'a> Runner<'a> {
             value,
             ..CellPath::default()
         };
-        let (mut tips, mut valleys) = (Vec::new(), Vec::new());
+        let mut tip_valley = TipValleySpeeds::default();
         let ticks = (max_s / dt).round() as u64;
         for _ in 0..ticks {
             let Some(s) = self.tick()? else { continue };
@@ -209,13 +209,7 @@ impl<'a> Runner<'a> {
             path.ys.push(cur[cell].y);
             path.speeds.push(speeds[cell]);
             exterior_angles(cur, &mut theta);
-            let mut sorted = theta.clone();
-            sorted.sort_by(f64::total_cmp);
-            if theta[cell] >= sorted[3 * n / 4] {
-                tips.push(speeds[cell].abs());
-            } else if theta[cell] <= sorted[n / 4] {
-                valleys.push(speeds[cell].abs());
-            }
+            tip_valley.add(&theta, &speeds, [cell]);
             prev.clear();
             prev.extend_from_slice(cur);
             prev_t = s.t;
@@ -233,8 +227,8 @@ impl<'a> Runner<'a> {
             .iter()
             .map(|p| [p.x, p.y])
             .collect();
-        path.mean_speed_tips = mean_or_nan(&tips);
-        path.mean_speed_valleys = mean_or_nan(&valleys);
+        path.mean_speed_tips = tip_valley.tips();
+        path.mean_speed_valleys = tip_valley.valleys();
         Ok(path)
     }
 }
