@@ -154,7 +154,7 @@ def run_condition(c: dict, a, cli: dict) -> list[dict]:
         done = os.path.exists(os.path.join(out, "trace.csv")) and (
             not first or os.path.exists(os.path.join(out, "goals.csv")))
         if not (a.resume and done):
-            sh(fill(cli["run"], loopy=a.loopy, preset=PRESET, v=f"{c['v']:g}", beta=f"{c['beta']:g}",
+            sh(fill(cli["run"], loopy=a.loopy, preset=a.preset, v=f"{c['v']:g}", beta=f"{c['beta']:g}",
                     fail=fail, seconds=f"{a.seconds:g}", seed=a.seed, friction=fr, servo=sv, out=out)
                + (GOALS_FLAG if first else []), log)
         goals = goals or os.path.join(out, "goals.csv")
@@ -210,12 +210,12 @@ def write_outputs(rows: list[dict], a) -> None:
     wr.write(buf.getvalue())
     wr.commit()
     lm.write_json_atomic(os.path.join(a.out, "table.json"), {
-        "preset": PRESET, "seconds": a.seconds, "window": [a.seconds * a.window_from, a.seconds],
+        "preset": a.preset, "seconds": a.seconds, "window": [a.seconds * a.window_from, a.seconds],
         "seed": a.seed, "mujoco": lm.mujoco.__version__ if lm.mujoco else None,
         "note": "omega in rad/s of robot time, CCW positive; failed = cells 0..k-1 limp from t = 0",
         "rows": rows})
     f = lambda x: "nan" if isinstance(x, float) and math.isnan(x) else (f"{x:+.4f}" if isinstance(x, float) else str(x))
-    lines = [f"Preset `{PRESET}`, {a.seconds:g} s per run, metrics over "
+    lines = [f"Preset `{a.preset}`, {a.seconds:g} s per run, metrics over "
              f"[{a.seconds * a.window_from:g}, {a.seconds:g}] s (`loopy analyze`).", "",
              "| v | beta | failed | engine | model | omega_ce | omega_me | omega_mc | lobes | turning distance |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -248,7 +248,7 @@ def wide_tables(rows: list[dict], a) -> str:
     def num(x, fmt):
         return "nan" if not isinstance(x, (int, float)) or math.isnan(x) else format(x, fmt)
 
-    out = [f"Preset `{PRESET}`, seed {a.seed}, {a.seconds:g} s per run, metrics over "
+    out = [f"Preset `{a.preset}`, seed {a.seed}, {a.seconds:g} s per run, metrics over "
            f"[{a.seconds * a.window_from:g}, {a.seconds:g}] s by `loopy analyze` on each trace.", ""]
     head = "| v | beta | failed | " + " | ".join(models) + " |"
     rule = "|---|---|---|" + "---|" * len(models)
@@ -342,6 +342,8 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, help="robot seconds per run (default 600; --ci: 30)")
     ap.add_argument("--window-from", type=float, default=0.5, help="metrics from this fraction of the run")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--preset", default=PRESET,
+                    help=f"loopy preset of every run (default {PRESET}; e.g. calibrated-5-lobes for claim 5)")
     ap.add_argument("--jobs", type=int, default=1, help="conditions run in parallel (2 cores: at most 2)")
     ap.add_argument("--mujoco", nargs="*", default=None, choices=sorted(MUJOCO_VARIANTS),
                     help="MuJoCo variants (default: all; --ci: mujoco-contacts and mujoco-viscous)")
