@@ -28,8 +28,8 @@ use crate::model::Morphogens;
 use crate::params::{Params, Preset};
 use crate::rng::SplitMix64;
 use crate::wire::{
-    fec, field, Flags, Frame, FrameDecoder, WireError, WireStats, MAX_WIRE_LEN, PAYLOAD_LEN,
-    SYNC_TOLERANCE,
+    fec, field, Flags, Frame, FrameDecoder, WireError, WireStats, KNOWN_FLAGS, MAX_WIRE_LEN,
+    PAYLOAD_LEN, SYNC_TOLERANCE,
 };
 use crate::{joint_angle, JointLimits, Side};
 
@@ -290,16 +290,12 @@ fn corrupt(script: &mut Script<'_>, wire: &mut [u8; MAX_WIRE_LEN], n: usize) {
 /// A frame whose payload has a valid CRC and parity but reserved flag bits
 /// or another version: what a newer or broken sender puts on the wire.
 fn odd_payload(script: &mut Script<'_>) -> [u8; MAX_WIRE_LEN] {
-    let mut wire = any_frame(script).to_wire();
-    let p = &mut wire[field::PAYLOAD];
+    let frame = any_frame(script);
     let (version, flags) = (script.u8(), script.u8());
-    p[0] = version;
-    p[17] |= flags & !3;
-    let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&p[..18]);
-    p[18..].copy_from_slice(&crc.to_le_bytes());
-    let payload: [u8; PAYLOAD_LEN] = wire[field::PAYLOAD].try_into().unwrap_or_default();
-    wire[field::PARITY].copy_from_slice(&fec::parity(&payload));
-    wire
+    frame.resealed(|p| {
+        p[field::PAYLOAD_VERSION] = version;
+        p[field::PAYLOAD_FLAGS] |= flags & !KNOWN_FLAGS;
+    })
 }
 
 /// The decoder target: the first byte picks raw bytes or a built stream

@@ -65,6 +65,13 @@ pub mod field {
     pub const PARITY: Range<usize> = 24..36;
     /// Payload and parity, the Reed-Solomon codeword.
     pub const CODEWORD: Range<usize> = 2..36;
+
+    /// Within the payload: the version byte.
+    pub const PAYLOAD_VERSION: usize = 0;
+    /// Within the payload: the flags byte.
+    pub const PAYLOAD_FLAGS: usize = 17;
+    /// Within the payload: the CRC-32 of the bytes before it.
+    pub const PAYLOAD_CRC: Range<usize> = 18..22;
 }
 
 const _: () = assert!(
@@ -75,6 +82,8 @@ const _: () = assert!(
 
 const FLAG_TORQUE: u8 = 1;
 const FLAG_REBOOTED: u8 = 2;
+/// The flag bits a frame may carry; any other is refused.
+pub const KNOWN_FLAGS: u8 = FLAG_TORQUE | FLAG_REBOOTED;
 
 /// Frame flags.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -187,6 +196,24 @@ impl Frame {
         p
     }
 
+    /// The frame's wire bytes with its payload edited by `edit` and sealed
+    /// again (CRC and parity recomputed), so that only what `edit` did is
+    /// wrong: what a newer or broken sender puts on the wire. For tests and
+    /// the fuzz targets.
+    #[cfg(any(test, feature = "invariants"))]
+    pub fn resealed(&self, edit: impl FnOnce(&mut [u8; PAYLOAD_LEN])) -> [u8; MAX_WIRE_LEN] {
+        let mut payload = [0u8; PAYLOAD_LEN];
+        self.emit(&mut payload);
+        edit(&mut payload);
+        let crc = crc_of(&load_payload(&payload));
+        payload[field::PAYLOAD_CRC].copy_from_slice(&crc.to_le_bytes());
+        let mut wire = [0u8; MAX_WIRE_LEN];
+        wire[field::SYNC].copy_from_slice(&SYNC);
+        wire[field::PAYLOAD].copy_from_slice(&payload);
+        wire[field::PARITY].copy_from_slice(&fec::parity(&payload));
+        wire
+    }
+
     /// Checks and reads a decoded payload.
     pub fn parse(payload: &[u8]) -> Result<Frame, WireError> {
         let payload: &[u8; PAYLOAD_LEN] = payload.try_into().map_err(|_| WireError::Framing)?;
@@ -209,7 +236,7 @@ impl Frame {
         };
         let flags = (p[2] >> 8) as u8;
         if !(state.act.is_finite() && state.inh.is_finite() && state.pas.is_finite())
-            || flags & !(FLAG_TORQUE | FLAG_REBOOTED) != 0
+            || flags & !KNOWN_FLAGS != 0
         {
             return Err(WireError::BadValue);
         }

@@ -117,4 +117,4 @@ pub(super) fn crc_by_position(p: &Words) -> u32 {
 }
 
 /// Offset of the CRC in the payload (and length of what it covers).
-pub(super) const CRC_AT: usize = 18;
+pub(super) const CRC_AT: usize = super::field::PAYLOAD_CRC.start;

@@ -37,16 +37,12 @@ fn push_all(bytes: &[u8]) -> (std::vec::Vec<Frame>, WireStats) {
 /// A frame's wire bytes with a payload re-sealed (CRC and parity) after
 /// `edit`, so only what `edit` did is wrong.
 fn sealed(edit: impl FnOnce(&mut [u8; PAYLOAD_LEN])) -> [u8; MAX_WIRE_LEN] {
-    let mut payload = [0u8; PAYLOAD_LEN];
-    frame().emit(&mut payload);
-    edit(&mut payload);
-    let crc = CRC32.checksum(&payload[..CRC_AT]);
-    payload[CRC_AT..].copy_from_slice(&crc.to_le_bytes());
-    let mut wire = [0u8; MAX_WIRE_LEN];
-    wire[field::SYNC].copy_from_slice(&SYNC);
-    wire[field::PAYLOAD].copy_from_slice(&payload);
-    wire[field::PARITY].copy_from_slice(&fec::parity(&payload));
-    wire
+    frame().resealed(edit)
+}
+
+#[test]
+fn resealed_without_an_edit_is_the_frames_own_wire() {
+    assert_eq!(sealed(|_| {}), frame().to_wire());
 }
 
 #[test]
