@@ -23,7 +23,7 @@ use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::{exterior_angles, tangential_speeds, Recorder, TipValleySpeeds};
 use crate::output::animation::Animation;
 use crate::output::summary::{MODE_RECORDING, NO_BODY_MODEL};
-use crate::output::{OutputDir, PhysicsInfo, MODEL_RECORDING};
+use crate::output::{OutputDir, PhysicsInfo};
 use crate::recording::Recording;
 
 /// How to analyse a recording.
@@ -149,8 +149,10 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
     let mut angles = vec![0.0; n];
     let mut speeds = vec![0.0; n];
     let mut tip_valley = TipValleySpeeds::default();
-    // The previous frame, when it was valid (no speed is taken across a gap).
-    let mut prev: Option<(f64, Vec<Point2<f64>>)> = None;
+    // The previous frame and its time, when it was valid (no speed is
+    // taken across a gap).
+    let mut prev = vec![Point2::origin(); n];
+    let mut prev_t: Option<f64> = None;
     let mut in_gap = false;
     let frames = times[..end].iter().zip(&rec.valid).zip(&rec.positions);
     for (i, ((&t, &valid), row)) in frames.enumerate() {
@@ -159,7 +161,7 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
                 recorder.gap();
                 in_gap = true;
             }
-            prev = None;
+            prev_t = None;
             continue;
         }
         in_gap = false;
@@ -168,19 +170,12 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         }
         exterior_angles(&pts, &mut angles);
         recorder.sample(t, &pts, &angles).map_err(metrics_at(t))?;
-        if i >= start {
-            if let Some((t_prev, p_prev)) = &prev {
-                tangential_speeds(p_prev, &pts, t - t_prev, &mut speeds);
-                tip_valley.add(&angles, &speeds, 0..n);
-            }
+        if let Some(t_prev) = prev_t.filter(|_| i >= start) {
+            tangential_speeds(&prev, &pts, t - t_prev, &mut speeds);
+            tip_valley.add(&angles, &speeds, 0..n);
         }
-        match &mut prev {
-            Some((t_prev, p_prev)) => {
-                *t_prev = t;
-                p_prev.copy_from_slice(&pts);
-            }
-            None => prev = Some((t, pts.clone())),
-        }
+        prev.copy_from_slice(&pts);
+        prev_t = Some(t);
         if i % 4096 == 0 {
             stop.check()?;
         }
@@ -308,7 +303,7 @@ pub fn write(
     Ok(())
 }
 
-/// The figures' title, with the model when it is named.
+/// The figures' title: the model (`recording` unless named), the file, its format and rate.
 fn title(rec: &Recording, model: &str) -> String {
     let s = &rec.source;
     let name = Path::new(&s.file)
@@ -316,13 +311,8 @@ fn title(rec: &Recording, model: &str) -> String {
         .map_or(s.file.clone(), |n| n.to_string_lossy().into_owned());
     // The rate to 4 decimals, without trailing zeros (100 Hz, 119.88 Hz).
     let rate = (s.frame_rate_hz * 1e4).round() / 1e4;
-    let what = if model == MODEL_RECORDING {
-        "recording".to_string()
-    } else {
-        model.to_string()
-    };
     format!(
-        "Loopy {what}: {name}, {}, {rate} Hz, {} markers",
+        "Loopy {model}: {name}, {}, {rate} Hz, {} markers",
         s.format, s.marker_count
     )
 }
