@@ -12,6 +12,7 @@
 //! | [`dispersion`] | linear stability of the rest state per ring mode |
 //! | [`angle`] | joint angle, Dynamixel goal ticks, joint limits |
 //! | [`wire`] | the neighbour frame: sync word, CRC, Reed-Solomon parity, streaming decoder |
+//! | [`bound`] | [`Bound`], the one bound type of every checked number, and its message phrase |
 //! | [`band`] | the state band derived from the parameters: what a healthy state holds |
 //! | [`cell`] | the tick state machine: lockstep or free-running, timeouts, reboots, self-reset |
 //! | [`config`] | the 96-byte board config block (cell ID, parameters, board settings, CRC) |
@@ -48,6 +49,7 @@
 
 pub mod angle;
 pub mod band;
+pub mod bound;
 pub mod cell;
 pub mod config;
 pub mod dispersion;
@@ -60,6 +62,7 @@ pub mod wire;
 
 pub use angle::{command, joint_angle, ticks_to_rad, AngleCommand, JointLimits};
 pub use band::Band;
+pub use bound::{Bound, BoundValue, Num};
 pub use cell::{
     frames_per_tick, Cell, CellConfig, CellStats, NeighbourStatus, Side, SyncMode, TickOutput,
     WireBuf, UNPLACED_STEP,

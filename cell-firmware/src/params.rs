@@ -100,12 +100,7 @@ pub const CELLS_MAX: u16 = 253;
 /// The bound of `cells`, also the command line's `--cells`.
 pub const CELLS_LIMIT: Limit = Limit {
     key: "cells",
-    bound: Bound {
-        min: CELLS_MIN as f32,
-        min_open: false,
-        max: CELLS_MAX as f32,
-        whole: true,
-    },
+    bound: Bound::whole(CELLS_MIN as f32, CELLS_MAX as f32),
 };
 /// Largest stimulation. At rest every joint turns by
 /// `2 pi / N + alpha^(1/3)` rad; `alpha <= 1` keeps that inside the cells'
@@ -123,93 +118,7 @@ pub const V_MAX: f32 = 100.0;
 /// carries a 24-byte frame per tick (240 us at 1 Mbaud).
 pub const DT_MIN: f32 = 1e-6;
 
-/// The values one parameter may take.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Bound {
-    /// Smallest value.
-    pub min: f32,
-    /// Whether `min` itself is excluded (`value > min`).
-    pub min_open: bool,
-    /// Largest value (`f32::INFINITY`: any finite value).
-    pub max: f32,
-    /// Whether only whole numbers are allowed.
-    pub whole: bool,
-}
-
-impl Bound {
-    /// `value > 0`, finite.
-    pub const POSITIVE: Bound = Bound {
-        min: 0.0,
-        min_open: true,
-        max: f32::INFINITY,
-        whole: false,
-    };
-
-    /// `min <= value <= max`.
-    pub const fn closed(min: f32, max: f32) -> Bound {
-        Bound {
-            min,
-            min_open: false,
-            max,
-            whole: false,
-        }
-    }
-
-    /// Whether `value` is allowed (never for NaN or an infinity).
-    pub fn contains(&self, value: f32) -> bool {
-        let above = if self.min_open {
-            value > self.min
-        } else {
-            value >= self.min
-        };
-        // In range, `as i32` is exact for whole numbers.
-        value.is_finite()
-            && above
-            && value <= self.max
-            && (!self.whole || value == (value as i32) as f32)
-    }
-}
-
-impl fmt::Display for Bound {
-    /// E.g. "a whole number from 3 to 253", "a finite number > 0",
-    /// "a number from 0 to 1".
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (min, max) = (Num(self.min), Num(self.max));
-        let kind = if self.whole {
-            "a whole number"
-        } else {
-            "a number"
-        };
-        match (self.min_open, self.max.is_finite()) {
-            (false, true) => write!(f, "{kind} from {min} to {max}"),
-            (true, true) => write!(f, "{kind} > {min} and <= {max}"),
-            (false, false) => write!(f, "a finite number >= {min}"),
-            (true, false) => write!(f, "a finite number > {min}"),
-        }
-    }
-}
-
-/// A number as messages print it: plain in 1e-4..1e6, else with an
-/// exponent (`1e30`, not thirty-one digits).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Num<T>(pub T);
-
-macro_rules! num_display {
-    ($($t:ty),*) => {$(
-        impl fmt::Display for Num<$t> {
-            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                let x = self.0;
-                let a = if x < 0.0 { -x } else { x };
-                if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&a) {
-                    write!(f, "{x}")
-                } else {
-                    write!(f, "{x:e}")
-                }
-            }
-        }
-    )*};
-}
-num_display!(f32, f64);
+pub use crate::bound::{Bound, Num};
 
 /// One parameter's bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -217,7 +126,7 @@ pub struct Limit {
     /// The parameter's paper name.
     pub key: &'static str,
     /// The values it may take.
-    pub bound: Bound,
+    pub bound: Bound<f32>,
 }
 
 impl Limit {
@@ -294,7 +203,7 @@ pub enum ParamError {
         /// The value given.
         value: f32,
         /// What it must be.
-        bound: Bound,
+        bound: Bound<f32>,
     },
     /// The time step breaks an explicit-Euler stability bound.
     DtTooLarge {
@@ -359,11 +268,11 @@ impl Params {
     pub const LIMITS: [Limit; 9] = [
         Limit {
             key: "gamma_act",
-            bound: Bound::POSITIVE,
+            bound: Bound::<f32>::POSITIVE,
         },
         Limit {
             key: "gamma_inh",
-            bound: Bound::POSITIVE,
+            bound: Bound::<f32>::POSITIVE,
         },
         Limit {
             key: "gamma_pas",
@@ -375,7 +284,7 @@ impl Params {
         },
         Limit {
             key: "beta",
-            bound: Bound::POSITIVE,
+            bound: Bound::<f32>::POSITIVE,
         },
         Limit {
             key: "v",
@@ -383,7 +292,7 @@ impl Params {
         },
         Limit {
             key: "s",
-            bound: Bound::POSITIVE,
+            bound: Bound::<f32>::POSITIVE,
         },
         Limit {
             key: "dt",
@@ -779,7 +688,7 @@ mod tests {
             assert_eq!(l.key, k);
             assert!(!l.why().is_empty());
         }
-        assert_eq!(Params::limit("beta").unwrap().bound, Bound::POSITIVE);
+        assert_eq!(Params::limit("beta").unwrap().bound, Bound::<f32>::POSITIVE);
         assert!(Params::limit("nope").is_none());
     }
 
