@@ -15,8 +15,10 @@
 //! | [`hardware`] | serve-bus (the emulated robot on pseudo-terminals) and drive (the real robot) |
 //! | [`cli`] | the `loopy` command line |
 //! | [`output`] | summary, trace, figures, animation, written atomically |
+//! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
 pub mod body;
+pub mod chain;
 pub mod cli;
 pub mod hardware;
 pub mod jobs;

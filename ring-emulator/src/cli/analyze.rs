@@ -125,8 +125,13 @@ fn parse_axis(s: &str) -> Result<SignedAxis, String> {
         .ok_or_else(|| format!("{s:?} is not an axis; one of +X, -X, +Y, -Y, +Z, -Z"))
 }
 
-/// `v=VALUE` or `s=VALUE`, checked against the parameter's bound.
-fn parse_transport(s: &str) -> Result<(String, f64), ArgError> {
+/// `v=VALUE` or `s=VALUE`, checked against the parameter's bound; the
+/// error with its cause, since clap prints only an error's own message.
+fn parse_transport(s: &str) -> Result<(String, f64), String> {
+    transport(s).map_err(|e| crate::chain::Chain(&e).to_string())
+}
+
+fn transport(s: &str) -> Result<(String, f64), ArgError> {
     let o = parse_param(s)?;
     let limit = match o.key.as_str() {
         "v" | "s" => Params::limit(&o.key),

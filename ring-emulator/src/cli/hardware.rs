@@ -25,7 +25,8 @@ use crate::hardware::{drive, DriveConfig, ServeBus, ServeConfig, ServeError, Ste
 use crate::jobs::experiment::Kind;
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::Stop;
-use crate::output::budget::{check_trace, trace_stopped_note};
+use crate::output::budget::trace_stopped_note;
+use crate::output::trace::check_trace;
 use crate::output::OutputError;
 
 /// Robot seconds per wall second, for `serve-bus` and `drive` alike.

@@ -21,12 +21,12 @@ pub mod report;
 pub mod run;
 pub mod signals;
 
-use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::chain::Chain;
 use crate::hardware::{DriveError, ServeError};
 use crate::jobs::{JobError, Stop};
 use crate::sim::qemu::QemuError;
@@ -74,55 +74,33 @@ enum Command {
 }
 
 /// Why a command failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// A value on the command line.
-    Args(ArgError),
+    #[error(transparent)]
+    Args(#[from] ArgError),
     /// A job.
-    Job(JobError),
+    #[error(transparent)]
+    Job(#[from] JobError),
     /// The robot run.
-    Drive(DriveError),
+    #[error(transparent)]
+    Drive(#[from] DriveError),
     /// The emulated robot on pseudo-terminals.
-    Serve(ServeError),
+    #[error(transparent)]
+    Serve(#[from] ServeError),
     /// QEMU for `--qemu-cells`.
-    Qemu(QemuError),
+    #[error("--qemu-cells")]
+    Qemu(#[from] QemuError),
     /// `--qemu-cells` in fast mode.
+    #[error("--qemu-cells needs --mode fidelity: QEMU cells talk over the links")]
     QemuNeedsFidelity,
     /// A file named on the command line that does not exist.
+    #[error("{} does not exist", .0.display())]
     NoFile(PathBuf),
     /// The signal handlers could not be installed.
-    Signals(std::io::Error),
+    #[error("cannot install the Ctrl-C/SIGTERM handlers")]
+    Signals(#[source] std::io::Error),
 }
-
-impl fmt::Display for CliError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CliError::Args(e) => write!(f, "{e}"),
-            CliError::Job(e) => write!(f, "{e}"),
-            CliError::Drive(e) => write!(f, "{e}"),
-            CliError::Serve(e) => write!(f, "{e}"),
-            CliError::Qemu(e) => write!(f, "--qemu-cells: {e}"),
-            CliError::QemuNeedsFidelity => {
-                f.write_str("--qemu-cells needs --mode fidelity: QEMU cells talk over the links")
-            }
-            CliError::NoFile(p) => write!(f, "{} does not exist", p.display()),
-            CliError::Signals(e) => write!(f, "cannot install the Ctrl-C/SIGTERM handlers: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for CliError {}
-
-macro_rules! from {
-    ($($t:ty => $v:ident),*) => {$(
-        impl From<$t> for CliError {
-            fn from(e: $t) -> Self {
-                CliError::$v(e)
-            }
-        }
-    )*};
-}
-from!(ArgError => Args, JobError => Job, DriveError => Drive, ServeError => Serve, QemuError => Qemu);
 
 impl From<crate::sim::RingError> for CliError {
     fn from(e: crate::sim::RingError) -> Self {
@@ -162,7 +140,7 @@ pub fn main() -> ExitCode {
         // Ctrl-C) counts as stopped.
         match (r, stop.requested()) {
             (Err(e), Some(signal)) if !matches!(e, CliError::Job(JobError::Interrupted { .. })) => {
-                eprintln!("error: {e}");
+                eprintln!("error: {}", Chain(&e));
                 Err(CliError::Job(JobError::Interrupted { signal }))
             }
             (r, _) => r,
@@ -171,7 +149,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", Chain(&e));
             match e {
                 CliError::Job(JobError::Interrupted { signal }) => {
                     ExitCode::from(signals::exit_code(signal))

@@ -17,13 +17,16 @@ use crate::jobs::MAX_SECONDS;
 use crate::sim::qemu::QemuBoard;
 
 /// A command-line value that does not parse, and why.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ArgError {
     /// Not `key=value`.
+    #[error("expected key=value (e.g. beta=300), got {0:?}")]
     NotKeyValue(String),
     /// `=value` without a name.
+    #[error("missing parameter name in {0:?}")]
     NoName(String),
     /// A value that is not a number.
+    #[error("{what}: {text:?} is not a number")]
     NotANumber {
         /// What it was for.
         what: String,
@@ -31,8 +34,14 @@ pub enum ArgError {
         text: String,
     },
     /// A number that is not finite.
+    #[error("{0}: the value must be finite")]
     NotFinite(String),
     /// A number flag outside its range.
+    #[error(
+        "{flag} must be {range}, got {}{}",
+        text.trim(),
+        why.map_or(String::new(), |why| format!(" ({why})"))
+    )]
     OutOfRange {
         /// The flag, e.g. `--cells`.
         flag: &'static str,
@@ -44,18 +53,28 @@ pub enum ArgError {
         why: Option<&'static str>,
     },
     /// An unknown preset.
+    #[error("unknown preset {0:?}; choose one of: {names}", names = names(Preset::ALL, Preset::name))]
     Preset(String),
     /// An unknown experiment.
+    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(&Kind::ALL, Kind::name))]
     Experiment(String),
     /// An unknown QEMU board.
+    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(&QemuBoard::ALL, QemuBoard::machine))]
     Board(String),
     /// Not a cell ID.
+    #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
     NotAnId(String),
     /// An empty entry in an ID list, e.g. `,` or `1,,2`.
+    #[error("{0:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none")]
     EmptyId(String),
     /// An ID listed twice.
+    #[error("cell ID {0} is listed twice")]
     Duplicate(u16),
     /// A cell the ring does not have.
+    #[error(
+        "{flag}: cell {id} does not exist in a ring of {cells} cells (IDs run 0..{})",
+        cells.saturating_sub(1)
+    )]
     NoSuchCell {
         /// The flag.
         flag: &'static str,
@@ -65,90 +84,31 @@ pub enum ArgError {
         cells: u16,
     },
     /// A `--param` the model refuses.
+    #[error("--param {key}")]
     Param {
         /// The parameter.
         key: String,
         /// Why.
+        #[source]
         error: ParamError,
     },
     /// Parameters that do not validate together.
-    Params(ParamError),
+    #[error("parameters")]
+    Params(#[source] ParamError),
     /// A `--param` of `analyze` other than `v` or `s`.
+    #[error(
+        "--param {0}: analyze takes only v=VALUE and s=VALUE (what the motion's chemistry used)"
+    )]
     NotTransport(String),
     /// A bad `--shard`.
-    Shard(ShardError),
+    #[error(transparent)]
+    Shard(#[from] ShardError),
 }
 
-impl fmt::Display for ArgError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ArgError::NotKeyValue(s) => write!(f, "expected key=value (e.g. beta=300), got {s:?}"),
-            ArgError::NoName(s) => write!(f, "missing parameter name in {s:?}"),
-            ArgError::NotANumber { what, text } => write!(f, "{what}: {text:?} is not a number"),
-            ArgError::NotFinite(what) => write!(f, "{what}: the value must be finite"),
-            ArgError::OutOfRange {
-                flag,
-                text,
-                range,
-                why,
-            } => {
-                write!(f, "{flag} must be {range}, got {}", text.trim())?;
-                match why {
-                    Some(why) => write!(f, " ({why})"),
-                    None => Ok(()),
-                }
-            }
-            ArgError::Preset(s) => {
-                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-                write!(
-                    f,
-                    "unknown preset {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::Experiment(s) => {
-                let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
-                write!(
-                    f,
-                    "unknown experiment {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::Board(s) => {
-                let names: Vec<&str> = QemuBoard::ALL.iter().map(|b| b.machine()).collect();
-                write!(
-                    f,
-                    "unknown QEMU board {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::NotAnId(s) => write!(
-                f,
-                "{s:?} is not a cell ID (a whole number from 0 to {})",
-                CELLS_MAX - 1
-            ),
-            ArgError::EmptyId(s) => write!(
-                f,
-                "{s:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none"
-            ),
-            ArgError::Duplicate(id) => write!(f, "cell ID {id} is listed twice"),
-            ArgError::NoSuchCell { flag, id, cells } => write!(
-                f,
-                "{flag}: cell {id} does not exist in a ring of {cells} cells (IDs run 0..{})",
-                cells.saturating_sub(1)
-            ),
-            ArgError::Param { key, error } => write!(f, "--param {key}: {error}"),
-            ArgError::Params(e) => write!(f, "parameters: {e}"),
-            ArgError::NotTransport(k) => write!(
-                f,
-                "--param {k}: analyze takes only v=VALUE and s=VALUE (what the motion's chemistry used)"
-            ),
-            ArgError::Shard(e) => write!(f, "{e}"),
-        }
-    }
+/// The names of `all`, joined with ", ".
+fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
+    all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
 }
-
-impl std::error::Error for ArgError {}
 
 /// The values a number flag takes.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -82,7 +82,8 @@ pub struct RunArgs {
 }
 
 fn parse_fault(text: &str) -> Result<Fault, String> {
-    text.parse().map_err(|e: FaultError| e.to_string())
+    text.parse()
+        .map_err(|e: FaultError| crate::chain::Chain(&e).to_string())
 }
 
 /// The faults of --fault and --faults, in time order.

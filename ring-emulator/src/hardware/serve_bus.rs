@@ -160,9 +160,10 @@ impl ServeConfig {
 }
 
 /// Why the emulated robot could not start or stop cleanly.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum ServeError {
     /// A setting outside its bound.
+    #[error("{what} must be {bound}, got {value}")]
     OutOfRange {
         /// The flag.
         what: &'static str,
@@ -172,35 +173,17 @@ pub enum ServeError {
         bound: &'static str,
     },
     /// Bad body settings.
-    Body(BodyError),
+    #[error("body")]
+    Body(#[source] BodyError),
     /// The pseudo-terminal or a thread could not be set up.
-    System(&'static str, io::Error),
+    #[error("cannot {0}")]
+    System(&'static str, #[source] io::Error),
     /// The pseudo-terminal could not be configured.
-    Pty(serialport::Error),
+    #[error("pseudo-terminal")]
+    Pty(#[source] serialport::Error),
     /// Writing the trace failed.
-    Output(OutputError),
-}
-
-impl std::fmt::Display for ServeError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ServeError::OutOfRange { what, value, bound } => {
-                write!(f, "{what} must be {bound}, got {value}")
-            }
-            ServeError::Body(e) => write!(f, "body: {e}"),
-            ServeError::System(what, e) => write!(f, "cannot {what}: {e}"),
-            ServeError::Pty(e) => write!(f, "pseudo-terminal: {e}"),
-            ServeError::Output(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for ServeError {}
-
-impl From<OutputError> for ServeError {
-    fn from(e: OutputError) -> Self {
-        ServeError::Output(e)
-    }
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 fn trace_error(e: io::Error) -> ServeError {

@@ -67,16 +67,6 @@ impl Stop {
     }
 }
 
-/// The name of a stop signal, e.g. `SIGINT`.
-pub fn signal_name(signal: u8) -> &'static str {
-    match signal {
-        1 => "SIGHUP",
-        2 => "SIGINT",
-        15 => "SIGTERM",
-        _ => "a signal",
-    }
-}
-
 /// Checks a duration: finite, at most [`MAX_SECONDS`], and above 0 (or at
 /// least 0 with `zero_ok`); the error is the bound it breaks.
 pub fn seconds_in_bound(value: f64, zero_ok: bool) -> Result<(), &'static str> {

@@ -133,8 +133,12 @@ pub fn replay(spec: &ReplaySpec) -> Result<ReplayOutcome, JobError> {
         }
         // The same expression as the ring's body step: ns as f64 times 1e-9.
         let dt = step as f64 * 1e-9;
-        body.step(&row.goals, &row.on, dt)
-            .map_err(|e| bad(format!("the body cannot take this step: {e}")))?;
+        body.step(&row.goals, &row.on, dt).map_err(|e| {
+            bad(format!(
+                "the body cannot take this step: {}",
+                crate::chain::Chain(&e)
+            ))
+        })?;
         if now >= next {
             push(row.t, &body, &mut trace)?;
             next = (now / every + 1) * every;

@@ -55,29 +55,18 @@ pub use smoothing::{kernel_width, mean_std, smooth, smooth_paper};
 pub use tracker::{Sample, SeriesColumns, Tracker, TrackerConfig, WindowSummary};
 
 /// Errors of the metrics functions.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MetricsError {
     /// Wrong number of points (expected, got).
+    #[error("expected {expected} points, got {got}")]
     LengthMismatch { expected: usize, got: usize },
     /// Fewer than 3 points.
+    #[error("need at least 3 points, got {0}")]
     TooFewPoints(usize),
     /// Time did not increase, or a value is not finite.
+    #[error("time must increase and values be finite")]
     BadSample,
 }
-
-impl core::fmt::Display for MetricsError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            MetricsError::LengthMismatch { expected, got } => {
-                write!(f, "expected {expected} points, got {got}")
-            }
-            MetricsError::TooFewPoints(n) => write!(f, "need at least 3 points, got {n}"),
-            MetricsError::BadSample => write!(f, "time must increase and values be finite"),
-        }
-    }
-}
-
-impl std::error::Error for MetricsError {}
 
 /// Wrap an angle into `(-pi, pi]`.
 #[inline]

@@ -8,7 +8,8 @@
 //! `timeseries.csv` row takes about 90 bytes, estimated at
 //! [`TIMESERIES_ROW_BYTES`] = 128. Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
-//! estimate that was too low cannot take a file past it.
+//! estimate that was too low cannot take a file past it. Each file checks
+//! its own estimate (`trace::check_trace`, `goals::check_goals`).
 
 use std::fmt;
 
@@ -89,6 +90,7 @@ impl fmt::Display for TooLarge {
     }
 }
 
+// A message computed from the remedy, and no cause.
 impl std::error::Error for TooLarge {}
 
 /// Bytes as MB, one decimal below 10 MB.
@@ -107,7 +109,7 @@ impl fmt::Display for Megabytes {
 
 /// A positive number rounded up to two significant digits (to a whole
 /// number above 10), e.g. 0.2725 -> 0.28.
-struct TwoDigits(f64);
+pub(super) struct TwoDigits(pub(super) f64);
 
 impl TwoDigits {
     /// Decimals that show two significant digits of `x`.
@@ -115,7 +117,7 @@ impl TwoDigits {
         (1 - x.log10().floor() as i32).max(0) as usize
     }
 
-    fn ceil(x: f64) -> f64 {
+    pub(super) fn ceil(x: f64) -> f64 {
         let step = 10f64.powi(-(TwoDigits::decimals(x) as i32));
         // The epsilon keeps 0.05 / 0.001 = 50.000000000000007 at 50.
         ((x / step) * (1.0 - 1e-12)).ceil() * step
@@ -161,55 +163,9 @@ pub fn check_rows(
     })
 }
 
-/// Checks a `trace.csv` of `cells` cells with `rows` rows, one every
-/// `every` seconds, against `limit` bytes; the remedy is the
-/// `--trace-every` that would fit.
-pub fn check_trace(cells: usize, every: f64, rows: u64, limit: u64) -> Result<u64, TooLarge> {
-    let header = super::trace::header(cells).len() as u64;
-    let row = trace_row_bytes(cells);
-    let fit = limit.saturating_sub(header) / row;
-    let remedy = if fit == 0 {
-        Remedy::RaiseLimit
-    } else {
-        // Rows scale as 1 / every.
-        Remedy::TraceEvery(TwoDigits::ceil(every * rows as f64 / fit as f64))
-    };
-    check_rows("trace.csv", header, rows, row, limit, remedy)
-}
-
-/// Checks a `goals.csv` of `cells` cells with `rows` rows (one per body
-/// step) against `limit` bytes. Its row estimate is an upper bound
-/// ([`goals_row_bytes`](super::goals::goals_row_bytes)).
-pub fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge> {
-    let header = super::goals::goals_header(cells).len() as u64;
-    let row = super::goals::goals_row_bytes(cells);
-    check_rows("goals.csv", header, rows, row, limit, Remedy::Shorter)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_long_trace_is_refused_with_the_interval_that_fits() {
-        // 1e5 s at 0.05 s: 2e6 rows of 24 * 109 = 2616 bytes, 5.2 GB.
-        let e = check_trace(36, 0.05, 2_000_000, limit_bytes(1000.0)).unwrap_err();
-        assert_eq!(e.row_bytes, 2616);
-        let msg = e.to_string();
-        assert!(
-            msg.starts_with("trace.csv would grow to about 5232 MB (2000000 rows of about 2616 bytes), above the limit of 1000 MB (--max-output-mb); thin it with --trace-every 0.27 or more"),
-            "{msg}"
-        );
-        let Remedy::TraceEvery(every) = e.remedy else {
-            panic!("{e:?}")
-        };
-        let rows = (1e5 / every) as u64;
-        assert!(check_trace(36, every, rows, limit_bytes(1000.0)).is_ok());
-        // The default run fits.
-        assert!(check_trace(36, 0.05, 12_000, limit_bytes(1000.0)).is_ok());
-        let tiny = check_trace(36, 0.05, 12_000, 10).unwrap_err();
-        assert_eq!(tiny.remedy, Remedy::RaiseLimit);
-    }
 
     #[test]
     fn two_digits_round_up() {

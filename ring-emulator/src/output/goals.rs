@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 
 use cell_firmware::params::CELLS_MAX;
 
+use super::budget::{check_rows, Remedy, TooLarge};
 use super::error::OutputError;
 
 /// The largest goal magnitude, rad: a Dynamixel position covers one turn.
@@ -28,7 +29,7 @@ pub const MAX_GOAL_RAD: f64 = core::f64::consts::PI;
 /// Bytes of one `goals.csv` row at most: `t` and each goal in at most 26
 /// bytes with its separator (Rust's `{:?}` form of an `f64`: at most 17
 /// digits, a sign, a point and a 5-byte exponent), each `on` 2. So the
-/// estimate of [`super::budget::check_goals`] is an upper bound.
+/// estimate of [`check_goals`] is an upper bound.
 pub fn goals_row_bytes(cells: usize) -> u64 {
     26 * (1 + cells as u64) + 2 * cells as u64
 }
@@ -269,6 +270,15 @@ fn format_error(path: &Path, line: usize, message: String) -> OutputError {
         line,
         message,
     }
+}
+
+/// Checks a `goals.csv` of `cells` cells with `rows` rows (one per body
+/// step) against `limit` bytes. Its row estimate is an upper bound
+/// ([`goals_row_bytes`]).
+pub fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+    let header = goals_header(cells).len() as u64;
+    let row = goals_row_bytes(cells);
+    check_rows("goals.csv", header, rows, row, limit, Remedy::Shorter)
 }
 
 #[cfg(test)]

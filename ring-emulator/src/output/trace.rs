@@ -14,6 +14,7 @@ use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Write};
 use std::path::Path;
 
+use super::budget::{check_rows, trace_row_bytes, Remedy, TooLarge, TwoDigits};
 use super::error::OutputError;
 
 /// Streams samples to CSV with constant memory (one reused line buffer).
@@ -251,4 +252,47 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         tr.thetas.push(th);
     }
     Ok(tr)
+}
+
+/// Checks a `trace.csv` of `cells` cells with `rows` rows, one every
+/// `every` seconds, against `limit` bytes; the remedy is the
+/// `--trace-every` that would fit.
+pub fn check_trace(cells: usize, every: f64, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+    let header = header(cells).len() as u64;
+    let row = trace_row_bytes(cells);
+    let fit = limit.saturating_sub(header) / row;
+    let remedy = if fit == 0 {
+        Remedy::RaiseLimit
+    } else {
+        // Rows scale as 1 / every.
+        Remedy::TraceEvery(TwoDigits::ceil(every * rows as f64 / fit as f64))
+    };
+    check_rows("trace.csv", header, rows, row, limit, remedy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::budget::limit_bytes;
+
+    #[test]
+    fn a_long_trace_is_refused_with_the_interval_that_fits() {
+        // 1e5 s at 0.05 s: 2e6 rows of 24 * 109 = 2616 bytes, 5.2 GB.
+        let e = check_trace(36, 0.05, 2_000_000, limit_bytes(1000.0)).unwrap_err();
+        assert_eq!(e.row_bytes, 2616);
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("trace.csv would grow to about 5232 MB (2000000 rows of about 2616 bytes), above the limit of 1000 MB (--max-output-mb); thin it with --trace-every 0.27 or more"),
+            "{msg}"
+        );
+        let Remedy::TraceEvery(every) = e.remedy else {
+            panic!("{e:?}")
+        };
+        let rows = (1e5 / every) as u64;
+        assert!(check_trace(36, every, rows, limit_bytes(1000.0)).is_ok());
+        // The default run fits.
+        assert!(check_trace(36, 0.05, 12_000, limit_bytes(1000.0)).is_ok());
+        let tiny = check_trace(36, 0.05, 12_000, 10).unwrap_err();
+        assert_eq!(tiny.remedy, Remedy::RaiseLimit);
+    }
 }

@@ -10,8 +10,6 @@
 //! handshake every tick (about 3 us of work per half) it ran slower than one
 //! thread on the 2-core machines here, so the engine is single-threaded.
 
-use std::fmt;
-
 use cell_firmware::{
     Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, Side, WireStats,
 };
@@ -32,21 +30,15 @@ pub enum Brain {
 }
 
 /// A QEMU cell failed; which one, and how.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("QEMU cell {cell}")]
 pub struct QemuCellError {
     /// The cell's ring position.
     pub cell: usize,
     /// What went wrong.
+    #[source]
     pub error: QemuError,
 }
-
-impl fmt::Display for QemuCellError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "QEMU cell {}: {}", self.cell, self.error)
-    }
-}
-
-impl std::error::Error for QemuCellError {}
 
 /// A QEMU cell and what the host knows of it: only what it sent.
 #[derive(Debug)]

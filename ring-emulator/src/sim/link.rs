@@ -17,7 +17,6 @@
 //! drift.
 
 use std::collections::VecDeque;
-use std::fmt;
 
 /// Nanoseconds of robot time.
 pub type Nanos = u64;
@@ -95,11 +94,13 @@ impl LineConfig {
 }
 
 /// A line configuration that cannot be simulated.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum LinkError {
     /// The baud rate is zero.
+    #[error("the baud rate must be positive")]
     ZeroBaud,
     /// A probability outside 0..=1.
+    #[error("the {name} must be a probability in 0..=1, got {rate}")]
     BadRate {
         /// Which rate.
         name: &'static str,
@@ -107,6 +108,7 @@ pub enum LinkError {
         rate: f64,
     },
     /// A cut that ends before it starts.
+    #[error("a link cut must end after it starts (t0 = {t0} ns, t1 = {t1} ns)")]
     BadCut {
         /// Start of the cut, ns.
         t0: Nanos,
@@ -114,28 +116,9 @@ pub enum LinkError {
         t1: Nanos,
     },
     /// A receive buffer of zero bytes.
+    #[error("the receive buffer must hold at least one byte")]
     ZeroCapacity,
 }
-
-impl fmt::Display for LinkError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            LinkError::ZeroBaud => write!(f, "the baud rate must be positive"),
-            LinkError::BadRate { name, rate } => {
-                write!(f, "the {name} must be a probability in 0..=1, got {rate}")
-            }
-            LinkError::BadCut { t0, t1 } => {
-                write!(
-                    f,
-                    "a link cut must end after it starts (t0 = {t0} ns, t1 = {t1} ns)"
-                )
-            }
-            LinkError::ZeroCapacity => write!(f, "the receive buffer must hold at least one byte"),
-        }
-    }
-}
-
-impl std::error::Error for LinkError {}
 
 /// What a line did to the bytes it was given.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -9,7 +9,7 @@ use super::schedule::{Change, Step};
 use crate::hardware::serve_bus::MAX_TIME_SCALE;
 use crate::jobs::guard::{seconds_in_bound, Guard};
 use crate::jobs::run::TRACE_DT;
-use crate::output::budget::check_trace;
+use crate::output::trace::check_trace;
 
 /// Slowest baud rate: the Dynamixel X series' lowest setting.
 pub const BAUD_MIN: u32 = 9_600;

@@ -1,8 +1,6 @@
 //! Why a robot run refused to start or failed. Each variant names the port
 //! and servo concerned and what to check.
 
-use std::fmt;
-
 use cell_firmware::{ModelError, ParamError};
 use hal_dynamixel::BusError;
 
@@ -11,15 +9,19 @@ use crate::measure::MetricsError;
 use crate::output::{OutputError, TooLarge};
 
 /// A setting of [`DriveConfig`](super::DriveConfig) that cannot work.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ConfigError {
     /// No `--port`.
+    #[error("give at least one --port")]
     NoPorts,
     /// More servos than Dynamixel IDs.
+    #[error("{0} cells: Dynamixel IDs run 0..252")]
     TooManyCells(u16),
     /// Bad model parameters.
-    Params(ParamError),
+    #[error("parameters")]
+    Params(#[source] ParamError),
     /// A number outside its bound.
+    #[error("{what} must be {bound}, got {value}")]
     OutOfRange {
         /// The flag.
         what: &'static str,
@@ -29,6 +31,7 @@ pub enum ConfigError {
         bound: &'static str,
     },
     /// A servo ID the ring does not have.
+    #[error("{what}: servo {id} does not exist in a ring of {cells} (IDs run 0..{})", cells.saturating_sub(1))]
     NoSuchServo {
         /// Where it was named.
         what: &'static str,
@@ -38,15 +41,18 @@ pub enum ConfigError {
         cells: u16,
     },
     /// A scheduled parameter value the model refuses.
+    #[error("after the step {key} = {value}")]
     StepParam {
         /// The parameter.
         key: String,
         /// Its value.
         value: f32,
         /// Why not.
+        #[source]
         error: ParamError,
     },
     /// Joint limits that are not min < max within +-3.1 rad.
+    #[error("joint limits {min}..{max} rad: need min < max within +-3.1 rad")]
     JointLimits {
         /// The lower limit.
         min: f32,
@@ -54,50 +60,27 @@ pub enum ConfigError {
         max: f32,
     },
     /// `trace.csv` would pass its size limit.
-    TooLarge(TooLarge),
+    #[error(transparent)]
+    TooLarge(#[from] TooLarge),
 }
-
-impl fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ConfigError::NoPorts => f.write_str("give at least one --port"),
-            ConfigError::TooManyCells(n) => write!(f, "{n} cells: Dynamixel IDs run 0..252"),
-            ConfigError::Params(e) => write!(f, "parameters: {e}"),
-            ConfigError::OutOfRange { what, value, bound } => {
-                write!(f, "{what} must be {bound}, got {value}")
-            }
-            ConfigError::NoSuchServo { what, id, cells } => write!(
-                f,
-                "{what}: servo {id} does not exist in a ring of {cells} (IDs run 0..{})",
-                cells.saturating_sub(1)
-            ),
-            ConfigError::StepParam { key, value, error } => {
-                write!(f, "after the step {key} = {value}: {error}")
-            }
-            ConfigError::JointLimits { min, max } => write!(
-                f,
-                "joint limits {min}..{max} rad: need min < max within +-3.1 rad"
-            ),
-            ConfigError::TooLarge(t) => write!(f, "{t}"),
-        }
-    }
-}
-
-impl std::error::Error for ConfigError {}
 
 /// Why a drive failed or refused to start.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum DriveError {
     /// A setting that cannot work.
-    Config(ConfigError),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// A serial port would not open.
+    #[error("cannot open {port}")]
     Open {
         /// The port.
         port: String,
         /// Why.
+        #[source]
         error: serialport::Error,
     },
     /// A servo did not do what bring-up asked.
+    #[error("{port}: servo {id}: {what}")]
     Servo {
         /// The port.
         port: String,
@@ -106,18 +89,26 @@ pub enum DriveError {
         /// What was being done.
         what: &'static str,
         /// What the bus said.
+        #[source]
         error: BusError,
     },
     /// A write to every servo of a port failed.
+    #[error("{port}: {what}")]
     Port {
         /// The port.
         port: String,
         /// What was being written.
         what: &'static str,
         /// What the bus said.
+        #[source]
         error: BusError,
     },
     /// A servo of another model answered.
+    #[error(
+        "{port}: servo {id} has model number {model} ({}), expected {} (XM430-W210)",
+        hal_dynamixel::table::model_by_number(*model).map_or("unknown", |m| m.name),
+        hal_dynamixel::table::XM430_W210.model_number
+    )]
     WrongModel {
         /// The port.
         port: String,
@@ -127,6 +118,7 @@ pub enum DriveError {
         model: u16,
     },
     /// One ID answered on two ports.
+    #[error("servo {id} answers on {first} and on {second}: two servos share an ID")]
     SharedId {
         /// The ID.
         id: u8,
@@ -136,6 +128,10 @@ pub enum DriveError {
         second: String,
     },
     /// Servos that never answered.
+    #[error(
+        "servo(s) {ids:?} did not answer on {ports}: check power, wiring, IDs and the baud \
+         rate (docs/hardware.md)"
+    )]
     Missing {
         /// Their IDs.
         ids: Vec<usize>,
@@ -143,87 +139,39 @@ pub enum DriveError {
         ports: String,
     },
     /// Status Return Level 0: no reads are answered.
+    #[error("{port}: Status Return Level 0 means no reads are answered; set it to 1 or 2")]
     NoReplies {
         /// The port.
         port: String,
     },
     /// Servos whose present position could not be read at start.
+    #[error("could not read the present position of servo(s) {0:?}")]
     NoPresent(Vec<usize>),
     /// The chemistry refused the state.
-    Chemistry(ModelError),
+    #[error("chemistry")]
+    Chemistry(#[source] ModelError),
     /// A scheduled parameter the model refuses.
+    #[error("step {key}")]
     Step {
         /// The parameter.
         key: String,
         /// Why not.
+        #[source]
         error: ParamError,
     },
     /// The shape reconstruction failed.
-    Body(BodyError),
+    #[error("shape reconstruction")]
+    Body(#[source] BodyError),
     /// A sample could not be measured.
+    #[error("metrics at t = {t:.3} s")]
     Metrics {
         /// Robot time.
         t: f64,
         /// What was wrong.
+        #[source]
         error: MetricsError,
     },
     /// Writing a result failed.
-    Output(OutputError),
-}
-
-impl fmt::Display for DriveError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            DriveError::Config(e) => write!(f, "{e}"),
-            DriveError::Open { port, error } => write!(f, "cannot open {port}: {error}"),
-            DriveError::Servo {
-                port,
-                id,
-                what,
-                error,
-            } => write!(f, "{port}: servo {id}: {what}: {error}"),
-            DriveError::Port { port, what, error } => write!(f, "{port}: {what}: {error}"),
-            DriveError::WrongModel { port, id, model } => write!(
-                f,
-                "{port}: servo {id} has model number {model} ({}), expected {} (XM430-W210)",
-                hal_dynamixel::table::model_by_number(*model).map_or("unknown", |m| m.name),
-                hal_dynamixel::table::XM430_W210.model_number
-            ),
-            DriveError::SharedId { id, first, second } => write!(
-                f,
-                "servo {id} answers on {first} and on {second}: two servos share an ID"
-            ),
-            DriveError::Missing { ids, ports } => write!(
-                f,
-                "servo(s) {ids:?} did not answer on {ports}: check power, wiring, IDs and the baud \
-                 rate (docs/hardware.md)"
-            ),
-            DriveError::NoReplies { port } => write!(
-                f,
-                "{port}: Status Return Level 0 means no reads are answered; set it to 1 or 2"
-            ),
-            DriveError::NoPresent(ids) => {
-                write!(f, "could not read the present position of servo(s) {ids:?}")
-            }
-            DriveError::Chemistry(e) => write!(f, "chemistry: {e}"),
-            DriveError::Step { key, error } => write!(f, "step {key}: {error}"),
-            DriveError::Body(e) => write!(f, "shape reconstruction: {e}"),
-            DriveError::Metrics { t, error } => write!(f, "metrics at t = {t:.3} s: {error}"),
-            DriveError::Output(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for DriveError {}
-
-impl From<ConfigError> for DriveError {
-    fn from(e: ConfigError) -> Self {
-        DriveError::Config(e)
-    }
-}
-
-impl From<OutputError> for DriveError {
-    fn from(e: OutputError) -> Self {
-        DriveError::Output(e)
-    }
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }

@@ -40,40 +40,30 @@ pub struct Step {
 }
 
 /// A `--step` that does not parse.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum StepError {
     /// Not of the form `T:KEY=VALUE`.
+    #[error("expected T:KEY=VALUE (e.g. 300:v=2), got {0:?}")]
     Form(String),
     /// T is not a number.
+    #[error("{0:?} is not a number of seconds")]
     Time(String),
     /// T is negative or not finite.
+    #[error("step time {0} must be zero or positive")]
     TimeRange(f64),
     /// The value or ID list after the key does not parse.
+    #[error(transparent)]
     Value(ArgError),
     /// A key that is neither a steppable parameter nor `fail`/`restore`.
+    #[error(
+        "{0}: a step sets one of {steps}, or fail=IDs / restore=IDs",
+        steps = steppable().join(", ")
+    )]
     Key(String),
     /// `fail=` or `restore=` without an ID.
+    #[error("{0:?} names no servo; give IDs, e.g. 900:fail=3,4")]
     NoIds(String),
 }
-
-impl fmt::Display for StepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            StepError::Form(s) => write!(f, "expected T:KEY=VALUE (e.g. 300:v=2), got {s:?}"),
-            StepError::Time(t) => write!(f, "{t:?} is not a number of seconds"),
-            StepError::TimeRange(t) => write!(f, "step time {t} must be zero or positive"),
-            StepError::Value(e) => write!(f, "{e}"),
-            StepError::NoIds(s) => write!(f, "{s:?} names no servo; give IDs, e.g. 900:fail=3,4"),
-            StepError::Key(k) => write!(
-                f,
-                "{k}: a step sets one of {}, or fail=IDs / restore=IDs",
-                steppable().join(", ")
-            ),
-        }
-    }
-}
-
-impl std::error::Error for StepError {}
 
 /// The parameters a step may set: all but `dt` and `cells`.
 fn steppable() -> Vec<&'static str> {

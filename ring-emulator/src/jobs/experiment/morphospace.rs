@@ -75,13 +75,16 @@ impl Shard {
 }
 
 /// A `--shard` that does not parse.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ShardError {
     /// Not of the form `K/N`.
+    #[error("expected K/N (e.g. 0/4), got {0:?}")]
     Form(String),
     /// K or N is not a whole number.
+    #[error("{0:?} is not a whole number")]
     Number(String),
     /// Not 0 <= K < N.
+    #[error("shard K/N needs 0 <= K < N, got {k}/{n}")]
     Range {
         /// The index.
         k: usize,
@@ -89,18 +92,6 @@ pub enum ShardError {
         n: usize,
     },
 }
-
-impl std::fmt::Display for ShardError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ShardError::Form(s) => write!(f, "expected K/N (e.g. 0/4), got {s:?}"),
-            ShardError::Number(s) => write!(f, "{s:?} is not a whole number"),
-            ShardError::Range { k, n } => write!(f, "shard K/N needs 0 <= K < N, got {k}/{n}"),
-        }
-    }
-}
-
-impl std::error::Error for ShardError {}
 
 /// What to sweep.
 #[derive(Clone, Debug)]
@@ -235,7 +226,7 @@ fn run_point(
         Ok(())
     })();
     if let Err(e) = result {
-        pt.error = Some(e.to_string());
+        pt.error = Some(crate::chain::Chain(&e).to_string());
     }
     pt
 }
@@ -287,7 +278,7 @@ pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, JobError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(spec.jobs)
         .build()
-        .map_err(|e| JobError::Threads(e.to_string()))?;
+        .map_err(JobError::Threads)?;
     let mut points: Vec<_> = pool.install(|| {
         todo.par_iter()
             .map(|&point| run_point(&spec.ring, spec.seconds, &spec.stop, point))

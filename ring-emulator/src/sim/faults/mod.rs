@@ -135,25 +135,34 @@ impl fmt::Display for Fault {
 }
 
 /// A fault that cannot be read or cannot happen in this run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FaultError {
     /// Not of the form `KIND:TARGET@SECONDS[+DURATION]`.
+    #[error(
+        "fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2"
+    )]
     Syntax {
         /// The text.
         text: String,
     },
     /// An unknown kind.
+    #[error(
+        "unknown fault kind {name:?} (expected one of {})",
+        FaultKind::ALL.map(FaultKind::name).join(", ")
+    )]
     Kind {
         /// The name given.
         name: String,
     },
     /// A target that is not a whole number.
+    #[error("fault target {text:?} is not a cell or link number (0, 1, 2, ...)")]
     TargetNumber {
         /// The text.
         text: String,
     },
     /// A time or duration that is not a finite number of seconds, or out of
     /// its range (times at least 0, durations above 0).
+    #[error("{}", seconds_message(what, text))]
     Seconds {
         /// Which one: "time" or "duration".
         what: &'static str,
@@ -161,16 +170,24 @@ pub enum FaultError {
         text: String,
     },
     /// A lasting fault without `+DURATION`.
+    #[error("a {} fault lasts: give its duration, e.g. {}:3@10+2", kind.name(), kind.name())]
     NeedsDuration {
         /// The kind.
         kind: FaultKind,
     },
     /// A one-off fault with `+DURATION`.
+    #[error("a {} fault is one event: drop the +DURATION, e.g. {}:3@10", kind.name(), kind.name())]
     NoDuration {
         /// The kind.
         kind: FaultKind,
     },
     /// The target is not in the ring.
+    #[error(
+        "fault {fault}: {what} {target} is not in the ring ({what}s 0 to {last})",
+        what = if fault.kind.target_is_link() { "link" } else { "cell" },
+        target = fault.target,
+        last = cells.saturating_sub(1)
+    )]
     Target {
         /// The fault.
         fault: Fault,
@@ -178,6 +195,7 @@ pub enum FaultError {
         cells: usize,
     },
     /// The fault starts after the run ends.
+    #[error("fault {fault} starts after the run ends at {seconds} s")]
     AfterRun {
         /// The fault.
         fault: Fault,
@@ -185,15 +203,18 @@ pub enum FaultError {
         seconds: f64,
     },
     /// A line of a schedule file.
+    #[error("{file}:{line}")]
     Line {
         /// The file.
         file: String,
         /// Line number, from 1.
         line: usize,
         /// What is wrong with it.
+        #[source]
         error: Box<FaultError>,
     },
     /// The schedule file could not be read.
+    #[error("cannot read the fault schedule {file}: {reason}")]
     Read {
         /// The file.
         file: String,
@@ -201,85 +222,31 @@ pub enum FaultError {
         reason: String,
     },
     /// Faults need the frames of fidelity mode.
+    #[error(
+        "faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses"
+    )]
     NeedsFidelity,
     /// A reboot of a cell that runs as firmware in QEMU (the host cannot
     /// restart it in the middle of a run).
+    #[error(
+        "fault {fault}: cell {} runs as firmware in QEMU, which the host cannot restart mid-run (leave it out of --qemu-cells)",
+        fault.target
+    )]
     QemuReboot {
         /// The fault.
         fault: Fault,
     },
 }
 
-impl fmt::Display for FaultError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let kinds = FaultKind::ALL.map(FaultKind::name).join(", ");
-        match self {
-            FaultError::Syntax { text } => write!(
-                f,
-                "fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2"
-            ),
-            FaultError::Kind { name } => {
-                write!(f, "unknown fault kind {name:?} (expected one of {kinds})")
-            }
-            FaultError::TargetNumber { text } => write!(
-                f,
-                "fault target {text:?} is not a cell or link number (0, 1, 2, ...)"
-            ),
-            FaultError::Seconds { what, text } if *what == "duration" => write!(
-                f,
-                "fault duration {text:?} must be a finite number of seconds above 0"
-            ),
-            FaultError::Seconds { what, text } => write!(
-                f,
-                "fault {what} {text:?} must be a finite number of seconds, at least 0"
-            ),
-            FaultError::NeedsDuration { kind } => write!(
-                f,
-                "a {} fault lasts: give its duration, e.g. {}:3@10+2",
-                kind.name(),
-                kind.name()
-            ),
-            FaultError::NoDuration { kind } => write!(
-                f,
-                "a {} fault is one event: drop the +DURATION, e.g. {}:3@10",
-                kind.name(),
-                kind.name()
-            ),
-            FaultError::Target { fault, cells } => {
-                let what = if fault.kind.target_is_link() {
-                    "link"
-                } else {
-                    "cell"
-                };
-                write!(
-                    f,
-                    "fault {fault}: {what} {} is not in the ring ({what}s 0 to {})",
-                    fault.target,
-                    cells.saturating_sub(1)
-                )
-            }
-            FaultError::AfterRun { fault, seconds } => write!(
-                f,
-                "fault {fault} starts after the run ends at {seconds} s"
-            ),
-            FaultError::Line { file, line, error } => write!(f, "{file}:{line}: {error}"),
-            FaultError::Read { file, reason } => {
-                write!(f, "cannot read the fault schedule {file}: {reason}")
-            }
-            FaultError::NeedsFidelity => write!(
-                f,
-                "faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses"
-            ),
-            FaultError::QemuReboot { fault } => write!(
-                f,
-                "fault {fault}: cell {} runs as firmware in QEMU, which the host cannot restart mid-run (leave it out of --qemu-cells)",
-                fault.target
-            ),
-        }
+/// The message of [`FaultError::Seconds`]: durations are above 0, times at
+/// least 0.
+fn seconds_message(what: &str, text: &str) -> String {
+    if what == "duration" {
+        format!("fault duration {text:?} must be a finite number of seconds above 0")
+    } else {
+        format!("fault {what} {text:?} must be a finite number of seconds, at least 0")
     }
 }
-
-impl std::error::Error for FaultError {}
 
 fn seconds(what: &'static str, text: &str, above_zero: bool) -> Result<f64, FaultError> {
     let bad = || FaultError::Seconds {

@@ -57,7 +57,8 @@ fn a_schedule_file_has_comments_and_names_its_bad_line() {
     let faults = FaultSchedule::parse_lines("f.txt", text).unwrap();
     assert_eq!(faults.len(), 3);
     let e = FaultSchedule::parse_lines("f.txt", "reboot:1@1\nnope\n").unwrap_err();
-    assert!(e.to_string().starts_with("f.txt:2: fault \"nope\""), "{e}");
+    let e = crate::chain::Chain(&e).to_string();
+    assert!(e.starts_with("f.txt:2: fault \"nope\""), "{e}");
     let sorted = FaultSchedule::new(vec![
         "reboot:1@5".parse().unwrap(),
         "reboot:2@1".parse().unwrap(),

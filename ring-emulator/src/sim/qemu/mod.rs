@@ -60,41 +60,27 @@ use hal_dynamixel::table::addr;
 pub const HOST_TIMEOUT_MS: u32 = 30_000;
 
 /// What went wrong with a QEMU cell.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum QemuError {
     /// `qemu-system-arm` could not be run, or lacks the board.
+    #[error("qemu-system-arm cannot be run ({0}); install it (apt-get install qemu-system-arm)")]
     NoQemu(String),
     /// Building the firmware failed; cargo's output.
+    #[error("building the cell firmware failed: {0}")]
     Build(String),
     /// An I/O error, with what was being done.
-    Io(&'static str, std::io::Error),
+    #[error("{0}")]
+    Io(&'static str, #[source] std::io::Error),
     /// QEMU exited; its exit status and log.
+    #[error("QEMU exited: {0}")]
     Exited(String),
     /// Nothing came within the time allowed; what was awaited, and the log.
+    #[error("QEMU cell timed out: {0}")]
     Timeout(String),
     /// The cell sent something that is not a Dynamixel packet.
+    #[error("not a Dynamixel packet on the servo line: {0:02x?}")]
     BadPacket(Vec<u8>),
 }
-
-impl fmt::Display for QemuError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            QemuError::NoQemu(e) => write!(
-                f,
-                "qemu-system-arm cannot be run ({e}); install it (apt-get install qemu-system-arm)"
-            ),
-            QemuError::Build(e) => write!(f, "building the cell firmware failed: {e}"),
-            QemuError::Io(what, e) => write!(f, "{what}: {e}"),
-            QemuError::Exited(s) => write!(f, "QEMU exited: {s}"),
-            QemuError::Timeout(s) => write!(f, "QEMU cell timed out: {s}"),
-            QemuError::BadPacket(p) => {
-                write!(f, "not a Dynamixel packet on the servo line: {p:02x?}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for QemuError {}
 
 /// What a QEMU cell sent during one tick.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]

@@ -15,8 +15,6 @@
 //! Robot time advances `dt` (the chemistry's time step, in seconds) per tick;
 //! the body moves every `physics_every` ticks.
 
-use std::fmt;
-
 use cell_firmware::{
     config::Board, frames_per_tick, Cell, CellConfig, JointLimits, ModelError, Morphogens,
     ParamError, Params, Side, SyncMode, WireStats,
@@ -169,32 +167,46 @@ impl RingConfig {
 }
 
 /// Why a ring cannot be built or advanced.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RingError {
     /// Bad model parameters.
-    Params(ParamError),
+    #[error("parameters")]
+    Params(#[source] ParamError),
     /// Bad body mechanics settings, or the body failed.
-    Body(BodyError),
+    #[error("body mechanics")]
+    Body(#[source] BodyError),
     /// Bad link settings.
-    Link(LinkError),
+    #[error("neighbour link")]
+    Link(#[source] LinkError),
     /// A virtual servo did not come up.
+    #[error("servo {id} did not start")]
     Servo {
         /// The servo's ID.
         id: u8,
         /// What the bus reported.
+        #[source]
         error: BusError,
     },
     /// The ring kernel refused the state.
-    Chemistry(ModelError),
+    #[error("chemistry")]
+    Chemistry(#[source] ModelError),
     /// More cells than Dynamixel IDs.
+    #[error("{0} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells")]
     TooManyCells(u16),
     /// A servo baud rate of zero.
+    #[error("the servo baud rate must be positive")]
     ZeroServoBaud,
     /// A body step that is not a positive number of seconds.
+    #[error("the physics step must be a positive number of seconds, got {0}")]
     PhysicsStep(f64),
     /// A dt below one nanosecond.
+    #[error("dt is below one nanosecond")]
     TickTooShort,
     /// A cell named that the ring does not have.
+    #[error(
+        "{what}: cell {cell} does not exist in a ring of {cells} cells (IDs run 0..{})",
+        cells.saturating_sub(1)
+    )]
     NoSuchCell {
         /// Where it was named (a flag or a call).
         what: &'static str,
@@ -204,12 +216,18 @@ pub enum RingError {
         cells: usize,
     },
     /// QEMU cells run in lockstep only.
+    #[error("QEMU cells run in lockstep; drop --sync free-running")]
     QemuNeedsLockstep,
     /// A QEMU cell failed.
+    #[error(transparent)]
     Qemu(QemuCellError),
     /// A QEMU cell keeps the parameters of its config block.
+    #[error(
+        "QEMU cell {0} keeps the parameters of its config block; a parameter step needs host cells"
+    )]
     QemuKeepsParams(usize),
     /// A running ring cannot change its size.
+    #[error("a running ring of {from} cells cannot become {to} cells")]
     CellsChanged {
         /// Its size.
         from: u16,
@@ -217,54 +235,12 @@ pub enum RingError {
         to: u16,
     },
     /// dt sets the tick rate and cannot change during a run.
+    #[error("dt sets the tick rate and cannot change during a run")]
     DtChanged,
     /// Links exist only in fidelity mode.
+    #[error("links exist only in fidelity mode")]
     NoLinks,
 }
-
-impl fmt::Display for RingError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            RingError::Params(e) => write!(f, "parameters: {e}"),
-            RingError::Body(e) => write!(f, "body mechanics: {e}"),
-            RingError::Link(e) => write!(f, "neighbour link: {e}"),
-            RingError::Servo { id, error } => write!(f, "servo {id} did not start: {error}"),
-            RingError::Chemistry(e) => write!(f, "chemistry: {e}"),
-            RingError::TooManyCells(n) => write!(
-                f,
-                "{n} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells"
-            ),
-            RingError::ZeroServoBaud => f.write_str("the servo baud rate must be positive"),
-            RingError::PhysicsStep(dt) => write!(
-                f,
-                "the physics step must be a positive number of seconds, got {dt}"
-            ),
-            RingError::TickTooShort => f.write_str("dt is below one nanosecond"),
-            RingError::NoSuchCell { what, cell, cells } => write!(
-                f,
-                "{what}: cell {cell} does not exist in a ring of {cells} cells (IDs run 0..{})",
-                cells.saturating_sub(1)
-            ),
-            RingError::QemuNeedsLockstep => {
-                f.write_str("QEMU cells run in lockstep; drop --sync free-running")
-            }
-            RingError::Qemu(e) => write!(f, "{e}"),
-            RingError::QemuKeepsParams(i) => write!(
-                f,
-                "QEMU cell {i} keeps the parameters of its config block; a parameter step needs host cells"
-            ),
-            RingError::CellsChanged { from, to } => {
-                write!(f, "a running ring of {from} cells cannot become {to} cells")
-            }
-            RingError::DtChanged => {
-                f.write_str("dt sets the tick rate and cannot change during a run")
-            }
-            RingError::NoLinks => f.write_str("links exist only in fidelity mode"),
-        }
-    }
-}
-
-impl std::error::Error for RingError {}
 
 enum Engine {
     Fidelity(Box<Fidelity>),
