@@ -13,6 +13,7 @@
 //! | [`measure`] | the paper's metrics from positions, and the one recorder every job uses |
 //! | [`jobs`] | run, experiment, morphospace, bench, analyze |
 //! | [`hardware`] | serve-bus (the emulated robot on pseudo-terminals) and drive (the real robot) |
+//! | [`parse`] | value parsers of flags and schedules (`key=value`, ID lists, numbers in their bounds) |
 //! | [`cli`] | the `loopy` command line |
 //! | [`output`] | summary, trace, figures, animation, written atomically |
 //! | [`chain`] | an error with its causes, as the command line prints it |
@@ -23,6 +24,8 @@ pub mod cli;
 pub mod hardware;
 pub mod jobs;
 pub mod measure;
+mod nullable;
 pub mod output;
+pub mod parse;
 pub mod recording;
 pub mod sim;

@@ -8,7 +8,6 @@ use cell_firmware::Params;
 use clap::{Args, Subcommand, ValueEnum};
 
 use super::args::{BodyArgs, BudgetArgs};
-use super::parse::{duration, parse_cells, parse_param, real, seconds, ArgError, Range};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -19,6 +18,7 @@ use crate::jobs::run::TRACE_DT;
 use crate::jobs::{JobError, Stop};
 use crate::measure::recorder::physics_info;
 use crate::output::{OutputDir, MODEL_RECORDING};
+use crate::parse::{duration, parse_cells, parse_param, real, seconds, ArgError, Range};
 use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
 
 /// Arguments of `loopy analyze`.

@@ -6,15 +6,15 @@ use std::path::PathBuf;
 use cell_firmware::{Params, Preset, SyncMode};
 use clap::{Args, ValueEnum};
 
-use super::parse::{
-    build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
-    Range,
-};
 use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::hardware::{OnStop, ReadMode};
 use crate::jobs::experiment::Kind;
 use crate::jobs::{Guard, Stop};
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB, MAX_OUTPUT_MB};
+use crate::parse::{
+    build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
+    Range,
+};
 use crate::sim::Mode;
 
 /// The model: ring size, preset and parameter overrides.

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::args::{BodyArgs, BudgetArgs, ModeArg, ModelArgs, OutputArgs};
-use super::parse::{duration, parse_kind, parse_shard, real, seconds, whole, Range};
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
 use crate::body::BodyConfig;
@@ -17,6 +16,7 @@ use crate::jobs::experiment::{
 };
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
+use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, Range};
 use crate::sim::RingConfig;
 
 /// Which orders the failure experiment runs.

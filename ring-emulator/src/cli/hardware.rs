@@ -9,9 +9,6 @@ use clap::Args;
 use hal_dynamixel::decoder::RxStats;
 
 use super::args::{BodyArgs, ModelArgs, OnStopArg, ReadArg, TraceArgs};
-use super::parse::{
-    duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList, Range,
-};
 use super::report::Figures;
 use super::signals::HARDWARE_STOP_HELP;
 use super::CliError;
@@ -28,6 +25,9 @@ use crate::jobs::Stop;
 use crate::output::budget::trace_stopped_note;
 use crate::output::trace::check_trace;
 use crate::output::OutputError;
+use crate::parse::{
+    duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList, Range,
+};
 
 /// Robot seconds per wall second, for `serve-bus` and `drive` alike.
 const TIME_SCALE: Range = Range::positive_to(MAX_TIME_SCALE);

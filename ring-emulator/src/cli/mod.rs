@@ -1,10 +1,10 @@
 //! The `loopy` command line: one module per group of subcommands, the
-//! argument groups they share, the value parsers, and how results print.
+//! argument groups they share, and how results print; the value parsers
+//! are [`crate::parse`], shared with the robot's schedules.
 //!
 //! | module | holds |
 //! |---|---|
 //! | [`args`] | the shared groups (model, body, output), one value enum per concept |
-//! | [`parse`] | value parsers (`key=value`, ID lists, rates, names) and [`ArgError`] |
 //! | [`run`] | `run`, `bench`, `dispersion`, `presets` |
 //! | [`experiment`] | `experiment`, `morphospace`, `merge` |
 //! | [`hardware`] | `serve-bus`, `drive` |
@@ -16,7 +16,6 @@ pub mod analyze;
 pub mod args;
 pub mod experiment;
 pub mod hardware;
-pub mod parse;
 pub mod report;
 pub mod run;
 pub mod signals;
@@ -29,8 +28,8 @@ use clap::{Parser, Subcommand};
 use crate::chain::Chain;
 use crate::hardware::{DriveError, ServeError};
 use crate::jobs::{JobError, Stop};
+pub use crate::parse::ArgError;
 use crate::sim::qemu::QemuError;
-pub use parse::ArgError;
 
 /// The Loopy ring emulator: N servo cells running the paper's morphogen
 /// chemistry, over simulated serial links, on a simulated floor.

@@ -7,7 +7,6 @@ use cell_firmware::Preset;
 use clap::Args;
 
 use super::args::{BodyArgs, ModeArg, ModelArgs, OutputArgs, SyncArg, TraceArgs};
-use super::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, Range};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -15,6 +14,7 @@ use crate::body::{Friction, ServoModel};
 use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
+use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, Range};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};

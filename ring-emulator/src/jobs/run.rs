@@ -17,6 +17,7 @@ use nalgebra::Point2;
 use super::error::{metrics_at, JobError};
 use super::guard::{check_seconds, Guard, Stop};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
+use crate::measure::recovery::Recovery;
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
 use crate::output::budget::trace_stopped_note;
@@ -25,7 +26,7 @@ use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
 use crate::output::trace::check_trace;
 use crate::output::GoalsWriter;
 use crate::output::{OutputDir, Summary};
-use crate::sim::faults::{FaultInjector, FaultSchedule, Recovery};
+use crate::sim::faults::{FaultInjector, FaultSchedule};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
 
 /// Robot seconds between rows of `trace.csv` by default: the metric

@@ -36,6 +36,7 @@ use core::f64::consts::{PI, TAU};
 
 pub mod modes;
 pub mod recorder;
+pub mod recovery;
 pub mod shape;
 pub mod smoothing;
 #[cfg(test)]

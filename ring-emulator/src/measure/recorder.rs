@@ -21,9 +21,9 @@ use super::tracker::{Sample, Tracker, TrackerConfig, WindowSummary};
 use super::MetricsError;
 use crate::body::BodyConfig;
 use crate::output::animation::Animation;
-use crate::output::summary::{
-    BusErrors, LinkErrors, PhysicsInfo, Summary, MODEL_EMULATOR, SCHEMA_VERSION,
-};
+use crate::output::summary::{PhysicsInfo, Summary, MODEL_EMULATOR, SCHEMA_VERSION};
+use crate::sim::link::LinkErrors;
+use crate::sim::servo::BusErrors;
 
 /// Robot seconds between metric samples.
 pub const SAMPLE_DT: f64 = 0.02;

@@ -1,8 +1,9 @@
 //! The output layer of a run: `summary.json`, `trace.csv`, PNG figures and
 //! the HTML animation, all written through an atomic [`OutputDir`].
 //!
-//! This module depends on no other module of the crate: it takes plain `f64`
-//! data (metres, radians, seconds, rad/s) so that every job can feed it. The file formats are documented in
+//! This module takes plain `f64` data (metres, radians, seconds, rad/s) so
+//! that every job can feed it; of the rest of the crate it only serializes
+//! the simulator's counters into `summary.json`. The file formats are documented in
 //! `ring-emulator/README-output.md`.
 //!
 //! Sign conventions used throughout: angles and angular velocities are
@@ -49,9 +50,14 @@ pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
 pub use error::OutputError;
 pub use goals::{GoalRow, GoalsReader, GoalsWriter};
 pub use summary::{
-    BusErrors, Chemistry, FaultOutcome, LinkErrors, PhysicsInfo, ServoAlerts, Summary,
-    MODEL_EMULATOR, MODEL_RECORDING, NO_BODY_MODEL, SCHEMA_VERSION,
+    PhysicsInfo, ServoAlerts, Summary, MODEL_EMULATOR, MODEL_RECORDING, NO_BODY_MODEL,
+    SCHEMA_VERSION,
 };
+// The counters of summary.json, each declared by the stage that counts it.
+pub use crate::measure::recovery::FaultOutcome;
+pub use crate::sim::chemistry::Chemistry;
+pub use crate::sim::link::LinkErrors;
+pub use crate::sim::servo::BusErrors;
 pub use trace::{read_trace, Trace, TraceWriter};
 
 #[cfg(test)]

@@ -15,6 +15,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::error::OutputError;
+use super::{BusErrors, Chemistry, FaultOutcome, LinkErrors};
 
 /// The version of the `summary.json` schema written by this crate.
 ///
@@ -70,7 +71,7 @@ pub struct Summary {
     #[serde(with = "nullable_map")]
     pub params: BTreeMap<String, f64>,
     /// Robot time simulated, in seconds.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub seconds: f64,
     /// `"fidelity"` (every byte through links and servo buses), `"fast"`
     /// (direct neighbour exchange), `"robot"` (the real robot) or
@@ -82,32 +83,32 @@ pub struct Summary {
     pub lobes: u32,
     /// The paper's continuum pattern speed along the chain, 2*pi*v/(N*s),
     /// in rad/s. Positive for v > 0.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub omega_mc_analytic: f64,
     /// The central difference's phase speed for the dominant mode k,
     /// v*sin(2*pi*k/N)/(k*s), in rad/s. What the discrete model should give.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub omega_mc_discrete: f64,
     /// Measured speed of the morphogen pattern along the chain (morphology
     /// relative to the cells), rad/s, positive when the pattern moves towards
     /// higher cell indices.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub omega_mc: f64,
     /// Measured rotation of the lobe pattern in the environment (morphology
     /// relative to the environment), rad/s, CCW positive.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub omega_me: f64,
     /// Measured rotation of the cells in the environment (mean unwrapped
     /// polar angle of the cells about the centroid), rad/s, CCW positive.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub omega_ce: f64,
     /// Turning-function distance (Arkin et al.) of the final shape from the
     /// reference shape, in radians (L2 norm of the turning-function
     /// difference over unit perimeter); 0 means the same shape.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub turning_distance: f64,
     /// Robot seconds simulated per wall-clock second (higher is faster).
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub real_time_factor: f64,
     /// Error counters summed over every link and servo bus of the run.
     pub link_errors: LinkErrors,
@@ -117,7 +118,7 @@ pub struct Summary {
     /// radians: sum of the goal angles minus 2*pi, at the end of the run.
     /// The body takes the nearest closed shape; 0 means an exactly closable
     /// command.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub closure_offset_rad: f64,
     /// Version of this schema, [`SCHEMA_VERSION`].
     pub schema_version: u32,
@@ -177,119 +178,6 @@ impl ServoAlerts {
     }
 }
 
-/// What one fault of a `--fault` schedule cost (`sim::faults::recovery`
-/// measures it).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FaultOutcome {
-    /// The fault as written (`reboot:5@100`).
-    pub fault: String,
-    /// Its kind (`reboot`, `silent`, ...).
-    pub kind: String,
-    /// The cell, or for `cut` the link.
-    pub target: usize,
-    /// When it started, s.
-    pub at_s: f64,
-    /// How long it lasted, s (0 for one-off faults).
-    pub duration_s: f64,
-    /// Cell-steps lost (servo faults: ticks the servo did not follow).
-    pub steps_lost: u64,
-    /// Seconds from the fault's end until the ring was back; `null` when it
-    /// was not back by the end of the run.
-    #[serde(with = "nullable")]
-    pub recovered_after_s: f64,
-}
-
-/// How the cells' chemistry kept its pace: in lockstep a cell advances
-/// only with both neighbours' states, so lost frames show here first.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Chemistry {
-    /// Ticks of the run (per cell).
-    pub ticks: u64,
-    /// Share of cell-ticks on which the cell advanced one step (1 on clean
-    /// links, after the first tick).
-    #[serde(with = "nullable")]
-    pub advanced_share: f64,
-    /// Cells that reset themselves because their state left the band.
-    pub self_resets: u64,
-    /// Steps taken with a live but unhelpful neighbour mirrored.
-    pub forced_steps: u64,
-}
-
-/// Error counters of the neighbour links, summed over the ring. All are
-/// event counts (dimensionless), zero in a clean `fast` run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct LinkErrors {
-    /// Frames rejected for a wrong CRC that parity could not repair.
-    pub crc: u64,
-    /// Runs of bytes that formed no frame (a corrupted sync, a dropped
-    /// byte, garbage).
-    pub framing: u64,
-    /// Frames with a valid CRC but values outside the state band (or
-    /// non-finite), or of another format version.
-    pub bad_values: u64,
-    /// Bytes lost on the wire (injected drops and discarded garbage).
-    pub dropped_bytes: u64,
-    /// Cell-ticks spent with a neighbour mirrored after its timeout.
-    pub timeouts: u64,
-    /// Frames whose corrupted bytes the Reed-Solomon parity repaired (they
-    /// arrived; counted so that every corrupted frame shows). Schema 3.
-    #[serde(default)]
-    pub corrected: u64,
-}
-
-/// Error counters of the servo buses, by kind (event counts).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BusErrors {
-    /// Replies that did not come in time.
-    pub timeouts: u64,
-    /// Replies with a bad CRC.
-    pub crc: u64,
-    /// Other undecodable replies (header, length).
-    pub framing: u64,
-    /// Status packets with an error number, or the wrong data length.
-    pub status: u64,
-    /// Transport (I/O) errors.
-    pub io: u64,
-    /// Anything else.
-    pub other: u64,
-}
-
-impl BusErrors {
-    /// Counts one failed bus operation by its kind.
-    pub fn count(&mut self, e: &hal_dynamixel::BusError) {
-        use hal_dynamixel::{BusError, DecodeError};
-        match e {
-            BusError::Timeout => self.timeouts += 1,
-            BusError::Decode(DecodeError::Crc { .. }) => self.crc += 1,
-            BusError::Decode(_) => self.framing += 1,
-            BusError::Status { .. } | BusError::WrongLength => self.status += 1,
-            BusError::Io(_) | BusError::Closed => self.io += 1,
-            _ => self.other += 1,
-        }
-    }
-
-    /// All errors.
-    pub fn total(&self) -> u64 {
-        self.timeouts + self.crc + self.framing + self.status + self.io + self.other
-    }
-
-    /// Whether there were none.
-    pub fn is_zero(&self) -> bool {
-        self.total() == 0
-    }
-}
-
-impl std::ops::AddAssign for BusErrors {
-    fn add_assign(&mut self, o: BusErrors) {
-        self.timeouts += o.timeouts;
-        self.crc += o.crc;
-        self.framing += o.framing;
-        self.status += o.status;
-        self.io += o.io;
-        self.other += o.other;
-    }
-}
-
 /// The physics model of the run, named in figure captions too.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsInfo {
@@ -301,7 +189,7 @@ pub struct PhysicsInfo {
     pub servo: String,
     /// Physical length of one link (joint to joint), in metres; for a
     /// recording the mean measured distance between neighbouring markers.
-    #[serde(with = "nullable")]
+    #[serde(with = "crate::nullable")]
     pub link_length_m: f64,
     /// What produced the motion: [`MODEL_EMULATOR`] (this crate's
     /// quasi-static body, with the friction and servo above),
@@ -376,23 +264,6 @@ impl Summary {
     /// [`OutputDir::write_json`](super::OutputDir::write_json) in runs).
     pub fn write(&self, path: impl AsRef<Path>) -> Result<(), OutputError> {
         super::dir::write_file(path.as_ref(), self.to_json_pretty().as_bytes())
-    }
-}
-
-/// f64 that is written as `null` when not finite and read back as NaN.
-pub(crate) mod nullable {
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            s.serialize_f64(*v)
-        } else {
-            s.serialize_none()
-        }
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
     }
 }
 

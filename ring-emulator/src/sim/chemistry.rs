@@ -7,6 +7,7 @@
 use cell_firmware::{
     command, joint_angle, step_ring, CellConfig, JointLimits, ModelError, Morphogens, Params,
 };
+use serde::{Deserialize, Serialize};
 
 /// Every cell's morphogens, stepped together.
 #[derive(Clone, Debug)]
@@ -79,4 +80,20 @@ impl RingChemistry {
         }
         clamped
     }
+}
+
+/// How the cells' chemistry kept its pace: in lockstep a cell advances
+/// only with both neighbours' states, so lost frames show here first.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Chemistry {
+    /// Ticks of the run (per cell).
+    pub ticks: u64,
+    /// Share of cell-ticks on which the cell advanced one step (1 on clean
+    /// links, after the first tick).
+    #[serde(with = "crate::nullable")]
+    pub advanced_share: f64,
+    /// Cells that reset themselves because their state left the band.
+    pub self_resets: u64,
+    /// Steps taken with a live but unhelpful neighbour mirrored.
+    pub forced_steps: u64,
 }

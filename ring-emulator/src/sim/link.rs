@@ -16,6 +16,7 @@
 //! Time is in integer nanoseconds of robot time so that long runs do not
 //! drift.
 
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Nanoseconds of robot time.
@@ -396,6 +397,28 @@ impl Uart {
         self.in_flight.clear();
         self.queued = 0;
     }
+}
+
+/// Error counters of the neighbour links, summed over the ring. All are
+/// event counts (dimensionless), zero in a clean `fast` run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkErrors {
+    /// Frames rejected for a wrong CRC that parity could not repair.
+    pub crc: u64,
+    /// Runs of bytes that formed no frame (a corrupted sync, a dropped
+    /// byte, garbage).
+    pub framing: u64,
+    /// Frames with a valid CRC but values outside the state band (or
+    /// non-finite), or of another format version.
+    pub bad_values: u64,
+    /// Bytes lost on the wire (injected drops and discarded garbage).
+    pub dropped_bytes: u64,
+    /// Cell-ticks spent with a neighbour mirrored after its timeout.
+    pub timeouts: u64,
+    /// Frames whose corrupted bytes the Reed-Solomon parity repaired (they
+    /// arrived; counted so that every corrupted frame shows). Schema 3.
+    #[serde(default)]
+    pub corrected: u64,
 }
 
 #[cfg(test)]

@@ -12,6 +12,7 @@
 //! Faults to inject: [`VirtualServo::raise_alert`] and
 //! [`VirtualServo::set_silent`].
 
+use serde::{Deserialize, Serialize};
 use std::cell::Cell;
 use std::rc::Rc;
 
@@ -23,8 +24,6 @@ use hal_dynamixel::table::XM430_W210;
 use hal_dynamixel::{
     Bus, BusConfig, BusError, Device, DeviceBus, HardwareErrors, SimClock, SimPort,
 };
-
-use crate::output::BusErrors;
 
 /// Bus buffer size: the largest packet a cell sends or reads is tiny.
 const BUS_BUF: usize = 64;
@@ -221,6 +220,59 @@ pub fn ticks_to_rad_f64(ticks: i32) -> f64 {
 /// Radians from straight to Dynamixel ticks.
 pub fn rad_to_ticks_f64(theta: f64) -> i32 {
     2048 + (theta * 4096.0 / std::f64::consts::TAU).round() as i32
+}
+
+/// Error counters of the servo buses, by kind (event counts).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BusErrors {
+    /// Replies that did not come in time.
+    pub timeouts: u64,
+    /// Replies with a bad CRC.
+    pub crc: u64,
+    /// Other undecodable replies (header, length).
+    pub framing: u64,
+    /// Status packets with an error number, or the wrong data length.
+    pub status: u64,
+    /// Transport (I/O) errors.
+    pub io: u64,
+    /// Anything else.
+    pub other: u64,
+}
+
+impl BusErrors {
+    /// Counts one failed bus operation by its kind.
+    pub fn count(&mut self, e: &hal_dynamixel::BusError) {
+        use hal_dynamixel::{BusError, DecodeError};
+        match e {
+            BusError::Timeout => self.timeouts += 1,
+            BusError::Decode(DecodeError::Crc { .. }) => self.crc += 1,
+            BusError::Decode(_) => self.framing += 1,
+            BusError::Status { .. } | BusError::WrongLength => self.status += 1,
+            BusError::Io(_) | BusError::Closed => self.io += 1,
+            _ => self.other += 1,
+        }
+    }
+
+    /// All errors.
+    pub fn total(&self) -> u64 {
+        self.timeouts + self.crc + self.framing + self.status + self.io + self.other
+    }
+
+    /// Whether there were none.
+    pub fn is_zero(&self) -> bool {
+        self.total() == 0
+    }
+}
+
+impl std::ops::AddAssign for BusErrors {
+    fn add_assign(&mut self, o: BusErrors) {
+        self.timeouts += o.timeouts;
+        self.crc += o.crc;
+        self.framing += o.framing;
+        self.status += o.status;
+        self.io += o.io;
+        self.other += o.other;
+    }
 }
 
 #[cfg(test)]

@@ -6,8 +6,8 @@ use std::fmt;
 
 use cell_firmware::Params;
 
-use crate::cli::parse::{parse_ids, parse_param, ArgError};
 use crate::jobs::experiment::Kind;
+use crate::parse::{parse_ids, parse_param, ArgError};
 
 /// A change at a given robot time (the paper's experiment schedules).
 #[derive(Clone, Debug, PartialEq)]

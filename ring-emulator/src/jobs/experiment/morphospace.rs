@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Stop};
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
+use crate::nullable;
 use crate::output::plot::{heatmap_png, Heatmap};
-use crate::output::summary::nullable;
 use crate::output::{OutputDir, OutputError};
 use crate::sim::{Mode, Ring, RingConfig};
 

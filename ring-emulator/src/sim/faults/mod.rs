@@ -15,18 +15,17 @@
 //! | `servo-alert` | cell | none | the servo raises Overload and drops its torque, as an XM430 does |
 //!
 //! [`inject::FaultInjector`] applies a schedule to a running ring;
-//! [`recovery::Recovery`] measures, per fault, the steps lost and the time
-//! until the ring is back in the pattern of a clean run with the same seed.
+//! `measure::recovery::Recovery` measures, per fault, the steps lost and the
+//! time until the ring is back in the pattern of a clean run with the same
+//! seed.
 
 use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
 pub mod inject;
-pub mod recovery;
 
 pub use inject::FaultInjector;
-pub use recovery::{Recovery, RECOVERY_SETTLE_S, RECOVERY_TOLERANCE};
 
 /// What goes wrong.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -27,7 +27,9 @@ use super::link::{LineConfig, LineStats, LinkError, Nanos, Uart};
 use super::qemu::{QemuBoard, QemuCell, HOST_TIMEOUT_MS};
 use super::servo::{ticks_to_rad_f64, VirtualServo};
 use crate::body::{Body, BodyConfig, BodyError};
-use crate::output::{BusErrors, Chemistry, LinkErrors};
+use crate::sim::chemistry::Chemistry;
+use crate::sim::link::LinkErrors;
+use crate::sim::servo::BusErrors;
 
 /// How the ring is simulated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -27,14 +27,14 @@
 //! (to the end of the run when it did not recover); for a servo fault, the
 //! ticks the servo did not follow its cell. Overlapping faults share steps.
 
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 use cell_firmware::{joint_angle, Params};
 
-use super::{Fault, FaultKind};
-use crate::measure::{dominant_mode, ring_mode};
-use crate::output::FaultOutcome;
+use super::{dominant_mode, ring_mode};
 use crate::sim::chemistry::RingChemistry;
+use crate::sim::faults::{Fault, FaultKind};
 use crate::sim::ring::Ring;
 
 /// Largest [`spectral_distance`] from the clean run for the ring to count
@@ -252,4 +252,26 @@ fn servo_follows(ring: &Ring, i: usize) -> bool {
     d.torque_enabled() == ring.torque_on(i)
         && d.hardware_errors().is_empty()
         && d.goal_position() == goal as i32
+}
+
+/// What one fault of a `--fault` schedule cost (this module measures
+/// it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultOutcome {
+    /// The fault as written (`reboot:5@100`).
+    pub fault: String,
+    /// Its kind (`reboot`, `silent`, ...).
+    pub kind: String,
+    /// The cell, or for `cut` the link.
+    pub target: usize,
+    /// When it started, s.
+    pub at_s: f64,
+    /// How long it lasted, s (0 for one-off faults).
+    pub duration_s: f64,
+    /// Cell-steps lost (servo faults: ticks the servo did not follow).
+    pub steps_lost: u64,
+    /// Seconds from the fault's end until the ring was back; `null` when it
+    /// was not back by the end of the run.
+    #[serde(with = "crate::nullable")]
+    pub recovered_after_s: f64,
 }

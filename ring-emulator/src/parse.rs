@@ -1,6 +1,8 @@
-//! Parsers for the command line's values (numbers in their ranges,
+//! Parsers for the values of flags and schedules (numbers in their ranges,
 //! `key=value`, ID lists, presets), kept apart from clap so that their error
-//! messages can be tested. Every parser returns [`ArgError`].
+//! messages can be tested, and below both `cli` and `hardware` (a robot
+//! schedule takes the same `key=value` and ID lists). Every parser returns
+//! [`ArgError`].
 //!
 //! Number flags take [`whole`] or [`real`] with the flag's [`Range`], and
 //! clap's `allow_negative_numbers`, so that `--cells -5` gets a range
