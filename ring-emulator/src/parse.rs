@@ -539,8 +539,8 @@ mod tests {
             None,
             &[parse_param("cells=2").unwrap()],
         )
-        .unwrap_err()
-        .to_string();
+        .unwrap_err();
+        let p = crate::chain::Chain(&p).to_string();
         // The same bound and reason after the flag's name.
         let tail = |m: &str| {
             m.split_once(" must be ")

@@ -68,19 +68,52 @@ impl QemuBrain {
 #[derive(Debug)]
 pub struct Node {
     /// The cell.
-    pub brain: Brain,
+    brain: Brain,
     /// Its virtual servo.
-    pub servo: VirtualServo,
+    servo: VirtualServo,
     /// Bytes from cell i-1 to this cell.
-    pub from_left: Uart,
+    from_left: Uart,
     /// Bytes from cell i+1 to this cell.
-    pub from_right: Uart,
+    from_right: Uart,
     /// The cell sends nothing before this time (a fault: silent, or dead
     /// for good at `Nanos::MAX`); it still ticks.
-    pub muted_until: Nanos,
+    muted_until: Nanos,
 }
 
 impl Node {
+    /// Its virtual servo.
+    pub fn servo(&self) -> &VirtualServo {
+        &self.servo
+    }
+
+    /// Its virtual servo, to report the body's joint or set a fault.
+    pub fn servo_mut(&mut self) -> &mut VirtualServo {
+        &mut self.servo
+    }
+
+    /// The line that carries the bytes of the neighbour on `side` to this
+    /// cell.
+    pub fn line_from(&self, side: Side) -> &Uart {
+        match side {
+            Side::Left => &self.from_left,
+            Side::Right => &self.from_right,
+        }
+    }
+
+    /// The same line, to set its faults.
+    pub fn line_from_mut(&mut self, side: Side) -> &mut Uart {
+        match side {
+            Side::Left => &mut self.from_left,
+            Side::Right => &mut self.from_right,
+        }
+    }
+
+    /// Mutes the cell until robot time `t` (`Nanos::MAX`: for good): it
+    /// sends nothing, and still ticks.
+    pub fn mute_until(&mut self, t: Nanos) {
+        self.muted_until = t;
+    }
+
     /// The cell's morphogens (a QEMU cell: as its last frame said).
     pub fn state(&self) -> Morphogens {
         match &self.brain {

@@ -87,13 +87,13 @@ impl FaultInjector {
             return Ok(());
         };
         match fault.kind {
-            FaultKind::Silent => node.muted_until = ns(fault.end_s()),
-            FaultKind::Dead => node.muted_until = Nanos::MAX,
+            FaultKind::Silent => node.mute_until(ns(fault.end_s())),
+            FaultKind::Dead => node.mute_until(Nanos::MAX),
             FaultKind::ServoSilent => {
-                node.servo.set_silent(true);
+                node.servo_mut().set_silent(true);
                 self.servo_wakes.push((ns(fault.end_s()), i));
             }
-            FaultKind::ServoAlert => node.servo.raise_alert(HardwareErrors::OVERLOAD),
+            FaultKind::ServoAlert => node.servo_mut().raise_alert(HardwareErrors::OVERLOAD),
             FaultKind::Poison => {
                 let wire = Frame {
                     step,
@@ -117,7 +117,7 @@ impl FaultInjector {
                 return true;
             }
             if let Some(node) = f.node_mut(i) {
-                node.servo.set_silent(false);
+                node.servo_mut().set_silent(false);
             }
             false
         });

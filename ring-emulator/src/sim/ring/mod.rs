@@ -22,7 +22,7 @@ use cell_firmware::{
 use hal_dynamixel::BusError;
 
 use super::chemistry::RingChemistry;
-use super::fidelity::{Brain, Fidelity, QemuBrain, QemuCellError};
+use super::fidelity::{Brain, Fidelity, Node, QemuBrain, QemuCellError};
 use super::link::{LineConfig, LineStats, LinkError, Nanos, Uart};
 use super::qemu::{QemuBoard, QemuCell, HOST_TIMEOUT_MS};
 use super::servo::{ticks_to_rad_f64, VirtualServo};
@@ -464,8 +464,8 @@ impl Ring {
         };
         // Link i carries cell i -> i+1 (cell i+1's left inbox) and back.
         let nodes = f.nodes_mut();
-        set(&mut nodes[(i + 1) % n].from_left).map_err(RingError::Link)?;
-        set(&mut nodes[i].from_right).map_err(RingError::Link)?;
+        set(nodes[(i + 1) % n].line_from_mut(Side::Left)).map_err(RingError::Link)?;
+        set(nodes[i].line_from_mut(Side::Right)).map_err(RingError::Link)?;
         Ok(())
     }
 
@@ -490,7 +490,7 @@ impl Ring {
             Engine::Fidelity(f) => {
                 let (goals, enabled) = (&mut self.goals, &mut self.enabled);
                 for (i, n) in f.nodes().iter().enumerate() {
-                    (goals[i], enabled[i]) = n.servo.goal();
+                    (goals[i], enabled[i]) = n.servo().goal();
                 }
             }
             Engine::Fast(r) => {
@@ -510,7 +510,7 @@ impl Ring {
             let tau = self.body.joint_torques();
             let sat = self.body.saturated();
             for (i, n) in f.nodes_mut().iter_mut().enumerate() {
-                n.servo.report(theta[i], vel[i], tau[i], sat[i], dt);
+                n.servo_mut().report(theta[i], vel[i], tau[i], sat[i], dt);
             }
         }
         Ok(())
@@ -522,8 +522,8 @@ impl Ring {
         if let Engine::Fidelity(f) = &self.engine {
             let mut lines = LineStats::default();
             f.nodes().iter().for_each(|n| {
-                lines.add(&n.from_left.stats());
-                lines.add(&n.from_right.stats());
+                lines.add(&n.line_from(Side::Left).stats());
+                lines.add(&n.line_from(Side::Right).stats());
                 for side in [Side::Left, Side::Right] {
                     let s: WireStats = n.link_stats(side);
                     e.crc += u64::from(s.crc_errors);
@@ -580,7 +580,7 @@ impl Ring {
         let mut e = BusErrors::default();
         if let Engine::Fidelity(f) = &self.engine {
             for n in f.nodes() {
-                e += n.servo.errors();
+                e += n.servo().errors();
             }
         }
         e
@@ -592,8 +592,9 @@ impl Ring {
             Engine::Fidelity(f) => {
                 let (mut links, mut servo) = (0, 0);
                 f.nodes().iter().for_each(|n| {
-                    links += n.from_left.stats().bytes_sent + n.from_right.stats().bytes_sent;
-                    let (a, b) = n.servo.traffic();
+                    links += n.line_from(Side::Left).stats().bytes_sent
+                        + n.line_from(Side::Right).stats().bytes_sent;
+                    let (a, b) = n.servo().traffic();
                     servo += a + b;
                 });
                 (links, servo)
@@ -605,7 +606,7 @@ impl Ring {
     /// The virtual servo of cell `i` (fidelity mode).
     pub fn servo(&self, i: usize) -> Option<&VirtualServo> {
         match &self.engine {
-            Engine::Fidelity(f) => f.node(i).map(|n| &n.servo),
+            Engine::Fidelity(f) => f.node(i).map(Node::servo),
             Engine::Fast(_) => None,
         }
     }
