@@ -4,13 +4,14 @@
 //! schedule takes the same `key=value` and ID lists). Every parser returns
 //! [`ArgError`].
 //!
-//! Number flags take [`whole`] or [`real`] with the flag's [`Range`], and
+//! Number flags take [`whole`] or [`real`] with the flag's `Bound`, and
 //! clap's `allow_negative_numbers`, so that `--cells -5` gets a range
 //! message instead of "unexpected argument".
 
 use std::fmt;
 
-use cell_firmware::params::{Limit, Num, CELLS_LIMIT, CELLS_MAX};
+use cell_firmware::params::{CELLS_LIMIT, CELLS_MAX};
+use cell_firmware::Bound;
 use cell_firmware::{ParamError, Params, Preset};
 
 use crate::jobs::experiment::morphospace::{Shard, ShardError};
@@ -50,7 +51,7 @@ pub enum ArgError {
         /// The value as given.
         text: String,
         /// What it must be.
-        range: Range,
+        range: FlagBound,
         /// What the range means, when a parameter's bound says it.
         why: Option<&'static str>,
     },
@@ -112,91 +113,34 @@ fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
     all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
 }
 
-/// The values a number flag takes.
+/// The bound of a number flag: a whole number or a real one.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Range {
-    /// A whole number from `min` to `max`.
-    Whole {
-        /// Smallest.
-        min: i128,
-        /// Largest.
-        max: i128,
-    },
-    /// A finite number from `min` (excluded when `min_open`) to `max`
-    /// (`f64::INFINITY`: no upper bound).
-    Real {
-        /// Smallest.
-        min: f64,
-        /// Whether `min` itself is excluded.
-        min_open: bool,
-        /// Largest.
-        max: f64,
-    },
+pub enum FlagBound {
+    /// A whole-number flag (`--cells`, `--seed`, `--baud`).
+    Whole(Bound<i128>),
+    /// A real-number flag.
+    Real(Bound<f64>),
 }
 
-impl Range {
-    /// `min..=max`.
-    pub const fn closed(min: f64, max: f64) -> Range {
-        Range::Real {
-            min,
-            min_open: false,
-            max,
-        }
-    }
-
-    /// `0 < value <= max`.
-    pub const fn positive_to(max: f64) -> Range {
-        Range::Real {
-            min: 0.0,
-            min_open: true,
-            max,
-        }
-    }
-
-    /// A probability.
-    pub const PROBABILITY: Range = Range::closed(0.0, 1.0);
-
-    /// A seed: any `u64`.
-    pub const SEED: Range = Range::Whole {
-        min: 0,
-        max: u64::MAX as i128,
-    };
-
-    /// Any finite number.
-    pub const FINITE: Range = Range::closed(f64::NEG_INFINITY, f64::INFINITY);
-
-    /// Whether `x` is in the range.
-    pub fn contains(&self, x: f64) -> bool {
-        match *self {
-            Range::Whole { min, max } => x.fract() == 0.0 && x >= min as f64 && x <= max as f64,
-            Range::Real { min, min_open, max } => {
-                x.is_finite() && (if min_open { x > min } else { x >= min }) && x <= max
-            }
-        }
-    }
-}
-
-impl fmt::Display for Range {
-    /// The same phrases as `cell_firmware::params::Bound`, so that a flag
-    /// and a parameter with one bound read alike.
+impl fmt::Display for FlagBound {
+    /// The bound's own phrase, so that a flag and a parameter with one bound
+    /// read alike.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Range::Whole { min, max } => write!(f, "a whole number from {min} to {max}"),
-            Range::Real { min, min_open, max } => {
-                match (min_open, max.is_finite(), min.is_finite()) {
-                    (_, false, false) => write!(f, "a finite number"),
-                    (false, true, _) => write!(f, "a number from {} to {}", Num(min), Num(max)),
-                    (true, true, _) => write!(f, "a number > {} and <= {}", Num(min), Num(max)),
-                    (false, false, true) => write!(f, "a finite number >= {}", Num(min)),
-                    (true, false, true) => write!(f, "a finite number > {}", Num(min)),
-                }
-            }
+        match self {
+            FlagBound::Whole(b) => b.fmt(f),
+            FlagBound::Real(b) => b.fmt(f),
         }
     }
 }
+
+/// A probability.
+pub const PROBABILITY: Bound<f64> = Bound::closed(0.0, 1.0);
+
+/// A seed: any `u64`.
+pub const SEED: Bound<i128> = Bound::whole(0, u64::MAX as i128);
 
 /// `text` out of `range` for `flag`.
-fn out_of_range(flag: &'static str, text: &str, range: Range) -> ArgError {
+fn out_of_range(flag: &'static str, text: &str, range: FlagBound) -> ArgError {
     ArgError::OutOfRange {
         flag,
         text: text.to_string(),
@@ -205,88 +149,72 @@ fn out_of_range(flag: &'static str, text: &str, range: Range) -> ArgError {
     }
 }
 
-/// Parses a whole number of `range` (a [`Range::Whole`]) for `flag`.
+/// Parses a whole number of `bound` for `flag`.
 pub fn parse_whole<T: TryFrom<i128>>(
     flag: &'static str,
-    range: Range,
+    bound: Bound<i128>,
     text: &str,
 ) -> Result<T, ArgError> {
-    let t = text.trim();
-    let Ok(n) = t.parse::<i128>() else {
-        // 2.5 or 1e3 is a number, just not a whole one in range.
-        let x: f64 = number(flag, text)?;
-        if range.contains(x) {
-            return T::try_from(x as i128).map_err(|_| out_of_range(flag, text, range));
+    let bad = || out_of_range(flag, text, FlagBound::Whole(bound));
+    let n = match text.trim().parse::<i128>() {
+        Ok(n) => n,
+        Err(_) => {
+            // 2.5 or 1e3 is a number, just not a whole one in range.
+            let x: f64 = number(flag, text)?;
+            if !(x.is_finite() && x.fract() == 0.0) {
+                return Err(bad());
+            }
+            x as i128
         }
-        return Err(out_of_range(flag, text, range));
     };
-    let inside = match range {
-        Range::Whole { min, max } => (min..=max).contains(&n),
-        Range::Real { .. } => range.contains(n as f64),
-    };
-    if !inside {
-        return Err(out_of_range(flag, text, range));
+    if !bound.contains(n) {
+        return Err(bad());
     }
-    T::try_from(n).map_err(|_| out_of_range(flag, text, range))
+    T::try_from(n).map_err(|_| bad())
 }
 
-/// Parses a number of `range` for `flag`.
-pub fn parse_real(flag: &'static str, range: Range, text: &str) -> Result<f64, ArgError> {
+/// Parses a number of `bound` for `flag`.
+pub fn parse_real(flag: &'static str, bound: Bound<f64>, text: &str) -> Result<f64, ArgError> {
     let x: f64 = number(flag, text)?;
-    if range.contains(x) {
+    if bound.contains(x) {
         Ok(x)
     } else {
-        Err(out_of_range(flag, text, range))
+        Err(out_of_range(flag, text, FlagBound::Real(bound)))
     }
 }
 
-/// A clap value parser for a whole number of `range`:
-/// `value_parser = whole::<u64>("--seed", Range::Whole { .. })`.
+/// A clap value parser for a whole number of `bound`:
+/// `value_parser = whole::<u64>("--seed", SEED)`.
 pub fn whole<T: TryFrom<i128>>(
     flag: &'static str,
-    range: Range,
+    bound: Bound<i128>,
 ) -> impl Fn(&str) -> Result<T, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_whole(flag, range, s)
+    move |s| parse_whole(flag, bound, s)
 }
 
-/// A clap value parser for a number of `range`.
+/// A clap value parser for a number of `bound`.
 pub fn real(
     flag: &'static str,
-    range: Range,
+    bound: Bound<f64>,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_real(flag, range, s)
+    move |s| parse_real(flag, bound, s)
 }
 
 /// The same for an `f32` flag (checked as `f64`, then rounded).
 pub fn real32(
     flag: &'static str,
-    range: Range,
+    bound: Bound<f64>,
 ) -> impl Fn(&str) -> Result<f32, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_real(flag, range, s).map(|x| x as f32)
-}
-
-/// The range of a whole-number parameter's bound, with its reason.
-fn param_range(limit: &Limit) -> Range {
-    let b = limit.bound;
-    if b.whole {
-        Range::Whole {
-            min: b.min as i128,
-            max: b.max as i128,
-        }
-    } else {
-        Range::Real {
-            min: f64::from(b.min),
-            min_open: b.min_open,
-            max: f64::from(b.max),
-        }
-    }
+    move |s| parse_real(flag, bound, s).map(|x| x as f32)
 }
 
 /// Parses `--cells` with the bound of `--param cells=` (one statement of
 /// it, `cell_firmware::params::CELLS_LIMIT`).
 pub fn parse_cells(s: &str) -> Result<u16, ArgError> {
     let limit = &CELLS_LIMIT;
-    parse_whole("--cells", param_range(limit), s).map_err(|e| match e {
+    let b = limit.bound;
+    let bound = Bound::whole(b.min as i128, b.max as i128);
+    parse_whole("--cells", bound, s).map_err(|e| match e {
         ArgError::OutOfRange {
             flag, text, range, ..
         } => ArgError::OutOfRange {
@@ -414,7 +342,7 @@ pub fn check_ids(flag: &'static str, ids: &[u16], cells: u16) -> Result<(), ArgE
 
 /// Parses a probability in 0..=1 for `flag`.
 pub fn rate(flag: &'static str) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync {
-    real(flag, Range::PROBABILITY)
+    real(flag, PROBABILITY)
 }
 
 /// Parses a number of seconds for `flag`, > 0 and at most
@@ -422,14 +350,14 @@ pub fn rate(flag: &'static str) -> impl Fn(&str) -> Result<f64, ArgError> + Clon
 pub fn seconds(
     flag: &'static str,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    real(flag, Range::positive_to(MAX_SECONDS))
+    real(flag, Bound::<f64>::positive_to(MAX_SECONDS))
 }
 
 /// Parses a number of seconds for `flag` from 0 to [`MAX_SECONDS`].
 pub fn duration(
     flag: &'static str,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    real(flag, Range::closed(0.0, MAX_SECONDS))
+    real(flag, Bound::closed(0.0, MAX_SECONDS))
 }
 
 /// A comma-separated list of cell IDs as one clap value.
@@ -501,13 +429,7 @@ mod tests {
         assert!(duration("--ramp")("0").is_ok());
         assert!(secs("nan").unwrap_err().to_string().contains("got nan"));
         assert!(secs("x").unwrap_err().to_string().contains("not a number"));
-        let seed = whole::<u64>(
-            "--seed",
-            Range::Whole {
-                min: 0,
-                max: u64::MAX.into(),
-            },
-        );
+        let seed = whole::<u64>("--seed", Bound::whole(0, u64::MAX.into()));
         assert_eq!(seed("18446744073709551615").unwrap(), u64::MAX);
         assert_eq!(
             seed("-5").unwrap_err().to_string(),
@@ -515,7 +437,7 @@ mod tests {
         );
         assert!(seed("2.5").unwrap_err().to_string().contains("got 2.5"));
         assert_eq!(seed("1e3").unwrap(), 1000);
-        let wide = Range::positive_to(1e5);
+        let wide = Bound::<f64>::positive_to(1e5);
         assert_eq!(
             parse_real("--seconds", wide, "1e12")
                 .unwrap_err()

@@ -18,8 +18,9 @@ use crate::jobs::run::TRACE_DT;
 use crate::jobs::{JobError, Stop};
 use crate::measure::recorder::physics_info;
 use crate::output::{OutputDir, MODEL_RECORDING};
-use crate::parse::{duration, parse_cells, parse_param, real, seconds, ArgError, Range};
+use crate::parse::{duration, parse_cells, parse_param, real, seconds, ArgError};
 use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
+use cell_firmware::Bound;
 
 /// Arguments of `loopy analyze`.
 #[derive(Args, Debug)]
@@ -282,7 +283,7 @@ pub struct ExportBodyArgs {
     models: BodyArgs,
     /// Mass of one cell, kg, > 0 and <= 100 (only engines with inertia
     /// use it) [default: 0.12, an estimate].
-    #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Range::positive_to(100.0)))]
+    #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Bound::<f64>::positive_to(100.0)))]
     mass_per_cell: Option<f64>,
     /// Where to write it.
     #[arg(long, value_name = "FILE", default_value = "body.json")]

@@ -13,9 +13,9 @@ use crate::jobs::{Guard, Stop};
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB, MAX_OUTPUT_MB};
 use crate::parse::{
     build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
-    Range,
 };
 use crate::sim::Mode;
+use cell_firmware::Bound;
 
 /// The model: ring size, preset and parameter overrides.
 #[derive(Args, Debug, Clone)]
@@ -76,7 +76,7 @@ pub struct BudgetArgs {
     /// Refuse to start when a growing output file (trace.csv,
     /// timeseries.csv) is estimated above this many MB (1 MB = 1e6 bytes),
     /// and never write one past it; > 0 and <= 1000000.
-    #[arg(long, value_name = "MB", default_value_t = DEFAULT_MAX_OUTPUT_MB, allow_negative_numbers = true, value_parser = real("--max-output-mb", Range::positive_to(MAX_OUTPUT_MB)))]
+    #[arg(long, value_name = "MB", default_value_t = DEFAULT_MAX_OUTPUT_MB, allow_negative_numbers = true, value_parser = real("--max-output-mb", Bound::<f64>::positive_to(MAX_OUTPUT_MB)))]
     pub max_output_mb: f64,
 }
 

@@ -16,8 +16,9 @@ use crate::jobs::experiment::{
 };
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
-use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, Range};
+use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, SEED};
 use crate::sim::RingConfig;
+use cell_firmware::Bound;
 
 /// Which orders the failure experiment runs.
 #[derive(Copy, Clone, Debug, ValueEnum)]
@@ -40,7 +41,7 @@ pub struct ExperimentArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Robot seconds per step (the paper: 5 minutes; at least 5).
-    #[arg(long, default_value = "300", allow_negative_numbers = true, value_parser = real("--step-seconds", Range::closed(MIN_STEP_SECONDS, f64::INFINITY)))]
+    #[arg(long, default_value = "300", allow_negative_numbers = true, value_parser = real("--step-seconds", Bound::closed(MIN_STEP_SECONDS, f64::INFINITY)))]
     step_seconds: f64,
     /// Robot seconds at the base parameters before the first step (the
     /// 3-lobe pattern needs about 250 s to form from the initial noise).
@@ -57,14 +58,14 @@ pub struct ExperimentArgs {
         value_name = "X,...",
         value_delimiter = ',',
         allow_negative_numbers = true,
-        value_parser = real("--values", Range::FINITE)
+        value_parser = real("--values", Bound::<f64>::FINITE)
     )]
     values: Option<Vec<f64>>,
     /// failure: which orders to run.
     #[arg(long, value_enum, default_value_t = FailureOrderArg::Both)]
     order: FailureOrderArg,
     /// Seed of the initial noise and of the random failure order.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", Range::SEED))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// fidelity: every byte over links and servo buses; fast: direct exchange.
     #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
@@ -153,7 +154,7 @@ pub struct MorphospaceArgs {
         value_delimiter = ',',
         default_value = "100,150,200,225,250,300,350,400,500",
         allow_negative_numbers = true,
-        value_parser = real("--betas", Range::FINITE)
+        value_parser = real("--betas", Bound::<f64>::FINITE)
     )]
     betas: Vec<f64>,
     /// The grid's gamma_act values, comma-separated (each within
@@ -163,20 +164,20 @@ pub struct MorphospaceArgs {
         value_delimiter = ',',
         default_value = "0.3,0.4,0.5,0.7,0.9,1.0,1.1,1.3,1.5",
         allow_negative_numbers = true,
-        value_parser = real("--gamma-acts", Range::FINITE)
+        value_parser = real("--gamma-acts", Bound::<f64>::FINITE)
     )]
     gamma_acts: Vec<f64>,
     /// Robot seconds per grid point, from the initial noise.
     #[arg(long, default_value = "500", allow_negative_numbers = true, value_parser = seconds("--seconds"))]
     seconds: f64,
     /// Seed of the initial noise (the same for every point).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", Range::SEED))]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// This run's share of the grid: points i with i % N == K (0 <= K < N).
     #[arg(long, value_name = "K/N", default_value = "0/1", allow_hyphen_values = true, value_parser = parse_shard)]
     shard: Shard,
     /// Worker threads, 0 to 256 (0: one per core).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<usize>("--jobs", Range::Whole { min: 0, max: 256 }))]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<usize>("--jobs", Bound::whole(0, 256)))]
     jobs: usize,
     /// Output directory (morphospace.json, and the heatmaps).
     #[arg(long, default_value = "out")]

@@ -26,11 +26,13 @@ use crate::output::budget::trace_stopped_note;
 use crate::output::trace::check_trace;
 use crate::output::OutputError;
 use crate::parse::{
-    duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList, Range,
+    duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList,
+    PROBABILITY, SEED,
 };
+use cell_firmware::Bound;
 
 /// Robot seconds per wall second, for `serve-bus` and `drive` alike.
-const TIME_SCALE: Range = Range::positive_to(MAX_TIME_SCALE);
+const TIME_SCALE: Bound<f64> = Bound::<f64>::positive_to(MAX_TIME_SCALE);
 
 /// Arguments of `loopy serve-bus`.
 #[derive(Args, Debug)]
@@ -43,7 +45,7 @@ pub struct ServeBusArgs {
     #[arg(long)]
     pub split: bool,
     /// Return Delay Time of every servo at power-on, us, 0 to 508 (factory: 500).
-    #[arg(long, value_name = "US", allow_negative_numbers = true, value_parser = whole::<u32>("--return-delay-us", Range::Whole { min: 0, max: MAX_RETURN_DELAY_US.into() }))]
+    #[arg(long, value_name = "US", allow_negative_numbers = true, value_parser = whole::<u32>("--return-delay-us", Bound::whole(0, MAX_RETURN_DELAY_US.into())))]
     pub return_delay_us: Option<u32>,
     /// Robot seconds per wall second, > 0 and <= 1000 (for tests; `drive`
     /// must use the same value).
@@ -79,7 +81,7 @@ pub struct DriveArgs {
     #[arg(long = "port", value_name = "DEV", required = true)]
     pub ports: Vec<String>,
     /// Baud rate the servos are set to, 9600 to 10500000.
-    #[arg(long, default_value_t = 4_000_000, allow_negative_numbers = true, value_parser = whole::<u32>("--baud", Range::Whole { min: BAUD_MIN.into(), max: BAUD_MAX.into() }))]
+    #[arg(long, default_value_t = 4_000_000, allow_negative_numbers = true, value_parser = whole::<u32>("--baud", Bound::whole(BAUD_MIN.into(), BAUD_MAX.into())))]
     pub baud: u32,
     #[command(flatten)]
     pub model: ModelArgs,
@@ -92,10 +94,10 @@ pub struct DriveArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = duration("--prerun"))]
     pub prerun: f64,
     /// Amplitude of the initial noise, 0 to 1 (default: the cell's, 0.01).
-    #[arg(long, allow_negative_numbers = true, value_parser = real32("--noise", Range::PROBABILITY))]
+    #[arg(long, allow_negative_numbers = true, value_parser = real32("--noise", PROBABILITY))]
     pub noise: Option<f32>,
     /// Seed of the initial noise.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", Range::SEED))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     pub seed: u64,
     /// Servos whose torque is turned off (the paper's actuator failure), e.g.
     /// `0,5,9`; each ID once, below --cells ("": none).
@@ -120,14 +122,14 @@ pub struct DriveArgs {
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true, value_parser = duration("--ramp"))]
     pub ramp: f64,
     /// Shortest control cycle, wall ms, 0 to 1000 (0: as fast as the bus goes).
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true, value_parser = real("--cycle-ms", Range::closed(0.0, CYCLE_MS_MAX)))]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true, value_parser = real("--cycle-ms", Bound::closed(0.0, CYCLE_MS_MAX)))]
     pub cycle_ms: f64,
     /// Profile Velocity of every servo, 0 to 32767 (0.229 rpm units; 0: unlimited).
-    #[arg(long, default_value_t = 200, allow_negative_numbers = true, value_parser = whole::<u32>("--profile-velocity", Range::Whole { min: 0, max: PROFILE_VELOCITY_MAX.into() }))]
+    #[arg(long, default_value_t = 200, allow_negative_numbers = true, value_parser = whole::<u32>("--profile-velocity", Bound::whole(0, PROFILE_VELOCITY_MAX.into())))]
     pub profile_velocity: u32,
     /// Joint limit, rad, > 0 and <= 3.1: goals are clamped to +-this (also
     /// the servos' position limits).
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = real32("--joint-limit", Range::positive_to(JOINT_LIMIT_MAX)))]
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = real32("--joint-limit", Bound::<f64>::positive_to(JOINT_LIMIT_MAX)))]
     pub joint_limit: f32,
     /// What the end of the run or Ctrl-C does.
     #[arg(long, value_enum, default_value_t = OnStopArg::Hold)]
@@ -136,10 +138,10 @@ pub struct DriveArgs {
     #[arg(long, value_enum, default_value_t = ReadArg::Auto)]
     pub read: ReadArg,
     /// Extra reply time for USB latency and scheduling, us, 0 to 1000000.
-    #[arg(long, default_value_t = 3_000, allow_negative_numbers = true, value_parser = whole::<u32>("--margin-us", Range::Whole { min: 0, max: MARGIN_US_MAX.into() }))]
+    #[arg(long, default_value_t = 3_000, allow_negative_numbers = true, value_parser = whole::<u32>("--margin-us", Bound::whole(0, MARGIN_US_MAX.into())))]
     pub margin_us: u32,
     /// Re-reads of servos that did not answer, per cycle, 0 to 100.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u32>("--retries", Range::Whole { min: 0, max: RETRIES_MAX.into() }))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u32>("--retries", Bound::whole(0, RETRIES_MAX.into())))]
     pub retries: u32,
     /// Robot seconds per wall second, > 0 and <= 1000: 1 on hardware;
     /// against `serve-bus --time-scale K` use the same K.

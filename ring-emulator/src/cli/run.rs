@@ -14,7 +14,7 @@ use crate::body::{Friction, ServoModel};
 use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
-use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, Range};
+use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, SEED};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};
@@ -30,7 +30,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "600", allow_negative_numbers = true, value_parser = seconds("--seconds"))]
     seconds: f64,
     /// Seed of the initial noise and of the link faults.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", Range::SEED))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// fidelity: every byte over links and servo buses; fast: direct exchange.
     #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
