@@ -2,13 +2,14 @@
 //! poisoned frames, over links with byte noise. Whatever the schedule, no
 //! cell's state is ever non-finite or outside its band, every cell keeps
 //! stepping, and the ring is back in the pattern of a clean run with the
-//! same seed soon after the last fault (`sim::faults::recovery` defines
+//! same seed soon after the last fault (`measure::recovery` defines
 //! "back").
 
 use cell_firmware::{Band, Preset};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
-use ring_emulator::sim::faults::{Fault, FaultInjector, FaultKind, FaultSchedule, Recovery};
+use ring_emulator::measure::recovery::Recovery;
+use ring_emulator::sim::faults::{Fault, FaultInjector, FaultKind, FaultSchedule};
 use ring_emulator::sim::{Mode, Ring, RingConfig};
 
 const CELLS: u16 = 12;
