@@ -62,7 +62,7 @@ fn main() -> ExitCode {
             match k {
                 "id" => c.cell.id = int(k, v)?,
                 "cells" => cells = int(k, v)?,
-                "preset" => preset = Preset::from_name(v).ok_or(format!("unknown preset {v}"))?,
+                "preset" => preset = v.parse().map_err(|_| format!("unknown preset {v}"))?,
                 "seed" => c.cell.seed = num(v)?,
                 "noise" => c.cell.noise = v.parse().map_err(|e| format!("{k}: {e}"))?,
                 "timeout" => c.cell.neighbour_timeout_ticks = int(k, v)?,

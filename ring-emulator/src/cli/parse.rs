@@ -375,7 +375,7 @@ pub fn parse_param(s: &str) -> Result<ParamOverride, ArgError> {
 
 /// Parses a preset name (see `loopy presets`).
 pub fn parse_preset(s: &str) -> Result<Preset, ArgError> {
-    Preset::from_name(s).ok_or_else(|| ArgError::Preset(s.to_string()))
+    s.parse().map_err(|_| ArgError::Preset(s.to_string()))
 }
 
 /// Parses an experiment name.

@@ -47,12 +47,24 @@
 //! The cell advances every tick with the latest state heard from each side,
 //! held until the timeout, then mirrored.
 
-use crate::angle::{command, joint_angle, AngleCommand, JointLimits};
+mod config;
+mod link;
+mod output;
+#[cfg(test)]
+mod tests;
+
+pub use config::{
+    frames_per_tick, CellConfig, DEFAULT_NEIGHBOUR_BAUD, DEFAULT_NOISE, DEFAULT_TIMEOUT_TICKS,
+    MAX_FRAMES_PER_TICK,
+};
+pub use output::{NeighbourStatus, TickOutput, WireBuf};
+
+use crate::angle::{command, joint_angle};
 use crate::band::Band;
-use crate::model::{rest_state, step, Morphogens};
+use crate::model::{step, Morphogens};
 use crate::params::{ParamError, Params};
-use crate::rng::SplitMix64;
-use crate::wire::{Flags, Frame, FrameDecoder, WireStats, MAX_WIRE_LEN};
+use crate::wire::{Flags, Frame, FrameDecoder, WireStats};
+use link::Link;
 
 /// How a cell paces its steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,223 +93,9 @@ impl Side {
     }
 }
 
-/// Configuration of one cell.
-#[derive(Clone, Copy, Debug)]
-pub struct CellConfig {
-    /// The cell's position in the ring (mixed into the noise seed).
-    pub id: u16,
-    /// Model parameters.
-    pub params: Params,
-    /// Lockstep or free-running.
-    pub mode: SyncMode,
-    /// Ticks without a frame from a side after which that side is mirrored.
-    pub neighbour_timeout_ticks: u32,
-    /// Ring-wide noise seed.
-    pub seed: u64,
-    /// Amplitude of the uniform initial noise on q_act and q_inh.
-    pub noise: f32,
-    /// Joint limits of the angle command.
-    pub limits: JointLimits,
-    /// Frames each neighbour link carries in one tick ([`frames_per_tick`]);
-    /// from 2 on, the current frame is sent twice.
-    pub link_frames_per_tick: u8,
-}
-
-/// Neighbour links run at 1 Mbaud unless the board says otherwise.
-pub const DEFAULT_NEIGHBOUR_BAUD: u32 = 1_000_000;
-
-/// Most frames a cell sends one way in one tick: the current frame and a
-/// copy of it, or a catch-up frame and the current one.
-pub const MAX_FRAMES_PER_TICK: usize = 2;
-
-/// How many whole frames a link at `baud` (10 bits per byte) carries in one
-/// tick of `dt` robot seconds (one morphogen time unit per second), at
-/// least 1 and at most [`MAX_FRAMES_PER_TICK`]. 1 Mbaud and 1 ms: 2, that
-/// is 72 of the 100 bytes a tick holds (a catch-up frame takes the copy's
-/// place).
-pub fn frames_per_tick(baud: u32, dt: f32) -> u8 {
-    let bytes_per_tick = f64::from(baud) / 10.0 * f64::from(dt);
-    let frames = bytes_per_tick / MAX_WIRE_LEN as f64;
-    // `as` saturates, and NaN gives 0.
-    (frames as u8).clamp(1, MAX_FRAMES_PER_TICK as u8)
-}
-
-/// Default amplitude of the initial noise.
-pub const DEFAULT_NOISE: f32 = 0.01;
-/// Default neighbour timeout in ticks.
-pub const DEFAULT_TIMEOUT_TICKS: u32 = 50;
-
-impl CellConfig {
-    /// Lockstep, a 50-tick timeout, seed 0, noise 0.01, default joint limits.
-    pub fn new(id: u16, params: Params) -> Self {
-        CellConfig {
-            id,
-            params,
-            mode: SyncMode::Lockstep,
-            neighbour_timeout_ticks: DEFAULT_TIMEOUT_TICKS,
-            seed: 0,
-            noise: DEFAULT_NOISE,
-            limits: JointLimits::default(),
-            link_frames_per_tick: frames_per_tick(DEFAULT_NEIGHBOUR_BAUD, params.dt),
-        }
-    }
-
-    /// The initial state of this cell: rest plus seeded noise on q_act and
-    /// q_inh, q_pas = 2 pi / N.
-    pub fn initial_state(&self) -> Morphogens {
-        let mut r = rest_state(&self.params);
-        let mut g = SplitMix64::for_cell(self.seed, self.id);
-        r.act += self.noise * g.next_signed_unit();
-        r.inh += self.noise * g.next_signed_unit();
-        r
-    }
-}
-
-/// Bytes to send on one link this tick (up to [`MAX_FRAMES_PER_TICK`]
-/// frames).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct WireBuf {
-    buf: [u8; MAX_FRAMES_PER_TICK * MAX_WIRE_LEN],
-    len: usize,
-}
-
-impl WireBuf {
-    const fn new() -> Self {
-        WireBuf {
-            buf: [0; MAX_FRAMES_PER_TICK * MAX_WIRE_LEN],
-            len: 0,
-        }
-    }
-
-    /// Frames held.
-    pub fn frames(&self) -> usize {
-        self.len / MAX_WIRE_LEN
-    }
-
-    fn push(&mut self, frame: &Frame) {
-        self.push_encoded(&frame.to_wire());
-    }
-
-    fn push_encoded(&mut self, wire: &[u8; MAX_WIRE_LEN]) {
-        if let Some(dst) = self.buf.get_mut(self.len..self.len + MAX_WIRE_LEN) {
-            dst.copy_from_slice(wire);
-            self.len += MAX_WIRE_LEN;
-        }
-    }
-
-    /// The bytes, ready for the UART.
-    pub fn as_bytes(&self) -> &[u8] {
-        &self.buf[..self.len]
-    }
-
-    /// Number of bytes.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// True when there is nothing to send.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-}
-
-/// What a cell knows of one neighbour at a tick.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum NeighbourStatus {
-    /// Heard within the timeout.
-    Live,
-    /// Silent past the timeout: mirrored (its state taken as the cell's own).
-    Mirrored,
-}
-
-/// The result of one tick.
-#[derive(Clone, Copy, Debug)]
-pub struct TickOutput {
-    /// Bytes for the left UART.
-    pub to_left: WireBuf,
-    /// Bytes for the right UART.
-    pub to_right: WireBuf,
-    /// True when the cell advanced one step this tick.
-    pub advanced: bool,
-    /// The step number after this tick.
-    pub step: u32,
-    /// The joint goal for the current state.
-    pub command: AngleCommand,
-    /// Left neighbour status.
-    pub left: NeighbourStatus,
-    /// Right neighbour status.
-    pub right: NeighbourStatus,
-}
-
 /// The step a rebooted cell sends (with `just_rebooted`) before it knows
 /// its step: it tells the neighbours it is alive and waiting to be placed.
 pub const UNPLACED_STEP: u32 = u32::MAX;
-
-/// Frames remembered per side (distinct steps, newest first).
-const HISTORY: usize = 3;
-
-#[derive(Clone, Debug)]
-struct Link {
-    history: [Option<(u32, Morphogens)>; HISTORY],
-    /// Last frame received, in arrival order (unplaced frames excluded).
-    last: Option<Frame>,
-    /// The last frame said the peer rebooted and is not yet placed.
-    peer_joining: bool,
-    /// Ticks since the last good frame.
-    silent: u32,
-    /// The step heard from this side at the previous tick.
-    heard_last_tick: Option<u32>,
-}
-
-impl Link {
-    fn new() -> Self {
-        Link {
-            history: [None; HISTORY],
-            last: None,
-            peer_joining: false,
-            silent: 0,
-            heard_last_tick: None,
-        }
-    }
-
-    fn forget(&mut self) {
-        *self = Link::new();
-    }
-
-    fn on_frame(&mut self, f: Frame) {
-        self.silent = 0;
-        self.peer_joining = f.step == UNPLACED_STEP && f.flags.just_rebooted;
-        if self.peer_joining {
-            return;
-        }
-        self.last = Some(f);
-        if let Some(slot) = self
-            .history
-            .iter_mut()
-            .find(|h| matches!(h, Some((s, _)) if *s == f.step))
-        {
-            *slot = Some((f.step, f.state));
-            return;
-        }
-        // Element moves: `rotate_right` would call memmove.
-        for k in (1..HISTORY).rev() {
-            self.history[k] = self.history[k - 1];
-        }
-        self.history[0] = Some((f.step, f.state));
-    }
-
-    fn state_at(&self, step: u32) -> Option<Morphogens> {
-        self.history
-            .iter()
-            .flatten()
-            .find(|(s, _)| *s == step)
-            .map(|(_, m)| *m)
-    }
-
-    fn timed_out(&self, timeout: u32) -> bool {
-        self.silent > timeout
-    }
-}
 
 /// One Loopy cell.
 #[derive(Clone, Debug)]
@@ -651,67 +449,5 @@ impl Cell {
     /// The last frame heard from one side, if any since the last reboot.
     pub fn last_heard(&self, side: Side) -> Option<Frame> {
         self.links[side.index()].last
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::params::Preset;
-
-    fn pair_ring(n: usize) -> std::vec::Vec<Cell> {
-        let p = Preset::Calibrated3Lobes.params(n as u16);
-        (0..n)
-            .map(|i| Cell::new(CellConfig::new(i as u16, p)).unwrap())
-            .collect()
-    }
-
-    fn round(cells: &mut [Cell]) {
-        let n = cells.len();
-        let outs: std::vec::Vec<TickOutput> = cells.iter_mut().map(|c| c.tick()).collect();
-        for (i, o) in outs.iter().enumerate() {
-            cells[(i + n - 1) % n].receive(Side::Right, o.to_left.as_bytes());
-            cells[(i + 1) % n].receive(Side::Left, o.to_right.as_bytes());
-        }
-    }
-
-    #[test]
-    fn lone_cell_mirrors_after_timeout() {
-        let mut c = pair_ring(3).remove(0);
-        for _ in 0..=DEFAULT_TIMEOUT_TICKS {
-            assert!(!c.tick().advanced);
-        }
-        let o = c.tick();
-        assert!(o.advanced);
-        assert_eq!(o.left, NeighbourStatus::Mirrored);
-        // The current frame and its copy: 72 of the 100 bytes a 1 ms tick holds.
-        assert_eq!(o.to_left.len(), 2 * MAX_WIRE_LEN);
-    }
-
-    #[test]
-    fn ring_advances_once_per_round() {
-        let mut cells = pair_ring(5);
-        for _ in 0..11 {
-            round(&mut cells);
-        }
-        assert!(cells.iter().all(|c| c.step_number() == 10));
-    }
-
-    #[test]
-    fn invalid_params_rejected() {
-        let mut p = Preset::Calibrated.params(36);
-        p.dt = 1.0;
-        assert!(Cell::new(CellConfig::new(0, p)).is_err());
-        let mut c = pair_ring(3).remove(0);
-        assert!(c.set_params(p).is_err());
-        assert_eq!(c.config().params, Preset::Calibrated3Lobes.params(3));
-    }
-
-    #[test]
-    fn choose_step_stays_within_one() {
-        assert_eq!(Cell::choose_step(Some(5), Some(7)), Some(6));
-        assert_eq!(Cell::choose_step(Some(5), Some(6)), Some(6));
-        assert_eq!(Cell::choose_step(None, Some(6)), Some(6));
-        assert_eq!(Cell::choose_step(None, None), None);
     }
 }
