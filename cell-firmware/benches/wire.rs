@@ -2,7 +2,7 @@
 //! one through the streaming decoder (and a frame with its copy), and one
 //! whole cell tick (a frame and its copy in from each side, the same out
 //! both ways), which is what an emulated ring does per cell.
-//! `--features std` measures the host path; without it, the
+//! `--features host-speed` measures the host path; without it, the
 //! microcontroller's (the `crc` crate's 1 KiB table, no forced inlining).
 use cell_firmware::{Cell, CellConfig, Flags, Frame, FrameDecoder, Morphogens, Preset, Side};
 use criterion::{criterion_group, criterion_main, Criterion};

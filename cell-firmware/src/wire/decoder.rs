@@ -35,7 +35,7 @@ impl Default for FrameDecoder {
 
 /// A window as little-endian words: bytes 0..8, 8..16, 16..24, 24..32 and
 /// 32..36 (loaded whole, compared and shifted in registers).
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 fn window_words(w: &[u8; MAX_WIRE_LEN]) -> [u64; 5] {
     let word = |at: usize| {
         let mut b = [0u8; 8];
@@ -111,7 +111,7 @@ impl FrameDecoder {
 
     /// Decodes a full candidate; on failure the search resumes at its
     /// second byte.
-    #[cfg_attr(feature = "std", inline(always))]
+    #[cfg_attr(feature = "host-speed", inline(always))]
     fn decode_candidate(
         &mut self,
         window: &[u8; MAX_WIRE_LEN],
@@ -171,7 +171,7 @@ impl FrameDecoder {
 
     /// Checks, repairs if needed, and counts one candidate: `Ok(None)` for
     /// a copy of the last accepted frame.
-    #[cfg_attr(feature = "std", inline(always))]
+    #[cfg_attr(feature = "host-speed", inline(always))]
     fn decode(&mut self, window: &[u8; MAX_WIRE_LEN]) -> Result<Option<Frame>, WireError> {
         let words = window_words(window);
         if let Some(seen) = &self.last {

@@ -145,11 +145,11 @@ pub fn parity(payload: &[u8; PAYLOAD_LEN]) -> [u8; PARITY_LEN] {
 /// [`parity`] of a payload held as three little-endian words (bytes 0..22),
 /// as a `u128` whose byte i is parity byte i: what the frame encoder keeps
 /// in registers.
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn parity_of_words(words: &[u64; 3]) -> u128 {
-    #[cfg(feature = "std")]
+    #[cfg(feature = "host-speed")]
     return parity_by_table(words);
-    #[cfg(not(feature = "std"))]
+    #[cfg(not(feature = "host-speed"))]
     return parity_by_lfsr(words);
 }
 
@@ -159,11 +159,11 @@ pub(super) fn parity_of_words(words: &[u64; 3]) -> u128 {
 /// frame sent is encoded; an emulated ring sends millions a second; this
 /// takes about 8 ns, dividing takes 50). A test checks it against
 /// [`parity_by_lfsr`], which the microcontroller keeps for flash.
-#[cfg(any(test, feature = "std"))]
+#[cfg(any(test, feature = "host-speed"))]
 static PARITY_BY_BYTE: [[u128; 256]; PAYLOAD_LEN] = parity_byte_table();
 
 /// The generator division at compile time, one byte at a time.
-#[cfg(any(test, feature = "std"))]
+#[cfg(any(test, feature = "host-speed"))]
 const fn parity_const(payload: &[u8; PAYLOAD_LEN]) -> [u8; PARITY_LEN] {
     let t = tables();
     let mut rem = [0u8; PARITY_LEN];
@@ -191,7 +191,7 @@ const fn parity_const(payload: &[u8; PAYLOAD_LEN]) -> [u8; PARITY_LEN] {
     rem
 }
 
-#[cfg(any(test, feature = "std"))]
+#[cfg(any(test, feature = "host-speed"))]
 const fn parity_byte_table() -> [[u128; 256]; PAYLOAD_LEN] {
     // The parity of each single bit, then every byte value as the XOR of
     // its bits' parities (linearity again): 176 divisions, not 5,632.
@@ -233,8 +233,8 @@ const fn parity_byte_table() -> [[u128; 256]; PAYLOAD_LEN] {
     table
 }
 
-#[cfg(any(test, feature = "std"))]
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg(any(test, feature = "host-speed"))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 fn parity_by_table(words: &[u64; 3]) -> u128 {
     // Two independent chains (even and odd bytes) halve the dependency
     // length; the loops have constant bounds, so they unroll.
@@ -255,7 +255,7 @@ fn parity_by_table(words: &[u64; 3]) -> u128 {
 /// byte per payload byte and XORed with the generator times the byte that
 /// leaves it, one lookup in a 3 KiB table (field products by logs cost a
 /// Cortex-M0 about 11,000 instructions a frame; this about 500).
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 fn parity_by_lfsr(words: &[u64; 3]) -> u128 {
     let mut payload = [0u8; 24];
     for (chunk, word) in payload.chunks_exact_mut(8).zip(words) {
@@ -276,10 +276,10 @@ fn parity_by_lfsr(words: &[u64; 3]) -> u128 {
 
 /// `GENERATOR_TIMES[c]`: c times the generator's coefficients below its
 /// leading 1, packed as [`parity_by_lfsr`]'s remainder.
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 static GENERATOR_TIMES: [[u32; 3]; 256] = generator_times();
 
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 const fn generator_times() -> [[u32; 3]; 256] {
     let t = tables();
     let mut out = [[0u32; 3]; 256];

@@ -171,7 +171,7 @@ impl Frame {
         *payload = store_payload(&self.words());
     }
 
-    #[cfg_attr(feature = "std", inline(always))]
+    #[cfg_attr(feature = "host-speed", inline(always))]
     fn words(&self) -> Words {
         let mut flags = 0;
         if self.flags.torque_on {
@@ -220,7 +220,7 @@ impl Frame {
         Self::from_words(&load_payload(payload))
     }
 
-    #[cfg_attr(feature = "std", inline(always))]
+    #[cfg_attr(feature = "host-speed", inline(always))]
     pub(super) fn from_words(p: &Words) -> Result<Frame, WireError> {
         if crc_of(p) != (p[2] >> 16) as u32 {
             return Err(WireError::Crc);
@@ -259,7 +259,7 @@ impl Frame {
 
     /// The frame as it goes on the wire: [`SYNC`], the payload, its
     /// Reed-Solomon parity; always [`MAX_WIRE_LEN`] bytes.
-    #[cfg_attr(feature = "std", inline(always))]
+    #[cfg_attr(feature = "host-speed", inline(always))]
     pub fn to_wire(&self) -> [u8; MAX_WIRE_LEN] {
         let w = self.words();
         let parity = fec::parity_of_words(&w);

@@ -7,21 +7,21 @@
 //! registers; the microcontroller keeps them as calls, for flash.
 
 use super::PAYLOAD_LEN;
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 use crc::{Crc, Table, CRC_32_ISO_HDLC};
 
 /// On a microcontroller the crate's 1 KiB byte table keeps flash small.
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 pub(super) const CRC32: Crc<u32, Table<1>> = Crc::<u32, Table<1>>::new(&CRC_32_ISO_HDLC);
 
-/// On a host (`std`) the CRC of the 18 fixed bytes is one table per byte
+/// On a host (feature `host-speed`) the CRC of the 18 fixed bytes is one table per byte
 /// position: 18 independent lookups (18 KiB of tables) instead of a
 /// dependent chain, for an emulated ring that checks millions of frames a
 /// second. A test checks it against the `crc` crate.
-#[cfg(any(test, feature = "std"))]
+#[cfg(any(test, feature = "host-speed"))]
 static CRC_BY_POSITION: [[u32; 256]; CRC_AT] = crc_position_tables();
 
-#[cfg(any(test, feature = "std"))]
+#[cfg(any(test, feature = "host-speed"))]
 const fn crc_position_tables() -> [[u32; 256]; CRC_AT] {
     // Reflected CRC-32 (ISO-HDLC) polynomial.
     const POLY: u32 = 0xEDB8_8320;
@@ -56,7 +56,7 @@ const fn crc_position_tables() -> [[u32; 256]; CRC_AT] {
 pub(super) type Words = [u64; 3];
 
 /// The little-endian word at `bytes[at..at + 8]`.
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn le_word(bytes: &[u8], at: usize) -> u64 {
     let mut w = [0u8; 8];
     w.copy_from_slice(&bytes[at..at + 8]);
@@ -64,7 +64,7 @@ pub(super) fn le_word(bytes: &[u8], at: usize) -> u64 {
 }
 
 /// The words' 24 bytes, each word stored whole.
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn bytes_of(w: &Words) -> [u8; 24] {
     let mut out = [0u8; 24];
     for (chunk, w) in out.chunks_exact_mut(8).zip(w) {
@@ -73,7 +73,7 @@ pub(super) fn bytes_of(w: &Words) -> [u8; 24] {
     out
 }
 
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn load_payload(payload: &[u8; PAYLOAD_LEN]) -> Words {
     // The last word overlaps the middle one: load bytes 14..22, shift down.
     [
@@ -90,21 +90,21 @@ pub(super) fn store_payload(w: &Words) -> [u8; PAYLOAD_LEN] {
 }
 
 /// CRC-32 (ISO-HDLC) of payload bytes 0..18 held in words.
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn crc_of(p: &Words) -> u32 {
-    #[cfg(feature = "std")]
+    #[cfg(feature = "host-speed")]
     return crc_by_position(p);
-    #[cfg(not(feature = "std"))]
+    #[cfg(not(feature = "host-speed"))]
     return crc_by_table(p);
 }
 
-#[cfg(any(test, not(feature = "std")))]
+#[cfg(any(test, not(feature = "host-speed")))]
 pub(super) fn crc_by_table(p: &Words) -> u32 {
     CRC32.checksum(&bytes_of(p)[..CRC_AT])
 }
 
-#[cfg(any(test, feature = "std"))]
-#[cfg_attr(feature = "std", inline(always))]
+#[cfg(any(test, feature = "host-speed"))]
+#[cfg_attr(feature = "host-speed", inline(always))]
 pub(super) fn crc_by_position(p: &Words) -> u32 {
     // The initial value 0xFFFF_FFFF folds into the first four bytes.
     let w = [p[0] ^ 0xFFFF_FFFF, p[1], p[2]];
