@@ -7,7 +7,7 @@
 //!
 //! | module | holds |
 //! |---|---|
-//! | [`params`] | [`Params`], presets, validation (explicit-Euler bounds) |
+//! | [`params`] | [`Params`], declared one entry per parameter (its `table.rs`: field, unit, bound, printed value, help text), presets (named by strum), validation (explicit-Euler bounds) |
 //! | [`model`] | the update `step` (equations Qad, Qid, Qpd, time_update) and the ring kernel |
 //! | [`dispersion`] | linear stability of the rest state per ring mode |
 //! | [`angle`] | joint angle, Dynamixel goal ticks, joint limits |
@@ -21,6 +21,10 @@
 //!
 //! The update uses only `+ - * /` on `f32`, so host and target give
 //! bit-identical results. `libm` is used only by [`dispersion`].
+//!
+//! Features (none in an image): `std` links std; `host-speed` trades flash
+//! for speed in [`wire`] (per-position CRC tables, an 88 KiB parity table,
+//! forced inlining; the same bytes); `invariants` adds the checks above.
 //!
 //! A ring of three cells wired through byte buffers:
 //!
