@@ -1,6 +1,8 @@
 //! The Bus target, [`run_bus`], and its checks.
 
-use super::script::{reply, Script, ScriptedBus, ScriptedClock, ScriptedPort, Time, REPLY_MAX};
+use arbitrary::{Result, Unstructured};
+
+use super::script::{reply, ScriptedBus, ScriptedClock, ScriptedPort, Time, REPLY_MAX};
 use crate::bus::{Bus, BusConfig, PingInfo, SlotResult};
 use crate::decoder::Decoder;
 use crate::error::{BusError, ErrorByte};
@@ -41,6 +43,7 @@ fn reply_error(e: BusError, id: u8) -> bool {
         _ => false,
     }
 }
+
 /// What [`run_bus`] did, for tests that want the script to have reached
 /// somewhere.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -54,16 +57,24 @@ pub struct BusRun {
 
 /// The Bus target: see the module documentation.
 pub fn run_bus(data: &[u8]) -> BusRun {
-    let mut script = Script::new(data);
+    let mut run = BusRun::default();
+    // Integers past the end read as zero and byte runs come short, so the
+    // script never runs out mid-request: it ends when every byte is read.
+    let ended = run_script(&mut Unstructured::new(data), &mut run);
+    assert!(ended.is_ok(), "a script that ran out: {ended:?}");
+    run
+}
+
+fn run_script(u: &mut Unstructured<'_>, run: &mut BusRun) -> Result<()> {
     let time = Time::new(0);
     let bauds = [57_600, 1_000_000, 4_000_000];
     let cfg = BusConfig {
-        baud: bauds[usize::from(script.u8()) % bauds.len()],
-        return_delay_us: 2 * u32::from(script.u8()),
-        status_return_level: script.u8() % 3,
-        margin_us: 20 * u32::from(script.u8()),
+        baud: bauds[usize::from(u.arbitrary::<u8>()?) % bauds.len()],
+        return_delay_us: 2 * u32::from(u.arbitrary::<u8>()?),
+        status_return_level: u.arbitrary::<u8>()? % 3,
+        margin_us: 20 * u32::from(u.arbitrary::<u8>()?),
     };
-    let (chunk, ready, idle) = (script.u8(), script.u8(), script.u8());
+    let (chunk, ready, idle): (u8, u8, u8) = (u.arbitrary()?, u.arbitrary()?, u.arbitrary()?);
     let port = ScriptedPort::new(
         &time,
         usize::from(chunk % 64),
@@ -72,23 +83,28 @@ pub fn run_bus(data: &[u8]) -> BusRun {
     );
     let mut bus: ScriptedBus = Bus::new(port, ScriptedClock(&time), cfg);
     let mut buf = [0u8; REPLY_MAX];
-    let mut run = BusRun::default();
-    while !script.is_empty() {
-        let op = script.u8();
+    while !u.is_empty() {
+        let op: u8 = u.arbitrary()?;
         let level = bus.config().status_return_level;
         run.requests += 1;
         run.answered += match op % 8 {
             0 | 1 => {
-                let id = script.u8();
-                let r = reply(&mut script, &[id], |_| 3, &mut buf);
+                let id = u.arbitrary()?;
+                let r = reply(u, &[id], |_| 3, &mut buf)?;
                 bus.port_mut().answer(r);
                 check_ping(&mut bus, id, r)
             }
             2 | 3 => {
-                let (id, address, n) = (script.u8(), script.u16(), usize::from(script.u8() % 40));
-                // A WRITE's data, then the reply (a READ's has n bytes).
-                let data = if op % 8 == 3 { script.take(n) } else { &[] };
-                let r = reply(&mut script, &[id], |_| n, &mut buf);
+                let (id, address): (u8, u16) = (u.arbitrary()?, u.arbitrary()?);
+                let n = usize::from(u.arbitrary::<u8>()? % 40);
+                // A WRITE's data (fewer bytes at the end), then the reply (a
+                // READ's has n bytes).
+                let data = if op % 8 == 3 {
+                    u.bytes(n.min(u.len()))?
+                } else {
+                    &[]
+                };
+                let r = reply(u, &[id], |_| n, &mut buf)?;
                 bus.port_mut().answer(r);
                 if op % 8 == 2 {
                     check_read(&mut bus, id, address, n, r)
@@ -107,7 +123,7 @@ pub fn run_bus(data: &[u8]) -> BusRun {
                 }
             }
             4..=6 => {
-                let count = 1 + usize::from(script.u8() % 8);
+                let count = 1 + usize::from(u.arbitrary::<u8>()? % 8);
                 let mut entries = [BulkReadEntry {
                     id: 0,
                     address: 0,
@@ -115,9 +131,9 @@ pub fn run_bus(data: &[u8]) -> BusRun {
                 }; 8];
                 for e in &mut entries[..count] {
                     *e = BulkReadEntry {
-                        id: script.u8(),
-                        address: script.u16(),
-                        length: u16::from(script.u8() % 12),
+                        id: u.arbitrary()?,
+                        address: u.arbitrary()?,
+                        length: u16::from(u.arbitrary::<u8>()? % 12),
                     };
                 }
                 let entries = &entries[..count];
@@ -127,12 +143,12 @@ pub fn run_bus(data: &[u8]) -> BusRun {
                 }
                 let how = ReadMany::from(op);
                 let len_of = |i: usize| usize::from(how.length(entries, i));
-                let r = reply(&mut script, &ids[..count], len_of, &mut buf);
+                let r = reply(u, &ids[..count], len_of, &mut buf)?;
                 bus.port_mut().answer(r);
                 check_read_many(&mut bus, how, entries, r)
             }
             _ => {
-                let r = reply(&mut script, &[], |_| 3, &mut buf);
+                let r = reply(u, &[], |_| 3, &mut buf)?;
                 bus.port_mut().answer(r);
                 check_scan(&mut bus, usize::from(op >> 3) % 8, r)
             }
@@ -140,7 +156,7 @@ pub fn run_bus(data: &[u8]) -> BusRun {
         let port = bus.port();
         assert!(port.read <= port.len, "read past the reply");
     }
-    run
+    Ok(())
 }
 
 fn check_ping(bus: &mut ScriptedBus, id: u8, r: &[u8]) -> u32 {

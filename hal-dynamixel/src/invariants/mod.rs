@@ -1,11 +1,13 @@
 //! What the controller-side [`Bus`](crate::Bus), the streaming decoder
 //! and the [`Device`](crate::Device) guarantee on any input, written once
-//! for the fuzz targets (`crates/fuzz-dynamixel`: `bus`, `decoder`, `device`) and
-//! the property tests (`tests/props.rs`). Feature `invariants`; never in a
-//! board image. [`run_decoder`] and [`run_device`] say theirs.
+//! for the fuzz targets (`crates/fuzz-dynamixel`: `bus`, `decoder`,
+//! `device`) and the property tests (`tests/props.rs`). Feature
+//! `invariants`; never in a board image. [`run_decoder`] and
+//! [`run_device`] say theirs.
 //!
-//! [`run_bus`] reads a script from arbitrary bytes (missing bytes read as
-//! zero): a bus configuration, then requests (PING, READ, WRITE, SYNC_READ,
+//! [`run_bus`] reads a script from arbitrary bytes through
+//! [`arbitrary::Unstructured`] (integers little-endian, missing bytes read
+//! as zero, byte runs cut short at the end): a bus configuration, then requests (PING, READ, WRITE, SYNC_READ,
 //! FAST_SYNC_READ, BULK_READ, FAST_BULK_READ, broadcast PING), each
 //! answered by a [`ScriptedPort`] with raw bytes or with status packets
 //! and fast replies built from the script (valid CRCs, any IDs, error
@@ -32,4 +34,4 @@ mod script;
 pub use bus::{has_status, run_bus, BusRun};
 pub use decoder::run_decoder;
 pub use device::{check_device, run_device};
-pub use script::{reply, Script, ScriptedBus, ScriptedClock, ScriptedPort, Time, REPLY_MAX};
+pub use script::{reply, ScriptedBus, ScriptedClock, ScriptedPort, Time, REPLY_MAX};

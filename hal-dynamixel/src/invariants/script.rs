@@ -1,50 +1,15 @@
-//! The script: arbitrary bytes read as requests, and the replies a
-//! [`ScriptedPort`] answers them with.
+//! What a script's requests are answered with: a [`ScriptedPort`] on a
+//! [`ScriptedClock`], and the [`reply`] it reads from the script.
 
 use core::cell::Cell;
+
+use arbitrary::{Result, Unstructured};
 
 use crate::bus::Bus;
 use crate::clock::Clock;
 use crate::error::ErrorByte;
 use crate::packet::MAX_ID;
 use crate::status::{FastReplyWriter, Status};
-
-/// Arbitrary bytes read as a script; past the end every read is zero.
-#[derive(Clone, Debug)]
-pub struct Script<'a> {
-    data: &'a [u8],
-}
-
-impl<'a> Script<'a> {
-    /// A script over `data`.
-    pub fn new(data: &'a [u8]) -> Self {
-        Script { data }
-    }
-
-    /// Whether every byte was read.
-    pub fn is_empty(&self) -> bool {
-        self.data.is_empty()
-    }
-
-    /// The next byte (0 past the end).
-    pub fn u8(&mut self) -> u8 {
-        let (&b, rest) = self.data.split_first().unwrap_or((&0, &[]));
-        self.data = rest;
-        b
-    }
-
-    /// The next two bytes, little-endian.
-    pub fn u16(&mut self) -> u16 {
-        u16::from_le_bytes([self.u8(), self.u8()])
-    }
-
-    /// Up to `n` bytes (fewer at the end).
-    pub fn take(&mut self, n: usize) -> &'a [u8] {
-        let (head, rest) = self.data.split_at(n.min(self.data.len()));
-        self.data = rest;
-        head
-    }
-}
 
 /// Time shared by a [`ScriptedPort`] and its [`ScriptedClock`], in us.
 pub type Time = Cell<u64>;
@@ -145,55 +110,59 @@ pub const REPLY_MAX: usize = 4096;
 /// Builds a reply from the script into `out` and returns it: raw bytes, or
 /// status packets (an ID from `ids` or any, any error byte, the length
 /// `len_of` gives or any) and fast replies over `ids`, with noise,
-/// truncation and copies.
+/// truncation and copies. Missing bytes read as zero.
 pub fn reply<'b>(
-    script: &mut Script<'_>,
+    u: &mut Unstructured<'_>,
     ids: &[u8],
     len_of: impl Fn(usize) -> usize,
     out: &'b mut [u8],
-) -> &'b [u8] {
+) -> Result<&'b [u8]> {
     let mut len = 0;
-    let pieces = script.u8() % 8;
+    let pieces = u.arbitrary::<u8>()? % 8;
     for _ in 0..pieces {
         // Bits 0-1: raw bytes, a status packet or a fast reply; 2-3: whole,
         // cut short or twice; 4: any length; 5: any error byte, else 7
         // gives the alert bit; 6: one bit flipped in a fast reply.
-        let op = script.u8();
+        let op: u8 = u.arbitrary()?;
         let mut buf = [0u8; 600];
         let n = match op & 3 {
             0 => {
-                let n = script.u8() % 64;
-                let raw = script.take(usize::from(n));
+                let n = usize::from(u.arbitrary::<u8>()? % 64);
+                let raw = u.bytes(n.min(u.len()))?;
                 buf[..raw.len()].copy_from_slice(raw);
                 raw.len()
             }
             1 | 2 => {
-                let pick = usize::from(script.u8());
+                let pick = usize::from(u.arbitrary::<u8>()?);
                 let id = match ids.get(pick % (ids.len() + 1)) {
                     Some(&id) => id,
-                    None => script.u8(),
+                    None => u.arbitrary()?,
                 };
                 let want = len_of(pick % ids.len().max(1));
                 let n = if op & 16 == 0 {
                     want
                 } else {
-                    usize::from(script.u8() % 16)
+                    usize::from(u.arbitrary::<u8>()? % 16)
                 };
-                let error = ErrorByte(if op & 32 == 0 { op & 0x80 } else { script.u8() });
+                let error = ErrorByte(if op & 32 == 0 {
+                    op & 0x80
+                } else {
+                    u.arbitrary()?
+                });
                 let mut params = [0u8; 300];
-                let p = script.take(n.min(params.len()));
-                params[..p.len()].copy_from_slice(p);
+                let params = &mut params[..n.min(300)];
+                u.fill_buffer(params)?;
                 let s = Status {
                     id: id.min(MAX_ID),
                     error,
-                    params: &params[..n.min(params.len())],
+                    params,
                 };
                 s.emit(&mut buf).unwrap_or(0)
             }
-            _ => fast_reply(script, ids, &len_of, op, &mut buf),
+            _ => fast_reply(u, ids, &len_of, op, &mut buf)?,
         };
         let n = match (op >> 2) & 3 {
-            1 => n.saturating_sub(1 + usize::from(script.u8()) % 8),
+            1 => n.saturating_sub(1 + usize::from(u.arbitrary::<u8>()?) % 8),
             _ => n,
         };
         let copies = if (op >> 2) & 3 == 2 { 2 } else { 1 };
@@ -204,20 +173,20 @@ pub fn reply<'b>(
             len += k;
         }
     }
-    &out[..len]
+    Ok(&out[..len])
 }
 
 /// A fast reply over `ids` (in order, some left out), each slot's error
 /// byte and data from the script; the CRCs right unless the script flips
 /// one.
 fn fast_reply(
-    script: &mut Script<'_>,
+    u: &mut Unstructured<'_>,
     ids: &[u8],
     len_of: &impl Fn(usize) -> usize,
     op: u8,
     buf: &mut [u8; 600],
-) -> usize {
-    let skip = script.u8();
+) -> Result<usize> {
+    let skip: u8 = u.arbitrary()?;
     let slots = || {
         ids.iter()
             .enumerate()
@@ -225,24 +194,27 @@ fn fast_reply(
     };
     let total: usize = slots().map(|(i, _)| len_of(i)).sum();
     let Ok((mut w, head)) = FastReplyWriter::start(slots().count(), total) else {
-        return 0;
+        return Ok(0);
     };
     buf[..head.len()].copy_from_slice(&head);
     let mut n = head.len();
     for (i, &id) in slots() {
         let mut data = [0u8; 64];
-        let k = len_of(i).min(data.len());
-        let given = script.take(k);
-        data[..given.len()].copy_from_slice(given);
-        let error = ErrorByte(if op & 32 == 0 { op & 0x80 } else { script.u8() });
-        match w.slot(error, id, &data[..k], &mut buf[n..]) {
+        let data = &mut data[..len_of(i).min(64)];
+        u.fill_buffer(data)?;
+        let error = ErrorByte(if op & 32 == 0 {
+            op & 0x80
+        } else {
+            u.arbitrary()?
+        });
+        match w.slot(error, id, data, &mut buf[n..]) {
             Ok(m) => n += m,
             Err(_) => break,
         }
     }
     if op & 0x40 != 0 && n > 0 {
-        let at = usize::from(script.u8()) % n;
-        buf[at] ^= 1 << (script.u8() % 8);
+        let at = usize::from(u.arbitrary::<u8>()?) % n;
+        buf[at] ^= 1 << (u.arbitrary::<u8>()? % 8);
     }
-    n
+    Ok(n)
 }
