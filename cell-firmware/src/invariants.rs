@@ -3,8 +3,9 @@
 //! tests (`tests/`). Feature `invariants`; never in a board image.
 //!
 //! Each check panics with what broke: that is its job. The runners read a
-//! script from arbitrary bytes (missing bytes read as zero), so every input
-//! is a valid script, and random bytes still make CRC-valid frames with
+//! script from arbitrary bytes through [`arbitrary::Unstructured`]
+//! (integers little-endian, missing bytes read as zero, byte runs cut
+//! short at the end), so every input is a valid script, and random bytes still make CRC-valid frames with
 //! wild values, steps a neighbour would send, corrupted copies, reboots,
 //! parameter changes and silences.
 //!
@@ -21,6 +22,8 @@
 //!   takes in is in the band, and no cell goes without a step for more
 //!   than [`max_stall_ticks`] ticks, whatever it hears.
 
+use arbitrary::{Result, Unstructured};
+
 use crate::angle::command;
 use crate::band::Band;
 use crate::cell::{Cell, CellConfig, SyncMode, TickOutput, MAX_FRAMES_PER_TICK, UNPLACED_STEP};
@@ -33,46 +36,9 @@ use crate::wire::{
 };
 use crate::{joint_angle, JointLimits, Side};
 
-/// Arbitrary bytes read as a script; past the end every read is zero.
-#[derive(Clone, Debug)]
-pub struct Script<'a> {
-    data: &'a [u8],
-}
-
-impl<'a> Script<'a> {
-    /// A script over `data`.
-    pub fn new(data: &'a [u8]) -> Self {
-        Script { data }
-    }
-
-    /// Whether every byte was read.
-    pub fn is_empty(&self) -> bool {
-        self.data.is_empty()
-    }
-
-    /// The next byte (0 past the end).
-    pub fn u8(&mut self) -> u8 {
-        let (&b, rest) = self.data.split_first().unwrap_or((&0, &[]));
-        self.data = rest;
-        b
-    }
-
-    /// The next four bytes, little-endian.
-    pub fn u32(&mut self) -> u32 {
-        u32::from_le_bytes([self.u8(), self.u8(), self.u8(), self.u8()])
-    }
-
-    /// Up to `n` bytes (fewer at the end).
-    pub fn take(&mut self, n: usize) -> &'a [u8] {
-        let (head, rest) = self.data.split_at(n.min(self.data.len()));
-        self.data = rest;
-        head
-    }
-
-    /// A value in [-1, 1] from one byte.
-    fn unit(&mut self) -> f32 {
-        f32::from(self.u8() as i8) / 127.0
-    }
+/// A value in [-1, 1] from one byte.
+fn unit(u: &mut Unstructured<'_>) -> Result<f32> {
+    Ok(f32::from(u.arbitrary::<i8>()?) / 127.0)
 }
 
 /// Frames compared by bits, so -0.0 and 0.0 differ.
@@ -228,44 +194,44 @@ fn check_frame(f: &Frame, window: &[u8]) {
 /// returns it: garbage, encoded frames with any values, corrupted and
 /// truncated frames, repeats of the last frame, payloads with reserved
 /// flags or another version.
-pub fn wire_stream<'b>(script: &mut Script<'_>, out: &'b mut [u8]) -> &'b [u8] {
+pub fn wire_stream<'b>(u: &mut Unstructured<'_>, out: &'b mut [u8]) -> Result<&'b [u8]> {
     let mut len = 0;
     let mut last = [0u8; MAX_WIRE_LEN];
-    while !script.is_empty() && len < out.len() {
-        let op = script.u8();
+    while !u.is_empty() && len < out.len() {
+        let op = u.arbitrary::<u8>()?;
         // Bits 0-2 pick what comes, bits 3-7 how much of it.
         let bytes: &[u8] = match op & 7 {
             1 | 2 => {
-                last = any_frame(script).to_wire();
+                last = any_frame(u)?.to_wire();
                 if op & 7 == 2 {
-                    corrupt(script, &mut last, usize::from(op >> 3) % 9);
+                    corrupt(u, &mut last, usize::from(op >> 3) % 9)?;
                 }
                 &last
             }
             3 => &last,
             4 => &last[..usize::from(op >> 3) % MAX_WIRE_LEN],
             5 => {
-                last = odd_payload(script);
+                last = odd_payload(u)?;
                 &last
             }
-            _ => script.take(usize::from(op >> 3)),
+            _ => u.bytes(usize::from(op >> 3).min(u.len()))?,
         };
         let n = bytes.len().min(out.len() - len);
         out[len..len + n].copy_from_slice(&bytes[..n]);
         len += n;
     }
-    &out[..len]
+    Ok(&out[..len])
 }
 
 /// A frame with any step, any bits in the morphogens and any known flags.
-fn any_frame(script: &mut Script<'_>) -> Frame {
-    let step = script.u32();
+fn any_frame(u: &mut Unstructured<'_>) -> Result<Frame> {
+    let step = u.arbitrary::<u32>()?;
     let state = Morphogens {
-        act: f32::from_bits(script.u32()),
-        inh: f32::from_bits(script.u32()),
-        pas: f32::from_bits(script.u32()),
+        act: u.arbitrary::<f32>()?,
+        inh: u.arbitrary::<f32>()?,
+        pas: u.arbitrary::<f32>()?,
     };
-    frame(step, state, script.u8())
+    Ok(frame(step, state, u.arbitrary()?))
 }
 
 fn frame(step: u32, state: Morphogens, flags: u8) -> Frame {
@@ -280,39 +246,44 @@ fn frame(step: u32, state: Morphogens, flags: u8) -> Frame {
 }
 
 /// Flips `n` bytes of `wire` where the script says (the sync included).
-fn corrupt(script: &mut Script<'_>, wire: &mut [u8; MAX_WIRE_LEN], n: usize) {
+fn corrupt(u: &mut Unstructured<'_>, wire: &mut [u8; MAX_WIRE_LEN], n: usize) -> Result<()> {
     for _ in 0..n {
-        let at = usize::from(script.u8()) % MAX_WIRE_LEN;
-        wire[at] ^= script.u8() | 1;
+        let at = usize::from(u.arbitrary::<u8>()?) % MAX_WIRE_LEN;
+        wire[at] ^= u.arbitrary::<u8>()? | 1;
     }
+    Ok(())
 }
 
 /// A frame whose payload has a valid CRC and parity but reserved flag bits
 /// or another version: what a newer or broken sender puts on the wire.
-fn odd_payload(script: &mut Script<'_>) -> [u8; MAX_WIRE_LEN] {
-    let frame = any_frame(script);
-    let (version, flags) = (script.u8(), script.u8());
-    frame.resealed(|p| {
+fn odd_payload(u: &mut Unstructured<'_>) -> Result<[u8; MAX_WIRE_LEN]> {
+    let frame = any_frame(u)?;
+    let (version, flags): (u8, u8) = (u.arbitrary()?, u.arbitrary()?);
+    Ok(frame.resealed(|p| {
         p[field::PAYLOAD_VERSION] = version;
         p[field::PAYLOAD_FLAGS] |= flags & !KNOWN_FLAGS;
-    })
+    }))
 }
 
 /// The decoder target: the first byte picks raw bytes or a built stream
 /// ([`wire_stream`]), the second seeds the chunk lengths.
 pub fn run_decoder(data: &[u8]) -> WireStats {
-    let mut script = Script::new(data);
-    let (mode, seed) = (script.u8(), script.u8());
+    let mut u = Unstructured::new(data);
+    let stats = decode_script(&mut u);
+    stats.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
+}
+
+fn decode_script(u: &mut Unstructured<'_>) -> Result<WireStats> {
+    let (mode, seed): (u8, u8) = (u.arbitrary()?, u.arbitrary()?);
     let mut rng = SplitMix64::new(u64::from(seed));
     let longest = 1 + u64::from(mode >> 1) % MAX_CHUNK as u64;
     let cuts = core::iter::from_fn(|| Some((rng.next_u64() % (longest + 1)) as usize));
-    if mode & 1 == 0 {
-        check_decoders(script.take(usize::MAX), cuts)
+    Ok(if mode & 1 == 0 {
+        check_decoders(u.bytes(u.len())?, cuts)
     } else {
         let mut buf = [0u8; 4096];
-        let stream = wire_stream(&mut script, &mut buf);
-        check_decoders(stream, cuts)
-    }
+        check_decoders(wire_stream(u, &mut buf)?, cuts)
+    })
 }
 
 /// Checks one tick's output of `cell` (and the cell after it).
@@ -400,30 +371,30 @@ pub fn max_stall_ticks(timeout: u32) -> u32 {
 /// A cell configured from the script: any preset, ring size, mode, a short
 /// timeout, any seed, noise up to 1, joint limits within +-4 rad, any link
 /// room, alpha and v where valid.
-pub fn cell_config(script: &mut Script<'_>) -> CellConfig {
-    let preset = Preset::ALL[usize::from(script.u8()) % Preset::ALL.len()];
-    let cells = 3 + u16::from(script.u8()) % 251;
-    let p = tweak(script, preset.params(cells));
-    let mut c = CellConfig::new(u16::from(script.u8()), p);
-    let flags = script.u8();
+pub fn cell_config(u: &mut Unstructured<'_>) -> Result<CellConfig> {
+    let preset = Preset::ALL[usize::from(u.arbitrary::<u8>()?) % Preset::ALL.len()];
+    let cells = 3 + u16::from(u.arbitrary::<u8>()?) % 251;
+    let p = tweak(u, preset.params(cells))?;
+    let mut c = CellConfig::new(u16::from(u.arbitrary::<u8>()?), p);
+    let flags = u.arbitrary::<u8>()?;
     if flags & 1 != 0 {
         c.mode = SyncMode::FreeRunning;
     }
     c.link_frames_per_tick = (flags >> 1) % 4;
     c.neighbour_timeout_ticks = u32::from(flags >> 3);
-    c.seed = u64::from(script.u32());
-    c.noise = f32::from(script.u8()) / 255.0;
-    let (a, b) = (4.0 * script.unit(), 4.0 * script.unit());
+    c.seed = u64::from(u.arbitrary::<u32>()?);
+    c.noise = f32::from(u.arbitrary::<u8>()?) / 255.0;
+    let (a, b) = (4.0 * unit(u)?, 4.0 * unit(u)?);
     c.limits = JointLimits {
         min_rad: a.min(b),
         max_rad: a.max(b),
     };
-    c
+    Ok(c)
 }
 
 /// `p` with the script's alpha and v, if that validates.
-fn tweak(script: &mut Script<'_>, p: Params) -> Params {
-    let (how, alpha, v) = (script.u8(), script.u8(), script.unit());
+fn tweak(u: &mut Unstructured<'_>, p: Params) -> Result<Params> {
+    let (how, alpha, v) = (u.arbitrary::<u8>()?, u.arbitrary::<u8>()?, unit(u)?);
     let q = Params {
         alpha: if how & 1 != 0 {
             f32::from(alpha) / 255.0
@@ -433,44 +404,40 @@ fn tweak(script: &mut Script<'_>, p: Params) -> Params {
         v: if how & 2 != 0 { 30.0 * v } else { p.v },
         ..p
     };
-    if q.validate().is_ok() {
-        q
-    } else {
-        p
-    }
+    Ok(if q.validate().is_ok() { q } else { p })
 }
 
 /// A neighbour's frame for `cell`: a step near its own, far or unplaced,
 /// and a state near its own, across its band and past it, or any bits.
-fn frame_for(script: &mut Script<'_>, cell: &Cell) -> Frame {
-    let how = script.u8();
+fn frame_for(u: &mut Unstructured<'_>, cell: &Cell) -> Result<Frame> {
+    let how = u.arbitrary::<u8>()?;
     let own = cell.step_number();
     let step = match how % 4 {
-        0 | 1 => own.wrapping_add_signed(i32::from(script.u8() as i8 % 4)),
-        2 => script.u32(),
+        0 | 1 => own.wrapping_add_signed(i32::from(u.arbitrary::<i8>()? % 4)),
+        2 => u.arbitrary::<u32>()?,
         _ => UNPLACED_STEP,
     };
     let Band { reaction, pas } = cell.band();
     let s = cell.state();
     let state = match (how >> 2) % 4 {
         0 => Morphogens {
-            act: s.act + 0.01 * script.unit(),
-            inh: s.inh + 0.01 * script.unit(),
-            pas: s.pas + 0.01 * script.unit(),
+            act: s.act + 0.01 * unit(u)?,
+            inh: s.inh + 0.01 * unit(u)?,
+            pas: s.pas + 0.01 * unit(u)?,
         },
         1 => s,
         2 => Morphogens {
-            act: 1.25 * reaction * script.unit(),
-            inh: 1.25 * reaction * script.unit(),
-            pas: 1.25 * pas * script.unit(),
+            act: 1.25 * reaction * unit(u)?,
+            inh: 1.25 * reaction * unit(u)?,
+            pas: 1.25 * pas * unit(u)?,
         },
         _ => Morphogens {
-            act: f32::from_bits(script.u32()),
-            inh: f32::from_bits(script.u32()),
-            pas: f32::from_bits(script.u32()),
+            act: u.arbitrary::<f32>()?,
+            inh: u.arbitrary::<f32>()?,
+            pas: u.arbitrary::<f32>()?,
         },
     };
-    frame(step, state, how >> 4)
+    Ok(frame(step, state, how >> 4))
 }
 
 /// What [`run_cell`] did, for tests that want the script to have reached
@@ -489,8 +456,13 @@ pub struct CellRun {
 /// than [`max_stall_ticks`]. At the end the cell is left alone until it
 /// must have stepped.
 pub fn run_cell(data: &[u8]) -> CellRun {
-    let mut script = Script::new(data);
-    let config = cell_config(&mut script);
+    let mut u = Unstructured::new(data);
+    let run = cell_script(&mut u);
+    run.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
+}
+
+fn cell_script(u: &mut Unstructured<'_>) -> Result<CellRun> {
+    let config = cell_config(u)?;
     let Ok(mut cell) = Cell::new(config) else {
         panic!("a preset with valid alpha and v was refused: {config:?}");
     };
@@ -499,20 +471,20 @@ pub fn run_cell(data: &[u8]) -> CellRun {
         stalled: 0,
         stats: CellRun::default(),
     };
-    while !script.is_empty() {
-        let op = script.u8();
+    while !u.is_empty() {
+        let op = u.arbitrary::<u8>()?;
         let side = if op & 8 != 0 { Side::Right } else { Side::Left };
         match op % 8 {
             0 => {
-                let n = usize::from(script.u8() % 80);
-                run.receive(&mut cell, side, script.take(n));
+                let n = usize::from(u.arbitrary::<u8>()? % 80);
+                run.receive(&mut cell, side, u.bytes(n.min(u.len()))?);
             }
             1 | 2 => {
-                let mut wire = frame_for(&mut script, &cell).to_wire();
+                let mut wire = frame_for(u, &cell)?.to_wire();
                 if op % 8 == 2 {
-                    corrupt(&mut script, &mut wire, usize::from(op >> 4) % 8);
+                    corrupt(u, &mut wire, usize::from(op >> 4) % 8)?;
                 }
-                let cut = usize::from(script.u8()) % (MAX_WIRE_LEN + 1);
+                let cut = usize::from(u.arbitrary::<u8>()?) % (MAX_WIRE_LEN + 1);
                 run.receive(&mut cell, side, &wire[..cut]);
                 run.receive(&mut cell, side, &wire[cut..]);
             }
@@ -528,7 +500,7 @@ pub fn run_cell(data: &[u8]) -> CellRun {
             }
             5 => cell.set_torque(op & 16 != 0),
             6 => {
-                let p = tweak(&mut script, cell.config().params);
+                let p = tweak(u, cell.config().params)?;
                 assert!(cell.set_params(p).is_ok(), "{p:?} validated");
             }
             _ => {
@@ -541,7 +513,7 @@ pub fn run_cell(data: &[u8]) -> CellRun {
     for _ in 0..=run.stall_limit {
         run.tick(&mut cell);
     }
-    run.stats
+    Ok(run.stats)
 }
 
 struct Runner {
