@@ -57,15 +57,12 @@ pub struct BusRun {
 
 /// The Bus target: see the module documentation.
 pub fn run_bus(data: &[u8]) -> BusRun {
-    let mut run = BusRun::default();
-    // Integers past the end read as zero and byte runs come short, so the
-    // script never runs out mid-request: it ends when every byte is read.
-    let ended = run_script(&mut Unstructured::new(data), &mut run);
-    assert!(ended.is_ok(), "a script that ran out: {ended:?}");
-    run
+    let mut u = Unstructured::new(data);
+    let run = bus_script(&mut u);
+    run.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
 }
 
-fn run_script(u: &mut Unstructured<'_>, run: &mut BusRun) -> Result<()> {
+fn bus_script(u: &mut Unstructured<'_>) -> Result<BusRun> {
     let time = Time::new(0);
     let bauds = [57_600, 1_000_000, 4_000_000];
     let cfg = BusConfig {
@@ -83,6 +80,7 @@ fn run_script(u: &mut Unstructured<'_>, run: &mut BusRun) -> Result<()> {
     );
     let mut bus: ScriptedBus = Bus::new(port, ScriptedClock(&time), cfg);
     let mut buf = [0u8; REPLY_MAX];
+    let mut run = BusRun::default();
     while !u.is_empty() {
         let op: u8 = u.arbitrary()?;
         let level = bus.config().status_return_level;
@@ -156,7 +154,7 @@ fn run_script(u: &mut Unstructured<'_>, run: &mut BusRun) -> Result<()> {
         let port = bus.port();
         assert!(port.read <= port.len, "read past the reply");
     }
-    Ok(())
+    Ok(run)
 }
 
 fn check_ping(bus: &mut ScriptedBus, id: u8, r: &[u8]) -> u32 {
