@@ -1,6 +1,7 @@
 //! Several devices on one wire, answering in wire order.
 
-use super::fast::{emit_fast_reply, FastList};
+use super::fast::emit_fast_reply;
+use super::state::FastList;
 use super::{Device, DEVICE_RX};
 use crate::decoder::{Decoder, RxStats};
 use crate::error::DecodeError;

@@ -1,82 +1,22 @@
 //! Fast Sync/Bulk Read: one reply packet for many devices, each slot
-//! carrying the running CRC of every byte before it.
+//! carrying the running CRC of every byte before it. Built on the
+//! [`State`] (which owns the [`FastList`] and [`FastWait`] types): the
+//! arrow points from here to state.rs only.
 
-use super::state::State;
+use super::state::{FastList, FastWait, State};
 use super::DEVICE_TX;
-use crate::instruction::{BulkReadEntries, Instruction};
 use crate::packet::{code, BROADCAST_ID};
 use crate::status::{FastReplyWriter, FAST_HEADER_LEN};
 use crate::table::TABLE_SIZE;
 
-/// A lone device that is not first in a fast read listens to the reply on
-/// the wire until its slot is due, keeping the running CRC.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct FastWait {
-    // Bytes before our slot: header plus earlier slots.
-    pub(super) before: usize,
-    pub(super) seen: usize,
-    pub(super) crc: u16,
-    pub(super) address: u16,
-    pub(super) length: u16,
-}
-
 /// Expected header of a fast reply (LEN bytes not checked).
 const FAST_HEAD: [u8; 5] = [0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID];
 
-/// The ID list of a fast read with each ID's address and length.
-#[derive(Debug, Clone, Copy)]
-pub(super) enum FastList<'a> {
-    Sync {
-        address: u16,
-        length: u16,
-        ids: &'a [u8],
-    },
-    Bulk(&'a [u8]),
-    None,
-}
-
-impl<'a> FastList<'a> {
-    pub(super) fn new(inst: &Instruction<'a>) -> Self {
-        match *inst {
-            Instruction::FastSyncRead {
-                address,
-                length,
-                ids,
-            } => FastList::Sync {
-                address,
-                length,
-                ids,
-            },
-            Instruction::FastBulkRead { entries } => FastList::Bulk(entries),
-            _ => FastList::None,
-        }
-    }
-
-    fn iter(&self) -> impl Iterator<Item = (u8, u16, u16)> + 'a {
-        let (sync, bulk) = match *self {
-            FastList::Sync {
-                address,
-                length,
-                ids,
-            } => (Some(ids.iter().map(move |&id| (id, address, length))), None),
-            FastList::Bulk(e) => (
-                None,
-                Some(BulkReadEntries::new(e).map(|e| (e.id, e.address, e.length))),
-            ),
-            FastList::None => (None, None),
-        };
-        sync.into_iter().flatten().chain(bulk.into_iter().flatten())
-    }
-
-    fn first(&self) -> Option<u8> {
-        self.iter().next().map(|e| e.0)
-    }
-}
-
 /// The fast reply of `states` to `list`, one chunk per answering device,
 /// the first with the packet header in front: `chunk(device, bytes)`. A
-/// silent device's slot is simply absent. Used by a lone [`Device`] (which
-/// only knows itself) and by [`DeviceBus`].
+/// silent device's slot is simply absent. Used by a lone
+/// [`Device`](super::Device) (which only knows itself) and by
+/// [`DeviceBus`](super::DeviceBus).
 pub(super) fn emit_fast_reply<'s>(
     states: impl Iterator<Item = &'s State> + Clone,
     list: &FastList<'_>,

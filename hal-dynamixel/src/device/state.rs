@@ -1,6 +1,6 @@
-//! One device's state and how it answers each instruction.
+//! One device's state, with the fast read it may wait in, and how it
+//! answers each instruction (fast reads: fast.rs, an `impl State` there).
 
-use super::fast::{FastList, FastWait};
 use super::DEVICE_TX;
 use crate::error::{ErrorByte, ParseError, StatusError};
 use crate::instruction::{
@@ -24,6 +24,68 @@ pub(super) struct State {
     /// The time of the bytes being handled (`None`: a caller without time,
     /// for whom a reboot takes no time).
     pub(super) now_us: Option<u64>,
+}
+
+/// A lone device that is not first in a fast read listens to the reply on
+/// the wire until its slot is due, keeping the running CRC.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct FastWait {
+    // Bytes before our slot: header plus earlier slots.
+    pub(super) before: usize,
+    pub(super) seen: usize,
+    pub(super) crc: u16,
+    pub(super) address: u16,
+    pub(super) length: u16,
+}
+
+/// The ID list of a fast read with each ID's address and length.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum FastList<'a> {
+    Sync {
+        address: u16,
+        length: u16,
+        ids: &'a [u8],
+    },
+    Bulk(&'a [u8]),
+    None,
+}
+
+impl<'a> FastList<'a> {
+    pub(super) fn new(inst: &Instruction<'a>) -> Self {
+        match *inst {
+            Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            } => FastList::Sync {
+                address,
+                length,
+                ids,
+            },
+            Instruction::FastBulkRead { entries } => FastList::Bulk(entries),
+            _ => FastList::None,
+        }
+    }
+
+    pub(super) fn iter(&self) -> impl Iterator<Item = (u8, u16, u16)> + 'a {
+        let (sync, bulk) = match *self {
+            FastList::Sync {
+                address,
+                length,
+                ids,
+            } => (Some(ids.iter().map(move |&id| (id, address, length))), None),
+            FastList::Bulk(e) => (
+                None,
+                Some(BulkReadEntries::new(e).map(|e| (e.id, e.address, e.length))),
+            ),
+            FastList::None => (None, None),
+        };
+        sync.into_iter().flatten().chain(bulk.into_iter().flatten())
+    }
+
+    pub(super) fn first(&self) -> Option<u8> {
+        self.iter().next().map(|e| e.0)
+    }
 }
 
 fn status_error(e: ParseError) -> StatusError {
