@@ -146,6 +146,8 @@ echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the hos
 # With nightly: every target built with cargo-fuzz (installed when
 # missing, about 40 s) and its seeds run once; FUZZ_SECONDS=N fuzzes each
 # target N s instead. The long run is scripts/fuzz.sh.
+echo "== crates/fuzz-seeds (their seed writer): fmt, clippy"
+(cd crates/fuzz-seeds && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
 for c in fuzz-cell fuzz-dynamixel; do
     echo "== crates/$c: fmt, clippy, seeds"
     (

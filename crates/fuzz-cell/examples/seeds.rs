@@ -6,10 +6,9 @@
 //! cargo run --example seeds              (writes them)
 //! cargo run --example seeds -- --check   (CI: they match this file)
 
-use std::path::{Path, PathBuf};
-
 use cell_firmware::invariants::{run_cell, run_decoder};
 use cell_firmware::{Cell, CellConfig, Preset, Side, SyncMode, TickOutput};
+use fuzz_seeds::Seeds;
 
 /// The ring the seeds come from: 3 cells of the 3-lobe preset, as
 /// `cell_config` reads the header below.
@@ -74,40 +73,8 @@ fn cell_script(rounds: &[(Vec<u8>, Vec<u8>)], every: impl Fn(usize, &mut Vec<u8>
     s
 }
 
-/// Where the seeds go; with `--check`, compares them with the committed
-/// files instead (CI: the seeds still match this generator).
-struct Out {
-    root: PathBuf,
-    check: bool,
-}
-
-impl Out {
-    fn from_args() -> Self {
-        Out {
-            root: Path::new(env!("CARGO_MANIFEST_DIR")).join("seeds"),
-            check: std::env::args().any(|a| a == "--check"),
-        }
-    }
-
-    fn write(&self, target: &str, name: &str, bytes: &[u8]) {
-        let path = self.root.join(target).join(name);
-        if self.check {
-            let on_disk = std::fs::read(&path).unwrap_or_default();
-            assert!(
-                on_disk == bytes,
-                "{} differs from what examples/seeds.rs writes: run it",
-                path.display()
-            );
-        } else {
-            std::fs::create_dir_all(self.root.join(target)).expect("seed directory");
-            std::fs::write(&path, bytes).expect("seed file");
-            println!("{} ({} bytes)", path.display(), bytes.len());
-        }
-    }
-}
-
 fn main() {
-    let out = Out::from_args();
+    let out = Seeds::from_args(env!("CARGO_MANIFEST_DIR"));
     let rounds = ring_traffic(24);
 
     // frame_decoder: byte 0 even = raw bytes (chunks up to 1 + byte0/2),

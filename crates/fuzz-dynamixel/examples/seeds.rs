@@ -6,8 +6,7 @@
 //! cargo run --example seeds              (writes them)
 //! cargo run --example seeds -- --check   (CI: they match this file)
 
-use std::path::{Path, PathBuf};
-
+use fuzz_seeds::Seeds;
 use hal_dynamixel::instruction::Instruction;
 use hal_dynamixel::invariants::run_bus;
 use hal_dynamixel::table::{addr, XL330_M288, XL430_W250, XM430_W210};
@@ -51,40 +50,8 @@ fn raw_reply(chunks: &[Vec<u8>]) -> Vec<u8> {
     r
 }
 
-/// Where the seeds go; with `--check`, compares them with the committed
-/// files instead (CI: the seeds still match this generator).
-struct Out {
-    root: PathBuf,
-    check: bool,
-}
-
-impl Out {
-    fn from_args() -> Self {
-        Out {
-            root: Path::new(env!("CARGO_MANIFEST_DIR")).join("seeds"),
-            check: std::env::args().any(|a| a == "--check"),
-        }
-    }
-
-    fn write(&self, target: &str, name: &str, bytes: &[u8]) {
-        let path = self.root.join(target).join(name);
-        if self.check {
-            let on_disk = std::fs::read(&path).unwrap_or_default();
-            assert!(
-                on_disk == bytes,
-                "{} differs from what examples/seeds.rs writes: run it",
-                path.display()
-            );
-        } else {
-            std::fs::create_dir_all(self.root.join(target)).expect("seed directory");
-            std::fs::write(&path, bytes).expect("seed file");
-            println!("{} ({} bytes)", path.display(), bytes.len());
-        }
-    }
-}
-
 fn main() {
-    let out = Out::from_args();
+    let out = Seeds::from_args(env!("CARGO_MANIFEST_DIR"));
     let mut s = servos();
     let pos = addr::PRESENT_POSITION;
     let bulk: Vec<u8> = [(1u8, pos, 4u16), (2, addr::GOAL_POSITION, 4), (3, 0, 2)]
