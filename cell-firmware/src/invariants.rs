@@ -270,6 +270,8 @@ fn odd_payload(u: &mut Unstructured<'_>) -> Result<[u8; MAX_WIRE_LEN]> {
 pub fn run_decoder(data: &[u8]) -> WireStats {
     let mut u = Unstructured::new(data);
     let stats = decode_script(&mut u);
+    // Integers past the end read as zero and byte runs are cut to what is
+    // left, so no script runs out.
     stats.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
 }
 
@@ -458,6 +460,8 @@ pub struct CellRun {
 pub fn run_cell(data: &[u8]) -> CellRun {
     let mut u = Unstructured::new(data);
     let run = cell_script(&mut u);
+    // Integers past the end read as zero and byte runs are cut to what is
+    // left, so no script runs out.
     run.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
 }
 

@@ -59,6 +59,8 @@ pub struct BusRun {
 pub fn run_bus(data: &[u8]) -> BusRun {
     let mut u = Unstructured::new(data);
     let run = bus_script(&mut u);
+    // Integers past the end read as zero and byte runs are cut to what is
+    // left, so no script runs out.
     run.unwrap_or_else(|e| panic!("a script that ran out: {e}"))
 }
 
