@@ -23,7 +23,7 @@
 //! saturated or limp joints, plus the joint-limit spring). `M` is formed in
 //! O(N^2) from suffix sums, the system by a dense Cholesky of size N + 2 and a
 //! 2x2 Schur complement. This is equivalent to the maximal-coordinate pin-joint
-//! model of physics.md (friction sampled at the cells), but far smaller.
+//! model of docs/physics.md (friction sampled at the cells), but far smaller.
 //!
 //! Coulomb friction: IRLS with `c_p = f_p / max(|v_p|, v_eps)`, weights from
 //! the previous iterate's cell velocities (warm-started from the previous

@@ -1,5 +1,5 @@
 //! Quasi-static body mechanics of the Loopy ring on the floor
-//! (`shared/reference/physics.md`).
+//! (`docs/physics.md`).
 //!
 //! # Conventions
 //! - `N` cells indexed in counter-clockwise (CCW) order. Cell `i` sits at joint
@@ -22,7 +22,7 @@
 //! # Models and numerical methods
 //! - [`ServoModel::Stiff`] (default): the shape is the nearest closed shape to
 //!   the goals, `min sum (theta - goal)^2` subject to closure, by the
-//!   Gauss-Newton/SQP iteration with Lagrange multipliers of physics.md (3x3
+//!   Gauss-Newton/SQP iteration with Lagrange multipliers of docs/physics.md (3x3
 //!   solve per iteration, warm-started from the present shape: 2-4 iterations
 //!   to 1e-13), i.e. the static equilibrium of equal linear torsional springs.
 //!   The floor then decides the rigid motion: [`Friction::Viscous`] uses the
@@ -159,7 +159,7 @@ pub struct BodyConfig {
     /// Where the floor acts: 0 = at the cells (joints) only; K >= 1 = at K
     /// points per link (midpoint rule, uniform load along the links). The
     /// friction of a link is split evenly over its points. Default 4: the
-    /// load of a cell is spread along its link, and it reproduces physics.md's
+    /// load of a cell is spread along its link, and it reproduces docs/physics.md's
     /// reference rotation (-0.883 deg per period; -0.878 at the joints only).
     pub friction_points_per_link: usize,
     /// Viscous coefficient c, N s/m per metre of link (per cell: c * l).
@@ -167,7 +167,7 @@ pub struct BodyConfig {
     /// the same as the Coulomb default.
     pub viscous_coeff: f64,
     /// Coulomb friction force per cell (mu * normal load), N. Default 0.5 N,
-    /// so that torque_limit = 30 x friction x link length (physics.md).
+    /// so that torque_limit = 30 x friction x link length (docs/physics.md).
     pub coulomb_force: f64,
     /// Speed below which Coulomb friction is regularised (IRLS floor), m/s.
     /// Default 1e-4 m/s.

@@ -104,7 +104,7 @@ impl Projector {
 
     /// Nearest closed shape: minimise `1/2 sum w_i (theta_i - goal_i)^2`
     /// subject to `g(theta) = 0`, by the Gauss-Newton / SQP iteration of
-    /// physics.md, starting from (warm) `theta`, which is overwritten:
+    /// docs/physics.md, starting from (warm) `theta`, which is overwritten:
     ///
     /// `lambda = (J W^-1 J^T)^-1 (g - J r)`, `theta <- theta - r - W^-1 J^T lambda`.
     ///

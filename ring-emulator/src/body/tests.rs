@@ -176,7 +176,7 @@ fn zero_net_force_and_torque(k: usize) {
 
 #[test]
 fn travelling_wave_rotates_cells_backwards() {
-    // physics.md: 36 unit links, 4 lobes, amplitude 0.25 rad: -0.883 deg per
+    // docs/physics.md: 36 unit links, 4 lobes, amplitude 0.25 rad: -0.883 deg per
     // wave period in the reference prototype. The pattern
     // cos(2 pi 4 i/N - w t) travels towards increasing index (CCW along the
     // cells), and the cells turn clockwise (negative).

@@ -151,7 +151,7 @@ pub fn regular_polygon(n: usize) -> Vec<Point2<f64>> {
 /// are): arc length is the edge index over N (perimeter scaled to 1), the
 /// turning function `Theta(s)` is the edge heading, and
 /// `d^2 = min over shifts r = 0..N-1 and rotations of integral (Theta_A(s + r/N) - Theta_B(s) - rot)^2 ds`,
-/// where the optimal rotation is `theta*(t)` of physics.md, so the bracket is
+/// where the optimal rotation is `theta*(t)` of docs/physics.md, so the bracket is
 /// the variance of the heading differences. Returns `d` (rad). Invariant to
 /// rotation, translation, scale and start index; 0 for identical shapes.
 pub fn turning_distance(a: &[Point2<f64>], b: &[Point2<f64>]) -> Result<f64, MetricsError> {

@@ -130,7 +130,7 @@ impl Kind {
     }
 
     /// The physics the paper's result needs by default: Coulomb friction and
-    /// torque-limited servos for the failure experiment (see physics.md),
+    /// torque-limited servos for the failure experiment (see docs/physics.md),
     /// viscous friction and stiff servos (the `loopy run` default) otherwise.
     pub fn default_physics(self) -> (Friction, ServoModel) {
         match self {
