@@ -159,7 +159,7 @@ mod tests {
 
     #[test]
     fn calibration_table_linear() {
-        // calibration.md's table for gamma_inh = 500, s = 1.
+        // docs/calibration.md's table for gamma_inh = 500, s = 1.
         let c = Params {
             s: 1.0,
             ..Preset::Calibrated.params(36)
@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn chosen_calibration_linear() {
-        // calibration.md: s = 0.75 gives 6, 4, 3, 3 for gamma_act 0.4, 0.9,
+        // docs/calibration.md: s = 0.75 gives 6, 4, 3, 3 for gamma_act 0.4, 0.9,
         // 1.0, 1.3 and 4, 3, none for beta 100, 300, 500.
         let c = Preset::Calibrated.params(36);
         let lobes = lobes_of(c);
