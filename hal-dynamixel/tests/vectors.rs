@@ -1,4 +1,4 @@
-//! Every vector of dynamixel.md, byte-exact in both directions.
+//! Every vector of docs/protocol.md, byte-exact in both directions.
 
 use hal_dynamixel::decoder::Decoder;
 use hal_dynamixel::instruction::{BulkReadEntries, Instruction, SyncWriteRecords, CLEAR_MAGIC};
