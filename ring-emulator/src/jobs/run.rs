@@ -19,10 +19,11 @@ use super::guard::{check_seconds, Guard, Stop};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
-use crate::output::budget::{check_goals, check_trace, trace_stopped_note};
+use crate::output::budget::{check_goals, check_summary, check_trace, trace_stopped_note};
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
 use crate::output::GoalsWriter;
 use crate::output::{OutputDir, Summary};
+use crate::sim::faults::ticks::run_ticks;
 use crate::sim::faults::{FaultInjector, FaultSchedule, Recovery};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
 
@@ -148,7 +149,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let mut recovery = (!spec.faults.is_empty()).then(|| Recovery::new(&ring));
     let n = ring.len();
     let dt = f64::from(spec.ring.params.dt);
-    let total_ticks = (spec.seconds / dt).round() as u64;
+    let total_ticks = run_ticks(spec.seconds, spec.ring.params.dt).unwrap_or(0);
     let sample_every = ((SAMPLE_DT / dt).round() as u64).max(1);
     let trace_every = ((spec.trace_every / dt).round() as u64).max(1);
     let physics_every = spec.ring.physics_every();
@@ -156,6 +157,8 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     if out.is_some() {
         let every = trace_every as f64 * dt;
         check_trace(n, every, 1 + total_ticks / trace_every, limit)
+            .map_err(crate::output::OutputError::TooLarge)?;
+        check_summary(spec.faults.faults().len(), limit)
             .map_err(crate::output::OutputError::TooLarge)?;
         if spec.goals {
             check_goals(n, total_ticks / physics_every, limit)

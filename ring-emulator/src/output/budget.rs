@@ -6,7 +6,10 @@
 //! takes about 20 bytes with its separator (shortest round-trip form of
 //! metres and radians), estimated at [`TRACE_VALUE_BYTES`] = 24; a
 //! `timeseries.csv` row takes about 90 bytes, estimated at
-//! [`TIMESERIES_ROW_BYTES`] = 128. Writers also stop at the limit itself
+//! [`TIMESERIES_ROW_BYTES`] = 128; `summary.json` grows by an entry per
+//! fault of a schedule, about 190 bytes, estimated at
+//! [`FAULT_ENTRY_BYTES`] = 256 (the rest of it is a few kB whatever the
+//! run). Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
 //! estimate that was too low cannot take a file past it.
 
@@ -22,6 +25,8 @@ pub const MAX_OUTPUT_MB: f64 = 1e6;
 pub const TRACE_VALUE_BYTES: u64 = 24;
 /// Estimated bytes per row of `timeseries.csv`.
 pub const TIMESERIES_ROW_BYTES: u64 = 128;
+/// Estimated bytes per fault entry of `summary.json`.
+pub const FAULT_ENTRY_BYTES: u64 = 256;
 
 /// The limit in bytes for `mb` megabytes.
 pub fn limit_bytes(mb: f64) -> u64 {
@@ -42,6 +47,8 @@ pub enum Remedy {
     FewerSteps,
     /// A shorter run (a file with a row per body step).
     Shorter,
+    /// Fewer faults (`summary.json` has an entry per fault).
+    FewerFaults,
     /// Only a higher limit: not even one row fits.
     RaiseLimit,
 }
@@ -84,6 +91,7 @@ impl fmt::Display for TooLarge {
                 f.write_str("run fewer or shorter steps, or raise --max-output-mb")
             }
             Remedy::Shorter => f.write_str("run shorter, or raise --max-output-mb"),
+            Remedy::FewerFaults => f.write_str("schedule fewer faults, or raise --max-output-mb"),
             Remedy::RaiseLimit => f.write_str("raise --max-output-mb"),
         }
     }
@@ -184,6 +192,20 @@ pub fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge>
     let header = super::goals::goals_header(cells).len() as u64;
     let row = super::goals::goals_row_bytes(cells);
     check_rows("goals.csv", header, rows, row, limit, Remedy::Shorter)
+}
+
+/// Checks the fault entries of a `summary.json` for a schedule of
+/// `faults` faults against `limit` bytes.
+pub fn check_summary(faults: usize, limit: u64) -> Result<u64, TooLarge> {
+    let rows = u64::try_from(faults).unwrap_or(u64::MAX);
+    check_rows(
+        super::SUMMARY_FILE,
+        0,
+        rows,
+        FAULT_ENTRY_BYTES,
+        limit,
+        Remedy::FewerFaults,
+    )
 }
 
 #[cfg(test)]

@@ -36,10 +36,12 @@
 //! ```
 
 pub mod animation;
+pub mod bounded;
 pub mod budget;
 mod dir;
 mod error;
 pub mod goals;
+pub mod paths;
 pub mod plot;
 pub mod summary;
 pub mod trace;

@@ -3,6 +3,7 @@
 use cell_firmware::{Flags, Frame, Morphogens};
 use hal_dynamixel::HardwareErrors;
 
+use super::ticks::{nanos, run_ticks, RunTicks};
 use super::{Fault, FaultError, FaultKind, FaultSchedule};
 use crate::sim::link::Nanos;
 use crate::sim::ring::Ring;
@@ -19,23 +20,31 @@ pub const POISON: Morphogens = Morphogens {
 #[derive(Debug)]
 pub struct FaultInjector {
     schedule: FaultSchedule,
+    /// The tick each fault acts before.
+    start_ticks: Vec<u64>,
     next: usize,
     /// Servos made silent, and when they answer again.
     servo_wakes: Vec<(Nanos, usize)>,
 }
 
-fn ns(s: f64) -> Nanos {
-    (s * 1e9).round() as Nanos
+/// When a lasting fault ends, ns (past what a `Nanos` holds: never).
+fn end_ns(fault: &Fault) -> Nanos {
+    nanos(fault.end_s()).unwrap_or(Nanos::MAX)
 }
 
 impl FaultInjector {
     /// Checks `schedule` against `ring` (fidelity mode, targets in the
-    /// ring, times within `seconds`).
+    /// ring, a tick to act in for every fault in a run of `seconds`).
     pub fn new(schedule: FaultSchedule, ring: &mut Ring, seconds: f64) -> Result<Self, FaultError> {
         if !schedule.is_empty() && ring.fidelity_mut().is_none() {
             return Err(FaultError::NeedsFidelity);
         }
-        schedule.check(ring.len(), seconds)?;
+        let cfg = ring.config();
+        let run = RunTicks {
+            ticks: run_ticks(seconds, cfg.params.dt).unwrap_or(0),
+            tick_ns: cfg.tick_ns(),
+        };
+        let start_ticks = schedule.check(ring.len(), &run)?;
         if let Some(f) = ring.fidelity_mut() {
             let firmware = |i: usize| f.nodes().get(i).is_some_and(|n| n.is_qemu());
             if let Some(&fault) = schedule
@@ -48,6 +57,7 @@ impl FaultInjector {
         }
         Ok(FaultInjector {
             schedule,
+            start_ticks,
             next: 0,
             servo_wakes: Vec::new(),
         })
@@ -60,7 +70,8 @@ impl FaultInjector {
         self.wake_servos(ring, now);
         let mut started = Vec::new();
         while let Some(&fault) = self.schedule.faults().get(self.next) {
-            if ns(fault.at_s) > now {
+            let due = self.start_ticks.get(self.next);
+            if !due.is_some_and(|&tick| tick <= ring.ticks()) {
                 break;
             }
             self.next += 1;
@@ -87,11 +98,11 @@ impl FaultInjector {
             return Ok(());
         };
         match fault.kind {
-            FaultKind::Silent => node.muted_until = ns(fault.end_s()),
+            FaultKind::Silent => node.muted_until = end_ns(&fault),
             FaultKind::Dead => node.muted_until = Nanos::MAX,
             FaultKind::ServoSilent => {
                 node.servo.set_silent(true);
-                self.servo_wakes.push((ns(fault.end_s()), i));
+                self.servo_wakes.push((end_ns(&fault), i));
             }
             FaultKind::ServoAlert => node.servo.raise_alert(HardwareErrors::OVERLOAD),
             FaultKind::Poison => {

@@ -17,16 +17,39 @@
 //! [`inject::FaultInjector`] applies a schedule to a running ring;
 //! [`recovery::Recovery`] measures, per fault, the steps lost and the time
 //! until the ring is back in the pattern of a clean run with the same seed.
+//!
+//! Every fault either acts and is reported, or is refused before the run:
+//! times and durations within [`TIME_BOUND`] and [`DURATION_BOUND`], a
+//! time that leaves the run a tick to act in ([`ticks`]), at most
+//! [`MAX_FAULTS`] faults, a file of at most [`MAX_FILE_BYTES`].
 
 use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
+use cell_firmware::Bound;
+
+use crate::jobs::MAX_SECONDS;
+use crate::output::bounded::read_to_string_within;
+
 pub mod inject;
 pub mod recovery;
+pub mod ticks;
 
 pub use inject::FaultInjector;
 pub use recovery::{Recovery, RECOVERY_SETTLE_S, RECOVERY_TOLERANCE};
+pub use ticks::RunTicks;
+
+/// When a fault may start, s (the run's own length bounds it further).
+pub const TIME_BOUND: Bound<f64> = Bound::closed(0.0, MAX_SECONDS);
+/// How long a lasting fault may last, s (the longest run).
+pub const DURATION_BOUND: Bound<f64> = Bound::<f64>::positive_to(MAX_SECONDS);
+/// Most faults in one run: each becomes an entry of about 200 bytes in
+/// `summary.json`.
+pub const MAX_FAULTS: usize = 10_000;
+/// Largest `--faults` file, bytes: [`MAX_FAULTS`] lines of up to 100
+/// characters with their comments.
+pub const MAX_FILE_BYTES: u64 = 1_000_000;
 
 /// What goes wrong.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -106,21 +129,19 @@ impl Fault {
         self.at_s + self.duration_s
     }
 
-    /// Checks the fault against a ring of `cells` cells run for `seconds`.
-    pub fn check(&self, cells: usize, seconds: f64) -> Result<(), FaultError> {
+    /// Checks the fault against a ring of `cells` cells and the ticks of
+    /// its run; returns the tick it acts before.
+    pub fn check(&self, cells: usize, run: &RunTicks) -> Result<u64, FaultError> {
         if self.target >= cells {
             return Err(FaultError::Target {
                 fault: *self,
                 cells,
             });
         }
-        if self.at_s > seconds {
-            return Err(FaultError::AfterRun {
-                fault: *self,
-                seconds,
-            });
-        }
-        Ok(())
+        run.start_tick(self.at_s).ok_or(FaultError::AfterRun {
+            fault: *self,
+            last_tick_s: run.last_tick_s(),
+        })
     }
 }
 
@@ -152,8 +173,8 @@ pub enum FaultError {
         /// The text.
         text: String,
     },
-    /// A time or duration that is not a finite number of seconds, or out of
-    /// its range (times at least 0, durations above 0).
+    /// A time or duration that is not a number of seconds within its
+    /// bound ([`TIME_BOUND`], [`DURATION_BOUND`]).
     Seconds {
         /// Which one: "time" or "duration".
         what: &'static str,
@@ -177,12 +198,18 @@ pub enum FaultError {
         /// Cells (and links) in the ring.
         cells: usize,
     },
-    /// The fault starts after the run ends.
+    /// The fault starts after the run's last tick has started: it would
+    /// never act.
     AfterRun {
         /// The fault.
         fault: Fault,
-        /// Length of the run.
-        seconds: f64,
+        /// When the run's last tick starts, s (`None`: the run has none).
+        last_tick_s: Option<f64>,
+    },
+    /// More faults than [`MAX_FAULTS`].
+    TooMany {
+        /// Faults given.
+        count: usize,
     },
     /// A line of a schedule file.
     Line {
@@ -225,14 +252,14 @@ impl fmt::Display for FaultError {
                 f,
                 "fault target {text:?} is not a cell or link number (0, 1, 2, ...)"
             ),
-            FaultError::Seconds { what, text } if *what == "duration" => write!(
-                f,
-                "fault duration {text:?} must be a finite number of seconds above 0"
-            ),
-            FaultError::Seconds { what, text } => write!(
-                f,
-                "fault {what} {text:?} must be a finite number of seconds, at least 0"
-            ),
+            FaultError::Seconds { what, text } => {
+                let bound = if *what == "duration" {
+                    DURATION_BOUND
+                } else {
+                    TIME_BOUND
+                };
+                write!(f, "fault {what} {text:?} must be {bound} (seconds)")
+            }
             FaultError::NeedsDuration { kind } => write!(
                 f,
                 "a {} fault lasts: give its duration, e.g. {}:3@10+2",
@@ -258,9 +285,22 @@ impl fmt::Display for FaultError {
                     cells.saturating_sub(1)
                 )
             }
-            FaultError::AfterRun { fault, seconds } => write!(
+            FaultError::AfterRun {
+                fault,
+                last_tick_s: Some(last),
+            } => write!(
                 f,
-                "fault {fault} starts after the run ends at {seconds} s"
+                "fault {fault} starts after the run ends: its time must be {}, the run's last tick starting at {last} s",
+                Bound::closed(0.0, *last)
+            ),
+            FaultError::AfterRun {
+                fault,
+                last_tick_s: None,
+            } => write!(f, "fault {fault} starts after the run ends: the run has no tick"),
+            FaultError::TooMany { count } => write!(
+                f,
+                "too many faults (at least {count}): the number of faults must be {}",
+                Bound::whole(0, MAX_FAULTS)
             ),
             FaultError::Line { file, line, error } => write!(f, "{file}:{line}: {error}"),
             FaultError::Read { file, reason } => {
@@ -287,8 +327,12 @@ fn seconds(what: &'static str, text: &str, above_zero: bool) -> Result<f64, Faul
         text: text.to_string(),
     };
     let v: f64 = text.trim().parse().map_err(|_| bad())?;
-    let in_range = v.is_finite() && if above_zero { v > 0.0 } else { v >= 0.0 };
-    in_range.then_some(v).ok_or_else(bad)
+    let bound = if above_zero {
+        DURATION_BOUND
+    } else {
+        TIME_BOUND
+    };
+    bound.contains(v).then_some(v).ok_or_else(bad)
 }
 
 impl FromStr for Fault {
@@ -345,11 +389,12 @@ impl FaultSchedule {
         FaultSchedule { faults }
     }
 
-    /// Reads a schedule file: one fault per line, `#` to the end of a line
-    /// is a comment, blank lines are skipped.
+    /// Reads a schedule file of at most [`MAX_FILE_BYTES`]: one fault per
+    /// line, `#` to the end of a line is a comment, blank lines are skipped.
     pub fn read(path: &Path) -> Result<Vec<Fault>, FaultError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| FaultError::Read {
+        let text = read_to_string_within(path, MAX_FILE_BYTES, "a --faults file");
+        let text = text.map_err(|e| FaultError::Read {
             file: file.clone(),
             reason: e.to_string(),
         })?;
@@ -364,18 +409,30 @@ impl FaultSchedule {
             if line.is_empty() {
                 continue;
             }
-            faults.push(line.parse().map_err(|e| FaultError::Line {
+            let error = |e| FaultError::Line {
                 file: file.to_string(),
                 line: i + 1,
                 error: Box::new(e),
-            })?);
+            };
+            if faults.len() == MAX_FAULTS {
+                return Err(error(FaultError::TooMany {
+                    count: MAX_FAULTS + 1,
+                }));
+            }
+            faults.push(line.parse().map_err(error)?);
         }
         Ok(faults)
     }
 
-    /// Checks every fault against a ring of `cells` cells run for `seconds`.
-    pub fn check(&self, cells: usize, seconds: f64) -> Result<(), FaultError> {
-        self.faults.iter().try_for_each(|f| f.check(cells, seconds))
+    /// Checks the schedule against a ring of `cells` cells and the ticks
+    /// of its run; returns the tick each fault acts before.
+    pub fn check(&self, cells: usize, run: &RunTicks) -> Result<Vec<u64>, FaultError> {
+        if self.faults.len() > MAX_FAULTS {
+            return Err(FaultError::TooMany {
+                count: self.faults.len(),
+            });
+        }
+        self.faults.iter().map(|f| f.check(cells, run)).collect()
     }
 
     /// The faults, in time order.

@@ -31,6 +31,7 @@ use std::collections::VecDeque;
 
 use cell_firmware::{joint_angle, Params};
 
+use super::ticks::whole;
 use super::{Fault, FaultKind};
 use crate::measure::{dominant_mode, ring_mode};
 use crate::output::FaultOutcome;
@@ -80,6 +81,8 @@ impl Recovery {
         let cfg = ring.config();
         let reference = RingChemistry::new(&cfg.cell_configs());
         let tick_s = cfg.tick_ns() as f64 * 1e-9;
+        // Both within the longest run: a whole number of ticks.
+        let settle_ticks = whole(RECOVERY_SETTLE_S / tick_s).unwrap_or(u64::MAX);
         let mut r = Recovery {
             reference,
             params: cfg.params,
@@ -87,7 +90,7 @@ impl Recovery {
             first: 0,
             tracks: Vec::new(),
             followed: vec![0; ring.len()],
-            settle_ticks: (RECOVERY_SETTLE_S / tick_s).round() as u64,
+            settle_ticks,
             tick_s,
         };
         r.remember();
@@ -111,10 +114,12 @@ impl Recovery {
     pub fn started(&mut self, fault: Fault, ring: &Ring) {
         let tick = ring.ticks();
         let count = self.count(&fault, ring);
+        // A duration past what a u64 of ticks holds never ends.
+        let lasts = whole(fault.duration_s / self.tick_s).unwrap_or(u64::MAX);
         self.tracks.push(Track {
             fault,
             start_tick: tick,
-            end_tick: tick + (fault.duration_s / self.tick_s).round() as u64,
+            end_tick: tick.saturating_add(lasts),
             start_count: count,
             back_since: None,
         });

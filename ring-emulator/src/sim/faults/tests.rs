@@ -32,22 +32,59 @@ fn bad_faults_name_what_is_wrong() {
     assert!(err("reboot5@1").contains("KIND:TARGET@SECONDS"));
     assert!(err("explode:5@1").contains("unknown fault kind \"explode\""));
     assert!(err("reboot:-1@1").contains("not a cell or link number"));
-    assert!(err("reboot:1@-1").contains("at least 0"));
-    assert!(err("reboot:1@nan").contains("finite"));
+    assert_eq!(
+        err("reboot:1@-1"),
+        "fault time \"-1\" must be a number from 0 to 100000 (seconds)"
+    );
+    assert!(err("reboot:1@nan").contains("from 0 to 100000"));
     assert!(err("silent:1@1").contains("give its duration"));
-    assert!(err("silent:1@1+0").contains("above 0"));
+    assert!(err("silent:1@1+0").contains("> 0 and <= 100000"));
+    assert_eq!(
+        err("silent:1@1+1e17"),
+        "fault duration \"1e17\" must be a number > 0 and <= 100000 (seconds)"
+    );
     assert!(err("reboot:1@1+2").contains("drop the +DURATION"));
+    // 10 s at dt = 1 ms: ticks 0 to 9999.
+    let run = RunTicks {
+        ticks: 10_000,
+        tick_ns: 1_000_000,
+    };
     let f: Fault = "cut:36@1+1".parse().unwrap();
     assert_eq!(
-        f.check(36, 10.0).unwrap_err().to_string(),
+        f.check(36, &run).unwrap_err().to_string(),
         "fault cut:36@1+1: link 36 is not in the ring (links 0 to 35)"
     );
-    let f: Fault = "reboot:3@11".parse().unwrap();
-    assert!(f
-        .check(36, 10.0)
-        .unwrap_err()
-        .to_string()
-        .contains("after the run ends at 10 s"));
+    let last = "reboot:3@9.999".parse::<Fault>().unwrap();
+    assert_eq!(last.check(36, &run), Ok(9999));
+    for late in ["reboot:3@10", "reboot:3@9.9995", "silent:3@11+1"] {
+        let f: Fault = late.parse().unwrap();
+        assert_eq!(
+            f.check(36, &run).unwrap_err().to_string(),
+            format!("fault {late} starts after the run ends: its time must be a number from 0 to 9.999, the run's last tick starting at 9.999 s")
+        );
+    }
+}
+
+#[test]
+fn a_schedule_holds_at_most_max_faults() {
+    let run = RunTicks {
+        ticks: 10_000,
+        tick_ns: 1_000_000,
+    };
+    let fault: Fault = "poison:1@1".parse().unwrap();
+    let full = FaultSchedule::new(vec![fault; MAX_FAULTS]);
+    assert_eq!(full.check(36, &run).unwrap().len(), MAX_FAULTS);
+    let over = FaultSchedule::new(vec![fault; MAX_FAULTS + 1]);
+    assert_eq!(
+        over.check(36, &run).unwrap_err().to_string(),
+        "too many faults (at least 10001): the number of faults must be a whole number from 0 to 10000"
+    );
+    let text = "poison:1@1\n".repeat(MAX_FAULTS + 1);
+    let e = FaultSchedule::parse_lines("f.txt", &text).unwrap_err();
+    assert!(
+        e.to_string().starts_with("f.txt:10001: too many faults"),
+        "{e}"
+    );
 }
 
 #[test]
