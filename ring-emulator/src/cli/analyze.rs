@@ -18,6 +18,7 @@ use crate::jobs::replay::{replay, split_file, ReplaySpec};
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::{JobError, Stop};
 use crate::measure::recorder::physics_info;
+use crate::output::paths::{check_outputs, Input, Output};
 use crate::output::{OutputDir, MODEL_RECORDING};
 use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
 
@@ -144,6 +145,15 @@ fn parse_transport(s: &str) -> Result<(String, f64), ArgError> {
 
 /// `loopy analyze`: nothing is written unless the whole analysis succeeds.
 pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
+    let out = match (&a.out, &a.json) {
+        (None, None) => Some(PathBuf::from("analysis")),
+        (o, _) => o.clone(),
+    };
+    let outputs = out.iter().map(|p| Output::dir("--out", p));
+    let outputs: Vec<_> = outputs
+        .chain(a.json.iter().map(|p| Output::file("--json", p)))
+        .collect();
+    check_outputs(&[Input::new("FILE", a.file.as_path())], &outputs)?;
     let opts = ReadOptions {
         format: a.format.map(Format::from),
         markers: a.markers.map(|m| m.0),
@@ -159,10 +169,6 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
         params: a.params.into_iter().collect::<BTreeMap<_, _>>(),
     };
     let analysis = analyze(&rec, &spec, stop)?;
-    let out = match (&a.out, &a.json) {
-        (None, None) => Some(PathBuf::from("analysis")),
-        (o, _) => o.clone(),
-    };
     write(&analysis, &rec, out.as_deref(), a.json.as_deref(), stop)?;
     let s = &analysis.measured.summary;
     let src = &rec.source;
@@ -221,6 +227,11 @@ pub struct ReplayArgs {
 
 /// `loopy replay`.
 pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
+    let inputs = [
+        Input::new("--goals", a.goals.as_path()),
+        Input::new("--body", a.body.as_deref()),
+    ];
+    check_outputs(&inputs, &[Output::file("--out", &a.out)])?;
     let (cells, body) = match &a.body {
         Some(p) => {
             let (c, b) = BodyFile::read(p).map_err(JobError::from)?;
@@ -288,6 +299,7 @@ pub struct ExportBodyArgs {
 pub fn cmd_export(a: ExportArgs) -> Result<(), CliError> {
     match a.what {
         ExportWhat::Body(b) => {
+            check_outputs(&[], &[Output::file("--out", &b.out)])?;
             let cfg = b.models.body((Friction::Viscous, ServoModel::Stiff));
             let mut file = BodyFile::new(usize::from(b.cells), &cfg);
             if let Some(m) = b.mass_per_cell {

@@ -17,6 +17,7 @@ use crate::jobs::experiment::{
 };
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
+use crate::output::paths::{check_outputs, Input, Output};
 use crate::sim::RingConfig;
 
 /// Which orders the failure experiment runs.
@@ -79,6 +80,7 @@ pub struct ExperimentArgs {
 
 /// `loopy experiment`; `stop` ends it early, leaving no file behind.
 pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
+    check_outputs(&[], &[Output::dir("--out", &a.output.out)])?;
     let kind = a.kind;
     let mut ring = RingConfig::new(a.model.params(Some(kind))?);
     ring.seed = a.seed;
@@ -225,6 +227,7 @@ fn morph_physics(body: &BodyConfig) -> String {
 
 /// `loopy morphospace`; `stop` ends it early, leaving no file behind.
 pub fn cmd_morphospace(a: MorphospaceArgs, stop: &Stop) -> Result<(), CliError> {
+    check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let mut ring = RingConfig::new(a.model.params(None)?);
     ring.seed = a.seed;
     let spec = MorphospaceSpec {
@@ -253,6 +256,12 @@ pub fn cmd_morphospace(a: MorphospaceArgs, stop: &Stop) -> Result<(), CliError> 
 
 /// `loopy merge`; `stop` ends it before it commits.
 pub fn cmd_merge(a: MergeArgs, stop: &Stop) -> Result<(), CliError> {
+    let shards: Vec<_> = a
+        .shards
+        .iter()
+        .map(|p| Input::new("SHARDS", p.as_path()))
+        .collect();
+    check_outputs(&shards, &[Output::dir("--out", &a.output.out)])?;
     let parts = a
         .shards
         .iter()

@@ -26,6 +26,7 @@ use crate::jobs::experiment::Kind;
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::Stop;
 use crate::output::budget::{check_trace, trace_stopped_note};
+use crate::output::paths::{check_outputs, Output};
 use crate::output::OutputError;
 
 /// Robot seconds per wall second, for `serve-bus` and `drive` alike.
@@ -154,6 +155,8 @@ pub struct DriveArgs {
 /// `loopy serve-bus`: until `stop` (or --wall-seconds), then writes its
 /// trace.
 pub fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError> {
+    let out = a.out.as_deref().map(|p| Output::dir("--out", p));
+    check_outputs(&[], out.as_slice())?;
     let mut cfg = ServeConfig::new(a.cells);
     cfg.split = a.split;
     cfg.return_delay_us = a.return_delay_us;
@@ -249,6 +252,7 @@ fn rx_summary(rx: &RxStats) -> String {
 /// `loopy drive`: until the end of the run or `stop`, then the safe stop
 /// and the results.
 pub fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
+    check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let p = a.model.params(a.experiment)?;
     let mut cfg = DriveConfig::new(a.ports.clone(), p, a.model.preset.name());
     cfg.baud = a.baud;

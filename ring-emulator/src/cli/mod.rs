@@ -92,6 +92,8 @@ pub enum CliError {
     NoFile(PathBuf),
     /// The signal handlers could not be installed.
     Signals(std::io::Error),
+    /// An output path that would overwrite an input, or of the wrong kind.
+    Paths(crate::output::paths::OutputClash),
 }
 
 impl fmt::Display for CliError {
@@ -107,6 +109,7 @@ impl fmt::Display for CliError {
             }
             CliError::NoFile(p) => write!(f, "{} does not exist", p.display()),
             CliError::Signals(e) => write!(f, "cannot install the Ctrl-C/SIGTERM handlers: {e}"),
+            CliError::Paths(e) => write!(f, "{e}"),
         }
     }
 }
@@ -123,6 +126,7 @@ macro_rules! from {
     )*};
 }
 from!(ArgError => Args, JobError => Job, DriveError => Drive, ServeError => Serve, QemuError => Qemu);
+from!(crate::output::paths::OutputClash => Paths);
 
 impl From<crate::sim::RingError> for CliError {
     fn from(e: crate::sim::RingError) -> Self {

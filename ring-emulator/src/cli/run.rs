@@ -15,6 +15,7 @@ use crate::body::{Friction, ServoModel};
 use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
+use crate::output::paths::{check_outputs, Input, Output};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};
@@ -137,6 +138,11 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
 
 /// `loopy run`; `stop` ends it early, leaving no file behind.
 pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
+    let inputs = [
+        Input::new("--faults", a.faults.as_deref()),
+        Input::new("--firmware", a.firmware.as_deref()),
+    ];
+    check_outputs(&inputs, &[Output::dir("--out", &a.output.out)])?;
     let ring = ring_config(&a)?;
     let mode: Mode = a.mode.into();
     let faults = fault_schedule(&a)?;

@@ -30,20 +30,32 @@ pub enum OutputKind {
     File,
 }
 
-/// A path given on the command line, and the flag that gave it.
+/// An input path given on the command line, and the flag that gave it.
 #[derive(Clone, Copy, Debug)]
-pub struct Named<'a> {
+pub struct Input<'a> {
     /// The flag, e.g. `--goals` (or `FILE` for a positional argument).
+    pub flag: &'static str,
+    /// The path, if the flag was given.
+    pub path: Option<&'a Path>,
+}
+
+impl<'a> Input<'a> {
+    /// The input of `flag`, if given.
+    pub fn new(flag: &'static str, path: impl Into<Option<&'a Path>>) -> Self {
+        Input {
+            flag,
+            path: path.into(),
+        }
+    }
+}
+
+/// An output path, its flag and what it names.
+#[derive(Clone, Copy, Debug)]
+pub struct Output<'a> {
+    /// The flag, e.g. `--out`.
     pub flag: &'static str,
     /// The path.
     pub path: &'a Path,
-}
-
-/// An output path and what it names.
-#[derive(Clone, Copy, Debug)]
-pub struct Output<'a> {
-    /// The flag and path.
-    pub named: Named<'a>,
     /// Directory or file.
     pub kind: OutputKind,
 }
@@ -52,7 +64,8 @@ impl<'a> Output<'a> {
     /// A directory output.
     pub fn dir(flag: &'static str, path: &'a Path) -> Self {
         Output {
-            named: Named { flag, path },
+            flag,
+            path,
             kind: OutputKind::Dir,
         }
     }
@@ -60,16 +73,10 @@ impl<'a> Output<'a> {
     /// A file output.
     pub fn file(flag: &'static str, path: &'a Path) -> Self {
         Output {
-            named: Named { flag, path },
+            flag,
+            path,
             kind: OutputKind::File,
         }
-    }
-}
-
-impl<'a> Named<'a> {
-    /// An input.
-    pub fn input(flag: &'static str, path: &'a Path) -> Self {
-        Named { flag, path }
     }
 }
 
@@ -146,18 +153,17 @@ impl std::error::Error for OutputClash {}
 
 /// Checks every output against every input and its own kind (see the
 /// module); call it before reading or writing anything.
-pub fn check_outputs(inputs: &[Named<'_>], outputs: &[Output<'_>]) -> Result<(), OutputClash> {
+pub fn check_outputs(inputs: &[Input<'_>], outputs: &[Output<'_>]) -> Result<(), OutputClash> {
     for out in outputs {
         check_kind(out)?;
-        for input in inputs {
-            let refuse = |clash| OutputClash {
-                output_flag: out.named.flag,
-                output: out.named.path.to_path_buf(),
-                input: Some((input.flag, input.path.to_path_buf())),
-                clash,
-            };
-            if let Some(clash) = clash(out, input.path) {
-                return Err(refuse(clash));
+        for (flag, path) in inputs.iter().filter_map(|i| Some((i.flag, i.path?))) {
+            if let Some(clash) = clash(out, path) {
+                return Err(OutputClash {
+                    output_flag: out.flag,
+                    output: out.path.to_path_buf(),
+                    input: Some((flag, path.to_path_buf())),
+                    clash,
+                });
             }
         }
     }
@@ -165,7 +171,7 @@ pub fn check_outputs(inputs: &[Named<'_>], outputs: &[Output<'_>]) -> Result<(),
 }
 
 fn check_kind(out: &Output<'_>) -> Result<(), OutputClash> {
-    let path = out.named.path;
+    let path = out.path;
     let is_dir = path.is_dir();
     let clash = match out.kind {
         OutputKind::Dir if path.exists() && !is_dir => Some(Clash::NotADir),
@@ -182,7 +188,7 @@ fn check_kind(out: &Output<'_>) -> Result<(), OutputClash> {
     };
     match clash {
         Some(clash) => Err(OutputClash {
-            output_flag: out.named.flag,
+            output_flag: out.flag,
             output: path.to_path_buf(),
             input: None,
             clash,
@@ -193,8 +199,8 @@ fn check_kind(out: &Output<'_>) -> Result<(), OutputClash> {
 
 /// How `out` clashes with the input at `input`, if it does.
 fn clash(out: &Output<'_>, input: &Path) -> Option<Clash> {
-    let (o, i) = (resolved(out.named.path), resolved(input));
-    if o == i || same_file(out.named.path, input) {
+    let (o, i) = (resolved(out.path), resolved(input));
+    if o == i || same_file(out.path, input) {
         return Some(Clash::Same);
     }
     if i.starts_with(&o) {
@@ -202,13 +208,13 @@ fn clash(out: &Output<'_>, input: &Path) -> Option<Clash> {
     }
     let linked = |p: PathBuf| same_file(&p, input).then_some(Clash::Link(p));
     match out.kind {
-        OutputKind::Dir => std::fs::read_dir(out.named.path)
+        OutputKind::Dir => std::fs::read_dir(out.path)
             .into_iter()
             .flatten()
             .flatten()
             .find_map(|entry| linked(entry.path())),
         OutputKind::File => {
-            let mut partial = out.named.path.as_os_str().to_owned();
+            let mut partial = out.path.as_os_str().to_owned();
             partial.push(PARTIAL_SUFFIX);
             linked(PathBuf::from(partial))
         }
@@ -272,7 +278,7 @@ mod tests {
         std::fs::hard_link(&input, dir.join("hard.csv")).unwrap();
         #[cfg(unix)]
         std::os::unix::fs::symlink(&input, dir.join("soft.csv")).unwrap();
-        let inputs = [Named::input("--goals", &input)];
+        let inputs = [Input::new("--goals", input.as_path())];
         let check = |o: Output<'_>| check_outputs(&inputs, &[o]).map_err(|e| e.clash);
         let p = |s: &str| dir.join(s);
         assert_eq!(

@@ -16,6 +16,10 @@ use serde::{Deserialize, Serialize};
 
 use super::error::OutputError;
 
+/// Largest `summary.json` read, bytes: a few kB, and an entry of about
+/// 200 bytes per fault of at most `sim::faults::MAX_FAULTS`.
+pub const MAX_SUMMARY_BYTES: u64 = 16_000_000;
+
 /// The version of the `summary.json` schema written by this crate.
 ///
 /// - 1: the first schema.
@@ -362,10 +366,11 @@ impl Summary {
         serde_json::from_str(text)
     }
 
-    /// Reads a `summary.json` file.
+    /// Reads a `summary.json` file of at most [`MAX_SUMMARY_BYTES`].
     pub fn read(path: impl AsRef<Path>) -> Result<Summary, OutputError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| OutputError::io("read", path, e))?;
+        let text = super::bounded::read_to_string_within(path, MAX_SUMMARY_BYTES, "a summary.json")
+            .map_err(|e| OutputError::io("read", path, e))?;
         Summary::from_json(&text).map_err(|source| OutputError::Json {
             path: path.to_path_buf(),
             source,

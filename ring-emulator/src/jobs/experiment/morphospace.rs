@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Stop};
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
+use crate::output::bounded::read_to_string_within;
 use crate::output::plot::{heatmap_png, Heatmap};
 use crate::output::summary::nullable;
 use crate::output::{OutputDir, OutputError};
@@ -32,6 +33,10 @@ pub const MAX_GRID_POINTS: usize = 10_000;
 
 /// Version of `morphospace.json`.
 pub const MORPHOSPACE_SCHEMA: u32 = 1;
+
+/// Largest `morphospace.json` that `merge` reads, bytes: a full grid of
+/// [`MAX_GRID_POINTS`] takes a few MB.
+pub const MAX_SHARD_BYTES: u64 = 16_000_000;
 
 /// The paper's lobe-size values and more, by default.
 pub const DEFAULT_BETAS: [f64; 9] = [
@@ -442,7 +447,7 @@ pub fn read(path: &Path) -> Result<Morphospace, JobError> {
     } else {
         path.to_path_buf()
     };
-    let text = std::fs::read_to_string(&file).map_err(|source| {
+    let text = read_to_string_within(&file, MAX_SHARD_BYTES, "a shard file").map_err(|source| {
         JobError::Output(OutputError::Io {
             action: "read",
             path: file.clone(),
