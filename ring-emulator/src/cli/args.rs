@@ -74,7 +74,8 @@ pub struct OutputArgs {
 #[derive(Args, Debug, Clone)]
 pub struct BudgetArgs {
     /// Refuse to start when a growing output file (trace.csv,
-    /// timeseries.csv) is estimated above this many MB (1 MB = 1e6 bytes),
+    /// timeseries.csv, goals.csv, summary.json's fault entries) is
+    /// estimated above this many MB (1 MB = 1e6 bytes),
     /// and never write one past it; > 0 and <= 1000000.
     #[arg(long, value_name = "MB", default_value_t = DEFAULT_MAX_OUTPUT_MB, allow_negative_numbers = true, value_parser = real("--max-output-mb", Range::positive_to(MAX_OUTPUT_MB)))]
     pub max_output_mb: f64,
