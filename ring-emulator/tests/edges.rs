@@ -285,7 +285,7 @@ fn summary_json_is_held_to_the_output_budget() {
         &[
             "run", "--seconds", "2", "--faults", "f.txt", "--max-output-mb", "1", "--out", "out",
         ],
-        &["summary.json would grow to about 2.6 MB (10000 rows of about 256 bytes), above the limit of 1.0 MB (--max-output-mb); schedule fewer faults"],
+        &["summary.json would grow to about 3.8 MB (10000 rows of about 384 bytes), above the limit of 1.0 MB (--max-output-mb); schedule fewer faults"],
     );
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -7,8 +7,8 @@
 //! metres and radians), estimated at [`TRACE_VALUE_BYTES`] = 24; a
 //! `timeseries.csv` row takes about 90 bytes, estimated at
 //! [`TIMESERIES_ROW_BYTES`] = 128; `summary.json` grows by an entry per
-//! fault of a schedule, about 190 bytes, estimated at
-//! [`FAULT_ENTRY_BYTES`] = 256 (the rest of it is a few kB whatever the
+//! fault of a schedule, 190 to 330 bytes, estimated at its upper bound
+//! [`FAULT_ENTRY_BYTES`] = 384 (the rest of it is a few kB whatever the
 //! run). Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
 //! estimate that was too low cannot take a file past it.
@@ -25,8 +25,9 @@ pub const MAX_OUTPUT_MB: f64 = 1e6;
 pub const TRACE_VALUE_BYTES: u64 = 24;
 /// Estimated bytes per row of `timeseries.csv`.
 pub const TIMESERIES_ROW_BYTES: u64 = 128;
-/// Estimated bytes per fault entry of `summary.json`.
-pub const FAULT_ENTRY_BYTES: u64 = 256;
+/// Bytes per fault entry of `summary.json`, at most: seven keys, the
+/// fault as written and four numbers of up to 24 characters each.
+pub const FAULT_ENTRY_BYTES: u64 = 384;
 
 /// The limit in bytes for `mb` megabytes.
 pub fn limit_bytes(mb: f64) -> u64 {

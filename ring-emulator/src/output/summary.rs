@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use super::error::OutputError;
 
-/// Largest `summary.json` read, bytes: a few kB, and an entry of about
-/// 200 bytes per fault of at most `sim::faults::MAX_FAULTS`.
+/// Largest `summary.json` read, bytes: a few kB, and an entry of at most
+/// 384 bytes per fault of at most `sim::faults::MAX_FAULTS`.
 pub const MAX_SUMMARY_BYTES: u64 = 16_000_000;
 
 /// The version of the `summary.json` schema written by this crate.

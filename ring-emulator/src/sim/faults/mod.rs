@@ -44,8 +44,8 @@ pub use ticks::RunTicks;
 pub const TIME_BOUND: Bound<f64> = Bound::closed(0.0, MAX_SECONDS);
 /// How long a lasting fault may last, s (the longest run).
 pub const DURATION_BOUND: Bound<f64> = Bound::<f64>::positive_to(MAX_SECONDS);
-/// Most faults in one run: each becomes an entry of about 200 bytes in
-/// `summary.json`.
+/// Most faults in one run: each becomes an entry of up to 384 bytes in
+/// `summary.json` (`output::budget::FAULT_ENTRY_BYTES`).
 pub const MAX_FAULTS: usize = 10_000;
 /// Largest `--faults` file, bytes: [`MAX_FAULTS`] lines of up to 100
 /// characters with their comments.
