@@ -289,3 +289,21 @@ fn summary_json_is_held_to_the_output_budget() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_goals_line_is_read_within_its_bound() {
+    let d = scratch("goals");
+    let head = "t,goal0,goal1,goal2,on0,on1,on2\n";
+    std::fs::write(d.join("g.csv"), format!("{head}{}\n", "0".repeat(70_000))).unwrap();
+    refused(
+        &d,
+        &["replay", "--goals", "g.csv", "--out", "trace.csv"],
+        &["g.csv", "too large for a goals.csv line: its size in bytes must be a whole number from 0 to 65536"],
+    );
+    refused(
+        &d,
+        &["replay", "--goals", "/dev/zero", "--out", "trace.csv"],
+        &["/dev/zero", "too large for a goals.csv line"],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

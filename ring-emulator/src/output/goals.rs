@@ -15,12 +15,17 @@
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, Write};
+use std::io::{self, BufReader, Write};
 use std::path::{Path, PathBuf};
 
 use cell_firmware::params::CELLS_MAX;
 
+use super::bounded::{lines_within, LinesWithin};
 use super::error::OutputError;
+
+/// Longest line of a goals file read, bytes: a written row of the most
+/// cells is about 7 kB ([`goals_row_bytes`]); a goal log may pad it.
+pub const MAX_LINE_BYTES: u64 = 65_536;
 
 /// The largest goal magnitude, rad: a Dynamixel position covers one turn.
 pub const MAX_GOAL_RAD: f64 = core::f64::consts::PI;
@@ -125,7 +130,7 @@ pub struct GoalRow {
 /// Reads a goals file row by row, checking every value.
 pub struct GoalsReader {
     path: PathBuf,
-    lines: std::io::Lines<BufReader<File>>,
+    lines: LinesWithin<BufReader<File>>,
     line: usize,
     cells: usize,
     prev_t: f64,
@@ -136,7 +141,7 @@ impl GoalsReader {
     pub fn open(path: impl AsRef<Path>) -> Result<GoalsReader, OutputError> {
         let path = path.as_ref().to_path_buf();
         let f = File::open(&path).map_err(|e| OutputError::io("open", &path, e))?;
-        let mut lines = BufReader::new(f).lines();
+        let mut lines = lines_within(BufReader::new(f), MAX_LINE_BYTES, "a goals.csv line");
         let head = match lines.next() {
             Some(l) => l.map_err(|e| OutputError::io("read", &path, e))?,
             None => {
