@@ -70,8 +70,8 @@ impl FaultInjector {
         self.wake_servos(ring, now);
         let mut started = Vec::new();
         while let Some(&fault) = self.schedule.faults().get(self.next) {
-            let due = self.start_ticks.get(self.next);
-            if !due.is_some_and(|&tick| tick <= ring.ticks()) {
+            let start = self.start_ticks.get(self.next);
+            if start.is_none_or(|&tick| tick > ring.ticks()) {
                 break;
             }
             self.next += 1;
