@@ -1,7 +1,8 @@
 //! `loopy run --goals`, `loopy export body` and `loopy replay`: a run's own
 //! goal schedule replayed with its own body gives its trace byte for byte,
 //! body.json holds the contract's keys (validation/mujoco/README.md), and
-//! every bad value in either file is refused with its line and bound.
+//! every bad value in either file is refused with its line and bound; a
+//! body file that is not one whole object of every key is refused too.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -175,17 +176,34 @@ fn export_body_writes_the_contracts_keys() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// The body.json of `loopy export body` with `args`.
+fn exported(args: &[&str]) -> String {
+    let d = scratch(&format!("exported{}", args.concat()));
+    export(args, &d.join("body.json"));
+    let text = std::fs::read_to_string(d.join("body.json")).unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+    text
+}
+
 /// `loopy replay` with these files fails with exit code 2 and `needle`,
 /// writing no trace.
 fn refused(goals: &str, body: &str, needle: &str) {
-    let d = scratch("refused");
-    std::fs::write(d.join("goals.csv"), goals).unwrap();
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = scratch(&format!("refused{call}"));
     std::fs::write(d.join("body.json"), body).unwrap();
-    let o = replay(
-        &d.join("goals.csv"),
-        &d.join("body.json"),
-        &d.join("out/trace.csv"),
-    );
+    refused_body(goals, &d.join("body.json"), needle);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `loopy replay` with these goals and the body file `body` fails with
+/// exit code 2 and `needle`, writing no trace.
+fn refused_body(goals: &str, body: &Path, needle: &str) {
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = scratch(&format!("refused-body{call}"));
+    std::fs::write(d.join("goals.csv"), goals).unwrap();
+    let o = replay(&d.join("goals.csv"), body, &d.join("out/trace.csv"));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains(needle), "wanted {needle:?} in {err}");
@@ -200,7 +218,7 @@ fn refused(goals: &str, body: &str, needle: &str) {
 fn bad_schedules_and_bodies_are_refused_with_line_and_bound() {
     let head = "t,goal0,goal1,goal2,on0,on1,on2\n";
     let good = format!("{head}0.01,0.5,0.5,0.5,1,1,1\n");
-    let body3 = "{\"cells\": 3}";
+    let body3 = &exported(&["--cells", "3"]);
     refused(
         &format!("{head}0.01,0.5,4,0.5,1,1,1\n"),
         body3,
@@ -229,13 +247,41 @@ fn bad_schedules_and_bodies_are_refused_with_line_and_bound() {
     refused(head, body3, "no rows after the header");
     refused(
         &good,
-        "{}",
+        &exported(&[]),
         "the goal schedule has 3 cells, the body file 36",
     );
     refused(
         &good,
-        "{\"cells\": 3,\n \"torque_limit_nm\": -1}",
-        "body.json:2: torque_limit_nm = -1: must be a finite number > 0",
+        &body3.replace("\"torque_limit_nm\": 1.5", "\"torque_limit_nm\": -1"),
+        "body.json:8: torque_limit_nm = -1: must be a finite number > 0",
     );
-    refused(&good, "{\"cells\": 3, \"mass\": 1}", "unknown field `mass`");
+}
+
+#[test]
+fn a_body_file_that_is_not_one_whole_object_of_every_key_is_refused() {
+    // Each of these once replayed with the default body and exited 0.
+    let good = "t,goal0,goal1,goal2,on0,on1,on2\n0.01,0.5,0.5,0.5,1,1,1\n";
+    let body3 = exported(&["--cells", "3"]);
+    refused(good, "[]", "body.json: not a JSON object");
+    refused(good, "{}", "body.json: missing field `cells`");
+    let without_servo: String = body3
+        .lines()
+        .filter(|l| !l.contains("\"servo\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    refused(good, &without_servo, "body.json: missing field `servo`");
+    refused(
+        good,
+        &body3.replacen('{', "{\"mass\": 1,", 1),
+        "body.json: unknown field `mass`",
+    );
+    refused(good, "{\"cells\": 3, \"mass\": 1}", "unknown field `mass`");
+    let padded = format!("{}{body3}", " ".repeat(1 << 20));
+    refused(good, &padded, "body.json: more than 1048576 bytes");
+    #[cfg(unix)]
+    refused_body(
+        good,
+        Path::new("/dev/zero"),
+        "/dev/zero: more than 1048576 bytes",
+    );
 }

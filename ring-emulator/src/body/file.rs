@@ -1,76 +1,80 @@
 //! `body.json`: a [`BodyConfig`] as a file, so that other engines build
 //! the same body (validation/mujoco) and `loopy replay` can take one.
 //!
-//! Keys, in the order written (SI units in the names):
+//! Keys, in the order written: `cells` (the ring size), then every
+//! [`BodyConfig`] field under its key ([`BodyConfig::FIELDS`], declared in
+//! `config.rs`), SI units in the names, e.g. `link_length_m`, `friction`
+//! (`"viscous"` or `"coulomb"`), `servo` (`"stiff"` or `"torque-limited"`).
+//! `mass_per_cell_kg` and `gravity_m_s2` are for engines with inertia; the
+//! quasi-static body has no mass.
 //!
-//! | key | [`BodyConfig`] field |
-//! |---|---|
-//! | `cells` | the ring size (not a field) |
-//! | `link_length_m` | `link_length` |
-//! | `mass_per_cell_kg` | none: the quasi-static body has no mass; for engines with inertia |
-//! | `friction` | `friction`: `"viscous"` or `"coulomb"` |
-//! | `servo` | `servo`: `"stiff"` or `"torque-limited"` |
-//! | `stiffness_nm_per_rad` | `stiffness` |
-//! | `torque_limit_nm` | `torque_limit` |
-//! | `servo_damping_nms_per_rad` | `servo_damping` |
-//! | `friction_points_per_link` | `friction_points_per_link` |
-//! | `viscous_coeff_ns_per_m2` | `viscous_coeff` |
-//! | `coulomb_force_n` | `coulomb_force` |
-//! | `joint_limit_rad` | `joint_limit` |
-//! | `limit_stiffness_nm_per_rad` | `limit_stiffness` |
-//! | `gravity_m_s2` | none: with `mass_per_cell_kg`, the weight for contact models |
-//! | `coulomb_eps_speed_m_s` | `coulomb_eps_speed` (numerics) |
-//! | `coulomb_iterations` | `coulomb_iterations` (numerics) |
-//! | `max_substep_s` | `max_substep` (numerics) |
-//! | `max_goal_step_rad` | `max_goal_step` (numerics) |
-//!
-//! Reading: a missing key takes its default, an unknown key is an error,
-//! and every value is checked against its bound ([`BodyConfig::BOUNDS`],
-//! [`CELLS_MIN`]..=[`CELLS_MAX`], [`MASS_BOUND`], [`GRAVITY_BOUND`]); each
-//! error names the key, its line and the bound.
+//! Reading: the file must be one JSON object of at most
+//! [`MAX_BODY_FILE_BYTES`] holding every key above and no other; each value
+//! is checked against its bound ([`BodyConfig::bound`], [`CELLS`]), and each
+//! error names the file, and the key with its line and bound.
 
-use std::fmt;
+use core::f64::consts::PI;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use cell_firmware::params::{CELLS_MAX, CELLS_MIN};
+use cell_firmware::Bound;
 use serde::{Deserialize, Serialize};
+use strum::VariantArray as _;
 
-use super::{BodyConfig, FieldBound, Friction, ServoModel};
+use super::config::body_fields;
+use super::{BodyConfig, BodyError, FieldValue, Friction, ServoModel};
 
-/// Mass of one cell, kg: an XM430-W210 (82 g), its two brackets and screws
-/// (about 20 g), the printed link, the board and cables (15-20 g). An
-/// estimate (weigh a cell); only engines with inertia use it.
-pub const MASS_PER_CELL_KG: f64 = 0.12;
-/// Standard gravity, m/s^2.
-pub const GRAVITY_M_S2: f64 = 9.81;
-/// The bound of `mass_per_cell_kg`.
-pub const MASS_BOUND: FieldBound = FieldBound::positive("mass_per_cell_kg", 100.0);
-/// The bound of `gravity_m_s2`.
-pub const GRAVITY_BOUND: FieldBound = FieldBound::positive("gravity_m_s2", 100.0);
+/// The largest body file read, bytes: one is a few hundred bytes, so a
+/// larger one is no body file (and `/dev/zero` is refused unread).
+pub const MAX_BODY_FILE_BYTES: u64 = 1 << 20;
 
-/// The file's content.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BodyFile {
-    pub cells: u64,
-    pub link_length_m: f64,
-    pub mass_per_cell_kg: f64,
-    pub friction: String,
-    pub servo: String,
-    pub stiffness_nm_per_rad: f64,
-    pub torque_limit_nm: f64,
-    pub servo_damping_nms_per_rad: f64,
-    pub friction_points_per_link: u64,
-    pub viscous_coeff_ns_per_m2: f64,
-    pub coulomb_force_n: f64,
-    pub joint_limit_rad: f64,
-    pub limit_stiffness_nm_per_rad: f64,
-    pub gravity_m_s2: f64,
-    pub coulomb_eps_speed_m_s: f64,
-    pub coulomb_iterations: u64,
-    pub max_substep_s: f64,
-    pub max_goal_step_rad: f64,
+/// The bound of `cells`.
+pub const CELLS: Bound<u64> = Bound::whole(CELLS_MIN as u64, CELLS_MAX as u64);
+
+macro_rules! body_file {
+    ($(
+        $(#[doc = $doc:literal])*
+        $field:ident: $ty:ty = $default:expr, $key:ident, $unit:literal, $bound:expr;
+    )*) => {
+        /// The file's content: `cells`, then every [`BodyConfig`] field
+        /// under its key.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct BodyFile {
+            /// The ring size.
+            pub cells: u64,
+            $(
+                #[doc = concat!("[`BodyConfig::", stringify!($field), "`].")]
+                pub $key: <$ty as FieldValue>::Json,
+            )*
+        }
+
+        impl BodyFile {
+            /// The file of a ring of `cells` cells with body `cfg`.
+            pub fn new(cells: usize, cfg: &BodyConfig) -> BodyFile {
+                BodyFile {
+                    cells: cells as u64,
+                    $( $key: FieldValue::to_json(cfg.$field), )*
+                }
+            }
+
+            /// The body this file names, each name checked (numbers are
+            /// checked by [`BodyConfig::validate`]); else the key, its value
+            /// as written and what it must be.
+            fn config(&self) -> Result<BodyConfig, (&'static str, String, String)> {
+                Ok(BodyConfig {
+                    $(
+                        $field: FieldValue::from_json(&self.$key, &$bound).map_err(|must| {
+                            (stringify!($key), json(&self.$key), must)
+                        })?,
+                    )*
+                })
+            }
+        }
+    };
 }
+body_fields!(body_file);
 
 impl Default for BodyFile {
     fn default() -> Self {
@@ -78,43 +82,37 @@ impl Default for BodyFile {
     }
 }
 
-/// The file's key of each [`BodyConfig::BOUNDS`] field.
-const KEYS: [(&str, &str); 13] = [
-    ("link_length", "link_length_m"),
-    ("stiffness", "stiffness_nm_per_rad"),
-    ("torque_limit", "torque_limit_nm"),
-    ("servo_damping", "servo_damping_nms_per_rad"),
-    ("friction_points_per_link", "friction_points_per_link"),
-    ("viscous_coeff", "viscous_coeff_ns_per_m2"),
-    ("coulomb_force", "coulomb_force_n"),
-    ("coulomb_eps_speed", "coulomb_eps_speed_m_s"),
-    ("coulomb_iterations", "coulomb_iterations"),
-    ("joint_limit", "joint_limit_rad"),
-    ("limit_stiffness", "limit_stiffness_nm_per_rad"),
-    ("max_substep", "max_substep_s"),
-    ("max_goal_step", "max_goal_step_rad"),
-];
-
 /// A `body.json` that cannot be used.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum BodyFileError {
     /// It could not be read.
+    #[error("cannot read {}: {source}", path.display())]
     Io {
         path: PathBuf,
+        #[source]
         source: std::io::Error,
     },
-    /// Not JSON, a wrong type or an unknown key (serde's message names the
-    /// line and column).
+    /// Larger than [`MAX_BODY_FILE_BYTES`].
+    #[error("{}: more than {MAX_BODY_FILE_BYTES} bytes, too large for a body file", path.display())]
+    TooLarge { path: PathBuf },
+    /// Not JSON, not an object, a wrong type, a missing or an unknown key
+    /// (serde's message names the line and column).
+    #[error("{}: {source}", path.display())]
     Json {
         path: PathBuf,
+        #[source]
         source: serde_json::Error,
     },
+    /// JSON, but not one object.
+    #[error("{}: not a JSON object; a body file is one object with every key", path.display())]
+    NotAnObject { path: PathBuf },
     /// A value outside its bound.
+    #[error("{}:{line}: {key} = {value}: must be {bound}", path.display())]
     Value {
         path: PathBuf,
         /// The key.
         key: &'static str,
-        /// Its line, 0 if the key is not written (a default).
+        /// Its line, 0 if not found.
         line: usize,
         /// The value as read.
         value: String,
@@ -123,51 +121,7 @@ pub enum BodyFileError {
     },
 }
 
-impl fmt::Display for BodyFileError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BodyFileError::Io { path, source } => {
-                write!(f, "cannot read {}: {source}", path.display())
-            }
-            BodyFileError::Json { path, source } => write!(f, "{}: {source}", path.display()),
-            BodyFileError::Value {
-                path,
-                key,
-                line,
-                value,
-                bound,
-            } => write!(f, "{}:{line}: {key} = {value}: {bound}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for BodyFileError {}
-
 impl BodyFile {
-    /// The file of a ring of `cells` cells with body `cfg`.
-    pub fn new(cells: usize, cfg: &BodyConfig) -> BodyFile {
-        BodyFile {
-            cells: cells as u64,
-            link_length_m: cfg.link_length,
-            mass_per_cell_kg: MASS_PER_CELL_KG,
-            friction: cfg.friction.name().into(),
-            servo: cfg.servo.name().into(),
-            stiffness_nm_per_rad: cfg.stiffness,
-            torque_limit_nm: cfg.torque_limit,
-            servo_damping_nms_per_rad: cfg.servo_damping,
-            friction_points_per_link: cfg.friction_points_per_link as u64,
-            viscous_coeff_ns_per_m2: cfg.viscous_coeff,
-            coulomb_force_n: cfg.coulomb_force,
-            joint_limit_rad: cfg.joint_limit,
-            limit_stiffness_nm_per_rad: cfg.limit_stiffness,
-            gravity_m_s2: GRAVITY_M_S2,
-            coulomb_eps_speed_m_s: cfg.coulomb_eps_speed,
-            coulomb_iterations: cfg.coulomb_iterations as u64,
-            max_substep_s: cfg.max_substep,
-            max_goal_step_rad: cfg.max_goal_step,
-        }
-    }
-
     /// Pretty JSON with a trailing newline.
     pub fn to_json_pretty(&self) -> String {
         // Plain numbers and strings: serialising cannot fail.
@@ -178,14 +132,19 @@ impl BodyFile {
 
     /// Reads and checks `path`: the ring size and the body.
     pub fn read(path: &Path) -> Result<(usize, BodyConfig), BodyFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| BodyFileError::Io {
+        let text = read_bounded(path)?;
+        let json = |source| BodyFileError::Json {
             path: path.to_path_buf(),
             source,
-        })?;
-        let file: BodyFile = serde_json::from_str(&text).map_err(|source| BodyFileError::Json {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        };
+        // An array would fill the fields in order; only an object names them.
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(json)?;
+        if !value.is_object() {
+            return Err(BodyFileError::NotAnObject {
+                path: path.to_path_buf(),
+            });
+        }
+        let file: BodyFile = serde_json::from_str(&text).map_err(json)?;
         file.check(path, &text)
     }
 
@@ -199,70 +158,55 @@ impl BodyFile {
             value,
             bound,
         };
-        let cells_ok = (u64::from(CELLS_MIN)..=u64::from(CELLS_MAX)).contains(&self.cells);
-        if !cells_ok {
-            return Err(err(
-                "cells",
-                self.cells.to_string(),
-                format!("must be a whole number from {CELLS_MIN} to {CELLS_MAX}"),
-            ));
+        if !CELLS.contains(self.cells) {
+            return Err(err("cells", self.cells.to_string(), CELLS.to_string()));
         }
-        for (key, v, b) in [
-            ("mass_per_cell_kg", self.mass_per_cell_kg, MASS_BOUND),
-            ("gravity_m_s2", self.gravity_m_s2, GRAVITY_BOUND),
-        ] {
-            if !b.contains(v) {
-                return Err(err(key, v.to_string(), b.to_string()));
-            }
-        }
-        let friction = Friction::from_name(&self.friction).ok_or_else(|| {
-            err(
-                "friction",
-                format!("{:?}", self.friction),
-                "must be \"viscous\" or \"coulomb\"".into(),
-            )
-        })?;
-        let servo = ServoModel::from_name(&self.servo).ok_or_else(|| {
-            err(
-                "servo",
-                format!("{:?}", self.servo),
-                "must be \"stiff\" or \"torque-limited\"".into(),
-            )
-        })?;
-        // Counts beyond any bound would wrap in a usize cast; the bounds
-        // below name them.
-        let count = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
-        let cfg = BodyConfig {
-            link_length: self.link_length_m,
-            friction,
-            servo,
-            stiffness: self.stiffness_nm_per_rad,
-            torque_limit: self.torque_limit_nm,
-            servo_damping: self.servo_damping_nms_per_rad,
-            friction_points_per_link: count(self.friction_points_per_link),
-            viscous_coeff: self.viscous_coeff_ns_per_m2,
-            coulomb_force: self.coulomb_force_n,
-            coulomb_eps_speed: self.coulomb_eps_speed_m_s,
-            coulomb_iterations: count(self.coulomb_iterations),
-            joint_limit: self.joint_limit_rad,
-            limit_stiffness: self.limit_stiffness_nm_per_rad,
-            max_substep: self.max_substep_s,
-            max_goal_step: self.max_goal_step_rad,
-        };
+        let cfg = self
+            .config()
+            .map_err(|(key, value, must)| err(key, value, must))?;
         match cfg.validate() {
             Ok(()) => Ok((self.cells as usize, cfg)),
-            Err(super::BodyError::InvalidConfig {
+            Err(BodyError::InvalidConfig {
                 field,
                 value,
                 bound,
             }) => {
-                let key = KEYS.iter().find(|k| k.0 == field).map_or(field, |k| k.1);
+                let key = BodyConfig::field(field).map_or(field, |f| f.key);
                 Err(err(key, value.to_string(), bound.to_string()))
             }
             // validate returns no other error.
             Err(e) => Err(err("body", String::new(), e.to_string())),
         }
     }
+}
+
+/// The content of `path`, refused unread past [`MAX_BODY_FILE_BYTES`].
+fn read_bounded(path: &Path) -> Result<String, BodyFileError> {
+    let io = |source| BodyFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let too_large = || BodyFileError::TooLarge {
+        path: path.to_path_buf(),
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    // The length of a regular file; a device or a pipe is bounded below.
+    if file.metadata().map_err(io)?.len() > MAX_BODY_FILE_BYTES {
+        return Err(too_large());
+    }
+    let mut text = String::new();
+    file.take(MAX_BODY_FILE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_BODY_FILE_BYTES {
+        return Err(too_large());
+    }
+    Ok(text)
+}
+
+/// A value as JSON writes it.
+fn json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v).unwrap_or_default()
 }
 
 /// The 1-based line where `"key"` is written, 0 if it is not.
@@ -283,6 +227,21 @@ mod tests {
         p
     }
 
+    /// The default file with `key`'s value written as `value`.
+    fn with(key: &str, value: &str) -> String {
+        let quoted = format!("\"{key}\":");
+        let mut text = String::new();
+        for line in BodyFile::default().to_json_pretty().lines() {
+            if line.trim_start().starts_with(&quoted) {
+                let comma = if line.ends_with(',') { "," } else { "" };
+                text += &format!("  {quoted} {value}{comma}\n");
+            } else {
+                text += &format!("{line}\n");
+            }
+        }
+        text
+    }
+
     #[test]
     fn a_written_body_reads_back_as_the_same_config() {
         let cfg = BodyConfig {
@@ -294,25 +253,16 @@ mod tests {
         let text = BodyFile::new(12, &cfg).to_json_pretty();
         let p = tmp("round-trip", &text);
         assert_eq!(BodyFile::read(&p).unwrap(), (12, cfg));
-        // Every BodyConfig bound has its key.
-        assert!(BodyConfig::BOUNDS
-            .iter()
-            .all(|b| KEYS.iter().any(|k| k.0 == b.field)));
-        let _ = std::fs::remove_file(p);
-    }
-
-    #[test]
-    fn missing_keys_take_the_defaults() {
-        let p = tmp("partial", "{\"friction\": \"coulomb\"}");
-        let (cells, cfg) = BodyFile::read(&p).unwrap();
-        assert_eq!(cells, 36);
-        assert_eq!(
-            cfg,
-            BodyConfig {
-                friction: Friction::Coulomb,
-                ..BodyConfig::default()
-            }
-        );
+        // `cells`, then every field's key, in order.
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let keys: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.trim_start().strip_prefix('"')?.split('"').next())
+            .collect();
+        let mut want = vec!["cells"];
+        want.extend(BodyConfig::FIELDS.iter().map(|f| f.key));
+        assert_eq!(keys, want);
+        assert_eq!(v.as_object().unwrap().len(), want.len());
         let _ = std::fs::remove_file(p);
     }
 
@@ -320,53 +270,111 @@ mod tests {
     fn bad_values_name_key_line_and_bound() {
         let cases = [
             (
-                "{\n  \"cells\": 2\n}",
+                with("cells", "2"),
                 ":2: cells = 2: must be a whole number from 3 to 253",
             ),
             (
-                "{\n\"servo\": \"soft\"}",
-                ":2: servo = \"soft\": must be \"stiff\" or \"torque-limited\"",
+                with("servo", "\"soft\""),
+                ":6: servo = \"soft\": must be \"stiff\" or \"torque-limited\"",
             ),
             (
-                "{\"stiffness_nm_per_rad\": -5}",
-                ":1: stiffness_nm_per_rad = -5: must be a finite number > 0",
+                with("stiffness_nm_per_rad", "-5"),
+                ":7: stiffness_nm_per_rad = -5: must be a finite number > 0",
             ),
             (
-                "{\"joint_limit_rad\": 3.5}",
-                "joint_limit_rad = 3.5: must be > 0 and <= 3.14159",
+                with("joint_limit_rad", "3.5"),
+                "joint_limit_rad = 3.5: must be a number > 0 and <= 3.14159",
             ),
             (
-                "{\"max_substep_s\": 1e-9}",
-                "max_substep_s = 0.000000001: must be >= 0.00001 and <= 1",
+                with("max_substep_s", "1e-9"),
+                "max_substep_s = 0.000000001: must be a number from 1e-5 to 1",
             ),
             (
-                "{\"mass_per_cell_kg\": 0}",
-                "mass_per_cell_kg = 0: must be > 0 and <= 100",
+                with("mass_per_cell_kg", "0"),
+                "mass_per_cell_kg = 0: must be a number > 0 and <= 100",
             ),
             (
-                "{\"coulomb_iterations\": 0}",
-                "coulomb_iterations = 0: must be >= 1 and <= 100",
+                with("gravity_m_s2", "1000"),
+                "gravity_m_s2 = 1000: must be a number > 0 and <= 100",
             ),
             (
-                "{\"friction_points_per_link\": 65}",
-                "friction_points_per_link = 65: must be >= 0 and <= 64",
+                with("coulomb_iterations", "0"),
+                "coulomb_iterations = 0: must be a whole number from 1 to 100",
             ),
             (
-                "{\"friction_points_per_link\": -1}",
-                "invalid value: integer `-1`, expected u64 at line 1",
+                with("friction_points_per_link", "65"),
+                "friction_points_per_link = 65: must be a whole number from 0 to 64",
             ),
-            ("{\"wheels\": 4}", "unknown field `wheels`"),
             (
-                "{\"link_length_m\": \"long\"}",
-                "invalid type: string \"long\", expected f64",
+                with("friction_points_per_link", "-1"),
+                "invalid value: integer `-1`, expected u64 at line 10",
             ),
-            ("{\"link_length_m\": 0.1", "EOF while parsing"),
+            (
+                with("link_length_m", "\"long\""),
+                "invalid type: string \"long\", expected f64 at line 3",
+            ),
+            ("{\"link_length_m\": 0.1".into(), "EOF while parsing"),
         ];
         for (i, (text, want)) in cases.iter().enumerate() {
             let p = tmp(&format!("bad{i}"), text);
             let msg = BodyFile::read(&p).unwrap_err().to_string();
             assert!(msg.contains(want), "{msg:?} should contain {want:?}");
+            assert!(msg.starts_with(&p.display().to_string()), "{msg:?}");
             let _ = std::fs::remove_file(p);
         }
+    }
+
+    #[test]
+    fn a_file_that_is_not_one_whole_object_is_refused() {
+        let whole = BodyFile::default().to_json_pretty();
+        let array = format!(
+            "[{}]",
+            serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&whole)
+                .unwrap()
+                .values()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let without_servo: String = whole
+            .lines()
+            .filter(|l| !l.contains("\"servo\""))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let unknown = whole.replacen("{\n", "{\n  \"wheels\": 4,\n", 1);
+        let cases = [
+            ("[]".to_string(), "not a JSON object"),
+            (array, "not a JSON object"),
+            ("{}".to_string(), "missing field `cells`"),
+            (without_servo, "missing field `servo`"),
+            (unknown, "unknown field `wheels`"),
+            ("3".to_string(), "not a JSON object"),
+        ];
+        for (i, (text, want)) in cases.iter().enumerate() {
+            let p = tmp(&format!("partial{i}"), text);
+            let msg = BodyFile::read(&p).unwrap_err().to_string();
+            assert!(msg.contains(want), "{msg:?} should contain {want:?}");
+            assert!(msg.starts_with(&p.display().to_string()), "{msg:?}");
+            let _ = std::fs::remove_file(p);
+        }
+    }
+
+    #[test]
+    fn a_file_past_the_size_bound_is_refused_unread() {
+        let big = format!("{}{}", " ".repeat(MAX_BODY_FILE_BYTES as usize), whole());
+        let p = tmp("large", &big);
+        let msg = BodyFile::read(&p).unwrap_err().to_string();
+        assert!(msg.contains("more than 1048576 bytes"), "{msg}");
+        let _ = std::fs::remove_file(p);
+        // A device has no length: reading stops at the bound.
+        #[cfg(unix)]
+        assert!(matches!(
+            BodyFile::read(Path::new("/dev/zero")),
+            Err(BodyFileError::TooLarge { .. })
+        ));
+    }
+
+    fn whole() -> String {
+        BodyFile::default().to_json_pretty()
     }
 }

@@ -45,8 +45,8 @@
 //!   in O(N^2) by suffix sums, the two position-closure conditions as
 //!   constraints), linearly implicit (semi-implicit Euler in the springs) with
 //!   at most `max_substep` s per substep, then a two-iteration closure
-//!   correction. One dense Cholesky of size N + 2 per solve. See
-//!   `compliant.rs`. As `k` grows it converges to the stiff projection
+//!   correction (`closure.rs`). One dense Cholesky of size N + 2 per solve
+//!   (`compliant/dense.rs`). See `compliant/mod.rs`. As `k` grows it converges to the stiff projection
 //!   (tested). Coulomb friction uses `coulomb_iterations` IRLS solves per
 //!   substep, regularised below `coulomb_eps_speed`.
 //!
@@ -67,315 +67,24 @@
 // catches NaN.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+mod closure;
 mod compliant;
+mod config;
+mod error;
 pub mod file;
 mod friction;
 mod shape;
+mod stiff;
 
+pub use config::{BodyConfig, Field, FieldValue, Friction, ServoModel};
+pub use error::BodyError;
 pub use file::{BodyFile, BodyFileError};
-pub use friction::{procrustes, Rigid};
+pub use friction::procrustes;
 
 use core::f64::consts::{PI, TAU};
 use nalgebra::Point2;
 
-/// Isotropic ground friction law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Friction {
-    /// Force `-c l v` on each cell (`c` = [`BodyConfig::viscous_coeff`]).
-    #[default]
-    Viscous,
-    /// Force `-f v/|v|` on each moving cell (`f` = [`BodyConfig::coulomb_force`]).
-    Coulomb,
-}
-
-impl Friction {
-    /// Both laws.
-    pub const ALL: [Friction; 2] = [Friction::Viscous, Friction::Coulomb];
-
-    /// `"viscous"` or `"coulomb"`, as summaries, captions and body.json
-    /// name it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Friction::Viscous => "viscous",
-            Friction::Coulomb => "coulomb",
-        }
-    }
-
-    /// The law of this name.
-    pub fn from_name(s: &str) -> Option<Friction> {
-        Friction::ALL.into_iter().find(|f| f.name() == s)
-    }
-}
-
-/// How the servos hold their goal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ServoModel {
-    /// Nearest closed shape to the goals (infinitely stiff equal servos).
-    #[default]
-    Stiff,
-    /// Compliant servos with stiffness and a torque limit.
-    TorqueLimited,
-}
-
-impl ServoModel {
-    /// Both models.
-    pub const ALL: [ServoModel; 2] = [ServoModel::Stiff, ServoModel::TorqueLimited];
-
-    /// `"stiff"` or `"torque-limited"`, as summaries, captions and body.json
-    /// name it.
-    pub fn name(self) -> &'static str {
-        match self {
-            ServoModel::Stiff => "stiff",
-            ServoModel::TorqueLimited => "torque-limited",
-        }
-    }
-
-    /// The model of this name.
-    pub fn from_name(s: &str) -> Option<ServoModel> {
-        ServoModel::ALL.into_iter().find(|m| m.name() == s)
-    }
-}
-
-/// Parameters of the body. All fields are public; call [`BodyConfig::validate`]
-/// (done by [`Body::circle`]) after changing them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BodyConfig {
-    /// Link length = cell pitch, m. Default 0.1 m (an XM430-sized cell).
-    pub link_length: f64,
-    /// Ground friction law. Default viscous.
-    pub friction: Friction,
-    /// Servo model. Default stiff.
-    pub servo: ServoModel,
-    /// Servo stiffness k, N m/rad. Default 5 N m/rad: with the 1.5 N m limit
-    /// the linear zone is +-0.3 rad, three times the ~0.1 rad closure offset.
-    pub stiffness: f64,
-    /// Servo torque limit, N m. Default 1.5 N m (the lab's clip; an
-    /// XM430-W210 stalls at about 3.0 N m at 12 V).
-    pub torque_limit: f64,
-    /// Internal damping of an enabled servo, N m s/rad (compliant model
-    /// only). Default 0.6 = stall torque / no-load speed of an XM430-W210 at
-    /// 12 V (3.0 N m / 4.8 rad/s): the back-EMF torque-speed slope.
-    pub servo_damping: f64,
-    /// Where the floor acts: 0 = at the cells (joints) only; K >= 1 = at K
-    /// points per link (midpoint rule, uniform load along the links). The
-    /// friction of a link is split evenly over its points. Default 4: the
-    /// load of a cell is spread along its link, and it reproduces physics.md's
-    /// reference rotation (-0.883 deg per period; -0.878 at the joints only).
-    pub friction_points_per_link: usize,
-    /// Viscous coefficient c, N s/m per metre of link (per cell: c * l).
-    /// Default 100, i.e. 10 N s/m per 0.1 m cell: a cell at 5 cm/s feels 0.5 N,
-    /// the same as the Coulomb default.
-    pub viscous_coeff: f64,
-    /// Coulomb friction force per cell (mu * normal load), N. Default 0.5 N,
-    /// so that torque_limit = 30 x friction x link length (physics.md).
-    pub coulomb_force: f64,
-    /// Speed below which Coulomb friction is regularised (IRLS floor), m/s.
-    /// Default 1e-4 m/s.
-    pub coulomb_eps_speed: f64,
-    /// IRLS solves per compliant substep under Coulomb friction. Default 2.
-    pub coulomb_iterations: usize,
-    /// Joint-angle limit, rad (keeps free links from folding through each
-    /// other). Default 2.2 rad.
-    pub joint_limit: f64,
-    /// Stiffness of the joint-limit spring, N m/rad. Default 20.
-    pub limit_stiffness: f64,
-    /// Largest compliant substep, s. Default 0.01 s.
-    pub max_substep: f64,
-    /// Largest goal change per stiff substep, rad. Default 0.05 rad.
-    pub max_goal_step: f64,
-}
-
-impl Default for BodyConfig {
-    fn default() -> Self {
-        BodyConfig {
-            link_length: 0.1,
-            friction: Friction::Viscous,
-            servo: ServoModel::Stiff,
-            stiffness: 5.0,
-            torque_limit: 1.5,
-            servo_damping: 0.6,
-            friction_points_per_link: 4,
-            viscous_coeff: 100.0,
-            coulomb_force: 0.5,
-            coulomb_eps_speed: 1e-4,
-            coulomb_iterations: 2,
-            joint_limit: 2.2,
-            limit_stiffness: 20.0,
-            max_substep: 0.01,
-            max_goal_step: 0.05,
-        }
-    }
-}
-
-/// Errors of the body model.
-#[derive(Debug, Clone, PartialEq)]
-pub enum BodyError {
-    /// A configuration value is out of its bound.
-    InvalidConfig {
-        /// The field.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        bound: FieldBound,
-    },
-    /// Fewer than 3 cells.
-    TooFewCells(usize),
-    /// A slice passed to [`Body::step`] has the wrong length.
-    LengthMismatch { expected: usize, got: usize },
-    /// A goal or dt is NaN or infinite, or dt <= 0.
-    NonFinite,
-    /// The linear system became singular (degenerate shape).
-    Singular,
-}
-
-impl core::fmt::Display for BodyError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            BodyError::InvalidConfig {
-                field,
-                value,
-                bound,
-            } => {
-                write!(f, "invalid body config: {field} = {value} {bound}")
-            }
-            BodyError::TooFewCells(n) => write!(f, "a ring needs at least 3 cells, got {n}"),
-            BodyError::LengthMismatch { expected, got } => {
-                write!(f, "expected {expected} values, got {got}")
-            }
-            BodyError::NonFinite => write!(f, "goal or dt is not finite (or dt <= 0)"),
-            BodyError::Singular => write!(f, "degenerate ring shape: singular friction system"),
-        }
-    }
-}
-
-impl std::error::Error for BodyError {}
-
-/// The values one [`BodyConfig`] number may take: `min..=max`, `min`
-/// itself excluded when `min_open`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FieldBound {
-    /// The field's name in [`BodyConfig`].
-    pub field: &'static str,
-    /// Smallest value.
-    pub min: f64,
-    /// Whether `min` is excluded.
-    pub min_open: bool,
-    /// Largest value.
-    pub max: f64,
-}
-
-impl FieldBound {
-    /// `0 < value <= max`.
-    pub const fn positive(field: &'static str, max: f64) -> FieldBound {
-        FieldBound {
-            field,
-            min: 0.0,
-            min_open: true,
-            max,
-        }
-    }
-
-    /// `min <= value <= max`.
-    pub const fn closed(field: &'static str, min: f64, max: f64) -> FieldBound {
-        FieldBound {
-            field,
-            min,
-            min_open: false,
-            max,
-        }
-    }
-
-    /// Whether `v` is in the bound (NaN is not).
-    pub fn contains(&self, v: f64) -> bool {
-        v.is_finite()
-            && (if self.min_open {
-                v > self.min
-            } else {
-                v >= self.min
-            })
-            && v <= self.max
-    }
-}
-
-impl core::fmt::Display for FieldBound {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let op = if self.min_open { ">" } else { ">=" };
-        if self.max.is_finite() {
-            write!(f, "must be {op} {} and <= {}", self.min, self.max)
-        } else {
-            write!(f, "must be a finite number {op} {}", self.min)
-        }
-    }
-}
-
-impl BodyConfig {
-    /// Every number's bound, checked by [`validate`](Self::validate) (and
-    /// named by `body.json`'s errors). The upper bounds keep a step finite:
-    /// a longer link or more substeps than these is no robot on a table.
-    pub const BOUNDS: [FieldBound; 13] = [
-        FieldBound::positive("link_length", 10.0),
-        FieldBound::positive("stiffness", f64::INFINITY),
-        FieldBound::positive("torque_limit", f64::INFINITY),
-        FieldBound::closed("servo_damping", 0.0, f64::INFINITY),
-        FieldBound::closed("friction_points_per_link", 0.0, 64.0),
-        FieldBound::positive("viscous_coeff", f64::INFINITY),
-        FieldBound::positive("coulomb_force", f64::INFINITY),
-        FieldBound::positive("coulomb_eps_speed", 1.0),
-        FieldBound::closed("coulomb_iterations", 1.0, 100.0),
-        FieldBound {
-            field: "joint_limit",
-            min: 0.0,
-            min_open: true,
-            // Strictly below pi: a joint at pi folds its links onto each other.
-            max: PI - 1e-9,
-        },
-        FieldBound::closed("limit_stiffness", 0.0, f64::INFINITY),
-        FieldBound::closed("max_substep", 1e-5, 1.0),
-        FieldBound::closed("max_goal_step", 1e-4, PI),
-    ];
-
-    /// The value of the number field `field` (a name in [`BOUNDS`](Self::BOUNDS)).
-    fn number(&self, field: &str) -> Option<f64> {
-        Some(match field {
-            "link_length" => self.link_length,
-            "stiffness" => self.stiffness,
-            "torque_limit" => self.torque_limit,
-            "servo_damping" => self.servo_damping,
-            "friction_points_per_link" => self.friction_points_per_link as f64,
-            "viscous_coeff" => self.viscous_coeff,
-            "coulomb_force" => self.coulomb_force,
-            "coulomb_eps_speed" => self.coulomb_eps_speed,
-            "coulomb_iterations" => self.coulomb_iterations as f64,
-            "joint_limit" => self.joint_limit,
-            "limit_stiffness" => self.limit_stiffness,
-            "max_substep" => self.max_substep,
-            "max_goal_step" => self.max_goal_step,
-            _ => return None,
-        })
-    }
-
-    /// The bound of `field`, if it is a number field.
-    pub fn bound(field: &str) -> Option<&'static FieldBound> {
-        Self::BOUNDS.iter().find(|b| b.field == field)
-    }
-
-    /// Check every field is finite and in range ([`BOUNDS`](Self::BOUNDS)).
-    pub fn validate(&self) -> Result<(), BodyError> {
-        for b in &Self::BOUNDS {
-            if let Some(v) = self.number(b.field) {
-                if !b.contains(v) {
-                    return Err(BodyError::InvalidConfig {
-                        field: b.field,
-                        value: v,
-                        bound: *b,
-                    });
-                }
-            }
-        }
-        Ok(())
-    }
-}
+use friction::{IrlsStart, Law};
 
 /// What one [`Body::step`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -420,8 +129,8 @@ pub struct Body {
     cfg: BodyConfig,
     theta: Vec<f64>,
     theta_old: Vec<f64>,
+    /// World positions of the cells.
     pos: Vec<Point2<f64>>,
-    world: Vec<[f64; 2]>,
     vel: Vec<f64>,
     torque: Vec<f64>,
     sat: Vec<bool>,
@@ -430,13 +139,13 @@ pub struct Body {
     goal_buf: Vec<f64>,
     sub_goal: Vec<f64>,
     inv_w: Vec<f64>,
+    /// Joint positions of the open chain, `N + 1` (the last is the chain end).
     local: Vec<[f64; 2]>,
-    wbuf: Vec<f64>,
-    speeds: Vec<f64>,
+    /// Where along each link the floor acts.
     frac: Vec<f64>,
-    irls_warm: bool,
-    samp_local: Vec<[f64; 2]>,
-    samp_world: Vec<[f64; 2]>,
+    irls: IrlsStart,
+    samp_local: Vec<Point2<f64>>,
+    samp_world: Vec<Point2<f64>>,
     proj: shape::Projector,
     comp: compliant::Compliant,
     offset: f64,
@@ -457,13 +166,12 @@ impl Body {
         let r = l / (2.0 * (PI / n as f64).sin());
         let apothem = r * (PI / n as f64).cos();
         shape::forward(&theta, l, -l / 2.0, -apothem, 0.0, &mut local);
-        let world: Vec<[f64; 2]> = local[..n].to_vec();
         let frac: Vec<f64> = match config.friction_points_per_link {
             0 => vec![0.0],
             k => (0..k).map(|q| (q as f64 + 0.5) / k as f64).collect(),
         };
         let kp = frac.len();
-        let pos = world.iter().map(|p| Point2::new(p[0], p[1])).collect();
+        let pos = local[..n].iter().map(|&p| Point2::from(p)).collect();
         Ok(Body {
             n,
             theta_old: theta.clone(),
@@ -472,20 +180,17 @@ impl Body {
             sub_goal: theta.clone(),
             theta,
             pos,
-            world,
             vel: vec![0.0; n],
             torque: vec![0.0; n],
             sat: vec![false; n],
             have_last_goal: false,
             inv_w: vec![1.0; n],
             local,
-            wbuf: vec![0.0; n * kp],
-            speeds: vec![0.0; n * kp],
-            samp_local: vec![[0.0; 2]; n * kp],
-            samp_world: vec![[0.0; 2]; n * kp],
+            irls: IrlsStart::new(n * kp),
+            samp_local: vec![Point2::origin(); n * kp],
+            samp_world: vec![Point2::origin(); n * kp],
             proj: shape::Projector::new(n),
             comp: compliant::Compliant::new(n, &frac),
-            irls_warm: false,
             frac,
             offset: 0.0,
             cfg: config,
@@ -573,13 +278,14 @@ impl Body {
             self.goal_buf[i] = goals[i].clamp(-lim, lim);
         }
         self.theta_old.copy_from_slice(&self.theta);
-        let all_enabled = enabled.iter().all(|&e| e);
-        let mut report = match (self.cfg.servo, all_enabled) {
-            (ServoModel::Stiff, true) => self.stiff_step()?,
-            (ServoModel::Stiff, false) => self.compliant_step(enabled, dt, f64::INFINITY)?,
-            (ServoModel::TorqueLimited, _) => {
-                let t = self.cfg.torque_limit;
-                self.compliant_step(enabled, dt, t)?
+        // The friction law, chosen here once for both solvers.
+        let points = self.frac.len();
+        let mut report = match self.cfg.friction {
+            Friction::Viscous => {
+                self.advance(&friction::Viscous::of(&self.cfg, points), enabled, dt)?
+            }
+            Friction::Coulomb => {
+                self.advance(&friction::Coulomb::of(&self.cfg, points), enabled, dt)?
             }
         };
         self.last_goal.copy_from_slice(&self.goal_buf);
@@ -598,215 +304,39 @@ impl Body {
             nsat += self.sat[i] as usize;
         }
         self.offset = off / n as f64;
-        for i in 0..n {
-            self.pos[i] = Point2::new(self.world[i][0], self.world[i][1]);
-        }
         report.saturated = nsat;
         Ok(report)
     }
 
-    fn stiff_step(&mut self) -> Result<StepReport, BodyError> {
-        let n = self.n;
-        let l = self.cfg.link_length;
-        if !self.have_last_goal {
-            self.last_goal.copy_from_slice(&self.theta);
-        }
-        let mut dmax: f64 = 0.0;
-        for i in 0..n {
-            dmax = dmax.max((self.goal_buf[i] - self.last_goal[i]).abs());
-        }
-        let subs = ((dmax / self.cfg.max_goal_step).ceil() as usize).clamp(1, 10_000);
-        let mut rep = StepReport {
-            substeps: subs,
-            ..Default::default()
-        };
-        for s in 1..=subs {
-            let f = s as f64 / subs as f64;
-            for i in 0..n {
-                self.sub_goal[i] = self.last_goal[i] + f * (self.goal_buf[i] - self.last_goal[i]);
-            }
-            let (it, res) =
-                self.proj
-                    .project(&mut self.theta, &self.sub_goal, &self.inv_w, l, 1e-13, 30);
-            rep.closure_residual = res;
-            rep.iterations = rep.iterations.max(it);
-            // The projector's last forward kinematics is the new shape (unit links).
-            for (q, p) in self.local.iter_mut().zip(self.proj.points()) {
-                *q = [l * p[0], l * p[1]];
-            }
-            // Friction sample points of the new shape (local) and of the
-            // previous world shape (the closing link ends at joint 0).
-            sample_points(&self.local[..n], &self.frac, &mut self.samp_local);
-            sample_points(&self.world, &self.frac, &mut self.samp_world);
-            let rig = match self.cfg.friction {
-                Friction::Viscous => friction::procrustes(&self.samp_local, &self.samp_world, None),
-                Friction::Coulomb => {
-                    let (rig, it) = friction::coulomb_irls(
-                        &self.samp_local,
-                        &self.samp_world,
-                        None,
-                        friction::IrlsParams {
-                            eps: 1e-9 * l,
-                            tol: 1e-10 * l,
-                            max_iter: 100,
-                        },
-                        &mut self.wbuf,
-                        self.irls_warm,
-                    );
-                    self.irls_warm = true;
-                    rep.iterations = rep.iterations.max(it);
-                    rig
-                }
-            };
-            for i in 0..n {
-                self.world[i] = rig.apply(self.local[i]);
-            }
-        }
-        Ok(rep)
-    }
-
-    fn compliant_step(
+    /// The step of the servo model under friction `law`. A limp joint has no
+    /// stiffness to project with, so stiff servos with any limp one take the
+    /// compliant step without a torque limit.
+    fn advance<L: Law>(
         &mut self,
+        law: &L,
         enabled: &[bool],
         dt: f64,
-        tau_max: f64,
     ) -> Result<StepReport, BodyError> {
-        let n = self.n;
-        let l = self.cfg.link_length;
-        let subs = ((dt / self.cfg.max_substep).ceil() as usize).clamp(1, 1_000_000);
-        let h = dt / subs as f64;
-        let mut rep = StepReport {
-            substeps: subs,
-            ..Default::default()
-        };
-        let coulomb = self.cfg.friction == Friction::Coulomb;
-        for _ in 0..subs {
-            // Pose of the chain from the world points.
-            let (x0, y0) = (self.world[0][0], self.world[0][1]);
-            let mut phi0 = (self.world[1][1] - y0).atan2(self.world[1][0] - x0);
-            shape::forward(&self.theta, l, x0, y0, phi0, &mut self.local);
-            let sp = compliant::ServoParams {
-                goal: &self.goal_buf,
-                enabled,
-                stiffness: self.cfg.stiffness,
-                torque_limit: tau_max,
-                joint_limit: self.cfg.joint_limit,
-                limit_stiffness: self.cfg.limit_stiffness,
-                damping: self.cfg.servo_damping,
-            };
-            self.comp.torques(&self.theta, &sp);
-            let iters = if coulomb {
-                self.cfg.coulomb_iterations
-            } else {
-                1
-            };
-            for it in 0..iters {
-                if coulomb {
-                    let f = self.cfg.coulomb_force;
-                    let eps = self.cfg.coulomb_eps_speed;
-                    let f = f / self.frac.len() as f64;
-                    for (c, v) in self.comp.c.iter_mut().zip(&self.speeds) {
-                        *c = f / v.max(eps);
-                    }
-                } else {
-                    let c = self.cfg.viscous_coeff * l / self.frac.len() as f64;
-                    self.comp.c.fill(c);
-                }
-                self.comp
-                    .solve(&self.local, h, 1.0)
-                    .map_err(|_| BodyError::Singular)?;
-                if coulomb {
-                    self.comp.sample_speeds(&mut self.speeds);
-                }
-                rep.iterations = rep.iterations.max(it + 1);
+        match (self.cfg.servo, enabled.iter().all(|&e| e)) {
+            (ServoModel::Stiff, true) => Ok(self.stiff_step(law)),
+            (ServoModel::Stiff, false) => self.compliant_step(law, enabled, dt, f64::INFINITY),
+            (ServoModel::TorqueLimited, _) => {
+                let t = self.cfg.torque_limit;
+                self.compliant_step(law, enabled, dt, t)
             }
-            // Integrate.
-            let z = self.compliant_z();
-            let (vx, vy, om) = (z[0], z[1], z[2]);
-            let mut dsum = 0.0;
-            for j in 1..n {
-                let d = h * self.comp_z(2 + j);
-                self.theta[j] += d;
-                dsum += d;
-            }
-            self.theta[0] -= dsum;
-            phi0 += h * om;
-            shape::forward(
-                &self.theta,
-                l,
-                x0 + h * vx,
-                y0 + h * vy,
-                phi0,
-                &mut self.local,
-            );
-            // Closure correction: minimal-norm change of theta_1..N-1 (theta_0
-            // compensates, keeping the winding) that closes the chain, two
-            // Gauss-Newton iterations. Removes the O(h^2) drift of the
-            // linearised step.
-            let (x1, y1) = (x0 + h * vx, y0 + h * vy);
-            for _ in 0..2 {
-                let (cx, cy) = (self.local[n][0] - x1, self.local[n][1] - y1);
-                let (ex, ey) = (self.local[n][0], self.local[n][1]);
-                let (mut a00, mut a01, mut a11) = (0.0, 0.0, 0.0);
-                for j in 1..n {
-                    let gx = -(ey - self.local[j][1]);
-                    let gy = ex - self.local[j][0];
-                    a00 += gx * gx;
-                    a01 += gx * gy;
-                    a11 += gy * gy;
-                }
-                let det = a00 * a11 - a01 * a01;
-                if !(det.abs() > 0.0) {
-                    break;
-                }
-                let m0 = (a11 * cx - a01 * cy) / det;
-                let m1 = (-a01 * cx + a00 * cy) / det;
-                let mut dsum = 0.0;
-                for j in 1..n {
-                    let gx = -(ey - self.local[j][1]);
-                    let gy = ex - self.local[j][0];
-                    let d = -(gx * m0 + gy * m1);
-                    self.theta[j] += d;
-                    dsum += d;
-                }
-                self.theta[0] -= dsum;
-                shape::forward(&self.theta, l, x1, y1, phi0, &mut self.local);
-            }
-            if self
-                .local
-                .iter()
-                .any(|p| !(p[0].is_finite() && p[1].is_finite()))
-            {
-                return Err(BodyError::Singular);
-            }
-            self.world.copy_from_slice(&self.local[..n]);
         }
-        let c = [
-            self.local[n][0] - self.local[0][0],
-            self.local[n][1] - self.local[0][1],
-        ];
-        rep.closure_residual = c[0].abs().max(c[1].abs());
-        Ok(rep)
-    }
-
-    fn compliant_z(&self) -> [f64; 3] {
-        [self.comp_z(0), self.comp_z(1), self.comp_z(2)]
-    }
-
-    fn comp_z(&self, i: usize) -> f64 {
-        self.comp.z_at(i)
     }
 }
 
 /// Points `p_m + frac[q] (p_{m+1 mod N} - p_m)` of every link `m` of a closed
 /// ring with joints `pts[0..N]`, `frac.len()` per link, into `out` (N * K).
-fn sample_points(pts: &[[f64; 2]], frac: &[f64], out: &mut [[f64; 2]]) {
+fn sample_points<P: Copy + Into<[f64; 2]>>(pts: &[P], frac: &[f64], out: &mut [Point2<f64>]) {
     let kp = frac.len();
     let n = pts.len();
     for m in 0..n {
-        let (a, b) = (pts[m], pts[(m + 1) % n]);
+        let (a, b): ([f64; 2], [f64; 2]) = (pts[m].into(), pts[(m + 1) % n].into());
         for (q, f) in frac.iter().enumerate() {
-            out[m * kp + q] = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            out[m * kp + q] = Point2::new(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]));
         }
     }
 }

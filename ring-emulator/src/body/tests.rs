@@ -1,4 +1,5 @@
 use super::*;
+use nalgebra::{Isometry2, Vector2};
 
 #[test]
 fn regular_polygon_closes() {
@@ -32,13 +33,12 @@ pub(super) fn rotation_per_period(cfg: BodyConfig, amp: f64, steps: usize, perio
     let mut start = Vec::new();
     for s in 1..=(2 * steps) {
         if s == steps {
-            start = b.positions().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
+            start = b.positions().to_vec();
         }
         wave_goals(n, amp, 4.0, w * s as f64 * dt, &mut g);
         b.step(&g, &en, dt).unwrap();
     }
-    let end: Vec<[f64; 2]> = b.positions().iter().map(|p| [p.x, p.y]).collect();
-    procrustes(&start, &end, None).angle
+    procrustes(&start, b.positions(), None).rotation.angle()
 }
 
 fn unit(servo: ServoModel, friction: Friction) -> BodyConfig {
@@ -129,9 +129,9 @@ fn samples(p: &[[f64; 2]], k: usize) -> Vec<[f64; 2]> {
     } else {
         (0..k).map(|q| (q as f64 + 0.5) / k as f64).collect()
     };
-    let mut out = vec![[0.0; 2]; p.len() * frac.len()];
+    let mut out = vec![Point2::origin(); p.len() * frac.len()];
     sample_points(p, &frac, &mut out);
-    out
+    out.iter().map(|&q| q.into()).collect()
 }
 
 fn zero_net_force_and_torque(k: usize) {
@@ -417,23 +417,23 @@ fn coulomb_irls_minimises_friction_work() {
     // The IRLS rigid motion is a minimum of sum |R s + t - x|: perturbing it
     // does not lower the objective.
     let n = 24;
-    let x: Vec<[f64; 2]> = (0..n)
+    let x: Vec<Point2<f64>> = (0..n)
         .map(|i| {
             let a = TAU * i as f64 / n as f64;
-            [
+            Point2::new(
                 (1.0 + 0.2 * (3.0 * a).cos()) * a.cos(),
                 (1.0 + 0.2 * (3.0 * a).cos()) * a.sin(),
-            ]
+            )
         })
         .collect();
-    let s: Vec<[f64; 2]> = x
+    let s: Vec<Point2<f64>> = x
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            [
-                p[0] + 0.01 * (i as f64).sin(),
-                p[1] + 0.01 * (2.0 * i as f64).cos(),
-            ]
+            Point2::new(
+                p.x + 0.01 * (i as f64).sin(),
+                p.y + 0.01 * (2.0 * i as f64).cos(),
+            )
         })
         .collect();
     let mut w = vec![0.0; n];
@@ -450,15 +450,8 @@ fn coulomb_irls_minimises_friction_work() {
         false,
     );
     assert!(it < 500);
-    let cost = |r: &Rigid| -> f64 {
-        s.iter()
-            .zip(&x)
-            .map(|(a, b)| {
-                let y = r.apply(*a);
-                ((y[0] - b[0]).powi(2) + (y[1] - b[1]).powi(2)).sqrt()
-            })
-            .sum()
-    };
+    let cost =
+        |r: &Isometry2<f64>| -> f64 { s.iter().zip(&x).map(|(a, b)| (r * a - b).norm()).sum() };
     let c0 = cost(&rig);
     for d in [
         [1e-5, 0.0, 0.0],
@@ -467,15 +460,11 @@ fn coulomb_irls_minimises_friction_work() {
         [-1e-5, 0.0, 0.0],
         [0.0, 0.0, -1e-5],
     ] {
-        let ang = rig.angle + d[2];
-        let (sn, cs) = ang.sin_cos();
-        let r2 = Rigid {
-            angle: ang,
-            cos: cs,
-            sin: sn,
-            tx: rig.tx + d[0],
-            ty: rig.ty + d[1],
-        };
+        let t = rig.translation.vector;
+        let r2 = Isometry2::new(
+            Vector2::new(t.x + d[0], t.y + d[1]),
+            rig.rotation.angle() + d[2],
+        );
         assert!(cost(&r2) >= c0 - 1e-12);
     }
 }
@@ -524,7 +513,7 @@ fn bad_inputs_are_rejected() {
     };
     assert_eq!(
         bad.validate().unwrap_err().to_string(),
-        "invalid body config: link_length = -1 must be > 0 and <= 10"
+        "invalid body config: link_length = -1 must be a number > 0 and <= 10"
     );
     let bad = BodyConfig {
         joint_limit: 4.0,

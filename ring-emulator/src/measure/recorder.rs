@@ -298,8 +298,8 @@ pub fn params_map(p: &Params) -> BTreeMap<String, f64> {
 /// How the body model is named in summaries and captions.
 pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
     PhysicsInfo {
-        friction: body.friction.name().into(),
-        servo: body.servo.name().into(),
+        friction: <&str>::from(body.friction).into(),
+        servo: <&str>::from(body.servo).into(),
         link_length_m: body.link_length,
         model: MODEL_EMULATOR.to_string(),
     }

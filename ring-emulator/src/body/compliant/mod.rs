@@ -20,9 +20,10 @@
 //! joints; it bounds the joint rates when a saturated servo out-pushes
 //! Coulomb friction (otherwise the quasi-static problem has no solution).
 //! `K` is the spring Hessian in these coordinates (`k_j delta_jl + k_0`, 0 for
-//! saturated or limp joints, plus the joint-limit spring). `M` is formed in
-//! O(N^2) from suffix sums, the system by a dense Cholesky of size N + 2 and a
-//! 2x2 Schur complement. This is equivalent to the maximal-coordinate pin-joint
+//! saturated or limp joints, plus the joint-limit spring). [`Compliant::solve`]
+//! reduces the system to O(N) numbers (a [`System`]: the chain and the suffix
+//! sums of the friction moments); `dense.rs` forms `M` from them in O(N^2) and
+//! solves by a dense Cholesky of size N + 2 and a 2x2 Schur complement. This is equivalent to the maximal-coordinate pin-joint
 //! model of physics.md (friction sampled at the cells), but far smaller.
 //!
 //! Coulomb friction: IRLS with `c_p = f_p / max(|v_p|, v_eps)`, weights from
@@ -31,34 +32,119 @@
 //! majorise-minimise step of the convex per-step problem
 //! `sum_p f_p |v_p| h + 1/2 z^T (B h + K h^2) z - h Q^T z`, so it cannot diverge.
 
+use nalgebra::Point2;
+
+use super::friction::Law;
+use super::{closure, shape, Body, BodyError, StepReport};
+
+mod dense;
+
+impl Body {
+    /// One compliant step of `dt` towards `goal_buf` under friction `law`,
+    /// servo torques clamped to `tau_max`, in substeps of at most
+    /// `max_substep`.
+    pub(super) fn compliant_step<L: Law>(
+        &mut self,
+        law: &L,
+        enabled: &[bool],
+        dt: f64,
+        tau_max: f64,
+    ) -> Result<StepReport, BodyError> {
+        let n = self.n;
+        let l = self.cfg.link_length;
+        let subs = ((dt / self.cfg.max_substep).ceil() as usize).clamp(1, 1_000_000);
+        let h = dt / subs as f64;
+        let mut rep = StepReport {
+            substeps: subs,
+            ..Default::default()
+        };
+        for _ in 0..subs {
+            // Pose of the chain from the world points.
+            let (x0, y0) = (self.pos[0].x, self.pos[0].y);
+            let mut phi0 = (self.pos[1].y - y0).atan2(self.pos[1].x - x0);
+            shape::forward(&self.theta, l, x0, y0, phi0, &mut self.local);
+            let sp = ServoParams {
+                goal: &self.goal_buf,
+                enabled,
+                stiffness: self.cfg.stiffness,
+                torque_limit: tau_max,
+                joint_limit: self.cfg.joint_limit,
+                limit_stiffness: self.cfg.limit_stiffness,
+                damping: self.cfg.servo_damping,
+            };
+            self.comp.torques(&self.theta, &sp);
+            for it in 0..law.solves() {
+                law.coefficients(&self.comp.speeds, &mut self.comp.c);
+                self.comp.solve(&self.local, h, 1.0)?;
+                if L::SPEED_DEPENDENT {
+                    self.comp.measure_speeds();
+                }
+                rep.iterations = rep.iterations.max(it + 1);
+            }
+            // Integrate.
+            let z = &self.comp.z;
+            let (vx, vy, om) = (z[0], z[1], z[2]);
+            let mut dsum = 0.0;
+            for j in 1..n {
+                let d = h * z[2 + j];
+                self.theta[j] += d;
+                dsum += d;
+            }
+            self.theta[0] -= dsum;
+            phi0 += h * om;
+            let start = [x0 + h * vx, y0 + h * vy];
+            shape::forward(&self.theta, l, start[0], start[1], phi0, &mut self.local);
+            closure::close(&mut self.theta, &mut self.local, l, start, phi0);
+            if self
+                .local
+                .iter()
+                .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+            {
+                return Err(BodyError::Singular);
+            }
+            for (p, &q) in self.pos.iter_mut().zip(&self.local[..n]) {
+                *p = Point2::from(q);
+            }
+        }
+        let c = [
+            self.local[n][0] - self.local[0][0],
+            self.local[n][1] - self.local[0][1],
+        ];
+        rep.closure_residual = c[0].abs().max(c[1].abs());
+        Ok(rep)
+    }
+}
+
 /// Preallocated workspace for the compliant step.
 #[derive(Debug, Clone)]
 pub struct Compliant {
     n: usize,
-    nz: usize,
-    a: Vec<f64>,
-    y: Vec<f64>,
-    gx: Vec<f64>,
-    gy: Vec<f64>,
-    yx: Vec<f64>,
-    yy: Vec<f64>,
-    q: Vec<f64>,
-    z: Vec<f64>,
+    /// Joint positions `p_0..=p_N` of the last solve, centred.
+    px: Vec<f64>,
+    py: Vec<f64>,
+    /// Suffix sums over the sample points of links `m' >= m`: `sum c`,
+    /// `sum c x`, `sum c y`, `sum c |x|^2`.
     s0: Vec<f64>,
     s1x: Vec<f64>,
     s1y: Vec<f64>,
     s2: Vec<f64>,
-    px: Vec<f64>,
-    py: Vec<f64>,
+    /// Effective stiffness and internal damping of each joint.
     kk: Vec<f64>,
     bb: Vec<f64>,
-    pub tau: Vec<f64>,
+    /// Servo torque of each joint.
+    tau: Vec<f64>,
     /// Friction coefficient of each sample point (N s/m), `kp` per link.
     pub c: Vec<f64>,
+    /// Speed of each sample point in the last measured solve (m/s).
+    pub speeds: Vec<f64>,
+    /// The last solve's generalised velocity (see the module docs).
+    pub z: Vec<f64>,
     kp: usize,
     frac: Vec<f64>,
+    /// Sample points of the last solve, centred.
     sx: Vec<f64>,
     sy: Vec<f64>,
+    dense: dense::Dense,
 }
 
 /// Inputs that do not change within a step.
@@ -72,23 +158,34 @@ pub struct ServoParams<'a> {
     pub damping: f64,
 }
 
+/// One substep's linear system in O(N) numbers, what a solver needs to form
+/// and solve `[M + B + dt K, -G^T; G, 0] [z; mu] = [Q; -beta C / dt]`.
+pub struct System<'a> {
+    /// Joint positions `p_0..=p_N`, centred.
+    pub px: &'a [f64],
+    pub py: &'a [f64],
+    /// Suffix sums of the friction moments (see [`Compliant`]).
+    pub s0: &'a [f64],
+    pub s1x: &'a [f64],
+    pub s1y: &'a [f64],
+    pub s2: &'a [f64],
+    /// Servo torque, effective stiffness and internal damping of each joint.
+    pub tau: &'a [f64],
+    pub kk: &'a [f64],
+    pub bb: &'a [f64],
+    /// The substep, s.
+    pub dt: f64,
+    /// Fraction of the closure error removed in one substep.
+    pub beta: f64,
+}
+
 impl Compliant {
     /// Workspace for `n` cells with friction sampled at the points
     /// `p_m + frac[q] (p_{m+1} - p_m)` of every link `m`.
     pub fn new(n: usize, frac: &[f64]) -> Self {
-        let nz = n + 2;
         let kp = frac.len();
         Compliant {
             n,
-            nz,
-            a: vec![0.0; nz * nz],
-            y: vec![0.0; nz],
-            gx: vec![0.0; nz],
-            gy: vec![0.0; nz],
-            yx: vec![0.0; nz],
-            yy: vec![0.0; nz],
-            q: vec![0.0; nz],
-            z: vec![0.0; nz],
             s0: vec![0.0; n + 1],
             s1x: vec![0.0; n + 1],
             s1y: vec![0.0; n + 1],
@@ -99,13 +196,15 @@ impl Compliant {
             bb: vec![0.0; n],
             tau: vec![0.0; n],
             c: vec![0.0; n * kp],
+            speeds: vec![0.0; n * kp],
+            z: vec![0.0; n + 2],
             kp,
             frac: frac.to_vec(),
             sx: vec![0.0; n * kp],
             sy: vec![0.0; n * kp],
+            dense: dense::Dense::new(n),
         }
     }
-
     /// Servo torques (clamped spring, limp = 0, joint-limit spring) and the
     /// effective stiffness of each joint for the implicit part.
     pub fn torques(&mut self, theta: &[f64], sp: &ServoParams) {
@@ -138,10 +237,9 @@ impl Compliant {
     /// One linearly implicit substep. `pts` are the world joint positions of
     /// the chain (length N + 1, `pts[N]` the chain end, from forward
     /// kinematics); `self.c` holds the friction coefficient of each sample
-    /// point (N s/m). On success returns `z` (see the module docs).
-    pub fn solve(&mut self, pts: &[[f64; 2]], dt: f64, beta: f64) -> Result<&[f64], ()> {
+    /// point (N s/m). On success `self.z` holds the solution.
+    pub fn solve(&mut self, pts: &[[f64; 2]], dt: f64, beta: f64) -> Result<(), BodyError> {
         let n = self.n;
-        let nz = self.nz;
         // Centre coordinates for conditioning.
         let (mut cx, mut cy) = (0.0, 0.0);
         for p in &pts[..n] {
@@ -181,102 +279,25 @@ impl Compliant {
             self.s1y[m] = self.s1y[m + 1] + a1y;
             self.s2[m] = self.s2[m + 1] + a2;
         }
-        let a = &mut self.a;
-        // Lower triangle of M + dt K (row-major, a[r*nz + col], col <= r).
-        a[0] = self.s0[0];
-        a[nz] = 0.0;
-        a[nz + 1] = self.s0[0];
-        for j in 0..n {
-            let r = 2 + j;
-            let (xj, yj) = (self.px[j], self.py[j]);
-            let s0 = self.s0[j];
-            a[r * nz] = -(self.s1y[j] - s0 * yj);
-            a[r * nz + 1] = self.s1x[j] - s0 * xj;
-            // columns l <= j: m = max(j, l) = j
-            let s2 = self.s2[j];
-            let (s1x, s1y) = (self.s1x[j], self.s1y[j]);
-            for l in 0..=j {
-                let (xl, yl) = (self.px[l], self.py[l]);
-                a[r * nz + 2 + l] =
-                    s2 - ((xj + xl) * s1x + (yj + yl) * s1y) + s0 * (xj * xl + yj * yl);
-            }
-        }
-        // dt K + B on the theta block (j, l >= 1): (dt k_j + b_j) delta_jl + dt k_0 + b_0.
-        let k0 = dt * self.kk[0] + self.bb[0];
-        for j in 1..n {
-            let r = 2 + j;
-            for l in 1..=j {
-                a[r * nz + 2 + l] += k0;
-            }
-            a[r * nz + 2 + j] += dt * self.kk[j] + self.bb[j];
-        }
-        // Right-hand side and constraint rows.
-        self.q[0] = 0.0;
-        self.q[1] = 0.0;
-        self.q[2] = 0.0;
-        for j in 1..n {
-            self.q[2 + j] = self.tau[j] - self.tau[0];
-        }
-        let (ex, ey) = (self.px[n], self.py[n]);
-        self.gx[0] = 0.0;
-        self.gx[1] = 0.0;
-        self.gy[0] = 0.0;
-        self.gy[1] = 0.0;
-        for j in 0..n {
-            self.gx[2 + j] = -(ey - self.py[j]);
-            self.gy[2 + j] = ex - self.px[j];
-        }
-        let cxr = self.px[n] - self.px[0];
-        let cyr = self.py[n] - self.py[0];
-        let bx = -beta * cxr / dt;
-        let by = -beta * cyr / dt;
-
-        // Augmented Lagrangian: add rho G^T (G z - b) to the first block row.
-        // Same solution, but makes the matrix positive definite: the rate of
-        // the last joint only moves the chain end p_N (not a cell), so M alone
-        // is singular there when that joint is limp or saturated.
-        let rho = self.s0[0] / n as f64;
-        for r in 0..nz {
-            let (gxr, gyr) = (self.gx[r], self.gy[r]);
-            for col in 0..=r {
-                a[r * nz + col] += rho * (gxr * self.gx[col] + gyr * self.gy[col]);
-            }
-            self.q[r] += rho * (gxr * bx + gyr * by);
-        }
-        cholesky(a, nz)?;
-        self.y.copy_from_slice(&self.q);
-        chol_solve(a, nz, &mut self.y);
-        self.yx.copy_from_slice(&self.gx);
-        chol_solve(a, nz, &mut self.yx);
-        self.yy.copy_from_slice(&self.gy);
-        chol_solve(a, nz, &mut self.yy);
-        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
-        let s00 = dot(&self.gx, &self.yx);
-        let s01 = dot(&self.gx, &self.yy);
-        let s10 = dot(&self.gy, &self.yx);
-        let s11 = dot(&self.gy, &self.yy);
-        let r0 = bx - dot(&self.gx, &self.y);
-        let r1 = by - dot(&self.gy, &self.y);
-        let det = s00 * s11 - s01 * s10;
-        if !(det.abs() > 0.0) || !det.is_finite() {
-            return Err(());
-        }
-        let mu0 = (s11 * r0 - s01 * r1) / det;
-        let mu1 = (-s10 * r0 + s00 * r1) / det;
-        for i in 0..nz {
-            self.z[i] = self.y[i] + self.yx[i] * mu0 + self.yy[i] * mu1;
-        }
-        Ok(&self.z)
+        let system = System {
+            px: &self.px,
+            py: &self.py,
+            s0: &self.s0,
+            s1x: &self.s1x,
+            s1y: &self.s1y,
+            s2: &self.s2,
+            tau: &self.tau,
+            kk: &self.kk,
+            bb: &self.bb,
+            dt,
+            beta,
+        };
+        self.dense.solve(&system, &mut self.z)
     }
 
-    /// Component `i` of the last solved `z`.
-    pub fn z_at(&self, i: usize) -> f64 {
-        self.z[i]
-    }
-
-    /// Speeds |v| of the friction sample points for a solved `z` (uses the
-    /// coordinates of the last [`Compliant::solve`]); writes into `out`.
-    pub fn sample_speeds(&self, out: &mut [f64]) {
+    /// Measures the speeds |v| of the friction sample points in the last
+    /// [`Compliant::solve`] into `speeds`.
+    pub fn measure_speeds(&mut self) {
         let z = &self.z;
         let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
         for m in 0..self.n {
@@ -290,53 +311,8 @@ impl Compliant {
                 let ay = sw * self.sy[i] - swy;
                 let vx = z[0] - ay;
                 let vy = z[1] + ax;
-                out[i] = (vx * vx + vy * vy).sqrt();
+                self.speeds[i] = (vx * vx + vy * vy).sqrt();
             }
         }
-    }
-}
-
-/// In-place Cholesky of the lower triangle of a row-major `n x n` matrix.
-fn cholesky(a: &mut [f64], n: usize) -> Result<(), ()> {
-    for j in 0..n {
-        let rj = j * n;
-        let mut d = a[rj + j];
-        for k in 0..j {
-            d -= a[rj + k] * a[rj + k];
-        }
-        if !(d > 0.0) {
-            return Err(());
-        }
-        let d = d.sqrt();
-        a[rj + j] = d;
-        let inv = 1.0 / d;
-        for i in (j + 1)..n {
-            let ri = i * n;
-            let mut s = a[ri + j];
-            for k in 0..j {
-                s -= a[ri + k] * a[rj + k];
-            }
-            a[ri + j] = s * inv;
-        }
-    }
-    Ok(())
-}
-
-/// Solve `L L^T x = b` in place.
-fn chol_solve(a: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let ri = i * n;
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[ri + k] * b[k];
-        }
-        b[i] = s / a[ri + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
     }
 }
