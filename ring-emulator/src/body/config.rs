@@ -10,7 +10,8 @@ use strum::VariantArray as _;
 
 use super::BodyError;
 
-/// Isotropic ground friction law.
+/// Isotropic ground friction law, named `"viscous"` or `"coulomb"` (its
+/// `&'static str`) in summaries, captions and body.json.
 #[derive(
     Debug,
     Clone,
@@ -34,7 +35,8 @@ pub enum Friction {
     Coulomb,
 }
 
-/// How the servos hold their goal.
+/// How the servos hold their goal, named `"stiff"` or `"torque-limited"`
+/// (its `&'static str`) in summaries, captions and body.json.
 #[derive(
     Debug,
     Clone,

@@ -623,3 +623,16 @@ fn large_lobes_stay_well_behaved() {
         assert_eq!(crate::measure::lobe_count(p), 3, "{servo:?} {fr:?}");
     }
 }
+
+#[test]
+fn models_keep_their_names() {
+    use strum::{EnumMessage, VariantArray};
+    let names: Vec<&str> = Friction::VARIANTS.iter().map(|&f| f.into()).collect();
+    assert_eq!(names, ["viscous", "coulomb"]);
+    let names: Vec<&str> = ServoModel::VARIANTS.iter().map(|&m| m.into()).collect();
+    assert_eq!(names, ["stiff", "torque-limited"]);
+    assert_eq!("torque-limited".parse(), Ok(ServoModel::TorqueLimited));
+    assert_eq!("coulomb".parse(), Ok(Friction::Coulomb));
+    assert!("Coulomb".parse::<Friction>().is_err());
+    assert_eq!(Friction::Viscous.get_message(), Some("Isotropic viscous."));
+}

@@ -23,13 +23,15 @@
 //! saturated or limp joints, plus the joint-limit spring). [`Compliant::solve`]
 //! reduces the system to O(N) numbers (a [`System`]: the chain and the suffix
 //! sums of the friction moments); `dense.rs` forms `M` from them in O(N^2) and
-//! solves by a dense Cholesky of size N + 2 and a 2x2 Schur complement. This is equivalent to the maximal-coordinate pin-joint
-//! model of physics.md (friction sampled at the cells), but far smaller.
+//! solves by a dense Cholesky of size N + 2 and a 2x2 Schur complement (a
+//! faster solver of the same [`System`] can sit beside it). This is
+//! equivalent to the maximal-coordinate pin-joint model of physics.md
+//! (friction sampled at the cells), but far smaller.
 //!
 //! Coulomb friction: IRLS with `c_p = f_p / max(|v_p|, v_eps)`, weights from
 //! the previous iterate's cell velocities (warm-started from the previous
-//! substep), re-solved `iters` times per substep. Each re-solve is a
-//! majorise-minimise step of the convex per-step problem
+//! substep), re-solved `coulomb_iterations` times per substep. Each re-solve
+//! is a majorise-minimise step of the convex per-step problem
 //! `sum_p f_p |v_p| h + 1/2 z^T (B h + K h^2) z - h Q^T z`, so it cannot diverge.
 
 use nalgebra::Point2;
