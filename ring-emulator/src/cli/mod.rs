@@ -99,6 +99,9 @@ pub enum CliError {
     /// The signal handlers could not be installed.
     #[error("cannot install the Ctrl-C/SIGTERM handlers")]
     Signals(#[source] std::io::Error),
+    /// An output path that would overwrite an input, or of the wrong kind.
+    #[error(transparent)]
+    Paths(#[from] crate::output::paths::OutputClash),
 }
 
 impl From<crate::sim::RingError> for CliError {

@@ -6,7 +6,10 @@
 //! takes about 20 bytes with its separator (shortest round-trip form of
 //! metres and radians), estimated at [`TRACE_VALUE_BYTES`] = 24; a
 //! `timeseries.csv` row takes about 90 bytes, estimated at
-//! [`TIMESERIES_ROW_BYTES`] = 128. Writers also stop at the limit itself
+//! [`TIMESERIES_ROW_BYTES`] = 128; `summary.json` grows by an entry per
+//! fault of a schedule, 190 to 330 bytes, estimated at its upper bound
+//! [`FAULT_ENTRY_BYTES`] = 384 (the rest of it is a few kB whatever the
+//! run). Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
 //! estimate that was too low cannot take a file past it. Each file checks
 //! its own estimate (`trace::check_trace`, `goals::check_goals`).
@@ -23,6 +26,9 @@ pub const MAX_OUTPUT_MB: f64 = 1e6;
 pub const TRACE_VALUE_BYTES: u64 = 24;
 /// Estimated bytes per row of `timeseries.csv`.
 pub const TIMESERIES_ROW_BYTES: u64 = 128;
+/// Bytes per fault entry of `summary.json`, at most: seven keys, the
+/// fault as written and four numbers of up to 24 characters each.
+pub const FAULT_ENTRY_BYTES: u64 = 384;
 
 /// The limit in bytes for `mb` megabytes.
 pub fn limit_bytes(mb: f64) -> u64 {
@@ -43,6 +49,8 @@ pub enum Remedy {
     FewerSteps,
     /// A shorter run (a file with a row per body step).
     Shorter,
+    /// Fewer faults (`summary.json` has an entry per fault).
+    FewerFaults,
     /// Only a higher limit: not even one row fits.
     RaiseLimit,
 }
@@ -85,6 +93,7 @@ impl fmt::Display for TooLarge {
                 f.write_str("run fewer or shorter steps, or raise --max-output-mb")
             }
             Remedy::Shorter => f.write_str("run shorter, or raise --max-output-mb"),
+            Remedy::FewerFaults => f.write_str("schedule fewer faults, or raise --max-output-mb"),
             Remedy::RaiseLimit => f.write_str("raise --max-output-mb"),
         }
     }
@@ -161,6 +170,20 @@ pub fn check_rows(
         limit,
         remedy,
     })
+}
+
+/// Checks the fault entries of a `summary.json` for a schedule of
+/// `faults` faults against `limit` bytes.
+pub fn check_summary(faults: usize, limit: u64) -> Result<u64, TooLarge> {
+    let rows = u64::try_from(faults).unwrap_or(u64::MAX);
+    check_rows(
+        super::SUMMARY_FILE,
+        0,
+        rows,
+        FAULT_ENTRY_BYTES,
+        limit,
+        Remedy::FewerFaults,
+    )
 }
 
 #[cfg(test)]
