@@ -16,8 +16,8 @@ use crate::jobs::experiment::{
 };
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
-use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, SEED};
 use crate::output::paths::{check_outputs, Input, Output};
+use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, SEED};
 use crate::sim::RingConfig;
 use cell_firmware::Bound;
 

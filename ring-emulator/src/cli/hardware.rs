@@ -23,8 +23,8 @@ use crate::jobs::experiment::Kind;
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::Stop;
 use crate::output::budget::trace_stopped_note;
-use crate::output::trace::check_trace;
 use crate::output::paths::{check_outputs, Output};
+use crate::output::trace::check_trace;
 use crate::output::OutputError;
 use crate::parse::{
     duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList,

@@ -33,8 +33,8 @@ use std::collections::VecDeque;
 use cell_firmware::{joint_angle, Params};
 
 use super::{dominant_mode, ring_mode};
-use crate::sim::faults::ticks::whole;
 use crate::sim::chemistry::RingChemistry;
+use crate::sim::faults::ticks::whole;
 use crate::sim::faults::{Fault, FaultKind};
 use crate::sim::ring::Ring;
 

@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 
 use cell_firmware::params::CELLS_MAX;
 
-use super::budget::{check_rows, Remedy, TooLarge};
 use super::bounded::{lines_within, LinesWithin};
+use super::budget::{check_rows, Remedy, TooLarge};
 use super::error::OutputError;
 
 /// Longest line of a goals file read, bytes: a written row of the most
