@@ -16,13 +16,16 @@
 //! | [`parse`] | value parsers of flags and schedules (`key=value`, ID lists, numbers in their bounds) |
 //! | [`cli`] | the `loopy` command line |
 //! | [`output`] | summary, trace, figures, animation, written atomically |
+//! | [`bounded`], [`limits`] | the bounded reader of input files, and the longest run: below `sim`, so every stage uses them |
 //! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
 pub mod body;
+pub mod bounded;
 pub mod chain;
 pub mod cli;
 pub mod hardware;
 pub mod jobs;
+pub mod limits;
 pub mod measure;
 mod nullable;
 pub mod output;

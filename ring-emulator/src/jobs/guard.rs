@@ -7,11 +7,7 @@ use std::sync::Arc;
 use super::error::JobError;
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB};
 
-/// Longest run, robot seconds (about 28 hours). The recorder keeps every
-/// metric sample for the figures, about 15 MB of memory per 1,000 s, so a
-/// run this long peaks near 1.5 GB; fidelity mode takes about 8 minutes
-/// of wall time per 100,000 s.
-pub const MAX_SECONDS: f64 = 1e5;
+pub use crate::limits::MAX_SECONDS;
 
 /// The limits a job is held to.
 #[derive(Clone, Debug)]

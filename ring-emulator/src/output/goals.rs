@@ -20,9 +20,9 @@ use std::path::{Path, PathBuf};
 
 use cell_firmware::params::CELLS_MAX;
 
-use super::bounded::{lines_within, LinesWithin};
 use super::budget::{check_rows, Remedy, TooLarge};
 use super::error::OutputError;
+use crate::bounded::{lines_within, LinesWithin};
 
 /// Longest line of a goals file read, bytes: a written row of the most
 /// cells is about 7 kB ([`goals_row_bytes`]); a goal log may pad it.

@@ -37,7 +37,6 @@
 //! ```
 
 pub mod animation;
-pub mod bounded;
 pub mod budget;
 mod dir;
 mod error;

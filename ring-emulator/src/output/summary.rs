@@ -257,7 +257,7 @@ impl Summary {
     /// Reads a `summary.json` file of at most [`MAX_SUMMARY_BYTES`].
     pub fn read(path: impl AsRef<Path>) -> Result<Summary, OutputError> {
         let path = path.as_ref();
-        let text = super::bounded::read_to_string_within(path, MAX_SUMMARY_BYTES, "a summary.json")
+        let text = crate::bounded::read_to_string_within(path, MAX_SUMMARY_BYTES, "a summary.json")
             .map_err(|e| OutputError::io("read", path, e))?;
         Summary::from_json(&text).map_err(|source| OutputError::Json {
             path: path.to_path_buf(),

@@ -18,11 +18,11 @@ use cell_firmware::Params;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::bounded::read_to_string_within;
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Stop};
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
 use crate::nullable;
-use crate::output::bounded::read_to_string_within;
 use crate::output::plot::{heatmap_png, Heatmap};
 use crate::output::{OutputDir, OutputError};
 use crate::sim::{Mode, Ring, RingConfig};

@@ -30,8 +30,8 @@ use std::str::FromStr;
 
 use cell_firmware::Bound;
 
-use crate::jobs::MAX_SECONDS;
-use crate::output::bounded::read_to_string_within;
+use crate::bounded::read_to_string_within;
+use crate::limits::MAX_SECONDS;
 
 pub mod inject;
 pub mod ticks;
