@@ -50,8 +50,21 @@ pub const MAX_FAULTS: usize = 10_000;
 /// characters with their comments.
 pub const MAX_FILE_BYTES: u64 = 1_000_000;
 
-/// What goes wrong.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+/// What goes wrong; the names scripts use are strum's (`"servo-silent"`).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum FaultKind {
     /// The cell restarts with a fresh state.
     Reboot,
@@ -70,28 +83,18 @@ pub enum FaultKind {
 }
 
 impl FaultKind {
-    /// Every kind, in the order of the table above.
-    pub const ALL: [FaultKind; 7] = [
-        FaultKind::Reboot,
-        FaultKind::Silent,
-        FaultKind::Cut,
-        FaultKind::Dead,
-        FaultKind::Poison,
-        FaultKind::ServoSilent,
-        FaultKind::ServoAlert,
-    ];
-
     /// The name scripts use.
     pub fn name(self) -> &'static str {
-        match self {
-            FaultKind::Reboot => "reboot",
-            FaultKind::Silent => "silent",
-            FaultKind::Cut => "cut",
-            FaultKind::Dead => "dead",
-            FaultKind::Poison => "poison",
-            FaultKind::ServoSilent => "servo-silent",
-            FaultKind::ServoAlert => "servo-alert",
-        }
+        self.into()
+    }
+
+    /// Every kind's name, in the order of the table above.
+    fn names() -> String {
+        <FaultKind as strum::VariantArray>::VARIANTS
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// Whether the fault lasts (`+DURATION` is required) or is one event
@@ -155,25 +158,32 @@ impl fmt::Display for Fault {
 }
 
 /// A fault that cannot be read or cannot happen in this run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum FaultError {
     /// Not of the form `KIND:TARGET@SECONDS[+DURATION]`.
+    #[error("fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2")]
     Syntax {
         /// The text.
         text: String,
     },
     /// An unknown kind.
+    #[error("unknown fault kind {name:?} (expected one of {kinds})", kinds = FaultKind::names())]
     Kind {
         /// The name given.
         name: String,
     },
     /// A target that is not a whole number.
+    #[error("fault target {text:?} is not a cell or link number (0, 1, 2, ...)")]
     TargetNumber {
         /// The text.
         text: String,
     },
     /// A time or duration that is not a number of seconds within its
     /// bound ([`TIME_BOUND`], [`DURATION_BOUND`]).
+    #[error(
+        "fault {what} {text:?} must be {bound} (seconds)",
+        bound = if *what == "duration" { DURATION_BOUND } else { TIME_BOUND }
+    )]
     Seconds {
         /// Which one: "time" or "duration".
         what: &'static str,
@@ -181,16 +191,24 @@ pub enum FaultError {
         text: String,
     },
     /// A lasting fault without `+DURATION`.
+    #[error("a {name} fault lasts: give its duration, e.g. {name}:3@10+2", name = kind.name())]
     NeedsDuration {
         /// The kind.
         kind: FaultKind,
     },
     /// A one-off fault with `+DURATION`.
+    #[error("a {name} fault is one event: drop the +DURATION, e.g. {name}:3@10", name = kind.name())]
     NoDuration {
         /// The kind.
         kind: FaultKind,
     },
     /// The target is not in the ring.
+    #[error(
+        "fault {fault}: {what} {} is not in the ring ({what}s 0 to {})",
+        fault.target,
+        cells.saturating_sub(1),
+        what = if fault.kind.target_is_link() { "link" } else { "cell" }
+    )]
     Target {
         /// The fault.
         fault: Fault,
@@ -199,6 +217,13 @@ pub enum FaultError {
     },
     /// The fault starts after the run's last tick has started: it would
     /// never act.
+    #[error("fault {fault} starts after the run ends: {}", match last_tick_s {
+        Some(last) => format!(
+            "its time must be {}, the run's last tick starting at {last} s",
+            Bound::closed(0.0, *last)
+        ),
+        None => "the run has no tick".to_string(),
+    })]
     AfterRun {
         /// The fault.
         fault: Fault,
@@ -206,119 +231,48 @@ pub enum FaultError {
         last_tick_s: Option<f64>,
     },
     /// More faults than [`MAX_FAULTS`].
+    #[error(
+        "too many faults (at least {count}): the number of faults must be {}",
+        Bound::whole(0, MAX_FAULTS)
+    )]
     TooMany {
         /// Faults given.
         count: usize,
     },
     /// A line of a schedule file.
+    #[error("{file}:{line}")]
     Line {
         /// The file.
         file: String,
         /// Line number, from 1.
         line: usize,
         /// What is wrong with it.
+        #[source]
         error: Box<FaultError>,
     },
     /// The schedule file could not be read.
+    #[error("cannot read the fault schedule {file}")]
     Read {
         /// The file.
         file: String,
         /// Why.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
     /// Faults need the frames of fidelity mode.
+    #[error("faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses")]
     NeedsFidelity,
     /// A reboot of a cell that runs as firmware in QEMU (the host cannot
     /// restart it in the middle of a run).
+    #[error(
+        "fault {fault}: cell {} runs as firmware in QEMU, which the host cannot restart mid-run (leave it out of --qemu-cells)",
+        fault.target
+    )]
     QemuReboot {
         /// The fault.
         fault: Fault,
     },
 }
-
-impl fmt::Display for FaultError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let kinds = FaultKind::ALL.map(FaultKind::name).join(", ");
-        match self {
-            FaultError::Syntax { text } => write!(
-                f,
-                "fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2"
-            ),
-            FaultError::Kind { name } => {
-                write!(f, "unknown fault kind {name:?} (expected one of {kinds})")
-            }
-            FaultError::TargetNumber { text } => write!(
-                f,
-                "fault target {text:?} is not a cell or link number (0, 1, 2, ...)"
-            ),
-            FaultError::Seconds { what, text } => {
-                let bound = if *what == "duration" {
-                    DURATION_BOUND
-                } else {
-                    TIME_BOUND
-                };
-                write!(f, "fault {what} {text:?} must be {bound} (seconds)")
-            }
-            FaultError::NeedsDuration { kind } => write!(
-                f,
-                "a {} fault lasts: give its duration, e.g. {}:3@10+2",
-                kind.name(),
-                kind.name()
-            ),
-            FaultError::NoDuration { kind } => write!(
-                f,
-                "a {} fault is one event: drop the +DURATION, e.g. {}:3@10",
-                kind.name(),
-                kind.name()
-            ),
-            FaultError::Target { fault, cells } => {
-                let what = if fault.kind.target_is_link() {
-                    "link"
-                } else {
-                    "cell"
-                };
-                write!(
-                    f,
-                    "fault {fault}: {what} {} is not in the ring ({what}s 0 to {})",
-                    fault.target,
-                    cells.saturating_sub(1)
-                )
-            }
-            FaultError::AfterRun {
-                fault,
-                last_tick_s: Some(last),
-            } => write!(
-                f,
-                "fault {fault} starts after the run ends: its time must be {}, the run's last tick starting at {last} s",
-                Bound::closed(0.0, *last)
-            ),
-            FaultError::AfterRun {
-                fault,
-                last_tick_s: None,
-            } => write!(f, "fault {fault} starts after the run ends: the run has no tick"),
-            FaultError::TooMany { count } => write!(
-                f,
-                "too many faults (at least {count}): the number of faults must be {}",
-                Bound::whole(0, MAX_FAULTS)
-            ),
-            FaultError::Line { file, line, error } => write!(f, "{file}:{line}: {error}"),
-            FaultError::Read { file, reason } => {
-                write!(f, "cannot read the fault schedule {file}: {reason}")
-            }
-            FaultError::NeedsFidelity => write!(
-                f,
-                "faults need --mode fidelity: fast mode exchanges states directly, without frames, links or servo buses"
-            ),
-            FaultError::QemuReboot { fault } => write!(
-                f,
-                "fault {fault}: cell {} runs as firmware in QEMU, which the host cannot restart mid-run (leave it out of --qemu-cells)",
-                fault.target
-            ),
-        }
-    }
-}
-
-impl std::error::Error for FaultError {}
 
 fn seconds(what: &'static str, text: &str, above_zero: bool) -> Result<f64, FaultError> {
     let bad = || FaultError::Seconds {
@@ -342,12 +296,9 @@ impl FromStr for Fault {
             text: text.to_string(),
         };
         let (name, rest) = text.trim().split_once(':').ok_or_else(syntax)?;
-        let kind = FaultKind::ALL
-            .into_iter()
-            .find(|k| k.name() == name.trim())
-            .ok_or_else(|| FaultError::Kind {
-                name: name.trim().to_string(),
-            })?;
+        let kind: FaultKind = name.trim().parse().map_err(|_| FaultError::Kind {
+            name: name.trim().to_string(),
+        })?;
         let (target, when) = rest.split_once('@').ok_or_else(syntax)?;
         let target = target
             .trim()
@@ -393,9 +344,9 @@ impl FaultSchedule {
     pub fn read(path: &Path) -> Result<Vec<Fault>, FaultError> {
         let file = path.display().to_string();
         let text = read_to_string_within(path, MAX_FILE_BYTES, "a --faults file");
-        let text = text.map_err(|e| FaultError::Read {
+        let text = text.map_err(|source| FaultError::Read {
             file: file.clone(),
-            reason: e.to_string(),
+            source,
         })?;
         Self::parse_lines(&file, &text)
     }

@@ -55,7 +55,7 @@ fn bad_faults_name_what_is_wrong() {
         "fault cut:36@1+1: link 36 is not in the ring (links 0 to 35)"
     );
     let last = "reboot:3@9.999".parse::<Fault>().unwrap();
-    assert_eq!(last.check(36, &run), Ok(9999));
+    assert_eq!(last.check(36, &run).unwrap(), 9999);
     for late in ["reboot:3@10", "reboot:3@9.9995", "silent:3@11+1"] {
         let f: Fault = late.parse().unwrap();
         assert_eq!(
@@ -81,8 +81,9 @@ fn a_schedule_holds_at_most_max_faults() {
     );
     let text = "poison:1@1\n".repeat(MAX_FAULTS + 1);
     let e = FaultSchedule::parse_lines("f.txt", &text).unwrap_err();
+    let e = crate::chain::Chain(&e).to_string();
     assert!(
-        e.to_string().starts_with("f.txt:10001: too many faults"),
+        e.starts_with("f.txt:10001: too many faults"),
         "{e}"
     );
 }
