@@ -59,7 +59,7 @@ pub enum ArgError {
     #[error("unknown preset {0:?}; choose one of: {names}", names = names(Preset::ALL, Preset::name))]
     Preset(String),
     /// An unknown experiment.
-    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(&Kind::ALL, Kind::name))]
+    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(<Kind as strum::VariantArray>::VARIANTS, Kind::name))]
     Experiment(String),
     /// An unknown QEMU board.
     #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(&QemuBoard::ALL, QemuBoard::machine))]
@@ -270,7 +270,7 @@ pub fn parse_preset(s: &str) -> Result<Preset, ArgError> {
 
 /// Parses an experiment name.
 pub fn parse_kind(s: &str) -> Result<Kind, ArgError> {
-    Kind::from_name(s).ok_or_else(|| ArgError::Experiment(s.to_string()))
+    s.parse().map_err(|_| ArgError::Experiment(s.to_string()))
 }
 
 /// Parses a QEMU machine name.

@@ -240,8 +240,8 @@ fn bad_schedules_are_refused_before_running() {
     sp.values = Some(vec![225.0]);
     sp.step_seconds = 1.0;
     assert!(run_experiment(&sp, None).is_err());
-    assert_eq!(Kind::from_name("wave-speed"), Some(Kind::WaveSpeed));
-    assert_eq!(Kind::from_name("nope"), None);
+    assert_eq!("wave-speed".parse(), Ok(Kind::WaveSpeed));
+    assert!("nope".parse::<Kind>().is_err());
 }
 
 #[test]

@@ -66,12 +66,26 @@ use crate::params::{ParamError, Params};
 use crate::wire::{Flags, Frame, FrameDecoder, WireStats};
 use link::Link;
 
-/// How a cell paces its steps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How a cell paces its steps, named `"lockstep"` or `"free-running"`
+/// (strum's).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum SyncMode {
     /// Advance only with both neighbours' states of the same step.
+    #[strum(message = "A cell steps when it holds both neighbours' previous step.")]
     Lockstep,
     /// Advance every tick with the latest neighbour states.
+    #[strum(message = "A cell steps every tick with the latest it heard.")]
     FreeRunning,
 }
 

@@ -1,20 +1,21 @@
 //! The argument groups every subcommand shares, flattened into each, and
-//! one value enum per concept.
+//! the one parser of a flag that takes an enum's name ([`choice`]).
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
-use cell_firmware::{Params, Preset, SyncMode};
-use clap::{Args, ValueEnum};
+use cell_firmware::{Params, Preset};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::Args;
+use strum::{EnumMessage, VariantArray};
 
 use crate::body::{BodyConfig, Friction, ServoModel};
-use crate::hardware::{OnStop, ReadMode};
 use crate::jobs::experiment::Kind;
 use crate::jobs::{Guard, Stop};
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB, MAX_OUTPUT_MB};
 use crate::parse::{
     build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
 };
-use crate::sim::Mode;
 use cell_firmware::Bound;
 
 /// The model: ring size, preset and parameter overrides.
@@ -43,20 +44,20 @@ impl ModelArgs {
 #[derive(Args, Debug, Clone)]
 pub struct BodyArgs {
     /// Ground friction model [default: viscous; the failure experiment: coulomb].
-    #[arg(long, value_enum)]
-    pub friction: Option<FrictionArg>,
+    #[arg(long, value_parser = choice::<Friction>())]
+    pub friction: Option<Friction>,
     /// Servo model: stiff (nearest closed shape) or torque-limited (compliant)
     /// [default: stiff; the failure experiment: torque-limited].
-    #[arg(long, value_enum)]
-    pub servo: Option<ServoArg>,
+    #[arg(long, value_parser = choice::<ServoModel>())]
+    pub servo: Option<ServoModel>,
 }
 
 impl BodyArgs {
     /// The default body with these models, `defaults` where none is given.
     pub fn body(&self, defaults: (Friction, ServoModel)) -> BodyConfig {
         BodyConfig {
-            friction: self.friction.map_or(defaults.0, Friction::from),
-            servo: self.servo.map_or(defaults.1, ServoModel::from),
+            friction: self.friction.unwrap_or(defaults.0),
+            servo: self.servo.unwrap_or(defaults.1),
             ..BodyConfig::default()
         }
     }
@@ -107,113 +108,21 @@ pub struct TraceArgs {
     pub budget: BudgetArgs,
 }
 
-/// Simulation modes.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum ModeArg {
-    /// Every byte over links and servo buses.
-    Fidelity,
-    /// Direct neighbour exchange.
-    Fast,
-}
-
-impl From<ModeArg> for Mode {
-    fn from(m: ModeArg) -> Mode {
-        match m {
-            ModeArg::Fidelity => Mode::Fidelity,
-            ModeArg::Fast => Mode::Fast,
+/// The value parser of a flag that takes one of `E`'s names: each strum
+/// name is a possible value, its strum message (without the final period,
+/// as clap writes a doc comment) the value's help.
+pub fn choice<E>() -> impl TypedValueParser<Value = E>
+where
+    E: VariantArray + EnumMessage + FromStr + Copy + Clone + Send + Sync + 'static,
+    &'static str: From<E>,
+    <E as FromStr>::Err: std::fmt::Display,
+{
+    let values = E::VARIANTS.iter().map(|&v| {
+        let value = PossibleValue::new(<&'static str>::from(v));
+        match v.get_message() {
+            Some(help) => value.help(help.strip_suffix('.').unwrap_or(help)),
+            None => value,
         }
-    }
-}
-
-/// Ground friction models.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum FrictionArg {
-    /// Isotropic viscous.
-    Viscous,
-    /// Isotropic Coulomb.
-    Coulomb,
-}
-
-impl From<FrictionArg> for Friction {
-    fn from(f: FrictionArg) -> Friction {
-        match f {
-            FrictionArg::Viscous => Friction::Viscous,
-            FrictionArg::Coulomb => Friction::Coulomb,
-        }
-    }
-}
-
-/// Servo models.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum ServoArg {
-    /// Nearest closed shape.
-    Stiff,
-    /// Compliant, torque-limited.
-    TorqueLimited,
-}
-
-impl From<ServoArg> for ServoModel {
-    fn from(s: ServoArg) -> ServoModel {
-        match s {
-            ServoArg::Stiff => ServoModel::Stiff,
-            ServoArg::TorqueLimited => ServoModel::TorqueLimited,
-        }
-    }
-}
-
-/// Cell pacing.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum SyncArg {
-    /// A cell steps when it holds both neighbours' previous step.
-    Lockstep,
-    /// A cell steps every tick with the latest it heard.
-    FreeRunning,
-}
-
-impl From<SyncArg> for SyncMode {
-    fn from(s: SyncArg) -> SyncMode {
-        match s {
-            SyncArg::Lockstep => SyncMode::Lockstep,
-            SyncArg::FreeRunning => SyncMode::FreeRunning,
-        }
-    }
-}
-
-/// Read modes of `drive`.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum ReadArg {
-    /// FAST_SYNC_READ, SYNC_READ if the servos never answer it.
-    Auto,
-    /// FAST_SYNC_READ only.
-    Fast,
-    /// SYNC_READ only.
-    Sync,
-}
-
-impl From<ReadArg> for ReadMode {
-    fn from(r: ReadArg) -> ReadMode {
-        match r {
-            ReadArg::Auto => ReadMode::Auto,
-            ReadArg::Fast => ReadMode::Fast,
-            ReadArg::Sync => ReadMode::Sync,
-        }
-    }
-}
-
-/// Stop actions of `drive`.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum OnStopArg {
-    /// Keep torque on: the robot holds its shape.
-    Hold,
-    /// Torque off on every servo.
-    TorqueOff,
-}
-
-impl From<OnStopArg> for OnStop {
-    fn from(o: OnStopArg) -> OnStop {
-        match o {
-            OnStopArg::Hold => OnStop::Hold,
-            OnStopArg::TorqueOff => OnStop::TorqueOff,
-        }
-    }
+    });
+    PossibleValuesParser::new(values).try_map(|s| s.parse::<E>().map_err(|e| e.to_string()))
 }

@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 
-use super::args::{BodyArgs, BudgetArgs, ModeArg, ModelArgs, OutputArgs};
+use super::args::{choice, BodyArgs, BudgetArgs, ModelArgs, OutputArgs};
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
 use crate::body::BodyConfig;
@@ -18,17 +18,29 @@ use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, SEED};
-use crate::sim::RingConfig;
+use crate::sim::{Mode, RingConfig};
 use cell_firmware::Bound;
 
-/// Which orders the failure experiment runs.
-#[derive(Copy, Clone, Debug, ValueEnum)]
+/// Which orders the failure experiment runs: one [`FailureOrder`], or both.
+#[derive(
+    Copy,
+    Clone,
+    Debug,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum FailureOrderArg {
     /// Sequential, then random.
+    #[strum(message = "Sequential, then random.")]
     Both,
     /// Around the chain.
+    #[strum(message = "Around the chain.")]
     Sequential,
     /// In a seeded random order.
+    #[strum(message = "In a seeded random order.")]
     Random,
 }
 
@@ -63,14 +75,14 @@ pub struct ExperimentArgs {
     )]
     values: Option<Vec<f64>>,
     /// failure: which orders to run.
-    #[arg(long, value_enum, default_value_t = FailureOrderArg::Both)]
+    #[arg(long, default_value = "both", value_parser = choice::<FailureOrderArg>())]
     order: FailureOrderArg,
     /// Seed of the initial noise and of the random failure order.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// fidelity: every byte over links and servo buses; fast: direct exchange.
-    #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
-    mode: ModeArg,
+    #[arg(long, default_value = "fidelity", value_parser = choice::<Mode>())]
+    mode: Mode,
     #[command(flatten)]
     body: BodyArgs,
     #[command(flatten)]
@@ -86,7 +98,7 @@ pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
     let mut ring = RingConfig::new(a.model.params(Some(kind))?);
     ring.seed = a.seed;
     ring.body = a.body.body(kind.default_physics());
-    let mut spec = ExperimentSpec::new(kind, ring, a.mode.into(), a.model.preset.name());
+    let mut spec = ExperimentSpec::new(kind, ring, a.mode, a.model.preset.name());
     spec.values = a.values;
     spec.step_seconds = a.step_seconds;
     spec.warmup_seconds = a.warmup_seconds;

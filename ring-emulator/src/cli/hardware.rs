@@ -8,7 +8,7 @@ use cell_firmware::JointLimits;
 use clap::Args;
 use hal_dynamixel::decoder::RxStats;
 
-use super::args::{BodyArgs, ModelArgs, OnStopArg, ReadArg, TraceArgs};
+use super::args::{choice, BodyArgs, ModelArgs, TraceArgs};
 use super::report::Figures;
 use super::signals::HARDWARE_STOP_HELP;
 use super::CliError;
@@ -18,7 +18,9 @@ use crate::hardware::drive::{
     PROFILE_VELOCITY_MAX, RETRIES_MAX,
 };
 use crate::hardware::serve_bus::{MAX_RETURN_DELAY_US, MAX_TIME_SCALE};
-use crate::hardware::{drive, DriveConfig, ServeBus, ServeConfig, ServeError, Step};
+use crate::hardware::{
+    drive, DriveConfig, OnStop, ReadMode, ServeBus, ServeConfig, ServeError, Step,
+};
 use crate::jobs::experiment::Kind;
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::Stop;
@@ -133,11 +135,11 @@ pub struct DriveArgs {
     #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = real32("--joint-limit", Bound::<f64>::positive_to(JOINT_LIMIT_MAX)))]
     pub joint_limit: f32,
     /// What the end of the run or Ctrl-C does.
-    #[arg(long, value_enum, default_value_t = OnStopArg::Hold)]
-    pub on_stop: OnStopArg,
+    #[arg(long, default_value = "hold", value_parser = choice::<OnStop>())]
+    pub on_stop: OnStop,
     /// How present positions are read.
-    #[arg(long, value_enum, default_value_t = ReadArg::Auto)]
-    pub read: ReadArg,
+    #[arg(long, default_value = "auto", value_parser = choice::<ReadMode>())]
+    pub read: ReadMode,
     /// Extra reply time for USB latency and scheduling, us, 0 to 1000000.
     #[arg(long, default_value_t = 3_000, allow_negative_numbers = true, value_parser = whole::<u32>("--margin-us", Bound::whole(0, MARGIN_US_MAX.into())))]
     pub margin_us: u32,
@@ -278,8 +280,8 @@ pub fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
         min_rad: -a.joint_limit,
         max_rad: a.joint_limit,
     };
-    cfg.on_stop = a.on_stop.into();
-    cfg.read = a.read.into();
+    cfg.on_stop = a.on_stop;
+    cfg.read = a.read;
     cfg.margin_us = a.margin_us;
     cfg.retries = a.retries;
     cfg.out = Some(a.out.clone());

@@ -3,10 +3,10 @@
 use std::path::PathBuf;
 
 use cell_firmware::dispersion::{analyze, growth_rate};
-use cell_firmware::Preset;
+use cell_firmware::{Preset, SyncMode};
 use clap::Args;
 
-use super::args::{BodyArgs, ModeArg, ModelArgs, OutputArgs, SyncArg, TraceArgs};
+use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -34,13 +34,13 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// fidelity: every byte over links and servo buses; fast: direct exchange.
-    #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
-    mode: ModeArg,
+    #[arg(long, default_value = "fidelity", value_parser = choice::<Mode>())]
+    mode: Mode,
     #[command(flatten)]
     body: BodyArgs,
     /// Cell pacing.
-    #[arg(long, value_enum, default_value_t = SyncArg::Lockstep)]
-    sync: SyncArg,
+    #[arg(long, default_value = "lockstep", value_parser = choice::<SyncMode>())]
+    sync: SyncMode,
     /// Cells whose servo torque is off (the paper's actuator failure), e.g.
     /// `0,5,9`; each ID once, below --cells ("": none).
     #[arg(long, value_name = "ID,...", default_value = "", allow_negative_numbers = true, value_parser = parse_id_list)]
@@ -101,7 +101,7 @@ fn qemu_setup(a: &RunArgs) -> Result<Option<QemuSetup>, CliError> {
     if a.qemu_cells.0.is_empty() {
         return Ok(None);
     }
-    if matches!(a.mode, ModeArg::Fast) {
+    if a.mode == Mode::Fast {
         return Err(CliError::QemuNeedsFidelity);
     }
     let version = qemu_version(a.qemu_board)?;
@@ -129,7 +129,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     check_ids("--qemu-cells", &a.qemu_cells.0, a.model.cells)?;
     let mut ring = RingConfig::new(a.model.params(None)?);
     ring.seed = a.seed;
-    ring.sync = a.sync.into();
+    ring.sync = a.sync;
     ring.body = a.body.body((Friction::Viscous, ServoModel::Stiff));
     ring.qemu = qemu_setup(a)?;
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
@@ -145,7 +145,7 @@ pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
     ];
     check_outputs(&inputs, &[Output::dir("--out", &a.output.out)])?;
     let ring = ring_config(&a)?;
-    let mode: Mode = a.mode.into();
+    let mode = a.mode;
     let faults = fault_schedule(&a)?;
     let spec = RunSpec {
         ring,

@@ -27,32 +27,56 @@ pub const MARGIN_US_MAX: u32 = 1_000_000;
 pub const RETRIES_MAX: u32 = 100;
 
 /// How present positions are read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum ReadMode {
     /// FAST_SYNC_READ, falling back to SYNC_READ if the servos never answer it.
+    #[strum(message = "FAST_SYNC_READ, SYNC_READ if the servos never answer it.")]
     Auto,
     /// FAST_SYNC_READ only.
+    #[strum(message = "FAST_SYNC_READ only.")]
     Fast,
     /// SYNC_READ only.
+    #[strum(message = "SYNC_READ only.")]
     Sync,
 }
 
 /// What a stop does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum OnStop {
     /// Keep torque on: the robot holds its last shape.
+    #[strum(message = "Keep torque on: the robot holds its shape.")]
     Hold,
     /// Turn torque off on every servo: the robot goes limp.
+    #[strum(message = "Torque off on every servo.")]
     TorqueOff,
 }
 
 impl OnStop {
-    /// `"hold"` or `"torque-off"`.
+    /// `"hold"` or `"torque-off"` (strum's).
     pub fn name(self) -> &'static str {
-        match self {
-            OnStop::Hold => "hold",
-            OnStop::TorqueOff => "torque-off",
-        }
+        self.into()
     }
 }
 

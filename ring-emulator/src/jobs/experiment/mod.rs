@@ -63,8 +63,11 @@ pub const DEFAULT_WARMUP_SECONDS: f64 = 300.0;
 /// Default cap on the path run after the wave-speed steps.
 pub const DEFAULT_PATH_MAX_SECONDS: f64 = 3600.0;
 
-/// One of the paper's experiments.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One of the paper's experiments, named `"wave-speed"`, ... (strum's).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr, strum::VariantArray,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum Kind {
     /// Steps in the wave speed v.
     WaveSpeed,
@@ -77,27 +80,9 @@ pub enum Kind {
 }
 
 impl Kind {
-    /// Every experiment.
-    pub const ALL: [Kind; 4] = [
-        Kind::WaveSpeed,
-        Kind::LobeSize,
-        Kind::LobeCount,
-        Kind::Failure,
-    ];
-
-    /// The command-line name, e.g. `"wave-speed"`.
+    /// The command-line name, e.g. `"wave-speed"` (strum's).
     pub fn name(self) -> &'static str {
-        match self {
-            Kind::WaveSpeed => "wave-speed",
-            Kind::LobeSize => "lobe-size",
-            Kind::LobeCount => "lobe-count",
-            Kind::Failure => "failure",
-        }
-    }
-
-    /// Parses a command-line name.
-    pub fn from_name(s: &str) -> Option<Kind> {
-        Kind::ALL.iter().copied().find(|k| k.name() == s)
+        self.into()
     }
 
     /// The stepped quantity: a parameter name, or `"failed"` (cells whose
@@ -140,8 +125,12 @@ impl Kind {
     }
 }
 
-/// Order in which the failure experiment turns servos off.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Order in which the failure experiment turns servos off, named
+/// `"sequential"` or `"random"` (strum's).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr, strum::VariantArray,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum FailureOrder {
     /// Cells 0, 1, 2, ... around the chain.
     Sequential,
@@ -150,12 +139,9 @@ pub enum FailureOrder {
 }
 
 impl FailureOrder {
-    /// `"sequential"` or `"random"`.
+    /// `"sequential"` or `"random"` (strum's).
     pub fn name(self) -> &'static str {
-        match self {
-            FailureOrder::Sequential => "sequential",
-            FailureOrder::Random => "random",
-        }
+        self.into()
     }
 
     /// The order in which the `n` cells fail.

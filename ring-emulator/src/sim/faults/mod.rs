@@ -161,7 +161,9 @@ impl fmt::Display for Fault {
 #[derive(Debug, thiserror::Error)]
 pub enum FaultError {
     /// Not of the form `KIND:TARGET@SECONDS[+DURATION]`.
-    #[error("fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2")]
+    #[error(
+        "fault {text:?} is not KIND:TARGET@SECONDS[+DURATION], e.g. reboot:5@100 or cut:3@50+2"
+    )]
     Syntax {
         /// The text.
         text: String,

@@ -82,10 +82,7 @@ fn a_schedule_holds_at_most_max_faults() {
     let text = "poison:1@1\n".repeat(MAX_FAULTS + 1);
     let e = FaultSchedule::parse_lines("f.txt", &text).unwrap_err();
     let e = crate::chain::Chain(&e).to_string();
-    assert!(
-        e.starts_with("f.txt:10001: too many faults"),
-        "{e}"
-    );
+    assert!(e.starts_with("f.txt:10001: too many faults"), "{e}");
 }
 
 #[test]

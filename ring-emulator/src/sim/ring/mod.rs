@@ -32,21 +32,31 @@ use crate::sim::link::LinkErrors;
 use crate::sim::servo::BusErrors;
 
 /// How the ring is simulated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
 pub enum Mode {
     /// Every byte through links and servo buses; each cell a `Cell`.
+    #[strum(message = "Every byte over links and servo buses.")]
     Fidelity,
     /// Direct neighbour exchange through the same step function.
+    #[strum(message = "Direct neighbour exchange.")]
     Fast,
 }
 
 impl Mode {
-    /// `"fidelity"` or `"fast"`.
+    /// `"fidelity"` or `"fast"` (strum's).
     pub fn name(self) -> &'static str {
-        match self {
-            Mode::Fidelity => "fidelity",
-            Mode::Fast => "fast",
-        }
+        self.into()
     }
 }
 
