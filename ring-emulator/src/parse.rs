@@ -62,7 +62,7 @@ pub enum ArgError {
     #[error("unknown experiment {0:?}; choose one of: {names}", names = names(<Kind as strum::VariantArray>::VARIANTS, Kind::name))]
     Experiment(String),
     /// An unknown QEMU board.
-    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(&QemuBoard::ALL, QemuBoard::machine))]
+    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(<QemuBoard as strum::VariantArray>::VARIANTS, QemuBoard::machine))]
     Board(String),
     /// Not a cell ID.
     #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
@@ -275,7 +275,7 @@ pub fn parse_kind(s: &str) -> Result<Kind, ArgError> {
 
 /// Parses a QEMU machine name.
 pub fn parse_board(s: &str) -> Result<QemuBoard, ArgError> {
-    QemuBoard::from_machine(s).ok_or_else(|| ArgError::Board(s.to_string()))
+    s.parse().map_err(|_| ArgError::Board(s.to_string()))
 }
 
 /// Parses `--shard K/N`.

@@ -7,13 +7,18 @@ use std::process::Command;
 
 use super::QemuError;
 
-/// The boards a cell image runs on under QEMU.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The boards a cell image runs on under QEMU, named by QEMU's machine
+/// (strum's; a test pins them to the image's own wiring).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr, strum::VariantArray,
+)]
 pub enum QemuBoard {
     /// `crates/cell-m4f` on QEMU's `mps2-an386` (Cortex-M4F, CMSDK UARTs).
+    #[strum(serialize = "mps2-an386")]
     Mps2An386,
     /// `crates/cell-stm32f4` (stm32f4xx-hal, `qemu` feature) on QEMU's
     /// `netduinoplus2` (STM32F405).
+    #[strum(serialize = "netduinoplus2")]
     Netduinoplus2,
 }
 
@@ -21,11 +26,8 @@ pub(super) use cell_firmware::config::qemu::SerialLine as Line;
 use cell_firmware::config::qemu::{QemuMachine, MPS2_AN386, NETDUINOPLUS2};
 
 impl QemuBoard {
-    /// Every board.
-    pub const ALL: [QemuBoard; 2] = [QemuBoard::Mps2An386, QemuBoard::Netduinoplus2];
-
     /// The image's QEMU wiring, as the image itself reads it.
-    fn wiring(self) -> &'static QemuMachine {
+    pub(super) fn wiring(self) -> &'static QemuMachine {
         match self {
             QemuBoard::Mps2An386 => &MPS2_AN386,
             QemuBoard::Netduinoplus2 => &NETDUINOPLUS2,
@@ -34,12 +36,7 @@ impl QemuBoard {
 
     /// QEMU's machine name (`-M`), also the board's name on the command line.
     pub fn machine(self) -> &'static str {
-        self.wiring().name
-    }
-
-    /// The board of a machine name.
-    pub fn from_machine(name: &str) -> Option<QemuBoard> {
-        QemuBoard::ALL.into_iter().find(|b| b.machine() == name)
+        self.into()
     }
 
     /// The image's crate, relative to the repository.

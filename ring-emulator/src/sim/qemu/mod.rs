@@ -567,12 +567,13 @@ mod tests {
 
     #[test]
     fn every_board_maps_the_four_lines() {
-        for b in QemuBoard::ALL {
+        for &b in <QemuBoard as strum::VariantArray>::VARIANTS {
             let lines = b.serial_lines();
             for l in [Line::Left, Line::Right, Line::Servo, Line::Clock] {
                 assert_eq!(lines.iter().filter(|x| **x == l).count(), 1, "{b:?} {l:?}");
             }
-            assert_eq!(QemuBoard::from_machine(b.machine()), Some(b));
+            assert_eq!(b.machine(), b.wiring().name);
+            assert_eq!(b.machine().parse(), Ok(b));
         }
     }
 }
