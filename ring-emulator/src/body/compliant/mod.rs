@@ -22,9 +22,10 @@
 //! `K` is the spring Hessian in these coordinates (`k_j delta_jl + k_0`, 0 for
 //! saturated or limp joints, plus the joint-limit spring). [`Compliant::solve`]
 //! reduces the system to O(N) numbers (a [`System`]: the chain and the suffix
-//! sums of the friction moments); `dense.rs` forms `M` from them in O(N^2) and
-//! solves by a dense Cholesky of size N + 2 and a 2x2 Schur complement (a
-//! faster solver of the same [`System`] can sit beside it). This is
+//! sums of the friction moments); `linear.rs` solves it in O(N) through the
+//! semiseparable structure of `M`. `dense.rs` (tests only) forms `M` in
+//! O(N^2) and solves by a dense Cholesky of size N + 2 and a 2x2 Schur
+//! complement: the oracle the linear solve is tested against, step by step. This is
 //! equivalent to the maximal-coordinate pin-joint model of docs/physics.md
 //! (friction sampled at the cells), but far smaller.
 //!
@@ -39,7 +40,10 @@ use nalgebra::Point2;
 use super::friction::Law;
 use super::{closure, shape, Body, BodyError, StepReport};
 
+#[cfg(test)]
 mod dense;
+mod linear;
+mod semiseparable;
 
 impl Body {
     /// One compliant step of `dt` towards `goal_buf` under friction `law`,
@@ -146,7 +150,11 @@ pub struct Compliant {
     /// Sample points of the last solve, centred.
     sx: Vec<f64>,
     sy: Vec<f64>,
-    dense: dense::Dense,
+    linear: linear::Linear,
+    /// Tests only: the dense oracle solves every system too, and the
+    /// largest relative difference to it is kept.
+    #[cfg(test)]
+    oracle: Option<(dense::Dense, f64)>,
 }
 
 /// Inputs that do not change within a step.
@@ -204,7 +212,9 @@ impl Compliant {
             frac: frac.to_vec(),
             sx: vec![0.0; n * kp],
             sy: vec![0.0; n * kp],
-            dense: dense::Dense::new(n),
+            linear: linear::Linear::new(n),
+            #[cfg(test)]
+            oracle: None,
         }
     }
     /// Servo torques (clamped spring, limp = 0, joint-limit spring) and the
@@ -294,7 +304,17 @@ impl Compliant {
             dt,
             beta,
         };
-        self.dense.solve(&system, &mut self.z)
+        self.linear.solve(&system, &mut self.z)?;
+        #[cfg(test)]
+        if let Some((dense, worst)) = &mut self.oracle {
+            let mut z = vec![0.0; self.z.len()];
+            dense.solve(&system, &mut z)?;
+            let scale = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            for (a, b) in z.iter().zip(&self.z) {
+                *worst = worst.max((a - b).abs() / scale);
+            }
+        }
+        Ok(())
     }
 
     /// Measures the speeds |v| of the friction sample points in the last
@@ -318,3 +338,22 @@ impl Compliant {
         }
     }
 }
+
+#[cfg(test)]
+impl Body {
+    /// From now on every compliant solve is also solved by the dense
+    /// oracle; [`Body::oracle_difference`] gives the largest relative
+    /// difference seen.
+    pub(crate) fn check_against_dense_oracle(&mut self) {
+        self.comp.oracle = Some((dense::Dense::new(self.n), 0.0));
+    }
+
+    /// The largest difference between the linear and the dense solve of
+    /// any system so far, relative to the solution's largest entry.
+    pub(crate) fn oracle_difference(&self) -> f64 {
+        self.comp.oracle.as_ref().map_or(0.0, |o| o.1)
+    }
+}
+
+#[cfg(test)]
+mod tests;
