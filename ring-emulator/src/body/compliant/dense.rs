@@ -18,6 +18,10 @@ pub(super) struct Dense {
     yx: Vec<f64>,
     yy: Vec<f64>,
     q: Vec<f64>,
+    /// The last assembled matrix (lower triangle) and right-hand side,
+    /// before factoring: what a solution's residual is measured against.
+    pub(super) matrix: Vec<f64>,
+    pub(super) rhs: Vec<f64>,
 }
 
 impl Dense {
@@ -33,7 +37,27 @@ impl Dense {
             yx: vec![0.0; nz],
             yy: vec![0.0; nz],
             q: vec![0.0; nz],
+            matrix: vec![0.0; nz * nz],
+            rhs: vec![0.0; nz],
         }
+    }
+
+    /// The residual of `x` in the last assembled system `A x = rhs`
+    /// (without the closure multipliers), relative to the largest `|A_rc x_c|`.
+    pub(super) fn relative_residual(&self, x: &[f64]) -> f64 {
+        let nz = self.nz;
+        let entry = |r: usize, c: usize| self.matrix[r.max(c) * nz + r.min(c)];
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for r in 0..nz {
+            let mut s = -self.rhs[r];
+            for (c, xc) in x.iter().enumerate() {
+                let t = entry(r, c) * xc;
+                s += t;
+                scale = scale.max(t.abs());
+            }
+            worst = worst.max(s.abs());
+        }
+        worst / scale
     }
 
     /// Solves `sys` into `z` (length N + 2).
@@ -102,6 +126,8 @@ impl Dense {
             }
             self.q[r] += rho * (gxr * bx + gyr * by);
         }
+        self.matrix.copy_from_slice(a);
+        self.rhs.copy_from_slice(&self.q);
         cholesky(a, nz).ok_or(BodyError::Singular)?;
         self.y.copy_from_slice(&self.q);
         chol_solve(a, nz, &mut self.y);

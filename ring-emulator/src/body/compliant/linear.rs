@@ -31,7 +31,8 @@ pub(super) struct Linear {
     by: Vec<f64>,
     fbx: Vec<f64>,
     fby: Vec<f64>,
-    y: Vec<f64>,
+    /// The solve of the servo forces alone (no closure multipliers).
+    pub(super) y: Vec<f64>,
     gx: Vec<f64>,
     gy: Vec<f64>,
     yx: Vec<f64>,

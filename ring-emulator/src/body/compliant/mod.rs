@@ -151,10 +151,9 @@ pub struct Compliant {
     sx: Vec<f64>,
     sy: Vec<f64>,
     linear: linear::Linear,
-    /// Tests only: the dense oracle solves every system too, and the
-    /// largest relative difference to it is kept.
+    /// Tests only: the dense oracle solves every system too.
     #[cfg(test)]
-    oracle: Option<(dense::Dense, f64)>,
+    oracle: Option<Oracle>,
 }
 
 /// Inputs that do not change within a step.
@@ -306,13 +305,17 @@ impl Compliant {
         };
         self.linear.solve(&system, &mut self.z)?;
         #[cfg(test)]
-        if let Some((dense, worst)) = &mut self.oracle {
+        if let Some(oracle) = &mut self.oracle {
             let mut z = vec![0.0; self.z.len()];
-            dense.solve(&system, &mut z)?;
-            let scale = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            oracle.dense.solve(&system, &mut z)?;
+            // Rates below 1e-6 m/s or rad/s are a ring at rest: there the
+            // difference is measured against that floor.
+            let scale = z.iter().fold(1e-6f64, |m, x| m.max(x.abs()));
             for (a, b) in z.iter().zip(&self.z) {
-                *worst = worst.max((a - b).abs() / scale);
+                oracle.difference = oracle.difference.max((a - b).abs() / scale);
             }
+            let r = oracle.dense.relative_residual(&self.linear.y);
+            oracle.residual = oracle.residual.max(r);
         }
         Ok(())
     }
@@ -339,19 +342,37 @@ impl Compliant {
     }
 }
 
+/// The dense solve beside the linear one, and the largest differences seen.
+#[cfg(test)]
+#[derive(Debug, Clone)]
+struct Oracle {
+    dense: dense::Dense,
+    /// Largest `max |z_dense - z_linear| / max(|z_dense|, 1e-6)` of any solve.
+    difference: f64,
+    /// Largest relative residual of the linear solve in the dense matrix.
+    residual: f64,
+}
+
 #[cfg(test)]
 impl Body {
-    /// From now on every compliant solve is also solved by the dense
-    /// oracle; [`Body::oracle_difference`] gives the largest relative
-    /// difference seen.
+    /// From now on every compliant system is also solved by the dense
+    /// oracle.
     pub(crate) fn check_against_dense_oracle(&mut self) {
-        self.comp.oracle = Some((dense::Dense::new(self.n), 0.0));
+        self.comp.oracle = Some(Oracle {
+            dense: dense::Dense::new(self.n),
+            difference: 0.0,
+            residual: 0.0,
+        });
     }
 
-    /// The largest difference between the linear and the dense solve of
-    /// any system so far, relative to the solution's largest entry.
-    pub(crate) fn oracle_difference(&self) -> f64 {
-        self.comp.oracle.as_ref().map_or(0.0, |o| o.1)
+    /// The largest relative difference between the linear and the dense
+    /// solution of any system so far, and the largest relative residual of
+    /// the linear solution in the dense oracle's matrix.
+    pub(crate) fn oracle_differences(&self) -> (f64, f64) {
+        self.comp
+            .oracle
+            .as_ref()
+            .map_or((0.0, 0.0), |o| (o.difference, o.residual))
     }
 }
 

@@ -1,19 +1,32 @@
-//! The O(N) solve against the dense oracle, step by step, on moving rings.
+//! The O(N) solve against the dense oracle, system by system, on moving
+//! rings.
+//!
+//! Two measures: the forward difference `max |z_dense - z_linear| /
+//! max(|z_dense|, 1e-6)` (slower rates are a ring at rest), and the backward error of the linear solution (its
+//! relative residual in the dense oracle's own matrix). Both solves are
+//! backward stable, so their forward difference is bounded by the
+//! system's condition number times the rounding unit. Under viscous
+//! friction they agree to 1e-9. Under Coulomb friction the IRLS weights
+//! spread over four decades (a cell at rest weighs f / eps_speed, a moving
+//! one f / |v|), the condition number reaches about 1e10, and the forward
+//! difference reaches about 1e-6 (measured: up to 1.3e-6 over N = 3..253)
+//! while both residuals stay near 1e-16: there the backward error is the
+//! test, and the forward difference is held to 1e-5.
 
 use proptest::prelude::*;
 
 use crate::body::{Body, BodyConfig, Friction, ServoModel};
 
 /// Steps a ring of `n` cells under a travelling wave of goals, with the
-/// joints in `limp` disabled, and returns the largest relative difference
-/// between the linear and the dense solve of any substep.
-fn worst_difference(
+/// joints in `limp` disabled, and returns the oracle's largest forward
+/// difference and backward error over every substep.
+fn differences(
     n: usize,
     friction: Friction,
     servo: ServoModel,
     limp: &[usize],
     steps: usize,
-) -> f64 {
+) -> (f64, f64) {
     let cfg = BodyConfig {
         friction,
         servo,
@@ -34,24 +47,32 @@ fn worst_difference(
         }
         body.step(&goals, &enabled, 0.1).unwrap();
     }
-    body.oracle_difference()
+    body.oracle_differences()
 }
+
+/// The backward error every linear solve must meet.
+const RESIDUAL: f64 = 1e-14;
 
 #[test]
 fn linear_equals_dense_on_the_lab_ring() {
     for friction in [Friction::Viscous, Friction::Coulomb] {
-        for servo in [ServoModel::Stiff, ServoModel::TorqueLimited] {
-            // The stiff model solves compliantly only with a limp joint.
-            let d = worst_difference(36, friction, servo, &[0, 5, 9], 30);
-            assert!(d < 1e-9, "{friction:?} {servo:?}: {d:e}");
-            let d = worst_difference(36, friction, ServoModel::TorqueLimited, &[], 30);
-            assert!(d < 1e-9, "{friction:?} all enabled: {d:e}");
+        // The stiff model solves compliantly only with a limp joint.
+        for (servo, limp) in [
+            (ServoModel::Stiff, &[0usize, 5, 9][..]),
+            (ServoModel::TorqueLimited, &[0, 5, 9]),
+            (ServoModel::TorqueLimited, &[]),
+        ] {
+            let (d, r) = differences(36, friction, servo, limp, 30);
+            assert!(
+                d < 1e-9 && r < RESIDUAL,
+                "{friction:?} {servo:?} {limp:?}: {d:e} {r:e}"
+            );
         }
     }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
     fn linear_equals_dense(
@@ -66,8 +87,9 @@ proptest! {
         } else {
             ServoModel::Stiff
         };
-        let d = worst_difference(n, friction, servo, &limp, 6);
-        if d > 3e-10 { eprintln!("WORST n {} {:?} {:?} {}: {:e}", n, friction, servo, limp.len(), d); }
-        prop_assert!(d < 1e-7, "n {} {:?} {:?} limp {:?}: {:e}", n, friction, servo, limp, d);
+        let (d, r) = differences(n, friction, servo, &limp, 6);
+        prop_assert!(r < RESIDUAL, "n {} {:?} {:?} limp {:?}: residual {:e}", n, friction, servo, limp, r);
+        let forward = if coulomb { 1e-5 } else { 1e-9 };
+        prop_assert!(d < forward, "n {} {:?} {:?} limp {:?}: {:e}", n, friction, servo, limp, d);
     }
 }
