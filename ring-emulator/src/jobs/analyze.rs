@@ -24,7 +24,7 @@ use crate::measure::{exterior_angles, tangential_speeds, Recorder, TipValleySpee
 use crate::output::animation::Animation;
 use crate::output::summary::{MODE_RECORDING, NO_BODY_MODEL};
 use crate::output::{OutputDir, PhysicsInfo};
-use crate::recording::Recording;
+use crate::recording::{bounds, Recording};
 
 /// How to analyse a recording.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,7 +127,8 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         Some(from) => first_at(&times[..end], from, tol),
         None => first_at(&times[..end], first + (times[end - 1] - first) / 2.0, tol),
     };
-    if start >= end || !rec.valid[start..end].iter().any(|v| *v) {
+    // A rate needs two valid frames in the window.
+    if start >= end || rec.valid[start..end].iter().filter(|v| **v).count() < 2 {
         return Err(empty());
     }
     let window_from = times[start];
@@ -141,7 +142,7 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
     let physics = PhysicsInfo {
         friction: NO_BODY_MODEL.into(),
         servo: NO_BODY_MODEL.into(),
-        link_length_m: mean_link(rec, end),
+        link_length_m: rec.mean_link_m(end),
         model: spec.model.clone(),
     };
     recorder = recorder.with_animation(Animation::new(title.clone(), physics.describe()));
@@ -254,7 +255,32 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         frames: end - start,
         excluded_frames: excluded,
     };
+    check_figures(rec, &measured, &window)?;
     Ok(Analysis { measured, window })
+}
+
+/// Every figure `loopy analyze` prints is finite and within
+/// [`bounds::FIGURE`], or the analysis fails naming it.
+fn check_figures(rec: &Recording, m: &Measured, w: &WindowReport) -> Result<(), JobError> {
+    let s = &m.summary;
+    let figures = [
+        ("window start t0, s", w.t0),
+        ("window end t1, s", w.t1),
+        ("measured time, s", w.measured_s),
+        ("omega_mc, rad/s", s.omega_mc),
+        ("omega_me, rad/s", s.omega_me),
+        ("omega_ce, rad/s", s.omega_ce),
+        ("turning distance", s.turning_distance),
+        ("mean link length, m", s.physics.link_length_m),
+        ("tangential speed in the valleys, m/s", w.speed_valleys_m_s),
+        ("tangential speed at the lobe tips, m/s", w.speed_tips_m_s),
+    ];
+    for (field, value) in figures {
+        bounds::FIGURE
+            .check_named(field, value, "the analysis")
+            .map_err(|k| k.at(std::path::Path::new(&rec.source.file)))?;
+    }
+    Ok(())
 }
 
 /// Writes the analysis: into `out` (summary.json, omega.png, ring.html,
@@ -315,27 +341,4 @@ fn title(rec: &Recording, model: &str) -> String {
         "Loopy {model}: {name}, {}, {rate} Hz, {} markers",
         s.format, s.marker_count
     )
-}
-
-/// Mean distance between neighbouring markers over the valid frames of
-/// `0..end`, m.
-fn mean_link(rec: &Recording, end: usize) -> f64 {
-    let (mut sum, mut count) = (0.0, 0usize);
-    for (row, _) in rec.positions[..end]
-        .iter()
-        .zip(&rec.valid[..end])
-        .filter(|(_, v)| **v)
-    {
-        let n = row.len();
-        for i in 0..n {
-            let (a, b) = (row[i], row[(i + 1) % n]);
-            sum += (a[0] - b[0]).hypot(a[1] - b[1]);
-            count += 1;
-        }
-    }
-    if count == 0 {
-        f64::NAN
-    } else {
-        sum / count as f64
-    }
 }

@@ -204,6 +204,7 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         Some(l) => l.map_err(|e| OutputError::io("read", path, e))?,
         None => return Err(fmt(1, "empty file, expected a trace header".into())),
     };
+    let head = crate::recording::strip_bom(&head);
     let cols: Vec<&str> = head.trim_end().split(',').collect();
     if cols.is_empty() || cols[0] != "t" || cols.len() % 3 != 1 {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));

@@ -15,9 +15,7 @@ use super::raw::Raw;
 use super::types::{Format, LengthUnit, SignedAxis};
 use super::vicon::is_unlabelled;
 
-/// Byte 2 of every C3D file.
-pub(super) const KEY: u8 = 0x50;
-const BLOCK: u64 = 512;
+pub(super) use super::c3d_scan::KEY;
 
 /// Groups of POINT whose labels are model outputs.
 const NOT_MARKERS: [&str; 6] = [
@@ -39,7 +37,7 @@ pub(super) fn looks_like(bytes: &[u8]) -> bool {
 }
 
 pub(super) fn parse(bytes: &[u8]) -> Result<Raw, ErrorKind> {
-    let declared_frames = check_header(bytes)?;
+    let declared_frames = super::c3d_scan::scan(bytes)?;
     // c3dio indexes unchecked in places; a corrupt file must give an error,
     // not take the caller down.
     let c3d = catch_unwind(AssertUnwindSafe(|| {
@@ -122,116 +120,4 @@ pub(super) fn parse(bytes: &[u8]) -> Result<Raw, ErrorKind> {
         planar: false,
         points,
     })
-}
-
-/// Checks the header fields that c3dio trusts, and returns the number of
-/// frames the header declares. Not a parser: four words at fixed offsets.
-fn check_header(bytes: &[u8]) -> Result<usize, ErrorKind> {
-    let len = bytes.len() as u64;
-    let bad = |byte: u64, field: &'static str, found: u64, bound: String| ErrorKind::C3dHeader {
-        at: Position::Byte(byte),
-        field,
-        found,
-        bound,
-    };
-    if len < BLOCK {
-        return Err(bad(
-            len,
-            "the file length",
-            len,
-            format!("the header alone is {BLOCK} bytes"),
-        ));
-    }
-    if bytes[1] != KEY {
-        return Err(bad(
-            1,
-            "the key byte",
-            bytes[1].into(),
-            format!("expected {KEY:#x}"),
-        ));
-    }
-    let param_block = u64::from(bytes[0]);
-    if param_block == 0 {
-        return Err(bad(
-            0,
-            "the parameter block number",
-            0,
-            "expected at least 1".into(),
-        ));
-    }
-    if len < BLOCK * param_block {
-        return Err(bad(
-            0,
-            "the parameter block number",
-            param_block,
-            format!("but the file has only {len} bytes"),
-        ));
-    }
-    let proc_at = BLOCK * (param_block - 1) + 3;
-    let big_endian = match bytes[proc_at as usize] {
-        0x54 | 0x55 => false, // Intel, DEC
-        0x56 => true,         // SGI/MIPS
-        p => {
-            return Err(bad(
-                proc_at,
-                "the processor type",
-                p.into(),
-                "expected 0x54 (Intel), 0x55 (DEC) or 0x56 (MIPS)".into(),
-            ))
-        }
-    };
-    // 1-based 16-bit header word, as the C3D manual numbers them.
-    let word = |n: usize| {
-        let b = [bytes[2 * n - 2], bytes[2 * n - 1]];
-        u64::from(if big_endian {
-            u16::from_be_bytes(b)
-        } else {
-            u16::from_le_bytes(b)
-        })
-    };
-    let (points, analog, first, last, data_block) = (word(2), word(3), word(4), word(5), word(9));
-    if data_block <= param_block {
-        return Err(bad(
-            16,
-            "the data start block",
-            data_block,
-            format!("it must come after the parameter block {param_block}"),
-        ));
-    }
-    if last < first {
-        return Err(bad(
-            8,
-            "the last frame",
-            last,
-            format!("it must be at least the first frame {first}"),
-        ));
-    }
-    let frames = last - first + 1;
-    if frames > u64::from(u16::MAX) {
-        return Err(bad(
-            6,
-            "the first frame",
-            first,
-            format!(
-                "with last frame {last} that is more than {} frames",
-                u16::MAX
-            ),
-        ));
-    }
-    let data_at = BLOCK * (data_block - 1);
-    // 8 bytes per point and 2 per analog sample is the smallest (integer)
-    // encoding, so this also bounds what c3dio allocates by the file size.
-    let needed = data_at + frames * (8 * points + 2 * analog);
-    if len < needed {
-        return Err(bad(
-            len,
-            "the file length",
-            len,
-            format!(
-                "the header declares {frames} frames of {points} points and {analog} analog \
-                 samples from block {data_block}, at least {needed} bytes (truncated file?)"
-            ),
-        ));
-    }
-    Ok(frames as usize)
 }

@@ -201,15 +201,30 @@ pub enum ErrorKind {
         max_gap_frames: usize,
     },
 
-    /// A C3D header field is out of its bounds (checked before the file is
-    /// handed to `c3dio`, whose parser would otherwise panic or over-allocate).
-    #[error("C3D header {at}: {field} is {found}, {bound}")]
+    /// A C3D header field or parameter is out of its bounds (checked by
+    /// `c3d_scan` before the file is handed to `c3dio`, whose parser would
+    /// otherwise panic or over-allocate).
+    #[error("C3D {at}: {field} is {found}, {bound}")]
     C3dHeader {
         at: Position,
         field: &'static str,
-        found: u64,
+        found: f64,
         bound: String,
     },
+
+    /// A value is outside its entry of the bound table ([`super::bounds`]).
+    #[error("{at}: {field} is {value}, expected {bound} ({why})")]
+    OutOfBound {
+        at: String,
+        field: &'static str,
+        value: f64,
+        bound: cell_firmware::Bound<f64>,
+        why: &'static str,
+    },
+
+    /// Two markers have one name: the cells could not be told apart.
+    #[error("marker {name:?} appears twice; every cell needs a marker of its own name")]
+    DuplicateName { name: String },
 
     /// Fewer whole frames in the C3D data section than its header declares.
     #[error(
@@ -278,7 +293,7 @@ pub enum FloorProblem {
     #[error(
         "the markers do not lie in one plane (spread off the best plane is {flatness:.3} of \
          the smaller in-plane spread, at most {max} allowed) and the file declares no \
-         vertical axis; set ReadOptions::vertical"
+         vertical axis; give the up axis with --vertical"
     )]
     NotFlat { flatness: f64, max: f64 },
     /// All points on one line or one spot: no plane.
@@ -287,7 +302,7 @@ pub enum FloorProblem {
     /// The fitted floor is tilted too far from the vertical axis.
     #[error(
         "the fitted floor normal is {tilt_deg:.1} degrees from {vertical}, at most \
-         {max_deg} allowed; set ReadOptions::vertical or max_tilt_deg"
+         {max_deg} allowed; give the up axis with --vertical"
     )]
     Tilted {
         vertical: SignedAxis,
@@ -297,7 +312,7 @@ pub enum FloorProblem {
     /// The fitted vertical axis is not the one the file declares.
     #[error(
         "the markers lie in the floor of a {fitted:?}-up frame, but the file declares \
-         {declared} up; set ReadOptions::vertical"
+         {declared} up; give the up axis with --vertical"
     )]
     Conflict {
         declared: SignedAxis,
@@ -306,7 +321,8 @@ pub enum FloorProblem {
 }
 
 impl ErrorKind {
-    pub(super) fn at(self, path: &std::path::Path) -> RecordingError {
+    /// This problem in the file `path`.
+    pub fn at(self, path: &std::path::Path) -> RecordingError {
         RecordingError {
             path: path.to_path_buf(),
             kind: self,

@@ -9,7 +9,9 @@
 //! # Ok::<(), ring_emulator::recording::RecordingError>(())
 //! ```
 
+pub mod bounds;
 mod c3d;
+mod c3d_scan;
 mod error;
 mod floor;
 mod gaps;
@@ -22,6 +24,7 @@ mod vicon;
 use std::borrow::Cow;
 use std::path::Path;
 
+pub use bounds::RecordingBound;
 pub use error::{ErrorKind, FloorProblem, HeaderProblem, Position, RecordingError};
 pub use floor::MAX_FLATNESS;
 pub use markers::MIN_MARKERS;
@@ -38,7 +41,7 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
         return Some(Format::C3d);
     }
     let text = String::from_utf8_lossy(bytes);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let text = strip_bom(&text);
     let first = text.lines().next().unwrap_or("").trim_end();
     if first == "t" || first.starts_with("t,x0,y0,theta0") {
         Some(Format::TraceCsv)
@@ -47,6 +50,12 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
     } else {
         None
     }
+}
+
+/// `text` without its UTF-8 byte-order mark, if it has one: the one place
+/// every text reader (trace.csv, Vicon CSV) drops it.
+pub fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
 /// Reads `path` into a clean recording of floor positions in metres.
@@ -102,6 +111,7 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
     }
     let chosen = markers::select(&raw.labels, &raw.skip_by_default, opts.markers.as_deref())?;
     let names: Vec<String> = chosen.iter().map(|&i| raw.labels[i].clone()).collect();
+    check_bounds(&raw, &chosen, &names)?;
     let scale = raw.units.metres();
     let metres = |p: [f64; 3]| p.map(|v| v * scale);
 
@@ -148,7 +158,7 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
     let filled = gaps::fill(&names, &raw.times_s, tracks, max_gap_frames)?;
     let excluded_frames = filled.valid.iter().filter(|v| !**v).count();
     let interpolated_frames = filled.markers.iter().map(|m| m.interpolated_frames).sum();
-    Ok(Recording {
+    let rec = Recording {
         source: SourceInfo {
             file: path.display().to_string(),
             format: raw.format,
@@ -167,7 +177,38 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
         times_s: raw.times_s,
         positions: filled.positions,
         valid: filled.valid,
-    })
+    };
+    bounds::LINK_M.check(rec.mean_link_m(rec.len()), "the valid frames")?;
+    Ok(rec)
+}
+
+/// The bound table's checks on what the file claims: rate, frames, times,
+/// marker count and names, coordinates (in metres).
+fn check_bounds(raw: &Raw, chosen: &[usize], names: &[String]) -> Result<(), ErrorKind> {
+    use bounds::{COORDINATE_M, FRAMES, MARKERS, RATE_HZ, TIME_S};
+    RATE_HZ.check(raw.frame_rate_hz, "the file")?;
+    FRAMES.check(raw.times_s.len() as f64, "the file")?;
+    for (i, &t) in raw.times_s.iter().enumerate() {
+        TIME_S.check(t, format!("frame {} of the file", i + 1))?;
+    }
+    MARKERS.check(chosen.len() as f64, "the markers selected")?;
+    if let Some(name) = bounds::first_duplicate(names.iter().map(String::as_str)) {
+        return Err(ErrorKind::DuplicateName { name: name.into() });
+    }
+    let scale = raw.units.metres();
+    for (f, row) in raw.points.iter().enumerate() {
+        for (&i, name) in chosen.iter().zip(names) {
+            if let Some(p) = row[i] {
+                for (v, axis) in p.iter().zip(["x", "y", "z"]) {
+                    COORDINATE_M.check(
+                        v * scale,
+                        format!("frame {} of the file, marker {name} {axis}", f + 1),
+                    )?;
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// What the unknown content looks like, for the error message.
@@ -191,11 +232,21 @@ fn describe_unknown(path: &Path, bytes: &[u8]) -> String {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
-        Some("c3d") if bytes.len() >= 2 => format!(
-            "{what}; the name ends in .c3d but byte 2 is {:#04x}, not the C3D key {:#04x}",
-            bytes[1],
-            c3d::KEY
-        ),
+        Some("c3d") if bytes.len() >= 2 => {
+            let wrong = if bytes[1] != c3d::KEY {
+                format!(
+                    "its byte 1 is {:#04x}, not the C3D key {:#04x}",
+                    bytes[1],
+                    c3d::KEY
+                )
+            } else {
+                format!(
+                    "its byte 0 (the parameter block number) is {:#04x}, expected 0x01 to 0x1f",
+                    bytes[0]
+                )
+            };
+            format!("{what}; the name ends in .c3d but {wrong}")
+        }
         _ => what,
     }
 }

@@ -44,12 +44,7 @@ pub(super) fn read(path: &Path) -> Result<Raw, ErrorKind> {
     }
     let t = &trace.t;
     let n = t.len();
-    if n < 2 {
-        return Err(ErrorKind::FrameRate {
-            at: Position::Row(1),
-            found: "undefined by a single sample".into(),
-        });
-    }
+    super::bounds::FRAMES.check(n as f64, "the data rows")?;
     // Each step is checked against the median step, so that one missing
     // sample is named where it is; the rate is then from the mean step.
     let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();

@@ -340,6 +340,26 @@ impl Recording {
         self.source.marker_count
     }
 
+    /// Mean distance between neighbouring cells over the valid frames of
+    /// `0..end`, m (NaN without a valid frame).
+    pub fn mean_link_m(&self, end: usize) -> f64 {
+        let (mut sum, mut count) = (0.0, 0usize);
+        let frames = self.positions.iter().zip(&self.valid).take(end);
+        for (row, _) in frames.filter(|(_, v)| **v) {
+            let n = row.len();
+            for i in 0..n {
+                let (a, b) = (row[i], row[(i + 1) % n]);
+                sum += (a[0] - b[0]).hypot(a[1] - b[1]);
+                count += 1;
+            }
+        }
+        if count == 0 {
+            f64::NAN
+        } else {
+            sum / count as f64
+        }
+    }
+
     /// The maximal runs of consecutive valid frames, in order.
     pub fn valid_windows(&self) -> Vec<Range<usize>> {
         let mut out = Vec::new();

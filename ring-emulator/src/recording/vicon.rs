@@ -48,7 +48,7 @@ type Points = Vec<Option<[f64; 3]>>;
 
 /// Parses a Nexus "Trajectories" export.
 pub(super) fn parse(text: &str) -> Result<Raw, ErrorKind> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let text = super::strip_bom(text);
     // A final line end does not start another line.
     let text = text.strip_suffix('\n').unwrap_or(text);
     let mut lines = text
@@ -350,7 +350,6 @@ pub(super) fn is_unlabelled(name: &str) -> bool {
 }
 
 fn first_field(line: &str) -> &str {
-    let line = line.strip_prefix('\u{feff}').unwrap_or(line);
     line.split([',', ';', '\t']).next().unwrap_or("").trim()
 }
 

@@ -82,7 +82,7 @@ fn c3d_header_bounds_are_checked_before_c3dio() {
             k,
             ErrorKind::C3dHeader {
                 field: "the parameter block number",
-                found: 0,
+                found: 0.0,
                 ..
             }
         ),
@@ -116,7 +116,7 @@ fn c3d_header_bounds_are_checked_before_c3dio() {
             k,
             ErrorKind::C3dHeader {
                 field: "the processor type",
-                found: 0x99,
+                found: 153.0,
                 ..
             }
         ),
@@ -129,7 +129,7 @@ fn c3d_header_bounds_are_checked_before_c3dio() {
             matches!(
                 k,
                 ErrorKind::C3dHeader {
-                    field: "the file length",
+                    field: "the file length" | "the frame range (last - first + 1)",
                     ..
                 } | ErrorKind::C3dFrames { .. }
             ),

@@ -201,7 +201,18 @@ fn unknown_format_says_what_it_saw() {
         &ReadOptions::default(),
     ));
     assert!(
-        k.to_string().contains("ends in .c3d but byte 2 is 0x72"),
+        k.to_string()
+            .contains("ends in .c3d but its byte 1 is 0x72"),
+        "{k}"
+    );
+    // The first byte is the one that is wrong, and is named.
+    let k = kind(read(
+        &tmp("ff.c3d", &[0xff, 0x50, 0, 0]),
+        &ReadOptions::default(),
+    ));
+    assert!(
+        k.to_string()
+            .contains("its byte 0 (the parameter block number) is 0xff, expected 0x01 to 0x1f"),
         "{k}"
     );
     let k = kind(read(&tmp("empty.csv", b""), &ReadOptions::default()));

@@ -85,7 +85,16 @@ fn trace_time_must_increase_evenly() {
         &trace_file("one.csv", &ring_rows(1, 0.05)),
         &ReadOptions::default(),
     ));
-    assert!(matches!(k, ErrorKind::FrameRate { .. }), "{k}");
+    assert!(
+        matches!(
+            k,
+            ErrorKind::OutOfBound {
+                field: "number of frames",
+                ..
+            }
+        ),
+        "{k}"
+    );
 }
 
 #[test]
