@@ -9,7 +9,9 @@ use std::process::{Command, Output};
 use ring_emulator::jobs::analyze::{analyze, AnalyzeSpec};
 use ring_emulator::jobs::Stop;
 use ring_emulator::output::Summary;
-use ring_emulator::recording::{read, GapKind, ReadOptions, Recording};
+use ring_emulator::recording::{
+    invariants, read, ErrorKind, GapKind, Position, ReadOptions, Recording,
+};
 
 fn loopy() -> Command {
     Command::new(env!("CARGO_BIN_EXE_loopy"))
@@ -452,5 +454,104 @@ fn bad_input_is_refused_with_exit_code_2_and_nothing_written() {
         "analyze takes only v=VALUE and s=VALUE",
     );
     refused(&dir.join("missing.csv"), &[], "cannot read");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The hostile files of the issue (made by `recording::invariants`, not
+/// checked in): each is refused with exit code 2, a message that names the
+/// file, the field and the bound, and nothing written.
+#[test]
+fn crafted_recordings_are_refused_naming_the_file_field_and_bound() {
+    let dir = scratch("crafted");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, bytes, needle) in invariants::crafted() {
+        let p = dir.join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        refused(&p, &[], needle);
+        refused(&p, &[], &p.display().to_string());
+        refused(&p, &[], "expected");
+    }
+    for (name, bytes) in invariants::accepted() {
+        let p = dir.join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        ok(loopy()
+            .arg("analyze")
+            .arg(&p)
+            .arg("--out")
+            .arg(dir.join(format!("{name}.out")))
+            .output()
+            .unwrap());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The C3D that claims 2^47 frames is refused by the pre-scan, before c3dio
+/// allocates anything: the error is the scan's, naming the parameter.
+#[test]
+fn a_c3d_claiming_2_pow_47_frames_is_refused_before_c3dio() {
+    let dir = scratch("long-frames");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (name, bytes, _) = invariants::crafted().remove(0);
+    assert_eq!(name, "long-frames.c3d");
+    assert!((130_000..140_000).contains(&bytes.len()), "{}", bytes.len());
+    let p = dir.join(name);
+    std::fs::write(&p, &bytes).unwrap();
+    let e = read(&p, &ReadOptions::default()).unwrap_err();
+    assert!(
+        matches!(
+            e.kind,
+            ErrorKind::C3dHeader {
+                at: Position::Parameter("POINT:LONG_FRAMES"),
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A 2-row trace is a reading error with its bound, not a writing one.
+#[test]
+fn a_two_row_trace_is_refused_while_reading() {
+    let dir = scratch("two-rows");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("two.csv");
+    let rows = invariants::ring(2, 5, 10.0);
+    std::fs::write(&p, invariants::trace_csv(&[0.0, 0.1], &rows)).unwrap();
+    refused(
+        &p,
+        &[],
+        "two.csv: the data rows: number of frames is 2, expected a whole number from 4",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The floor messages name the flag, not the library option.
+#[test]
+fn floor_messages_name_the_vertical_flag() {
+    let dir = scratch("tilted");
+    std::fs::create_dir_all(&dir).unwrap();
+    let vicon = String::from_utf8(std::fs::read(fixture("vicon_zup.csv")).unwrap()).unwrap();
+    // Markers raised with x: a floor tilted about 45 degrees.
+    let tilted: String = vicon
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let numbers = f.len() > 4 && f[0].parse::<u32>().is_ok();
+            if !numbers {
+                return format!("{l}\n");
+            }
+            let mut out: Vec<String> = f.iter().map(|s| s.to_string()).collect();
+            for m in (2..f.len()).step_by(3) {
+                if let (Ok(x), Ok(_)) = (f[m].parse::<f64>(), f[m + 2].parse::<f64>()) {
+                    out[m + 2] = format!("{}", x);
+                }
+            }
+            out.join(",") + "\n"
+        })
+        .collect();
+    let p = dir.join("tilted.csv");
+    std::fs::write(&p, tilted).unwrap();
+    refused(&p, &[], "give the up axis with --vertical");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -287,7 +287,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<usize, ErrorKind> {
         }
     }
     let analog_used = first_number("ANALOG", "USED").unwrap_or(0.0);
-    if analog_used * per_channel as f64 != analog as f64 {
+    if analog_used * per_channel as f64 != analog as f64 || (analog == 0 && analog_used != 0.0) {
         return Err(param(
             "ANALOG:USED",
             analog_used,

@@ -204,7 +204,7 @@ pub enum ErrorKind {
     /// A C3D header field or parameter is out of its bounds (checked by
     /// `c3d_scan` before the file is handed to `c3dio`, whose parser would
     /// otherwise panic or over-allocate).
-    #[error("C3D {at}: {field} is {found}, {bound}")]
+    #[error("C3D {at}: {field} is {}, {bound}", cell_firmware::Num(*.found))]
     C3dHeader {
         at: Position,
         field: &'static str,
@@ -213,7 +213,7 @@ pub enum ErrorKind {
     },
 
     /// A value is outside its entry of the bound table ([`super::bounds`]).
-    #[error("{at}: {field} is {value}, expected {bound} ({why})")]
+    #[error("{at}: {field} is {}, expected {bound} ({why})", cell_firmware::Num(*.value))]
     OutOfBound {
         at: String,
         field: &'static str,
@@ -223,7 +223,7 @@ pub enum ErrorKind {
     },
 
     /// Two markers have one name: the cells could not be told apart.
-    #[error("marker {name:?} appears twice; every cell needs a marker of its own name")]
+    #[error("marker {name:?} appears twice; expected a distinct name for every cell's marker")]
     DuplicateName { name: String },
 
     /// Fewer whole frames in the C3D data section than its header declares.

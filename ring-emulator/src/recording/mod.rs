@@ -15,6 +15,7 @@ mod c3d_scan;
 mod error;
 mod floor;
 mod gaps;
+pub mod invariants;
 mod markers;
 mod raw;
 mod trace;
