@@ -13,10 +13,10 @@ use super::{read, ReadOptions, Recording};
 use crate::jobs::analyze::{analyze, AnalyzeSpec};
 use crate::jobs::Stop;
 
-/// Reads `path` with the default options and checks the invariants; the
-/// recording if it was accepted. `Err` names the broken invariant.
-pub fn check_file(path: &Path) -> Result<Option<Recording>, String> {
-    let rec = match read(path, &ReadOptions::default()) {
+/// Reads `path` with `opts` and checks the invariants; the recording if it
+/// was accepted. `Err` names the broken invariant.
+pub fn check_file(path: &Path, opts: &ReadOptions) -> Result<Option<Recording>, String> {
+    let rec = match read(path, opts) {
         Ok(rec) => rec,
         Err(e) => {
             let msg = e.to_string();
