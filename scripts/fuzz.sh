@@ -23,7 +23,8 @@ case $secs in '' | *[!0-9]*)
 esac
 
 # crate:target, in the order they run.
-all=(fuzz-cell:frame_decoder fuzz-cell:cell fuzz-dynamixel:decoder fuzz-dynamixel:device fuzz-dynamixel:bus)
+all=(fuzz-cell:frame_decoder fuzz-cell:cell fuzz-dynamixel:decoder fuzz-dynamixel:device fuzz-dynamixel:bus
+    fuzz-recording:trace fuzz-recording:vicon fuzz-recording:c3d fuzz-recording:goals fuzz-recording:body fuzz-recording:faults)
 runs=()
 if [ $# -eq 0 ]; then
     runs=("${all[@]}")
@@ -49,7 +50,7 @@ if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
     cargo install cargo-fuzz --locked
 fi
 
-# One target directory for both crates: libFuzzer and the shared
+# One target directory for every crate: libFuzzer and the shared
 # dependencies build once.
 target_dir=$PWD/target/fuzz
 summary=()

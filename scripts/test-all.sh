@@ -146,7 +146,7 @@ echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the hos
 # With nightly: every target built with cargo-fuzz (installed when
 # missing, about 40 s) and its seeds run once; FUZZ_SECONDS=N fuzzes each
 # target N s instead. The long run is scripts/fuzz.sh.
-for c in fuzz-cell fuzz-dynamixel; do
+for c in fuzz-cell fuzz-dynamixel fuzz-recording; do
     echo "== crates/$c: fmt, clippy, seeds"
     (
         cd "crates/$c"

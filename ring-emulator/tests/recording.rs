@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use ring_emulator::recording::{
-    read, Format, GapKind, LengthUnit, ReadOptions, Recording, SignedAxis, SourceInfo,
+    invariants, read, Format, GapKind, LengthUnit, ReadOptions, Recording, SignedAxis, SourceInfo,
     VerticalChoice,
 };
 
@@ -208,4 +208,53 @@ fn bare_marker_names_reorder_every_format() {
             .iter()
             .any(|g| g.marker_index == 10 && g.kind == GapKind::TooLong));
     }
+}
+
+/// The invariants of `recording::invariants` (the fuzz targets' checks) on
+/// the crafted files, the generator's good files and random corruptions of
+/// every fixture: no panic, a refusal names the file, an accepted file is
+/// inside every bound with finite figures.
+#[test]
+fn the_fuzz_invariants_hold_on_crafted_and_corrupted_files() {
+    let dir = std::env::temp_dir().join(format!("loopy-rec-inv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let opts = ReadOptions::default();
+    for (name, bytes, _) in invariants::crafted() {
+        let p = dir.join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        let got = invariants::check_file(&p, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(got.is_none(), "{name} was accepted");
+    }
+    for (name, bytes) in invariants::accepted() {
+        let p = dir.join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        let got = invariants::check_file(&p, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(got.is_some(), "{name} was refused");
+    }
+    let mut rng = fastrand::Rng::with_seed(11);
+    for name in ["trace.csv", "vicon_zup.csv", "c3d_zup.c3d"] {
+        let good = std::fs::read(fixture(name)).unwrap();
+        let p = dir.join(format!("mutated-{name}"));
+        for i in 0..60 {
+            let mut b = good.clone();
+            match i % 3 {
+                0 => b.truncate(rng.usize(0..good.len())),
+                1 => {
+                    for _ in 0..1 + i % 5 {
+                        let at = rng.usize(0..b.len().min(3000));
+                        b[at] = rng.u8(..);
+                    }
+                }
+                _ => {
+                    let at = rng.usize(0..b.len());
+                    b[at] = *b"0123456789-.e,\n".get(rng.usize(0..15)).unwrap_or(&b'0');
+                }
+            }
+            std::fs::write(&p, &b).unwrap();
+            if let Err(e) = invariants::check_file(&p, &opts) {
+                panic!("{name} mutation {i}: {e}");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -30,10 +30,21 @@ fn target_of(format: Format) -> &'static str {
 fn seeds() -> Vec<(&'static str, String, Vec<u8>, Option<bool>)> {
     let mut out = Vec::new();
     let mocap = root().join("../../ring-emulator/tests/fixtures/mocap");
-    for name in ["trace.csv", "vicon_zup.csv", "vicon_yup.csv", "c3d_zup.c3d", "c3d_yup.c3d"] {
+    for name in [
+        "trace.csv",
+        "vicon_zup.csv",
+        "vicon_yup.csv",
+        "c3d_zup.c3d",
+        "c3d_yup.c3d",
+    ] {
         let bytes = std::fs::read(mocap.join(name)).expect("the mocap fixtures");
         let format = detect(&bytes).expect("a fixture of a known format");
-        out.push((target_of(format), format!("fixture-{name}"), bytes, Some(true)));
+        out.push((
+            target_of(format),
+            format!("fixture-{name}"),
+            bytes,
+            Some(true),
+        ));
     }
     for (name, bytes) in invariants::accepted() {
         let format = detect(&bytes).expect("a generated file of a known format");
@@ -41,19 +52,36 @@ fn seeds() -> Vec<(&'static str, String, Vec<u8>, Option<bool>)> {
     }
     for (name, bytes, _) in invariants::crafted() {
         let format = detect(&bytes).expect("a crafted file of a known format");
-        out.push((target_of(format), format!("crafted-{name}"), bytes, Some(false)));
+        out.push((
+            target_of(format),
+            format!("crafted-{name}"),
+            bytes,
+            Some(false),
+        ));
     }
     let mut goals = GoalsWriter::new(Vec::new(), 3).expect("in memory");
     for k in 0..20 {
         let t = 0.01 * f64::from(k + 1);
         let g = [0.1 * t.sin(), -0.2, 0.3 * t];
-        goals.push(t, &g, &[true, k % 5 != 0, true]).expect("in memory");
+        goals
+            .push(t, &g, &[true, k % 5 != 0, true])
+            .expect("in memory");
     }
-    out.push(("goals", "goals.csv".into(), goals.finish().expect("in memory"), None));
+    out.push((
+        "goals",
+        "goals.csv".into(),
+        goals.finish().expect("in memory"),
+        None,
+    ));
     let body = BodyFile::new(36, &Default::default()).to_json_pretty();
     out.push(("body", "body.json".into(), body.into_bytes(), None));
     let faults = "# a reboot, a cut link, a silent cell\nreboot:1@1\ncut:3@2+1\nsilent:2@1+0.5\n";
-    out.push(("faults", "faults.txt".into(), faults.as_bytes().to_vec(), None));
+    out.push((
+        "faults",
+        "faults.txt".into(),
+        faults.as_bytes().to_vec(),
+        None,
+    ));
     out
 }
 
@@ -67,8 +95,9 @@ fn main() {
                 format: Some(format),
                 ..ReadOptions::default()
             };
-            let got = fuzz_recording::with_file(&name, &bytes, |p| invariants::check_file(p, &opts))
-                .unwrap_or_else(|broken| panic!("seed {target}/{name}: {broken}"));
+            let got =
+                fuzz_recording::with_file(&name, &bytes, |p| invariants::check_file(p, &opts))
+                    .unwrap_or_else(|broken| panic!("seed {target}/{name}: {broken}"));
             assert_eq!(got.is_some(), accepted, "seed {target}/{name}");
         }
         let path = root().join("seeds").join(target).join(&name);
