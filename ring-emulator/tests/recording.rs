@@ -258,3 +258,21 @@ fn the_fuzz_invariants_hold_on_crafted_and_corrupted_files() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Found by the `c3d` fuzz target: a group id of -127 made c3dio number its
+/// missing standard groups past 127 (an i8 overflow, a panic in debug
+/// builds). The pre-scan refuses it first.
+#[test]
+fn regression_a_c3d_group_id_past_119_is_refused_before_c3dio() {
+    let dir = std::env::temp_dir().join(format!("loopy-rec-gid-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut b = invariants::c3d(10.0, &invariants::ring(60, 36, 10.0), &[]);
+    // The first group (POINT) is the first entry: its id byte at 512 + 4 + 1.
+    assert_eq!(&b[512 + 6..512 + 11], b"POINT");
+    b[512 + 5] = (-127i8) as u8;
+    let p = dir.join("gid.c3d");
+    std::fs::write(&p, &b).unwrap();
+    let e = read(&p, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("a group id is -127, expected -1 to -119"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

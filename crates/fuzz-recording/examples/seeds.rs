@@ -10,6 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
+use fuzz_seeds::Seeds;
 use ring_emulator::body::BodyFile;
 use ring_emulator::output::GoalsWriter;
 use ring_emulator::recording::{detect, invariants, Format, ReadOptions};
@@ -86,8 +87,7 @@ fn seeds() -> Vec<(&'static str, String, Vec<u8>, Option<bool>)> {
 }
 
 fn main() {
-    let check = std::env::args().any(|a| a == "--check");
-    let mut stale = Vec::new();
+    let out = Seeds::from_args(env!("CARGO_MANIFEST_DIR"));
     for (target, name, bytes, accepted) in seeds() {
         if let Some(accepted) = accepted {
             let format = detect(&bytes).expect("a known format");
@@ -100,21 +100,6 @@ fn main() {
                     .unwrap_or_else(|broken| panic!("seed {target}/{name}: {broken}"));
             assert_eq!(got.is_some(), accepted, "seed {target}/{name}");
         }
-        let path = root().join("seeds").join(target).join(&name);
-        if check {
-            if std::fs::read(&path).ok().as_deref() != Some(&bytes[..]) {
-                stale.push(path.display().to_string());
-            }
-        } else {
-            std::fs::create_dir_all(path.parent().expect("a seed directory")).expect("seeds/");
-            std::fs::write(&path, &bytes).expect("a seed file");
-        }
-    }
-    if !stale.is_empty() {
-        eprintln!(
-            "seeds differ from examples/seeds.rs (run it without --check):\n{}",
-            stale.join("\n")
-        );
-        std::process::exit(1);
+        out.write(target, &name, &bytes);
     }
 }

@@ -13,6 +13,8 @@ use super::error::{ErrorKind, Position};
 /// Byte 2 of every C3D file.
 pub(super) const KEY: u8 = 0x50;
 const BLOCK: usize = 512;
+/// The largest group id c3dio can add its 8 standard groups after.
+const MAX_GROUP_ID: i8 = 119;
 
 /// The file's bytes, read with the parameter block's processor type.
 struct Reader<'a> {
@@ -345,6 +347,11 @@ fn walk<'a>(r: &Reader<'a>, start: usize, end: usize) -> Result<Vec<Param<'a>>, 
         let offset = usize::from(r.u16(name_end, end)?);
         let next = name_end + offset;
         let mut i = name_end + 2;
+        // c3dio numbers up to 8 missing standard groups after the largest
+        // id, in an i8.
+        if id < -MAX_GROUP_ID {
+            return Err(bad(at, "a group id", f64::from(id), "expected -1 to -119"));
+        }
         if id < 0 {
             let desc = usize::from(r.u8(i, end)?);
             if i + 1 + desc > end {
