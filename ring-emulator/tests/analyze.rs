@@ -207,7 +207,7 @@ fn every_format_gives_the_traces_metrics_where_no_marker_is_missing() {
     let base = scratch("mocap-window");
     let trace = analyzed(&fixture("trace.csv"), &window, &base.join("trace"));
     for name in MOCAP {
-        let s = analyzed(&fixture(name), &window, &base.join(name));
+        let s = analyzed(&fixture(name), &window, &base.join(format!("{name}.out")));
         let d = largest_difference(&s, &trace);
         assert!(
             d <= tolerance(name),
@@ -233,7 +233,7 @@ fn gaps_are_counted_and_every_format_agrees_over_the_whole_recording() {
     assert_eq!(src["excluded_frames"], 17);
     assert!(src["floor"]["tilt_deg"].as_f64().unwrap() < 1.0);
     for name in &MOCAP[1..] {
-        let s = analyzed(&fixture(name), &[], &base.join(name));
+        let s = analyzed(&fixture(name), &[], &base.join(format!("{name}.out")));
         let d = largest_difference(&s, &first);
         assert!(d <= tolerance(name), "{name}: {d:e}");
         assert_eq!(s.source.as_ref().unwrap()["excluded_frames"], 17, "{name}");
