@@ -148,7 +148,7 @@ echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the hos
 # target N s instead. The long run is scripts/fuzz.sh.
 echo "== crates/fuzz-seeds (their seed writer): fmt, clippy"
 (cd crates/fuzz-seeds && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
-for c in fuzz-cell fuzz-dynamixel; do
+for c in fuzz-cell fuzz-dynamixel fuzz-recording; do
     echo "== crates/$c: fmt, clippy, seeds"
     (
         cd "crates/$c"

@@ -8,7 +8,6 @@ use cell_firmware::Params;
 use clap::{Args, Subcommand, ValueEnum};
 
 use super::args::{BodyArgs, BudgetArgs};
-use super::parse::{duration, parse_cells, parse_param, real, seconds, ArgError, Range};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -20,7 +19,9 @@ use crate::jobs::{JobError, Stop};
 use crate::measure::recorder::physics_info;
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::output::{OutputDir, MODEL_RECORDING};
+use crate::parse::{duration, parse_cells, parse_param, real, seconds, ArgError};
 use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
+use cell_firmware::Bound;
 
 /// Arguments of `loopy analyze`.
 #[derive(Args, Debug)]
@@ -126,8 +127,13 @@ fn parse_axis(s: &str) -> Result<SignedAxis, String> {
         .ok_or_else(|| format!("{s:?} is not an axis; one of +X, -X, +Y, -Y, +Z, -Z"))
 }
 
-/// `v=VALUE` or `s=VALUE`, checked against the parameter's bound.
-fn parse_transport(s: &str) -> Result<(String, f64), ArgError> {
+/// `v=VALUE` or `s=VALUE`, checked against the parameter's bound; the
+/// error with its cause, since clap prints only an error's own message.
+fn parse_transport(s: &str) -> Result<(String, f64), String> {
+    transport(s).map_err(|e| crate::chain::Chain(&e).to_string())
+}
+
+fn transport(s: &str) -> Result<(String, f64), ArgError> {
     let o = parse_param(s)?;
     let limit = match o.key.as_str() {
         "v" | "s" => Params::limit(&o.key),
@@ -288,7 +294,7 @@ pub struct ExportBodyArgs {
     models: BodyArgs,
     /// Mass of one cell, kg, > 0 and <= 100 (only engines with inertia
     /// use it) [default: 0.12, an estimate].
-    #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Range::positive_to(100.0)))]
+    #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Bound::<f64>::positive_to(100.0)))]
     mass_per_cell: Option<f64>,
     /// Where to write it.
     #[arg(long, value_name = "FILE", default_value = "body.json")]

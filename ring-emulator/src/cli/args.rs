@@ -6,16 +6,16 @@ use std::path::PathBuf;
 use cell_firmware::{Params, Preset, SyncMode};
 use clap::{Args, ValueEnum};
 
-use super::parse::{
-    build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
-    Range,
-};
 use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::hardware::{OnStop, ReadMode};
 use crate::jobs::experiment::Kind;
 use crate::jobs::{Guard, Stop};
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB, MAX_OUTPUT_MB};
+use crate::parse::{
+    build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
+};
 use crate::sim::Mode;
+use cell_firmware::Bound;
 
 /// The model: ring size, preset and parameter overrides.
 #[derive(Args, Debug, Clone)]
@@ -77,7 +77,7 @@ pub struct BudgetArgs {
     /// timeseries.csv, goals.csv, summary.json's fault entries) is
     /// estimated above this many MB (1 MB = 1e6 bytes),
     /// and never write one past it; > 0 and <= 1000000.
-    #[arg(long, value_name = "MB", default_value_t = DEFAULT_MAX_OUTPUT_MB, allow_negative_numbers = true, value_parser = real("--max-output-mb", Range::positive_to(MAX_OUTPUT_MB)))]
+    #[arg(long, value_name = "MB", default_value_t = DEFAULT_MAX_OUTPUT_MB, allow_negative_numbers = true, value_parser = real("--max-output-mb", Bound::<f64>::positive_to(MAX_OUTPUT_MB)))]
     pub max_output_mb: f64,
 }
 

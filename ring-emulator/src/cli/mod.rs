@@ -1,10 +1,10 @@
 //! The `loopy` command line: one module per group of subcommands, the
-//! argument groups they share, the value parsers, and how results print.
+//! argument groups they share, and how results print; the value parsers
+//! are [`crate::parse`], shared with the robot's schedules.
 //!
 //! | module | holds |
 //! |---|---|
 //! | [`args`] | the shared groups (model, body, output), one value enum per concept |
-//! | [`parse`] | value parsers (`key=value`, ID lists, rates, names) and [`ArgError`] |
 //! | [`run`] | `run`, `bench`, `dispersion`, `presets` |
 //! | [`experiment`] | `experiment`, `morphospace`, `merge` |
 //! | [`hardware`] | `serve-bus`, `drive` |
@@ -16,21 +16,20 @@ pub mod analyze;
 pub mod args;
 pub mod experiment;
 pub mod hardware;
-pub mod parse;
 pub mod report;
 pub mod run;
 pub mod signals;
 
-use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::chain::Chain;
 use crate::hardware::{DriveError, ServeError};
 use crate::jobs::{JobError, Stop};
+pub use crate::parse::ArgError;
 use crate::sim::qemu::QemuError;
-pub use parse::ArgError;
 
 /// The Loopy ring emulator: N servo cells running the paper's morphogen
 /// chemistry, over simulated serial links, on a simulated floor.
@@ -74,59 +73,36 @@ enum Command {
 }
 
 /// Why a command failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// A value on the command line.
-    Args(ArgError),
+    #[error(transparent)]
+    Args(#[from] ArgError),
     /// A job.
-    Job(JobError),
+    #[error(transparent)]
+    Job(#[from] JobError),
     /// The robot run.
-    Drive(DriveError),
+    #[error(transparent)]
+    Drive(#[from] DriveError),
     /// The emulated robot on pseudo-terminals.
-    Serve(ServeError),
+    #[error(transparent)]
+    Serve(#[from] ServeError),
     /// QEMU for `--qemu-cells`.
-    Qemu(QemuError),
+    #[error("--qemu-cells")]
+    Qemu(#[from] QemuError),
     /// `--qemu-cells` in fast mode.
+    #[error("--qemu-cells needs --mode fidelity: QEMU cells talk over the links")]
     QemuNeedsFidelity,
     /// A file named on the command line that does not exist.
+    #[error("{} does not exist", .0.display())]
     NoFile(PathBuf),
     /// The signal handlers could not be installed.
-    Signals(std::io::Error),
+    #[error("cannot install the Ctrl-C/SIGTERM handlers")]
+    Signals(#[source] std::io::Error),
     /// An output path that would overwrite an input, or of the wrong kind.
-    Paths(crate::output::paths::OutputClash),
+    #[error(transparent)]
+    Paths(#[from] crate::output::paths::OutputClash),
 }
-
-impl fmt::Display for CliError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CliError::Args(e) => write!(f, "{e}"),
-            CliError::Job(e) => write!(f, "{e}"),
-            CliError::Drive(e) => write!(f, "{e}"),
-            CliError::Serve(e) => write!(f, "{e}"),
-            CliError::Qemu(e) => write!(f, "--qemu-cells: {e}"),
-            CliError::QemuNeedsFidelity => {
-                f.write_str("--qemu-cells needs --mode fidelity: QEMU cells talk over the links")
-            }
-            CliError::NoFile(p) => write!(f, "{} does not exist", p.display()),
-            CliError::Signals(e) => write!(f, "cannot install the Ctrl-C/SIGTERM handlers: {e}"),
-            CliError::Paths(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for CliError {}
-
-macro_rules! from {
-    ($($t:ty => $v:ident),*) => {$(
-        impl From<$t> for CliError {
-            fn from(e: $t) -> Self {
-                CliError::$v(e)
-            }
-        }
-    )*};
-}
-from!(ArgError => Args, JobError => Job, DriveError => Drive, ServeError => Serve, QemuError => Qemu);
-from!(crate::output::paths::OutputClash => Paths);
 
 impl From<crate::sim::RingError> for CliError {
     fn from(e: crate::sim::RingError) -> Self {
@@ -166,7 +142,7 @@ pub fn main() -> ExitCode {
         // Ctrl-C) counts as stopped.
         match (r, stop.requested()) {
             (Err(e), Some(signal)) if !matches!(e, CliError::Job(JobError::Interrupted { .. })) => {
-                eprintln!("error: {e}");
+                eprintln!("error: {}", Chain(&e));
                 Err(CliError::Job(JobError::Interrupted { signal }))
             }
             (r, _) => r,
@@ -175,7 +151,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", Chain(&e));
             match e {
                 CliError::Job(JobError::Interrupted { signal }) => {
                     ExitCode::from(signals::exit_code(signal))

@@ -7,7 +7,6 @@ use cell_firmware::Preset;
 use clap::Args;
 
 use super::args::{BodyArgs, ModeArg, ModelArgs, OutputArgs, SyncArg, TraceArgs};
-use super::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, Range};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -16,6 +15,7 @@ use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
 use crate::output::paths::{check_outputs, Input, Output};
+use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, SEED};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};
@@ -31,7 +31,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "600", allow_negative_numbers = true, value_parser = seconds("--seconds"))]
     seconds: f64,
     /// Seed of the initial noise and of the link faults.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", Range::SEED))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<u64>("--seed", SEED))]
     seed: u64,
     /// fidelity: every byte over links and servo buses; fast: direct exchange.
     #[arg(long, value_enum, default_value_t = ModeArg::Fidelity)]
@@ -83,7 +83,8 @@ pub struct RunArgs {
 }
 
 fn parse_fault(text: &str) -> Result<Fault, String> {
-    text.parse().map_err(|e: FaultError| e.to_string())
+    text.parse()
+        .map_err(|e: FaultError| crate::chain::Chain(&e).to_string())
 }
 
 /// The faults of --fault and --faults, in time order.

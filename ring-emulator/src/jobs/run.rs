@@ -17,14 +17,17 @@ use nalgebra::Point2;
 use super::error::{metrics_at, JobError};
 use super::guard::{check_seconds, Guard, Stop};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
+use crate::measure::recovery::Recovery;
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
-use crate::output::budget::{check_goals, check_summary, check_trace, trace_stopped_note};
+use crate::output::budget::{check_summary, trace_stopped_note};
+use crate::output::goals::check_goals;
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
+use crate::output::trace::check_trace;
 use crate::output::GoalsWriter;
 use crate::output::{OutputDir, Summary};
 use crate::sim::faults::ticks::run_ticks;
-use crate::sim::faults::{FaultInjector, FaultSchedule, Recovery};
+use crate::sim::faults::{FaultInjector, FaultSchedule};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
 
 /// Robot seconds between rows of `trace.csv` by default: the metric

@@ -16,8 +16,8 @@
 //! Time is in integer nanoseconds of robot time so that long runs do not
 //! drift.
 
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use std::fmt;
 
 /// Nanoseconds of robot time.
 pub type Nanos = u64;
@@ -95,11 +95,13 @@ impl LineConfig {
 }
 
 /// A line configuration that cannot be simulated.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum LinkError {
     /// The baud rate is zero.
+    #[error("the baud rate must be positive")]
     ZeroBaud,
     /// A probability outside 0..=1.
+    #[error("the {name} must be a probability in 0..=1, got {rate}")]
     BadRate {
         /// Which rate.
         name: &'static str,
@@ -107,6 +109,7 @@ pub enum LinkError {
         rate: f64,
     },
     /// A cut that ends before it starts.
+    #[error("a link cut must end after it starts (t0 = {t0} ns, t1 = {t1} ns)")]
     BadCut {
         /// Start of the cut, ns.
         t0: Nanos,
@@ -114,28 +117,9 @@ pub enum LinkError {
         t1: Nanos,
     },
     /// A receive buffer of zero bytes.
+    #[error("the receive buffer must hold at least one byte")]
     ZeroCapacity,
 }
-
-impl fmt::Display for LinkError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            LinkError::ZeroBaud => write!(f, "the baud rate must be positive"),
-            LinkError::BadRate { name, rate } => {
-                write!(f, "the {name} must be a probability in 0..=1, got {rate}")
-            }
-            LinkError::BadCut { t0, t1 } => {
-                write!(
-                    f,
-                    "a link cut must end after it starts (t0 = {t0} ns, t1 = {t1} ns)"
-                )
-            }
-            LinkError::ZeroCapacity => write!(f, "the receive buffer must hold at least one byte"),
-        }
-    }
-}
-
-impl std::error::Error for LinkError {}
 
 /// What a line did to the bytes it was given.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -413,6 +397,28 @@ impl Uart {
         self.in_flight.clear();
         self.queued = 0;
     }
+}
+
+/// Error counters of the neighbour links, summed over the ring. All are
+/// event counts (dimensionless), zero in a clean `fast` run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkErrors {
+    /// Frames rejected for a wrong CRC that parity could not repair.
+    pub crc: u64,
+    /// Runs of bytes that formed no frame (a corrupted sync, a dropped
+    /// byte, garbage).
+    pub framing: u64,
+    /// Frames with a valid CRC but values outside the state band (or
+    /// non-finite), or of another format version.
+    pub bad_values: u64,
+    /// Bytes lost on the wire (injected drops and discarded garbage).
+    pub dropped_bytes: u64,
+    /// Cell-ticks spent with a neighbour mirrored after its timeout.
+    pub timeouts: u64,
+    /// Frames whose corrupted bytes the Reed-Solomon parity repaired (they
+    /// arrived; counted so that every corrupted frame shows). Schema 3.
+    #[serde(default)]
+    pub corrected: u64,
 }
 
 #[cfg(test)]

@@ -98,13 +98,13 @@ impl FaultInjector {
             return Ok(());
         };
         match fault.kind {
-            FaultKind::Silent => node.muted_until = end_ns(&fault),
-            FaultKind::Dead => node.muted_until = Nanos::MAX,
+            FaultKind::Silent => node.mute_until(end_ns(&fault)),
+            FaultKind::Dead => node.mute_until(Nanos::MAX),
             FaultKind::ServoSilent => {
-                node.servo.set_silent(true);
+                node.servo_mut().set_silent(true);
                 self.servo_wakes.push((end_ns(&fault), i));
             }
-            FaultKind::ServoAlert => node.servo.raise_alert(HardwareErrors::OVERLOAD),
+            FaultKind::ServoAlert => node.servo_mut().raise_alert(HardwareErrors::OVERLOAD),
             FaultKind::Poison => {
                 let wire = Frame {
                     step,
@@ -128,7 +128,7 @@ impl FaultInjector {
                 return true;
             }
             if let Some(node) = f.node_mut(i) {
-                node.servo.set_silent(false);
+                node.servo_mut().set_silent(false);
             }
             false
         });

@@ -15,8 +15,9 @@
 //! | `servo-alert` | cell | none | the servo raises Overload and drops its torque, as an XM430 does |
 //!
 //! [`inject::FaultInjector`] applies a schedule to a running ring;
-//! [`recovery::Recovery`] measures, per fault, the steps lost and the time
-//! until the ring is back in the pattern of a clean run with the same seed.
+//! `measure::recovery::Recovery` measures, per fault, the steps lost and the
+//! time until the ring is back in the pattern of a clean run with the same
+//! seed.
 //!
 //! Every fault either acts and is reported, or is refused before the run:
 //! times and durations within [`TIME_BOUND`] and [`DURATION_BOUND`], a
@@ -33,11 +34,9 @@ use crate::jobs::MAX_SECONDS;
 use crate::output::bounded::read_to_string_within;
 
 pub mod inject;
-pub mod recovery;
 pub mod ticks;
 
 pub use inject::FaultInjector;
-pub use recovery::{Recovery, RECOVERY_SETTLE_S, RECOVERY_TOLERANCE};
 pub use ticks::RunTicks;
 
 /// When a fault may start, s (the run's own length bounds it further).

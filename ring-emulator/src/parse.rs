@@ -1,14 +1,17 @@
-//! Parsers for the command line's values (numbers in their ranges,
+//! Parsers for the values of flags and schedules (numbers in their ranges,
 //! `key=value`, ID lists, presets), kept apart from clap so that their error
-//! messages can be tested. Every parser returns [`ArgError`].
+//! messages can be tested, and below both `cli` and `hardware` (a robot
+//! schedule takes the same `key=value` and ID lists). Every parser returns
+//! [`ArgError`].
 //!
-//! Number flags take [`whole`] or [`real`] with the flag's [`Range`], and
+//! Number flags take [`whole`] or [`real`] with the flag's `Bound`, and
 //! clap's `allow_negative_numbers`, so that `--cells -5` gets a range
 //! message instead of "unexpected argument".
 
 use std::fmt;
 
-use cell_firmware::params::{Limit, Num, CELLS_LIMIT, CELLS_MAX};
+use cell_firmware::params::{CELLS_LIMIT, CELLS_MAX};
+use cell_firmware::Bound;
 use cell_firmware::{ParamError, Params, Preset};
 
 use crate::jobs::experiment::morphospace::{Shard, ShardError};
@@ -17,13 +20,16 @@ use crate::jobs::MAX_SECONDS;
 use crate::sim::qemu::QemuBoard;
 
 /// A command-line value that does not parse, and why.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ArgError {
     /// Not `key=value`.
+    #[error("expected key=value (e.g. beta=300), got {0:?}")]
     NotKeyValue(String),
     /// `=value` without a name.
+    #[error("missing parameter name in {0:?}")]
     NoName(String),
     /// A value that is not a number.
+    #[error("{what}: {text:?} is not a number")]
     NotANumber {
         /// What it was for.
         what: String,
@@ -31,31 +37,47 @@ pub enum ArgError {
         text: String,
     },
     /// A number that is not finite.
+    #[error("{0}: the value must be finite")]
     NotFinite(String),
     /// A number flag outside its range.
+    #[error(
+        "{flag} must be {range}, got {}{}",
+        text.trim(),
+        why.map_or(String::new(), |why| format!(" ({why})"))
+    )]
     OutOfRange {
         /// The flag, e.g. `--cells`.
         flag: &'static str,
         /// The value as given.
         text: String,
         /// What it must be.
-        range: Range,
+        range: FlagBound,
         /// What the range means, when a parameter's bound says it.
         why: Option<&'static str>,
     },
     /// An unknown preset.
+    #[error("unknown preset {0:?}; choose one of: {names}", names = names(Preset::ALL, Preset::name))]
     Preset(String),
     /// An unknown experiment.
+    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(&Kind::ALL, Kind::name))]
     Experiment(String),
     /// An unknown QEMU board.
+    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(&QemuBoard::ALL, QemuBoard::machine))]
     Board(String),
     /// Not a cell ID.
+    #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
     NotAnId(String),
     /// An empty entry in an ID list, e.g. `,` or `1,,2`.
+    #[error("{0:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none")]
     EmptyId(String),
     /// An ID listed twice.
+    #[error("cell ID {0} is listed twice")]
     Duplicate(u16),
     /// A cell the ring does not have.
+    #[error(
+        "{flag}: cell {id} does not exist in a ring of {cells} cells (IDs run 0..{})",
+        cells.saturating_sub(1)
+    )]
     NoSuchCell {
         /// The flag.
         flag: &'static str,
@@ -65,176 +87,60 @@ pub enum ArgError {
         cells: u16,
     },
     /// A `--param` the model refuses.
+    #[error("--param {key}")]
     Param {
         /// The parameter.
         key: String,
         /// Why.
+        #[source]
         error: ParamError,
     },
     /// Parameters that do not validate together.
-    Params(ParamError),
+    #[error("parameters")]
+    Params(#[source] ParamError),
     /// A `--param` of `analyze` other than `v` or `s`.
+    #[error(
+        "--param {0}: analyze takes only v=VALUE and s=VALUE (what the motion's chemistry used)"
+    )]
     NotTransport(String),
     /// A bad `--shard`.
-    Shard(ShardError),
+    #[error(transparent)]
+    Shard(#[from] ShardError),
 }
 
-impl fmt::Display for ArgError {
+/// The names of `all`, joined with ", ".
+fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
+    all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
+}
+
+/// The bound of a number flag: a whole number or a real one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FlagBound {
+    /// A whole-number flag (`--cells`, `--seed`, `--baud`).
+    Whole(Bound<i128>),
+    /// A real-number flag.
+    Real(Bound<f64>),
+}
+
+impl fmt::Display for FlagBound {
+    /// The bound's own phrase, so that a flag and a parameter with one bound
+    /// read alike.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ArgError::NotKeyValue(s) => write!(f, "expected key=value (e.g. beta=300), got {s:?}"),
-            ArgError::NoName(s) => write!(f, "missing parameter name in {s:?}"),
-            ArgError::NotANumber { what, text } => write!(f, "{what}: {text:?} is not a number"),
-            ArgError::NotFinite(what) => write!(f, "{what}: the value must be finite"),
-            ArgError::OutOfRange {
-                flag,
-                text,
-                range,
-                why,
-            } => {
-                write!(f, "{flag} must be {range}, got {}", text.trim())?;
-                match why {
-                    Some(why) => write!(f, " ({why})"),
-                    None => Ok(()),
-                }
-            }
-            ArgError::Preset(s) => {
-                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-                write!(
-                    f,
-                    "unknown preset {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::Experiment(s) => {
-                let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
-                write!(
-                    f,
-                    "unknown experiment {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::Board(s) => {
-                let names: Vec<&str> = QemuBoard::ALL.iter().map(|b| b.machine()).collect();
-                write!(
-                    f,
-                    "unknown QEMU board {s:?}; choose one of: {}",
-                    names.join(", ")
-                )
-            }
-            ArgError::NotAnId(s) => write!(
-                f,
-                "{s:?} is not a cell ID (a whole number from 0 to {})",
-                CELLS_MAX - 1
-            ),
-            ArgError::EmptyId(s) => write!(
-                f,
-                "{s:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none"
-            ),
-            ArgError::Duplicate(id) => write!(f, "cell ID {id} is listed twice"),
-            ArgError::NoSuchCell { flag, id, cells } => write!(
-                f,
-                "{flag}: cell {id} does not exist in a ring of {cells} cells (IDs run 0..{})",
-                cells.saturating_sub(1)
-            ),
-            ArgError::Param { key, error } => write!(f, "--param {key}: {error}"),
-            ArgError::Params(e) => write!(f, "parameters: {e}"),
-            ArgError::NotTransport(k) => write!(
-                f,
-                "--param {k}: analyze takes only v=VALUE and s=VALUE (what the motion's chemistry used)"
-            ),
-            ArgError::Shard(e) => write!(f, "{e}"),
+            FlagBound::Whole(b) => b.fmt(f),
+            FlagBound::Real(b) => b.fmt(f),
         }
     }
 }
 
-impl std::error::Error for ArgError {}
+/// A probability.
+pub const PROBABILITY: Bound<f64> = Bound::closed(0.0, 1.0);
 
-/// The values a number flag takes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Range {
-    /// A whole number from `min` to `max`.
-    Whole {
-        /// Smallest.
-        min: i128,
-        /// Largest.
-        max: i128,
-    },
-    /// A finite number from `min` (excluded when `min_open`) to `max`
-    /// (`f64::INFINITY`: no upper bound).
-    Real {
-        /// Smallest.
-        min: f64,
-        /// Whether `min` itself is excluded.
-        min_open: bool,
-        /// Largest.
-        max: f64,
-    },
-}
-
-impl Range {
-    /// `min..=max`.
-    pub const fn closed(min: f64, max: f64) -> Range {
-        Range::Real {
-            min,
-            min_open: false,
-            max,
-        }
-    }
-
-    /// `0 < value <= max`.
-    pub const fn positive_to(max: f64) -> Range {
-        Range::Real {
-            min: 0.0,
-            min_open: true,
-            max,
-        }
-    }
-
-    /// A probability.
-    pub const PROBABILITY: Range = Range::closed(0.0, 1.0);
-
-    /// A seed: any `u64`.
-    pub const SEED: Range = Range::Whole {
-        min: 0,
-        max: u64::MAX as i128,
-    };
-
-    /// Any finite number.
-    pub const FINITE: Range = Range::closed(f64::NEG_INFINITY, f64::INFINITY);
-
-    /// Whether `x` is in the range.
-    pub fn contains(&self, x: f64) -> bool {
-        match *self {
-            Range::Whole { min, max } => x.fract() == 0.0 && x >= min as f64 && x <= max as f64,
-            Range::Real { min, min_open, max } => {
-                x.is_finite() && (if min_open { x > min } else { x >= min }) && x <= max
-            }
-        }
-    }
-}
-
-impl fmt::Display for Range {
-    /// The same phrases as `cell_firmware::params::Bound`, so that a flag
-    /// and a parameter with one bound read alike.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Range::Whole { min, max } => write!(f, "a whole number from {min} to {max}"),
-            Range::Real { min, min_open, max } => {
-                match (min_open, max.is_finite(), min.is_finite()) {
-                    (_, false, false) => write!(f, "a finite number"),
-                    (false, true, _) => write!(f, "a number from {} to {}", Num(min), Num(max)),
-                    (true, true, _) => write!(f, "a number > {} and <= {}", Num(min), Num(max)),
-                    (false, false, true) => write!(f, "a finite number >= {}", Num(min)),
-                    (true, false, true) => write!(f, "a finite number > {}", Num(min)),
-                }
-            }
-        }
-    }
-}
+/// A seed: any `u64`.
+pub const SEED: Bound<i128> = Bound::whole(0, u64::MAX as i128);
 
 /// `text` out of `range` for `flag`.
-fn out_of_range(flag: &'static str, text: &str, range: Range) -> ArgError {
+fn out_of_range(flag: &'static str, text: &str, range: FlagBound) -> ArgError {
     ArgError::OutOfRange {
         flag,
         text: text.to_string(),
@@ -243,88 +149,72 @@ fn out_of_range(flag: &'static str, text: &str, range: Range) -> ArgError {
     }
 }
 
-/// Parses a whole number of `range` (a [`Range::Whole`]) for `flag`.
+/// Parses a whole number of `bound` for `flag`.
 pub fn parse_whole<T: TryFrom<i128>>(
     flag: &'static str,
-    range: Range,
+    bound: Bound<i128>,
     text: &str,
 ) -> Result<T, ArgError> {
-    let t = text.trim();
-    let Ok(n) = t.parse::<i128>() else {
-        // 2.5 or 1e3 is a number, just not a whole one in range.
-        let x: f64 = number(flag, text)?;
-        if range.contains(x) {
-            return T::try_from(x as i128).map_err(|_| out_of_range(flag, text, range));
+    let bad = || out_of_range(flag, text, FlagBound::Whole(bound));
+    let n = match text.trim().parse::<i128>() {
+        Ok(n) => n,
+        Err(_) => {
+            // 2.5 or 1e3 is a number, just not a whole one in range.
+            let x: f64 = number(flag, text)?;
+            if !(x.is_finite() && x.fract() == 0.0) {
+                return Err(bad());
+            }
+            x as i128
         }
-        return Err(out_of_range(flag, text, range));
     };
-    let inside = match range {
-        Range::Whole { min, max } => (min..=max).contains(&n),
-        Range::Real { .. } => range.contains(n as f64),
-    };
-    if !inside {
-        return Err(out_of_range(flag, text, range));
+    if !bound.contains(n) {
+        return Err(bad());
     }
-    T::try_from(n).map_err(|_| out_of_range(flag, text, range))
+    T::try_from(n).map_err(|_| bad())
 }
 
-/// Parses a number of `range` for `flag`.
-pub fn parse_real(flag: &'static str, range: Range, text: &str) -> Result<f64, ArgError> {
+/// Parses a number of `bound` for `flag`.
+pub fn parse_real(flag: &'static str, bound: Bound<f64>, text: &str) -> Result<f64, ArgError> {
     let x: f64 = number(flag, text)?;
-    if range.contains(x) {
+    if bound.contains(x) {
         Ok(x)
     } else {
-        Err(out_of_range(flag, text, range))
+        Err(out_of_range(flag, text, FlagBound::Real(bound)))
     }
 }
 
-/// A clap value parser for a whole number of `range`:
-/// `value_parser = whole::<u64>("--seed", Range::Whole { .. })`.
+/// A clap value parser for a whole number of `bound`:
+/// `value_parser = whole::<u64>("--seed", SEED)`.
 pub fn whole<T: TryFrom<i128>>(
     flag: &'static str,
-    range: Range,
+    bound: Bound<i128>,
 ) -> impl Fn(&str) -> Result<T, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_whole(flag, range, s)
+    move |s| parse_whole(flag, bound, s)
 }
 
-/// A clap value parser for a number of `range`.
+/// A clap value parser for a number of `bound`.
 pub fn real(
     flag: &'static str,
-    range: Range,
+    bound: Bound<f64>,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_real(flag, range, s)
+    move |s| parse_real(flag, bound, s)
 }
 
 /// The same for an `f32` flag (checked as `f64`, then rounded).
 pub fn real32(
     flag: &'static str,
-    range: Range,
+    bound: Bound<f64>,
 ) -> impl Fn(&str) -> Result<f32, ArgError> + Clone + Send + Sync + 'static {
-    move |s| parse_real(flag, range, s).map(|x| x as f32)
-}
-
-/// The range of a whole-number parameter's bound, with its reason.
-fn param_range(limit: &Limit) -> Range {
-    let b = limit.bound;
-    if b.whole {
-        Range::Whole {
-            min: b.min as i128,
-            max: b.max as i128,
-        }
-    } else {
-        Range::Real {
-            min: f64::from(b.min),
-            min_open: b.min_open,
-            max: f64::from(b.max),
-        }
-    }
+    move |s| parse_real(flag, bound, s).map(|x| x as f32)
 }
 
 /// Parses `--cells` with the bound of `--param cells=` (one statement of
 /// it, `cell_firmware::params::CELLS_LIMIT`).
 pub fn parse_cells(s: &str) -> Result<u16, ArgError> {
     let limit = &CELLS_LIMIT;
-    parse_whole("--cells", param_range(limit), s).map_err(|e| match e {
+    let b = limit.bound;
+    let bound = Bound::whole(b.min as i128, b.max as i128);
+    parse_whole("--cells", bound, s).map_err(|e| match e {
         ArgError::OutOfRange {
             flag, text, range, ..
         } => ArgError::OutOfRange {
@@ -452,7 +342,7 @@ pub fn check_ids(flag: &'static str, ids: &[u16], cells: u16) -> Result<(), ArgE
 
 /// Parses a probability in 0..=1 for `flag`.
 pub fn rate(flag: &'static str) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync {
-    real(flag, Range::PROBABILITY)
+    real(flag, PROBABILITY)
 }
 
 /// Parses a number of seconds for `flag`, > 0 and at most
@@ -460,14 +350,14 @@ pub fn rate(flag: &'static str) -> impl Fn(&str) -> Result<f64, ArgError> + Clon
 pub fn seconds(
     flag: &'static str,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    real(flag, Range::positive_to(MAX_SECONDS))
+    real(flag, Bound::<f64>::positive_to(MAX_SECONDS))
 }
 
 /// Parses a number of seconds for `flag` from 0 to [`MAX_SECONDS`].
 pub fn duration(
     flag: &'static str,
 ) -> impl Fn(&str) -> Result<f64, ArgError> + Clone + Send + Sync + 'static {
-    real(flag, Range::closed(0.0, MAX_SECONDS))
+    real(flag, Bound::closed(0.0, MAX_SECONDS))
 }
 
 /// A comma-separated list of cell IDs as one clap value.
@@ -539,13 +429,7 @@ mod tests {
         assert!(duration("--ramp")("0").is_ok());
         assert!(secs("nan").unwrap_err().to_string().contains("got nan"));
         assert!(secs("x").unwrap_err().to_string().contains("not a number"));
-        let seed = whole::<u64>(
-            "--seed",
-            Range::Whole {
-                min: 0,
-                max: u64::MAX.into(),
-            },
-        );
+        let seed = whole::<u64>("--seed", Bound::whole(0, u64::MAX.into()));
         assert_eq!(seed("18446744073709551615").unwrap(), u64::MAX);
         assert_eq!(
             seed("-5").unwrap_err().to_string(),
@@ -553,7 +437,7 @@ mod tests {
         );
         assert!(seed("2.5").unwrap_err().to_string().contains("got 2.5"));
         assert_eq!(seed("1e3").unwrap(), 1000);
-        let wide = Range::positive_to(1e5);
+        let wide = Bound::<f64>::positive_to(1e5);
         assert_eq!(
             parse_real("--seconds", wide, "1e12")
                 .unwrap_err()
@@ -577,8 +461,8 @@ mod tests {
             None,
             &[parse_param("cells=2").unwrap()],
         )
-        .unwrap_err()
-        .to_string();
+        .unwrap_err();
+        let p = crate::chain::Chain(&p).to_string();
         // The same bound and reason after the flag's name.
         let tail = |m: &str| {
             m.split_once(" must be ")
