@@ -56,9 +56,9 @@
 //! Measured with `cargo bench -p ring-emulator --bench body` (N = 36,
 //! dt = 10 ms, on a shared 2-core machine): stiff viscous about 2.3 us per
 //! step, stiff Coulomb about 7.5 us, torque-limited viscous about 13 us,
-//! torque-limited Coulomb about 26 us. The stiff model is O(N) per
-//! iteration; the compliant model is O(N^3) (dense Cholesky), fine up to a
-//! few hundred cells. The stiff step is quasi-static, so independent of dt
+//! torque-limited Coulomb about 26 us (these two measured with the dense
+//! solve, before the O(N) one). The stiff model is O(N) per iteration; the
+//! compliant model is O(N) per solve (`compliant/linear.rs`). The stiff step is quasi-static, so independent of dt
 //! (rotation per wave period changes by 0.3 % between 50 and 1000 steps per
 //! period); the compliant step is first order in dt (about 1.5 % lower
 //! rotation at 10 ms than at 1 ms, 8 % at 50 ms), stable at any dt.
