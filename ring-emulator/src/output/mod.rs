@@ -60,7 +60,7 @@ pub use crate::measure::recovery::FaultOutcome;
 pub use crate::sim::chemistry::Chemistry;
 pub use crate::sim::link::LinkErrors;
 pub use crate::sim::servo::BusErrors;
-pub use trace::{read_trace, Trace, TraceWriter};
+pub use trace::{read_trace, strip_bom, Trace, TraceWriter};
 
 #[cfg(test)]
 mod tests;

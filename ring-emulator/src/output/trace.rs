@@ -190,6 +190,12 @@ impl Trace {
     }
 }
 
+/// `text` without its UTF-8 byte-order mark, if it has one: the one place
+/// every text reader (trace.csv, Vicon CSV) drops it.
+pub fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
 /// Reads a `trace.csv` written by [`TraceWriter`]. The header must match
 /// exactly; every row must have `1 + 3 * cells` numbers.
 pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
@@ -205,7 +211,7 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         Some(l) => l.map_err(|e| OutputError::io("read", path, e))?,
         None => return Err(fmt(1, "empty file, expected a trace header".into())),
     };
-    let head = crate::recording::strip_bom(&head);
+    let head = strip_bom(&head);
     let cols: Vec<&str> = head.trim_end().split(',').collect();
     if cols.is_empty() || cols[0] != "t" || cols.len() % 3 != 1 {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));

@@ -34,6 +34,7 @@ pub use types::{
     SignedAxis, SourceInfo, VerticalChoice,
 };
 
+use crate::output::strip_bom;
 use raw::Raw;
 
 /// The format of a file's content, or `None` if it is none of them.
@@ -51,12 +52,6 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
     } else {
         None
     }
-}
-
-/// `text` without its UTF-8 byte-order mark, if it has one: the one place
-/// every text reader (trace.csv, Vicon CSV) drops it.
-pub fn strip_bom(text: &str) -> &str {
-    text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
 /// Reads `path` into a clean recording of floor positions in metres.

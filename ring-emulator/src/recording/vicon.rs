@@ -48,7 +48,7 @@ type Points = Vec<Option<[f64; 3]>>;
 
 /// Parses a Nexus "Trajectories" export.
 pub(super) fn parse(text: &str) -> Result<Raw, ErrorKind> {
-    let text = super::strip_bom(text);
+    let text = crate::output::strip_bom(text);
     // A final line end does not start another line.
     let text = text.strip_suffix('\n').unwrap_or(text);
     let mut lines = text
