@@ -86,7 +86,7 @@ impl Default for BodyFile {
 #[derive(Debug, thiserror::Error)]
 pub enum BodyFileError {
     /// It could not be read.
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}", path.display())]
     Io {
         path: PathBuf,
         #[source]
@@ -97,7 +97,7 @@ pub enum BodyFileError {
     TooLarge { path: PathBuf },
     /// Not JSON, not an object, a wrong type, a missing or an unknown key
     /// (serde's message names the line and column).
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Json {
         path: PathBuf,
         #[source]
@@ -317,7 +317,8 @@ mod tests {
         ];
         for (i, (text, want)) in cases.iter().enumerate() {
             let p = tmp(&format!("bad{i}"), text);
-            let msg = BodyFile::read(&p).unwrap_err().to_string();
+            let e = BodyFile::read(&p).unwrap_err();
+            let msg = crate::chain::Chain(&e).to_string();
             assert!(msg.contains(want), "{msg:?} should contain {want:?}");
             assert!(msg.starts_with(&p.display().to_string()), "{msg:?}");
             let _ = std::fs::remove_file(p);
@@ -352,7 +353,8 @@ mod tests {
         ];
         for (i, (text, want)) in cases.iter().enumerate() {
             let p = tmp(&format!("partial{i}"), text);
-            let msg = BodyFile::read(&p).unwrap_err().to_string();
+            let e = BodyFile::read(&p).unwrap_err();
+            let msg = crate::chain::Chain(&e).to_string();
             assert!(msg.contains(want), "{msg:?} should contain {want:?}");
             assert!(msg.starts_with(&p.display().to_string()), "{msg:?}");
             let _ = std::fs::remove_file(p);

@@ -57,7 +57,7 @@ impl fmt::Display for Position {
 #[non_exhaustive]
 pub enum ErrorKind {
     /// The file could not be read.
-    #[error("cannot read: {0}")]
+    #[error("cannot read")]
     Io(#[source] io::Error),
 
     /// The content matches none of the formats.
@@ -242,7 +242,7 @@ pub enum ErrorKind {
     },
 
     /// `c3dio` rejected the file.
-    #[error("not a readable C3D file: {0}")]
+    #[error("not a readable C3D file")]
     C3d(#[source] Box<c3dio::C3dParseError>),
 
     /// `c3dio` panicked on the file (caught); the file is corrupt.

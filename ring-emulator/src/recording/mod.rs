@@ -54,6 +54,10 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
     }
 }
 
+/// The largest recording read, bytes. A recording is read whole; 4 GB
+/// holds 36 markers at 100 Hz for 19 hours as C3D floats.
+pub const MAX_RECORDING_BYTES: u64 = 4_000_000_000;
+
 /// Reads `path` into a clean recording of floor positions in metres.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError> {
     read_inner(path, opts).map_err(|k| k.at(path))
@@ -61,7 +65,8 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
 
 fn read_inner(path: &Path, opts: &ReadOptions) -> Result<Recording, ErrorKind> {
     check_options(opts)?;
-    let bytes = std::fs::read(path).map_err(ErrorKind::Io)?;
+    let bytes = crate::output::bounded::read_within(path, MAX_RECORDING_BYTES, "a recording")
+        .map_err(ErrorKind::Io)?;
     let format = match opts.format.or_else(|| detect(&bytes)) {
         Some(f) => f,
         None => {
