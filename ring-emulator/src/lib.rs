@@ -18,6 +18,7 @@
 //! | [`output`] | summary, trace, figures, animation, written atomically |
 //! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
+#![deny(missing_docs)]
 pub mod body;
 pub mod chain;
 pub mod cli;
@@ -27,5 +28,7 @@ pub mod measure;
 mod nullable;
 pub mod output;
 pub mod parse;
+// documented by its own change
+#[allow(missing_docs)]
 pub mod recording;
 pub mod sim;

@@ -20,7 +20,12 @@ pub enum BodyError {
     TooFewCells(usize),
     /// A slice passed to [`Body::step`](super::Body::step) has the wrong length.
     #[error("expected {expected} values, got {got}")]
-    LengthMismatch { expected: usize, got: usize },
+    LengthMismatch {
+        /// The number of values needed.
+        expected: usize,
+        /// The number of values given.
+        got: usize,
+    },
     /// A goal or dt is NaN or infinite, or dt <= 0.
     #[error("goal or dt is not finite (or dt <= 0)")]
     NonFinite,

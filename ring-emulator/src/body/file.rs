@@ -88,27 +88,38 @@ pub enum BodyFileError {
     /// It could not be read.
     #[error("cannot read {}: {source}", path.display())]
     Io {
+        /// The file.
         path: PathBuf,
+        /// Why it could not be read.
         #[source]
         source: std::io::Error,
     },
     /// Larger than [`MAX_BODY_FILE_BYTES`].
     #[error("{}: more than {MAX_BODY_FILE_BYTES} bytes, too large for a body file", path.display())]
-    TooLarge { path: PathBuf },
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+    },
     /// Not JSON, not an object, a wrong type, a missing or an unknown key
     /// (serde's message names the line and column).
     #[error("{}: {source}", path.display())]
     Json {
+        /// The file.
         path: PathBuf,
+        /// Why serde_json rejected it.
         #[source]
         source: serde_json::Error,
     },
     /// JSON, but not one object.
     #[error("{}: not a JSON object; a body file is one object with every key", path.display())]
-    NotAnObject { path: PathBuf },
+    NotAnObject {
+        /// The file.
+        path: PathBuf,
+    },
     /// A value outside its bound.
     #[error("{}:{line}: {key} = {value}: must be {bound}", path.display())]
     Value {
+        /// The file.
         path: PathBuf,
         /// The key.
         key: &'static str,

@@ -103,6 +103,7 @@ pub struct TraceArgs {
     /// to whole ticks [default: 0.05; serve-bus: every 10 ms body step].
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = seconds("--trace-every"))]
     pub trace_every: Option<f64>,
+    /// Size limits of trace.csv.
     #[command(flatten)]
     pub budget: BudgetArgs,
 }

@@ -61,6 +61,7 @@ pub struct ServeBusArgs {
     /// ...for this many wall seconds.
     #[arg(long, value_name = "S", default_value_t = 1.0, allow_negative_numbers = true, value_parser = duration("--unplug-for"))]
     pub unplug_for: f64,
+    /// The ring's body on the floor.
     #[command(flatten)]
     pub body: BodyArgs,
     /// Ignore FAST_SYNC_READ / FAST_BULK_READ like servo firmware older than v45.
@@ -70,6 +71,7 @@ pub struct ServeBusArgs {
     /// --trace-every) here on exit.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Rows and size limits of trace.csv.
     #[command(flatten)]
     pub trace: TraceArgs,
 }
@@ -84,6 +86,7 @@ pub struct DriveArgs {
     /// Baud rate the servos are set to, 9600 to 10500000.
     #[arg(long, default_value_t = 4_000_000, allow_negative_numbers = true, value_parser = whole::<u32>("--baud", Bound::whole(BAUD_MIN.into(), BAUD_MAX.into())))]
     pub baud: u32,
+    /// The cell model and its parameters.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Robot seconds to drive after the start ramp (default 600, or the
@@ -151,6 +154,7 @@ pub struct DriveArgs {
     /// Output directory (summary.json, trace.csv, hardware.json, ring.html).
     #[arg(long, default_value = "out-robot")]
     pub out: PathBuf,
+    /// Rows and size limits of trace.csv.
     #[command(flatten)]
     pub trace: TraceArgs,
 }

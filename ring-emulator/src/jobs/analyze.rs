@@ -45,29 +45,37 @@ pub struct AnalyzeSpec {
 /// plus the std across cells and the frame identity's residual.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct WindowReport {
-    /// First and last sample of the window, s.
+    /// First sample of the window, s.
     pub t0: f64,
+    /// Last sample of the window, s.
     pub t1: f64,
     /// Seconds of the window outside gaps (the means' denominator).
     pub measured_s: f64,
+    /// Mean cell rotation rate in the environment, rad/s.
     pub omega_ce: f64,
     /// Std across cells of each cell's mean rotation rate, rad/s.
     pub omega_ce_std: f64,
+    /// Mean pattern rotation rate in the environment, rad/s.
     pub omega_me: f64,
+    /// Mean pattern travel rate along the chain, rad/s.
     pub omega_mc: f64,
     /// omega_me - (omega_mc + omega_ce), rad/s.
     pub frame_residual: f64,
+    /// Lobes of the window's last shape (the summary's), 0 for no pattern.
     pub lobes: u32,
+    /// Mean turning distance to the regular N-gon in the window, rad.
     pub turning_distance: f64,
     /// Mean lobe amplitude (RMS exterior-angle deviation) in the window, rad.
     pub amplitude: f64,
     /// Mean |tangential speed| about the centroid of the cells at the lobe
-    /// tips and in the valleys (top and bottom quarter of the exterior
-    /// angles) over the window, m/s: the paper's claim 2.
+    /// tips (top quarter of the exterior angles) over the window, m/s: the
+    /// paper's claim 2.
     pub speed_tips_m_s: f64,
+    /// The same in the valleys (bottom quarter), m/s.
     pub speed_valleys_m_s: f64,
-    /// Frames in the window, and how many of them were excluded.
+    /// Frames in the window.
     pub frames: usize,
+    /// How many of those frames were excluded.
     pub excluded_frames: usize,
 }
 

@@ -53,8 +53,9 @@ pub enum JobError {
         from: f64,
         /// Its end, s.
         to: f64,
-        /// The recording's first and last frame times, s.
+        /// The recording's first frame time, s.
         first: f64,
+        /// The recording's last frame time, s.
         last: f64,
     },
     /// A fault schedule that cannot be read or cannot happen.

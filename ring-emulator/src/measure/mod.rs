@@ -60,7 +60,12 @@ pub use tracker::{Sample, SeriesColumns, Tracker, TrackerConfig, WindowSummary};
 pub enum MetricsError {
     /// Wrong number of points (expected, got).
     #[error("expected {expected} points, got {got}")]
-    LengthMismatch { expected: usize, got: usize },
+    LengthMismatch {
+        /// The number of points needed.
+        expected: usize,
+        /// The number of points given.
+        got: usize,
+    },
     /// Fewer than 3 points.
     #[error("need at least 3 points, got {0}")]
     TooFewPoints(usize),

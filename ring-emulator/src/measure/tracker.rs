@@ -42,12 +42,15 @@ impl Default for TrackerConfig {
 /// cumulative unwrapped angles since the first sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
+    /// Robot time of the sample, s.
     pub t: f64,
     /// Mean over cells of the polar-angle rate (rad/s).
     pub omega_ce: f64,
     /// Std across cells of the polar-angle rate (rad/s).
     pub omega_ce_std: f64,
+    /// Pattern rotation rate in the environment (rad/s).
     pub omega_me: f64,
+    /// Pattern travel rate along the chain (rad/s).
     pub omega_mc: f64,
     /// Cumulative mean cell rotation since the first sample (rad).
     pub angle_ce: f64,
@@ -69,7 +72,9 @@ pub struct Sample {
 /// Means over a window (from [`Tracker::start_window`] to the last sample).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WindowSummary {
+    /// Robot time of the window's first sample, s.
     pub t0: f64,
+    /// Robot time of the last sample, s.
     pub t1: f64,
     /// Seconds from t0 to t1 outside gaps ([`Tracker::gap`]): the means'
     /// denominator.
@@ -78,7 +83,9 @@ pub struct WindowSummary {
     pub omega_ce: f64,
     /// Std across cells of each cell's mean rotation rate.
     pub omega_ce_std: f64,
+    /// Mean pattern rotation rate in the environment.
     pub omega_me: f64,
+    /// Mean pattern travel rate along the chain.
     pub omega_mc: f64,
 }
 
@@ -93,10 +100,15 @@ impl WindowSummary {
 /// The retained samples as columns, for plots and smoothing.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SeriesColumns {
+    /// Robot time per sample, s.
     pub t: Vec<f64>,
+    /// [`Sample::omega_ce`] per sample.
     pub omega_ce: Vec<f64>,
+    /// [`Sample::omega_ce_std`] per sample.
     pub omega_ce_std: Vec<f64>,
+    /// [`Sample::omega_me`] per sample.
     pub omega_me: Vec<f64>,
+    /// [`Sample::omega_mc`] per sample.
     pub omega_mc: Vec<f64>,
 }
 

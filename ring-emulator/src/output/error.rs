@@ -11,28 +11,41 @@ pub enum OutputError {
     /// e.g. "create output directory" or "rename".
     #[error("cannot {action} {}", path.display())]
     Io {
+        /// What was being done.
         action: &'static str,
+        /// The file or directory.
         path: PathBuf,
+        /// Why it failed.
         source: io::Error,
     },
     /// JSON could not be encoded or decoded.
     #[error("invalid JSON in {}", path.display())]
     Json {
+        /// The file.
         path: PathBuf,
+        /// Why serde_json failed.
         source: serde_json::Error,
     },
     /// A file exists but does not have the expected format (e.g. a trace CSV
     /// with a wrong header). `line` is 1-based, 0 when not applicable.
     #[error("{}: {message}", at(path, *line))]
     Format {
+        /// The file.
         path: PathBuf,
+        /// The line, 1-based (0: none).
         line: usize,
+        /// What is wrong.
         message: String,
     },
     /// The data handed to a writer is inconsistent (e.g. series of different
     /// lengths, nothing to plot), or drawing failed.
     #[error("cannot write {}: {message}", path.display())]
-    Data { path: PathBuf, message: String },
+    Data {
+        /// The file.
+        path: PathBuf,
+        /// What is inconsistent.
+        message: String,
+    },
     /// A growing file would pass its size limit; refused before writing.
     #[error(transparent)]
     TooLarge(#[from] super::budget::TooLarge),

@@ -247,17 +247,25 @@ pub struct StepResult {
     pub value: f64,
     /// failure: `"sequential"` or `"random"`; `null` otherwise.
     pub mode: Option<String>,
-    /// Start and end of the step, s of robot time since its run began.
+    /// Start of the step, s of robot time since its run began.
     pub t0: f64,
+    /// End of the step, s of robot time since its run began.
     pub t1: f64,
+    /// Mean pattern travel rate along the chain, rad/s.
     pub omega_mc: f64,
+    /// Std over time of its 0.5 s block means, rad/s.
     pub omega_mc_std: f64,
+    /// Mean pattern rotation rate in the environment, rad/s.
     pub omega_me: f64,
+    /// Std over time of its 0.5 s block means, rad/s.
     pub omega_me_std: f64,
+    /// Mean cell rotation rate in the environment, rad/s.
     pub omega_ce: f64,
+    /// Std across cells of each cell's mean rotation rate, rad/s.
     pub omega_ce_std: f64,
     /// The paper's continuum omega_mc, -2 pi v / (N s) in our sign.
     pub omega_mc_analytic: f64,
+    /// Most common lobe count of the step's samples.
     pub lobes: u32,
     /// Mean RMS exterior-angle deviation (rad).
     pub amplitude: f64,
@@ -276,14 +284,23 @@ pub struct Row {
     pub step: i64,
     /// End of the block, s of robot time since the run began.
     pub t: f64,
+    /// The stepped quantity's value in the block.
     pub value: f64,
+    /// Pattern travel rate along the chain, rad/s.
     pub omega_mc: f64,
+    /// Pattern rotation rate in the environment, rad/s.
     pub omega_me: f64,
+    /// Cell rotation rate in the environment, rad/s.
     pub omega_ce: f64,
+    /// Std across cells of the cell rotation rate, rad/s.
     pub omega_ce_std: f64,
+    /// Lobe count at the end of the block.
     pub lobes: usize,
+    /// RMS exterior-angle deviation at the end of the block, rad.
     pub amplitude: f64,
+    /// Turning distance to the regular N-gon at the end of the block, rad.
     pub turning_distance: f64,
+    /// Servos failed (torque off).
     pub failed: usize,
 }
 
@@ -300,8 +317,10 @@ pub struct CellPath {
     pub turned_rad: f64,
     /// Whether the cell completed a full turn within the cap.
     pub full_turn: bool,
+    /// x of each point of the path, m.
     #[serde(skip)]
     pub xs: Vec<f64>,
+    /// y of each point of the path, m.
     #[serde(skip)]
     pub ys: Vec<f64>,
     /// Tangential speed per point (m/s, CCW positive).
@@ -311,38 +330,57 @@ pub struct CellPath {
     #[serde(skip)]
     pub ring: Vec<[f64; 2]>,
     /// Mean |tangential speed| of the cell where its exterior angle is in
-    /// the top and bottom quarter of the ring's (lobe tips vs valleys).
+    /// the top quarter of the ring's (lobe tips).
     pub mean_speed_tips: f64,
+    /// The same in the bottom quarter (valleys).
     pub mean_speed_valleys: f64,
 }
 
 /// `experiment.json`: what was run.
 #[derive(Clone, Debug, Serialize)]
 pub struct ExperimentInfo {
+    /// The experiment's name (`wave-speed`, `lobe-size`, `lobe-count`, `failure`).
     pub experiment: String,
+    /// Cells in the ring.
     pub cells: usize,
+    /// Name of the base preset.
     pub preset: String,
+    /// The base parameters by name.
     pub params: std::collections::BTreeMap<String, f64>,
+    /// Simulation mode's name.
     pub mode: String,
+    /// The body model and its settings.
     pub physics: PhysicsInfo,
+    /// Seed of the initial noise.
     pub seed: u64,
+    /// The stepped quantity.
     pub param: String,
+    /// Its value per step (failure: failed count).
     pub values: Vec<f64>,
+    /// Robot seconds per step.
     pub step_seconds: f64,
+    /// Robot seconds of warm-up before the first step.
     pub warmup_seconds: f64,
     /// failure: the order in which cells failed, per run.
     pub failure_orders: Vec<(String, Vec<u16>)>,
+    /// The wave-speed path, if run.
     pub path: Option<CellPath>,
+    /// Robot seconds simulated per wall second.
     pub real_time_factor: f64,
+    /// What a reader of the results must know (sign, windows, stds).
     pub notes: Vec<String>,
 }
 
 /// A finished experiment.
 #[derive(Clone, Debug)]
 pub struct ExperimentOutcome {
+    /// What was run (`experiment.json`).
     pub info: ExperimentInfo,
+    /// One result per step (`steps.json`).
     pub steps: Vec<StepResult>,
+    /// The block means (`timeseries.csv`).
     pub rows: Vec<Row>,
+    /// The wave-speed path, if run.
     pub path: Option<CellPath>,
 }
 

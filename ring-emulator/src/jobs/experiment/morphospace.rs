@@ -48,7 +48,9 @@ pub const DEFAULT_GAMMA_ACTS: [f64; 9] = [0.3, 0.4, 0.5, 0.7, 0.9, 1.0, 1.1, 1.3
 /// One shard of a sweep, `k` of `n` (0 <= k < n).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
+    /// This shard's index.
     pub k: usize,
+    /// The number of shards.
     pub n: usize,
 }
 
@@ -105,10 +107,13 @@ pub struct MorphospaceSpec {
     pub ring: RingConfig,
     /// Name of the base preset.
     pub preset: String,
+    /// The beta values swept.
     pub betas: Vec<f64>,
+    /// The gamma_act values swept.
     pub gamma_acts: Vec<f64>,
     /// Robot seconds per point.
     pub seconds: f64,
+    /// The part of the grid this sweep runs.
     pub shard: Shard,
     /// Worker threads (0 = one per core).
     pub jobs: usize,
@@ -121,7 +126,9 @@ pub struct MorphospaceSpec {
 pub struct Point {
     /// Row-major index: `gamma_act index * betas.len() + beta index`.
     pub index: usize,
+    /// The point's beta.
     pub beta: f64,
+    /// The point's gamma_act.
     pub gamma_act: f64,
     /// Lobes of the final shape (exterior-angle maxima, see metrics).
     pub lobes: u32,
@@ -148,16 +155,25 @@ pub struct Point {
 /// `morphospace.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Morphospace {
+    /// Format version of the file ([`MORPHOSPACE_SCHEMA`]).
     pub schema_version: u32,
+    /// Cells in the ring.
     pub cells: usize,
+    /// Name of the base preset.
     pub preset: String,
     /// The base parameters (beta and gamma_act vary).
     pub params: std::collections::BTreeMap<String, f64>,
+    /// Seed of the initial noise.
     pub seed: u64,
+    /// Amplitude of the initial noise.
     pub noise: f64,
+    /// Robot seconds per point.
     pub seconds: f64,
+    /// Simulation mode's name.
     pub mode: String,
+    /// The beta values, the grid's columns.
     pub betas: Vec<f64>,
+    /// The gamma_act values, the grid's rows.
     pub gamma_acts: Vec<f64>,
     /// The shards this file holds (one after a sweep, all after a merge).
     pub shards: Vec<Shard>,

@@ -13,6 +13,7 @@ use crate::output::error::OutputError;
 /// `y = ys[r]`, `x = xs[c]`; rows go upwards.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Heatmap {
+    /// Title above the plot.
     pub title: String,
     /// Caption line naming the physics model.
     pub caption: String,

@@ -16,10 +16,13 @@ use crate::output::error::OutputError;
 pub struct Series {
     /// Legend label; with `fit`, the slope is appended.
     pub label: String,
+    /// x of each point.
     pub xs: Vec<f64>,
+    /// y of each point.
     pub ys: Vec<f64>,
     /// Symmetric error (e.g. std across cells) per point, drawn as bars.
     pub y_err: Option<Vec<f64>>,
+    /// Colour of line, markers and bars.
     pub color: Rgb,
     /// Draw a marker at each point.
     pub markers: bool,
@@ -54,12 +57,14 @@ impl Series {
 pub struct RightAxis {
     /// Axis label with unit, e.g. `"turning distance (rad)"`.
     pub y_label: String,
+    /// The series drawn against it.
     pub series: Vec<Series>,
 }
 
 /// Everything [`line_png`] draws.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinePlot {
+    /// Title above the plot.
     pub title: String,
     /// Caption line naming the physics model.
     pub caption: String,
@@ -67,7 +72,9 @@ pub struct LinePlot {
     pub x_label: String,
     /// Left y axis label with unit.
     pub y_label: String,
+    /// The series on the left axis.
     pub series: Vec<Series>,
+    /// A second y axis, if any.
     pub right: Option<RightAxis>,
     /// Draw a thin horizontal line at y = 0 (left axis).
     pub zero_line: bool,

@@ -11,6 +11,7 @@ use crate::output::error::OutputError;
 /// Labels and context for [`path_png`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathPlot {
+    /// Title above the plot.
     pub title: String,
     /// Caption line naming the physics model.
     pub caption: String,
