@@ -7,7 +7,7 @@ use std::fmt;
 /// Displays an error and every cause below it, e.g. `reading capture.c3d:
 /// marker 'm3': 41 frames missing (at most 10)`.
 #[derive(Clone, Copy, Debug)]
-pub struct Chain<'a>(pub &'a (dyn Error + 'static));
+pub(crate) struct Chain<'a>(pub &'a (dyn Error + 'static));
 
 impl fmt::Display for Chain<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -134,7 +134,7 @@ impl fmt::Display for FlagBound {
 }
 
 /// A probability.
-pub const PROBABILITY: Bound<f64> = Bound::closed(0.0, 1.0);
+pub(crate) const PROBABILITY: Bound<f64> = Bound::closed(0.0, 1.0);
 
 /// A seed: any `u64`.
 pub const SEED: Bound<i128> = Bound::whole(0, u64::MAX as i128);
@@ -150,7 +150,7 @@ fn out_of_range(flag: &'static str, text: &str, range: FlagBound) -> ArgError {
 }
 
 /// Parses a whole number of `bound` for `flag`.
-pub fn parse_whole<T: TryFrom<i128>>(
+pub(crate) fn parse_whole<T: TryFrom<i128>>(
     flag: &'static str,
     bound: Bound<i128>,
     text: &str,
@@ -174,7 +174,11 @@ pub fn parse_whole<T: TryFrom<i128>>(
 }
 
 /// Parses a number of `bound` for `flag`.
-pub fn parse_real(flag: &'static str, bound: Bound<f64>, text: &str) -> Result<f64, ArgError> {
+pub(crate) fn parse_real(
+    flag: &'static str,
+    bound: Bound<f64>,
+    text: &str,
+) -> Result<f64, ArgError> {
     let x: f64 = number(flag, text)?;
     if bound.contains(x) {
         Ok(x)
@@ -201,7 +205,7 @@ pub fn real(
 }
 
 /// The same for an `f32` flag (checked as `f64`, then rounded).
-pub fn real32(
+pub(crate) fn real32(
     flag: &'static str,
     bound: Bound<f64>,
 ) -> impl Fn(&str) -> Result<f32, ArgError> + Clone + Send + Sync + 'static {
@@ -210,7 +214,7 @@ pub fn real32(
 
 /// Parses `--cells` with the bound of `--param cells=` (one statement of
 /// it, `cell_firmware::params::CELLS_LIMIT`).
-pub fn parse_cells(s: &str) -> Result<u16, ArgError> {
+pub(crate) fn parse_cells(s: &str) -> Result<u16, ArgError> {
     let limit = &CELLS_LIMIT;
     let b = limit.bound;
     let bound = Bound::whole(b.min as i128, b.max as i128);
@@ -245,7 +249,7 @@ fn number<T: std::str::FromStr>(what: &str, text: &str) -> Result<T, ArgError> {
 }
 
 /// Parses `key=value`, e.g. `beta=300`.
-pub fn parse_param(s: &str) -> Result<ParamOverride, ArgError> {
+pub(crate) fn parse_param(s: &str) -> Result<ParamOverride, ArgError> {
     let (key, value) = s
         .split_once('=')
         .ok_or_else(|| ArgError::NotKeyValue(s.to_string()))?;
@@ -264,29 +268,29 @@ pub fn parse_param(s: &str) -> Result<ParamOverride, ArgError> {
 }
 
 /// Parses a preset name (see `loopy presets`).
-pub fn parse_preset(s: &str) -> Result<Preset, ArgError> {
+pub(crate) fn parse_preset(s: &str) -> Result<Preset, ArgError> {
     s.parse().map_err(|_| ArgError::Preset(s.to_string()))
 }
 
 /// Parses an experiment name.
-pub fn parse_kind(s: &str) -> Result<Kind, ArgError> {
+pub(crate) fn parse_kind(s: &str) -> Result<Kind, ArgError> {
     Kind::from_name(s).ok_or_else(|| ArgError::Experiment(s.to_string()))
 }
 
 /// Parses a QEMU machine name.
-pub fn parse_board(s: &str) -> Result<QemuBoard, ArgError> {
+pub(crate) fn parse_board(s: &str) -> Result<QemuBoard, ArgError> {
     QemuBoard::from_machine(s).ok_or_else(|| ArgError::Board(s.to_string()))
 }
 
 /// Parses `--shard K/N`.
-pub fn parse_shard(s: &str) -> Result<Shard, ArgError> {
+pub(crate) fn parse_shard(s: &str) -> Result<Shard, ArgError> {
     Shard::parse(s).map_err(ArgError::Shard)
 }
 
 /// The parameters of a command: `preset` for `cells` cells, prepared for
 /// the experiment `kind` if one is given, then the `--param` overrides, then
 /// validated.
-pub fn build_params(
+pub(crate) fn build_params(
     preset: Preset,
     cells: u16,
     kind: Option<Kind>,
@@ -310,7 +314,7 @@ pub fn build_params(
 /// string means none. An empty entry (`,`, `1,,2`, `3,`), an ID no ring has
 /// (253 or more) and a duplicate are errors, since they hide a typing
 /// mistake.
-pub fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
+pub(crate) fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
     let mut ids = Vec::new();
     if s.trim().is_empty() {
         return Ok(ids);
@@ -333,7 +337,7 @@ pub fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
 }
 
 /// Checks that every ID names a cell of a ring of `cells`.
-pub fn check_ids(flag: &'static str, ids: &[u16], cells: u16) -> Result<(), ArgError> {
+pub(crate) fn check_ids(flag: &'static str, ids: &[u16], cells: u16) -> Result<(), ArgError> {
     match ids.iter().find(|&&id| id >= cells) {
         Some(&id) => Err(ArgError::NoSuchCell { flag, id, cells }),
         None => Ok(()),
@@ -362,10 +366,10 @@ pub fn duration(
 
 /// A comma-separated list of cell IDs as one clap value.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct IdList(pub Vec<u16>);
+pub(crate) struct IdList(pub Vec<u16>);
 
 /// Parses an [`IdList`].
-pub fn parse_id_list(s: &str) -> Result<IdList, ArgError> {
+pub(crate) fn parse_id_list(s: &str) -> Result<IdList, ArgError> {
     parse_ids(s).map(IdList)
 }
 

@@ -180,7 +180,7 @@ pub fn procrustes(s: &[Point2<f64>], x: &[Point2<f64>], w: Option<&[f64]>) -> Is
 
 /// Stopping parameters of [`coulomb_irls`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IrlsParams {
+pub(crate) struct IrlsParams {
     /// Displacement floor of the weights (length).
     pub eps: f64,
     /// Stop when the motion changes by less than this (length).
@@ -196,7 +196,7 @@ pub struct IrlsParams {
 /// `max_iter` is reached. `wbuf` (length N) receives the final weights; with
 /// `warm` it must hold the weights of a previous call, used as the start.
 /// Returns the motion and the number of iterations.
-pub fn coulomb_irls(
+pub(crate) fn coulomb_irls(
     s: &[Point2<f64>],
     x: &[Point2<f64>],
     f: Option<&[f64]>,

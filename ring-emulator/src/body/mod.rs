@@ -223,7 +223,7 @@ impl Body {
     }
 
     /// Joint rates over the last step (rad/s).
-    pub fn joint_velocities(&self) -> &[f64] {
+    pub(crate) fn joint_velocities(&self) -> &[f64] {
         &self.vel
     }
 
@@ -232,13 +232,13 @@ impl Body {
     /// stiff model this is the equilibrium torque (including the uniform
     /// closure-offset part, about 0.5 N m by default); the compliant model's
     /// internal damping and the joint-limit reaction are not included.
-    pub fn joint_torques(&self) -> &[f64] {
+    pub(crate) fn joint_torques(&self) -> &[f64] {
         &self.torque
     }
 
     /// Enabled joints whose spring torque `k |goal - theta|` at the present
     /// shape exceeds the torque limit (the servo's overload condition).
-    pub fn saturated(&self) -> &[bool] {
+    pub(crate) fn saturated(&self) -> &[bool] {
         &self.sat
     }
 

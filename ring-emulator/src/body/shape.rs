@@ -20,7 +20,7 @@ use core::f64::consts::TAU;
 /// Forward kinematics: fills `pts[0..=N]` (length N + 1) with the joint
 /// positions of the open chain starting at `(x0, y0)` with link-0 heading
 /// `phi0`. `pts[N]` is the chain end; it equals `pts[0]` when the shape closes.
-pub fn forward(theta: &[f64], l: f64, x0: f64, y0: f64, phi0: f64, pts: &mut [[f64; 2]]) {
+pub(crate) fn forward(theta: &[f64], l: f64, x0: f64, y0: f64, phi0: f64, pts: &mut [[f64; 2]]) {
     let n = theta.len();
     let mut phi = phi0;
     let (mut x, mut y) = (x0, y0);
@@ -38,14 +38,14 @@ pub fn forward(theta: &[f64], l: f64, x0: f64, y0: f64, phi0: f64, pts: &mut [[f
 
 /// Closure residual `[sum theta - 2 pi, end_x - x0, end_y - y0]` of a chain
 /// computed by [`forward`].
-pub fn residual(theta: &[f64], pts: &[[f64; 2]]) -> [f64; 3] {
+pub(crate) fn residual(theta: &[f64], pts: &[[f64; 2]]) -> [f64; 3] {
     let n = theta.len();
     let sum: f64 = theta.iter().sum();
     [sum - TAU, pts[n][0] - pts[0][0], pts[n][1] - pts[0][1]]
 }
 
 /// Symmetric 3x3 solve (Cramer's rule on the adjugate). Returns `None` if singular.
-pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+pub(crate) fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
     let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
     let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
     let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
@@ -80,7 +80,7 @@ pub fn solve3(a: &[[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
 
 /// Scratch buffers for [`Projector::project`] (preallocated; no heap use per call).
 #[derive(Debug, Clone)]
-pub struct Projector {
+pub(crate) struct Projector {
     pts: Vec<[f64; 2]>,
     /// Rows 1 and 2 of the closure Jacobian (row 0 is all ones).
     jx: Vec<f64>,

@@ -38,7 +38,7 @@ const TIME_SCALE: Bound<f64> = Bound::<f64>::positive_to(MAX_TIME_SCALE);
 /// Arguments of `loopy serve-bus`.
 #[derive(Args, Debug)]
 #[command(after_help = HARDWARE_STOP_HELP)]
-pub struct ServeBusArgs {
+pub(crate) struct ServeBusArgs {
     /// Number of servos (IDs 0..N-1), 3 to 253.
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
     pub cells: u16,
@@ -79,7 +79,7 @@ pub struct ServeBusArgs {
 /// Arguments of `loopy drive`.
 #[derive(Args, Debug)]
 #[command(after_help = HARDWARE_STOP_HELP)]
-pub struct DriveArgs {
+pub(crate) struct DriveArgs {
     /// Serial port of the servos (repeat for a second adapter).
     #[arg(long = "port", value_name = "DEV", required = true)]
     pub ports: Vec<String>,
@@ -161,7 +161,7 @@ pub struct DriveArgs {
 
 /// `loopy serve-bus`: until `stop` (or --wall-seconds), then writes its
 /// trace.
-pub fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError> {
+pub(crate) fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError> {
     let out = a.out.as_deref().map(|p| Output::dir("--out", p));
     check_outputs(&[], out.as_slice())?;
     let mut cfg = ServeConfig::new(a.cells);
@@ -258,7 +258,7 @@ fn rx_summary(rx: &RxStats) -> String {
 
 /// `loopy drive`: until the end of the run or `stop`, then the safe stop
 /// and the results.
-pub fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
+pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let p = a.model.params(a.experiment)?;
     let mut cfg = DriveConfig::new(a.ports.clone(), p, a.model.preset.name());

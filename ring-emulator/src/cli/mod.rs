@@ -35,7 +35,7 @@ use crate::sim::qemu::QemuError;
 /// chemistry, over simulated serial links, on a simulated floor.
 #[derive(Parser, Debug)]
 #[command(name = "loopy", version, about)]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }

@@ -7,7 +7,7 @@ use crate::output::summary::MODE_RECORDING;
 use crate::output::Summary;
 
 /// The measured figures of a summary, one per line.
-pub struct Figures<'a>(pub &'a Summary);
+pub(crate) struct Figures<'a>(pub &'a Summary);
 
 impl fmt::Display for Figures<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

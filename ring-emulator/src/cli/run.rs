@@ -23,7 +23,7 @@ use crate::sim::{Mode, QemuSetup, RingConfig};
 /// Arguments of `loopy run`.
 #[derive(Args, Debug)]
 #[command(after_help = JOB_STOP_HELP)]
-pub struct RunArgs {
+pub(crate) struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Robot seconds to run (one morphogen time unit per second), > 0 and
@@ -138,7 +138,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
 }
 
 /// `loopy run`; `stop` ends it early, leaving no file behind.
-pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
+pub(crate) fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
     let inputs = [
         Input::new("--faults", a.faults.as_deref()),
         Input::new("--firmware", a.firmware.as_deref()),
@@ -177,7 +177,7 @@ pub fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
 
 /// Arguments of `loopy bench`.
 #[derive(Args, Debug)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -187,7 +187,7 @@ pub struct BenchArgs {
 }
 
 /// `loopy bench`.
-pub fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
+pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
     let report = bench::run_all(a.seconds)?;
     if a.json {
         println!("{}", report.to_json());
@@ -198,7 +198,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
 }
 
 /// `loopy dispersion`.
-pub fn cmd_dispersion(a: ModelArgs) -> Result<(), CliError> {
+pub(crate) fn cmd_dispersion(a: ModelArgs) -> Result<(), CliError> {
     let p = a.params(None)?;
     let r = analyze(&p);
     println!(
@@ -230,7 +230,7 @@ pub fn cmd_dispersion(a: ModelArgs) -> Result<(), CliError> {
 }
 
 /// `loopy presets`.
-pub fn cmd_presets() -> Result<(), CliError> {
+pub(crate) fn cmd_presets() -> Result<(), CliError> {
     for p in Preset::ALL {
         println!("{:24} {}", p.name(), p.description());
     }

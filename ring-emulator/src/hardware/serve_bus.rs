@@ -50,11 +50,11 @@ use crate::sim::servo::{rad_to_ticks_f64, ticks_to_rad_f64, write_present};
 
 /// Most servos on one emulated bus (Dynamixel IDs 0..=252): the ring's
 /// bound, `cell_firmware::params::CELLS_MAX`.
-pub const MAX_SERVOS: usize = CELLS_MAX as usize;
+pub(crate) const MAX_SERVOS: usize = CELLS_MAX as usize;
 /// Longest Return Delay Time, us: the item holds 254 units of 2 us.
-pub const MAX_RETURN_DELAY_US: u16 = 508;
+pub(crate) const MAX_RETURN_DELAY_US: u16 = 508;
 /// Fastest robot time, robot seconds per wall second.
-pub const MAX_TIME_SCALE: f64 = 1000.0;
+pub(crate) const MAX_TIME_SCALE: f64 = 1000.0;
 
 pub use crate::sim::servo::VELOCITY_UNIT_RAD_S;
 
@@ -115,7 +115,7 @@ impl ServeConfig {
     }
 
     /// Robot seconds between rows of `trace.csv`.
-    pub fn trace_interval(&self) -> f64 {
+    pub(crate) fn trace_interval(&self) -> f64 {
         self.trace_steps() as f64 * self.physics_dt
     }
 

@@ -10,7 +10,7 @@ use crate::sim::{Mode, Ring, RingConfig, RingError};
 
 /// Cell updates per second of `step_ring` on a ring of `cells`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct KernelFigure {
+pub(crate) struct KernelFigure {
     /// Ring size.
     pub cells: usize,
     /// Cell updates per second, best of several repetitions.
@@ -19,7 +19,7 @@ pub struct KernelFigure {
 
 /// Everything `loopy bench` measures.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BenchReport {
+pub(crate) struct BenchReport {
     /// Kernel throughput at N = 36, 1000 and 1,000,000.
     pub kernel: Vec<KernelFigure>,
     /// Robot seconds per wall second, fidelity mode, 36 cells with physics.
@@ -30,7 +30,7 @@ pub struct BenchReport {
 
 impl BenchReport {
     /// `{"kernel": [{"cells": N, "cell_updates_per_s": X}, ...], ...}`.
-    pub fn to_json(&self) -> String {
+    pub(crate) fn to_json(&self) -> String {
         let kernel: Vec<serde_json::Value> = self
             .kernel
             .iter()
@@ -45,7 +45,7 @@ impl BenchReport {
     }
 
     /// A human-readable table.
-    pub fn to_table(&self) -> String {
+    pub(crate) fn to_table(&self) -> String {
         let mut s = String::from("ring kernel (step_ring, one core)\n");
         for k in &self.kernel {
             s += &format!(
@@ -63,7 +63,7 @@ impl BenchReport {
 }
 
 /// Throughput of the ring kernel on `cells` cells.
-pub fn kernel_throughput(cells: usize) -> KernelFigure {
+pub(crate) fn kernel_throughput(cells: usize) -> KernelFigure {
     let n16 = u16::try_from(cells.clamp(3, 65_535)).unwrap_or(u16::MAX);
     let p = Preset::Calibrated3Lobes.params(n16);
     let init = |i: usize| CellConfig::new((i % 65_536) as u16, p).initial_state();
@@ -105,7 +105,7 @@ pub fn real_time_factor(mode: Mode, seconds: f64) -> Result<f64, RingError> {
 }
 
 /// Every figure of `loopy bench`.
-pub fn run_all(seconds: f64) -> Result<BenchReport, RingError> {
+pub(crate) fn run_all(seconds: f64) -> Result<BenchReport, RingError> {
     let kernel = [36, 1000, 1_000_000].map(kernel_throughput).to_vec();
     Ok(BenchReport {
         kernel,

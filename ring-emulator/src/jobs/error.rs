@@ -142,7 +142,7 @@ pub enum JobError {
 }
 
 /// The name of a stop signal, e.g. `SIGINT`.
-pub fn signal_name(signal: u8) -> &'static str {
+pub(crate) fn signal_name(signal: u8) -> &'static str {
     match signal {
         1 => "SIGHUP",
         2 => "SIGINT",
@@ -152,6 +152,6 @@ pub fn signal_name(signal: u8) -> &'static str {
 }
 
 /// A sample at `t` that could not be measured.
-pub fn metrics_at(t: f64) -> impl Fn(MetricsError) -> JobError {
+pub(crate) fn metrics_at(t: f64) -> impl Fn(MetricsError) -> JobError {
     move |error| JobError::Metrics { t, error }
 }

@@ -51,7 +51,7 @@ impl Stop {
     }
 
     /// The signal that asked to stop, if any.
-    pub fn requested(&self) -> Option<u8> {
+    pub(crate) fn requested(&self) -> Option<u8> {
         match self.0.load(Ordering::Relaxed) {
             0 => None,
             s => Some(u8::try_from(s).unwrap_or(u8::MAX)),
@@ -59,7 +59,7 @@ impl Stop {
     }
 
     /// `Err(JobError::Interrupted)` once a stop was asked for.
-    pub fn check(&self) -> Result<(), JobError> {
+    pub(crate) fn check(&self) -> Result<(), JobError> {
         match self.requested() {
             Some(signal) => Err(JobError::Interrupted { signal }),
             None => Ok(()),
@@ -69,7 +69,7 @@ impl Stop {
 
 /// Checks a duration: finite, at most [`MAX_SECONDS`], and above 0 (or at
 /// least 0 with `zero_ok`); the error is the bound it breaks.
-pub fn seconds_in_bound(value: f64, zero_ok: bool) -> Result<(), &'static str> {
+pub(crate) fn seconds_in_bound(value: f64, zero_ok: bool) -> Result<(), &'static str> {
     let above = if zero_ok { value >= 0.0 } else { value > 0.0 };
     if value.is_finite() && above && value <= MAX_SECONDS {
         Ok(())
@@ -81,6 +81,6 @@ pub fn seconds_in_bound(value: f64, zero_ok: bool) -> Result<(), &'static str> {
 }
 
 /// [`seconds_in_bound`] for the duration setting `what` of a job.
-pub fn check_seconds(what: &'static str, value: f64, zero_ok: bool) -> Result<(), JobError> {
+pub(crate) fn check_seconds(what: &'static str, value: f64, zero_ok: bool) -> Result<(), JobError> {
     seconds_in_bound(value, zero_ok).map_err(|bound| JobError::OutOfRange { what, value, bound })
 }

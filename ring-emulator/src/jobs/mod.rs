@@ -5,7 +5,7 @@
 //! |---|---|
 //! | [`run`] | `loopy run`: the emulated ring for a while |
 //! | [`experiment`] | the paper's four experiments, the morphology space |
-//! | [`bench`] | `loopy bench`: kernel throughput and real-time factors |
+//! | [`bench`](mod@bench) | `loopy bench`: kernel throughput and real-time factors |
 //! | [`analyze`] | `loopy analyze`: the metrics and figures of a recorded motion |
 //! | [`replay`] | `loopy replay`: the body on a goal schedule |
 //! | [`error`] | the jobs' one error type |

@@ -22,7 +22,7 @@ use crate::output::{GoalRow, GoalsReader, OutputDir, OutputError};
 
 /// Longest step between two goal rows, s: a servo goal log has a row at
 /// least once a second.
-pub const MAX_STEP_S: f64 = 1.0;
+pub(crate) const MAX_STEP_S: f64 = 1.0;
 
 /// What to replay.
 #[derive(Clone, Debug)]

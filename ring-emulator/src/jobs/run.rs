@@ -35,7 +35,7 @@ use crate::sim::{Mode, Ring, RingConfig, RingError};
 pub const TRACE_DT: f64 = SAMPLE_DT;
 
 /// The file of [`RunSpec::goals`].
-pub const GOALS_FILE: &str = "goals.csv";
+pub(crate) const GOALS_FILE: &str = "goals.csv";
 
 /// What to run.
 #[derive(Clone, Debug)]

@@ -76,7 +76,7 @@ pub enum MetricsError {
 
 /// Wrap an angle into `(-pi, pi]`.
 #[inline]
-pub fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let mut x = a % TAU;
     if x > PI {
         x -= TAU;

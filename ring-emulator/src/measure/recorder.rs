@@ -116,7 +116,7 @@ impl Recorder {
     }
 
     /// Also keep the frames of an animation.
-    pub fn with_animation(mut self, animation: Animation) -> Self {
+    pub(crate) fn with_animation(mut self, animation: Animation) -> Self {
         self.animation = Some(animation);
         self
     }
@@ -272,7 +272,7 @@ pub fn most_common_lobes(lobes: impl IntoIterator<Item = usize>) -> usize {
 }
 
 /// The mean of `x`, NaN when empty (an unmeasured value, not zero).
-pub fn mean_or_nan(x: &[f64]) -> f64 {
+pub(crate) fn mean_or_nan(x: &[f64]) -> f64 {
     if x.is_empty() {
         f64::NAN
     } else {

@@ -76,7 +76,12 @@ pub struct TipValleySpeeds {
 impl TipValleySpeeds {
     /// Counts the cells `cells` of one instant: `angles` are the ring's
     /// exterior angles, `speeds` its tangential speeds (indexed alike).
-    pub fn add(&mut self, angles: &[f64], speeds: &[f64], cells: impl IntoIterator<Item = usize>) {
+    pub(crate) fn add(
+        &mut self,
+        angles: &[f64],
+        speeds: &[f64],
+        cells: impl IntoIterator<Item = usize>,
+    ) {
         let n = angles.len();
         if n == 0 {
             return;

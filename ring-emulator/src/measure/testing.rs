@@ -5,7 +5,7 @@ use nalgebra::Point2;
 
 /// A closed star-shaped polygon: cell i at polar angle 2 pi i/N + rot,
 /// radius 1 + a cos(k (alpha - tip)).
-pub fn lobed(n: usize, k: usize, a: f64, tip: f64, rot: f64) -> Vec<Point2<f64>> {
+pub(crate) fn lobed(n: usize, k: usize, a: f64, tip: f64, rot: f64) -> Vec<Point2<f64>> {
     (0..n)
         .map(|i| {
             let al = TAU * i as f64 / n as f64 + rot;
@@ -15,7 +15,7 @@ pub fn lobed(n: usize, k: usize, a: f64, tip: f64, rot: f64) -> Vec<Point2<f64>>
         .collect()
 }
 
-pub fn rotate(p: &[Point2<f64>], ang: f64, scale: f64, dx: f64) -> Vec<Point2<f64>> {
+pub(crate) fn rotate(p: &[Point2<f64>], ang: f64, scale: f64, dx: f64) -> Vec<Point2<f64>> {
     let (s, c) = ang.sin_cos();
     p.iter()
         .map(|q| {

@@ -92,7 +92,7 @@ pub struct WindowSummary {
 impl WindowSummary {
     /// Residual of the paper's frame identity, `omega_me - (omega_mc + omega_ce)`
     /// (not exactly 0 for large lobes: cells are unevenly spread in angle).
-    pub fn frame_residual(&self) -> f64 {
+    pub(crate) fn frame_residual(&self) -> f64 {
         self.omega_me - (self.omega_mc + self.omega_ce)
     }
 }
@@ -351,7 +351,7 @@ impl Tracker {
     }
 
     /// Cumulative unwrapped polar angle of each cell since the first sample.
-    pub fn cell_angles(&self) -> &[f64] {
+    pub(crate) fn cell_angles(&self) -> &[f64] {
         &self.cell_angle
     }
 

@@ -103,7 +103,7 @@ pub fn write_html(path: impl AsRef<Path>, anim: &Animation) -> Result<(), Output
 }
 
 /// The page as a string (what [`write_html`] writes).
-pub fn to_html(anim: &Animation) -> Result<String, String> {
+pub(crate) fn to_html(anim: &Animation) -> Result<String, String> {
     let n_frames = anim.frames.len();
     if n_frames == 0 {
         return Err("no frames to animate".into());

@@ -12,7 +12,7 @@ use std::path::Path;
 /// A file larger than the bound of its kind; the `io::Error` the readers
 /// wrap carries it.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct InputTooLarge {
+pub(crate) struct InputTooLarge {
     /// The kind of file, e.g. "a --faults file".
     pub what: &'static str,
     /// The bound, bytes.
@@ -34,7 +34,7 @@ impl std::error::Error for InputTooLarge {}
 
 /// The bytes of `path`, refused past `max_bytes` (`what` names the kind of
 /// file in the message).
-pub fn read_within(path: &Path, max_bytes: u64, what: &'static str) -> io::Result<Vec<u8>> {
+pub(crate) fn read_within(path: &Path, max_bytes: u64, what: &'static str) -> io::Result<Vec<u8>> {
     let mut bytes = Vec::new();
     File::open(path)?
         .take(max_bytes.saturating_add(1))
@@ -49,7 +49,7 @@ pub fn read_within(path: &Path, max_bytes: u64, what: &'static str) -> io::Resul
 }
 
 /// [`read_within`] as UTF-8 text.
-pub fn read_to_string_within(
+pub(crate) fn read_to_string_within(
     path: &Path,
     max_bytes: u64,
     what: &'static str,
@@ -60,7 +60,11 @@ pub fn read_to_string_within(
 
 /// The lines of a reader, without their `\n` or `\r\n`, each refused past
 /// `max_bytes` (`what` names the kind of line in the message).
-pub fn lines_within<R: BufRead>(reader: R, max_bytes: u64, what: &'static str) -> LinesWithin<R> {
+pub(crate) fn lines_within<R: BufRead>(
+    reader: R,
+    max_bytes: u64,
+    what: &'static str,
+) -> LinesWithin<R> {
     LinesWithin {
         reader,
         max_bytes,
@@ -70,7 +74,7 @@ pub fn lines_within<R: BufRead>(reader: R, max_bytes: u64, what: &'static str) -
 
 /// The iterator of [`lines_within`].
 #[derive(Debug)]
-pub struct LinesWithin<R> {
+pub(crate) struct LinesWithin<R> {
     reader: R,
     max_bytes: u64,
     what: &'static str,

@@ -21,7 +21,7 @@ pub const MB: f64 = 1e6;
 /// Default limit on a growing output file, MB.
 pub const DEFAULT_MAX_OUTPUT_MB: f64 = 1000.0;
 /// Largest limit `--max-output-mb` takes, MB (a terabyte).
-pub const MAX_OUTPUT_MB: f64 = 1e6;
+pub(crate) const MAX_OUTPUT_MB: f64 = 1e6;
 /// Estimated bytes per number in `trace.csv`, separator included.
 pub const TRACE_VALUE_BYTES: u64 = 24;
 /// Estimated bytes per row of `timeseries.csv`.
@@ -31,12 +31,12 @@ pub const TIMESERIES_ROW_BYTES: u64 = 128;
 pub const FAULT_ENTRY_BYTES: u64 = 384;
 
 /// The limit in bytes for `mb` megabytes.
-pub fn limit_bytes(mb: f64) -> u64 {
+pub(crate) fn limit_bytes(mb: f64) -> u64 {
     (mb * MB) as u64
 }
 
 /// Estimated bytes of one `trace.csv` row for `cells` cells.
-pub fn trace_row_bytes(cells: usize) -> u64 {
+pub(crate) fn trace_row_bytes(cells: usize) -> u64 {
     TRACE_VALUE_BYTES * (1 + 3 * cells as u64)
 }
 
@@ -141,7 +141,7 @@ impl fmt::Display for TwoDigits {
 
 /// The summary note of a `trace.csv` that stopped at robot time `t` for
 /// its `limit` (bytes).
-pub fn trace_stopped_note(t: f64, limit: u64) -> String {
+pub(crate) fn trace_stopped_note(t: f64, limit: u64) -> String {
     format!(
         "trace.csv stops at t = {t:.2} s: the next row would have taken it past its limit of {} MB (--max-output-mb)",
         Megabytes(limit)
@@ -150,7 +150,7 @@ pub fn trace_stopped_note(t: f64, limit: u64) -> String {
 
 /// Checks `rows` rows of `row_bytes` (plus `header` bytes) against `limit`;
 /// returns the estimate.
-pub fn check_rows(
+pub(crate) fn check_rows(
     file: &'static str,
     header: u64,
     rows: u64,
@@ -174,7 +174,7 @@ pub fn check_rows(
 
 /// Checks the fault entries of a `summary.json` for a schedule of
 /// `faults` faults against `limit` bytes.
-pub fn check_summary(faults: usize, limit: u64) -> Result<u64, TooLarge> {
+pub(crate) fn check_summary(faults: usize, limit: u64) -> Result<u64, TooLarge> {
     let rows = u64::try_from(faults).unwrap_or(u64::MAX);
     check_rows(
         super::SUMMARY_FILE,

@@ -90,7 +90,7 @@ impl OutputDir {
     }
 
     /// Where `name` will be after [`commit`](Self::commit).
-    pub fn final_path(&self, name: &str) -> PathBuf {
+    pub(crate) fn final_path(&self, name: &str) -> PathBuf {
         self.root.join(name)
     }
 
@@ -143,7 +143,7 @@ impl OutputDir {
 
     /// Creates `name` for streaming writes. Flush it (or drop it after a
     /// successful `flush`) before [`commit`](Self::commit).
-    pub fn create_file(&mut self, name: &str) -> Result<BufWriter<File>, OutputError> {
+    pub(crate) fn create_file(&mut self, name: &str) -> Result<BufWriter<File>, OutputError> {
         let p = self.partial_path(name)?;
         let f = File::create(&p).map_err(|e| OutputError::io("create", &p, e))?;
         Ok(BufWriter::new(f))

@@ -26,7 +26,7 @@ use super::error::OutputError;
 
 /// Longest line of a goals file read, bytes: a written row of the most
 /// cells is about 7 kB ([`goals_row_bytes`]); a goal log may pad it.
-pub const MAX_LINE_BYTES: u64 = 65_536;
+pub(crate) const MAX_LINE_BYTES: u64 = 65_536;
 
 /// The largest goal magnitude, rad: a Dynamixel position covers one turn.
 pub const MAX_GOAL_RAD: f64 = core::f64::consts::PI;
@@ -35,12 +35,12 @@ pub const MAX_GOAL_RAD: f64 = core::f64::consts::PI;
 /// bytes with its separator (Rust's `{:?}` form of an `f64`: at most 17
 /// digits, a sign, a point and a 5-byte exponent), each `on` 2. So the
 /// estimate of [`check_goals`] is an upper bound.
-pub fn goals_row_bytes(cells: usize) -> u64 {
+pub(crate) fn goals_row_bytes(cells: usize) -> u64 {
     26 * (1 + cells as u64) + 2 * cells as u64
 }
 
 /// The header line (with `\n`) for `cells` cells.
-pub fn goals_header(cells: usize) -> String {
+pub(crate) fn goals_header(cells: usize) -> String {
     let mut h = String::from("t");
     for i in 0..cells {
         let _ = write!(h, ",goal{i}");
@@ -199,7 +199,7 @@ impl GoalsReader {
 
     /// Reads the next row into `row`; false at the end of the file. Blank
     /// lines are skipped.
-    pub fn next_row(&mut self, row: &mut GoalRow) -> Result<bool, OutputError> {
+    pub(crate) fn next_row(&mut self, row: &mut GoalRow) -> Result<bool, OutputError> {
         let text = loop {
             let Some(l) = self.lines.next() else {
                 return Ok(false);
@@ -280,7 +280,7 @@ fn format_error(path: &Path, line: usize, message: String) -> OutputError {
 /// Checks a `goals.csv` of `cells` cells with `rows` rows (one per body
 /// step) against `limit` bytes. Its row estimate is an upper bound
 /// ([`goals_row_bytes`]).
-pub fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+pub(crate) fn check_goals(cells: usize, rows: u64, limit: u64) -> Result<u64, TooLarge> {
     let header = goals_header(cells).len() as u64;
     let row = goals_row_bytes(cells);
     check_rows("goals.csv", header, rows, row, limit, Remedy::Shorter)

@@ -19,7 +19,7 @@ use super::PARTIAL_SUFFIX;
 
 /// File names a directory output may not end in: what the commands with a
 /// file output write.
-pub const FILE_EXTENSIONS: [&str; 2] = ["csv", "json"];
+pub(crate) const FILE_EXTENSIONS: [&str; 2] = ["csv", "json"];
 
 /// What an output path names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,7 +32,7 @@ pub enum OutputKind {
 
 /// An input path given on the command line, and the flag that gave it.
 #[derive(Clone, Copy, Debug)]
-pub struct Input<'a> {
+pub(crate) struct Input<'a> {
     /// The flag, e.g. `--goals` (or `FILE` for a positional argument).
     pub flag: &'static str,
     /// The path, if the flag was given.
@@ -153,7 +153,10 @@ impl std::error::Error for OutputClash {}
 
 /// Checks every output against every input and its own kind (see the
 /// module); call it before reading or writing anything.
-pub fn check_outputs(inputs: &[Input<'_>], outputs: &[Output<'_>]) -> Result<(), OutputClash> {
+pub(crate) fn check_outputs(
+    inputs: &[Input<'_>],
+    outputs: &[Output<'_>],
+) -> Result<(), OutputClash> {
     for out in outputs {
         check_kind(out)?;
         for (flag, path) in inputs.iter().filter_map(|i| Some((i.flag, i.path?))) {

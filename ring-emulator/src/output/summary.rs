@@ -54,9 +54,9 @@ pub const MODE_FIDELITY: &str = "fidelity";
 /// The value of [`Summary::mode`] for direct neighbour exchange.
 pub const MODE_FAST: &str = "fast";
 /// The value of [`Summary::mode`] for a run of the real robot (`loopy drive`).
-pub const MODE_ROBOT: &str = "robot";
+pub(crate) const MODE_ROBOT: &str = "robot";
 /// The value of [`Summary::mode`] for a recorded motion (`loopy analyze`).
-pub const MODE_RECORDING: &str = "recording";
+pub(crate) const MODE_RECORDING: &str = "recording";
 
 /// The result of one run, as written to `summary.json`.
 ///
@@ -242,7 +242,7 @@ impl PhysicsInfo {
 
 impl Summary {
     /// Pretty JSON with a trailing newline, exactly what `summary.json` holds.
-    pub fn to_json_pretty(&self) -> String {
+    pub(crate) fn to_json_pretty(&self) -> String {
         // Serialising plain data with string keys cannot fail.
         let mut s = serde_json::to_string_pretty(self).expect("summary serialises");
         s.push('\n');
@@ -250,7 +250,7 @@ impl Summary {
     }
 
     /// Parses `summary.json` text.
-    pub fn from_json(text: &str) -> Result<Summary, serde_json::Error> {
+    pub(crate) fn from_json(text: &str) -> Result<Summary, serde_json::Error> {
         serde_json::from_str(text)
     }
 
@@ -279,7 +279,10 @@ mod nullable_map {
     use serde::ser::SerializeMap;
     use serde::{Deserialize, Deserializer, Serializer};
 
-    pub fn serialize<S: Serializer>(m: &BTreeMap<String, f64>, s: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(
+        m: &BTreeMap<String, f64>,
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
         let mut map = s.serialize_map(Some(m.len()))?;
         for (k, v) in m {
             let v = if v.is_finite() { Some(*v) } else { None };
@@ -288,7 +291,9 @@ mod nullable_map {
         map.end()
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<BTreeMap<String, f64>, D::Error> {
         let m = BTreeMap::<String, Option<f64>>::deserialize(d)?;
         Ok(m.into_iter()
             .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))

@@ -257,7 +257,12 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
 /// Checks a `trace.csv` of `cells` cells with `rows` rows, one every
 /// `every` seconds, against `limit` bytes; the remedy is the
 /// `--trace-every` that would fit.
-pub fn check_trace(cells: usize, every: f64, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+pub(crate) fn check_trace(
+    cells: usize,
+    every: f64,
+    rows: u64,
+    limit: u64,
+) -> Result<u64, TooLarge> {
     let header = header(cells).len() as u64;
     let row = trace_row_bytes(cells);
     let fit = limit.saturating_sub(header) / row;

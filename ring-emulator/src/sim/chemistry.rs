@@ -71,7 +71,7 @@ impl RingChemistry {
 
     /// Every cell's goal in servo ticks, as a cell commands it
     /// (`command(joint_angle(state))`); returns how many were clamped.
-    pub fn goal_ticks(&self, limits: &JointLimits, out: &mut [u32]) -> u64 {
+    pub(crate) fn goal_ticks(&self, limits: &JointLimits, out: &mut [u32]) -> u64 {
         let mut clamped = 0;
         for (i, o) in out.iter_mut().enumerate().take(self.len()) {
             let c = command(joint_angle(self.state(i)), limits);

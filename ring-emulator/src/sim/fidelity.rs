@@ -66,7 +66,7 @@ impl QemuBrain {
 
 /// One cell with what it owns: the bytes coming to it, and its servo.
 #[derive(Debug)]
-pub struct Node {
+pub(crate) struct Node {
     /// The cell.
     brain: Brain,
     /// Its virtual servo.
@@ -87,13 +87,13 @@ impl Node {
     }
 
     /// Its virtual servo, to report the body's joint or set a fault.
-    pub fn servo_mut(&mut self) -> &mut VirtualServo {
+    pub(crate) fn servo_mut(&mut self) -> &mut VirtualServo {
         &mut self.servo
     }
 
     /// The line that carries the bytes of the neighbour on `side` to this
     /// cell.
-    pub fn line_from(&self, side: Side) -> &Uart {
+    pub(crate) fn line_from(&self, side: Side) -> &Uart {
         match side {
             Side::Left => &self.from_left,
             Side::Right => &self.from_right,
@@ -101,7 +101,7 @@ impl Node {
     }
 
     /// The same line, to set its faults.
-    pub fn line_from_mut(&mut self, side: Side) -> &mut Uart {
+    pub(crate) fn line_from_mut(&mut self, side: Side) -> &mut Uart {
         match side {
             Side::Left => &mut self.from_left,
             Side::Right => &mut self.from_right,
@@ -110,7 +110,7 @@ impl Node {
 
     /// Mutes the cell until robot time `t` (`Nanos::MAX`: for good): it
     /// sends nothing, and still ticks.
-    pub fn mute_until(&mut self, t: Nanos) {
+    pub(crate) fn mute_until(&mut self, t: Nanos) {
         self.muted_until = t;
     }
 
@@ -132,7 +132,7 @@ impl Node {
 
     /// Reported in the cell's frames; a QEMU cell's servo is switched from
     /// the host side of its bus instead (see [`Fidelity::tick`]).
-    pub fn set_torque(&mut self, on: bool) {
+    pub(crate) fn set_torque(&mut self, on: bool) {
         if let Brain::Host(c) = &mut self.brain {
             c.set_torque(on);
         }
@@ -140,7 +140,7 @@ impl Node {
 
     /// New parameters. Whether the cell took them: a QEMU cell keeps those
     /// of its config block.
-    pub fn set_params(&mut self, p: Params) -> Result<bool, ParamError> {
+    pub(crate) fn set_params(&mut self, p: Params) -> Result<bool, ParamError> {
         match &mut self.brain {
             Brain::Host(c) => c.set_params(p).map(|()| true),
             Brain::Qemu(_) => Ok(false),
@@ -148,7 +148,7 @@ impl Node {
     }
 
     /// Whether the cell runs as firmware in QEMU.
-    pub fn is_qemu(&self) -> bool {
+    pub(crate) fn is_qemu(&self) -> bool {
         matches!(self.brain, Brain::Qemu(_))
     }
 
@@ -169,7 +169,7 @@ impl Node {
     }
 
     /// What the cell did to stay healthy (zero for a QEMU cell).
-    pub fn cell_stats(&self) -> CellStats {
+    pub(crate) fn cell_stats(&self) -> CellStats {
         match &self.brain {
             Brain::Host(c) => c.stats(),
             Brain::Qemu(_) => CellStats::default(),
@@ -321,7 +321,7 @@ impl Fidelity {
     /// Cell `i` puts `to_left` on the wire to cell i-1 and `to_right` to
     /// cell i+1 at time `now`. Also how a fault injects bytes as if the
     /// cell had sent them.
-    pub fn send_both(&mut self, now: Nanos, i: usize, to_left: &[u8], to_right: &[u8]) {
+    pub(crate) fn send_both(&mut self, now: Nanos, i: usize, to_left: &[u8], to_right: &[u8]) {
         let n = self.nodes.len();
         if i >= n {
             return;
@@ -340,22 +340,22 @@ impl Fidelity {
     }
 
     /// Cell `i`'s node.
-    pub fn node(&self, i: usize) -> Option<&Node> {
+    pub(crate) fn node(&self, i: usize) -> Option<&Node> {
         self.nodes.get(i)
     }
 
     /// Cell `i`'s node, mutably.
-    pub fn node_mut(&mut self, i: usize) -> Option<&mut Node> {
+    pub(crate) fn node_mut(&mut self, i: usize) -> Option<&mut Node> {
         self.nodes.get_mut(i)
     }
 
     /// Every node, in ring order.
-    pub fn nodes(&self) -> &[Node] {
+    pub(crate) fn nodes(&self) -> &[Node] {
         &self.nodes
     }
 
     /// Every node, in ring order, mutably.
-    pub fn nodes_mut(&mut self) -> &mut [Node] {
+    pub(crate) fn nodes_mut(&mut self) -> &mut [Node] {
         &mut self.nodes
     }
 
@@ -365,7 +365,7 @@ impl Fidelity {
     }
 
     /// Cell-ticks on which a host cell advanced a step.
-    pub fn advances(&self) -> u64 {
+    pub(crate) fn advances(&self) -> u64 {
         self.advances
     }
 }

@@ -20,10 +20,10 @@ use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Nanoseconds of robot time.
-pub type Nanos = u64;
+pub(crate) type Nanos = u64;
 
 /// Bits on the wire per byte: start bit, 8 data bits, stop bit.
-pub const BITS_PER_BYTE: u64 = 10;
+pub(crate) const BITS_PER_BYTE: u64 = 10;
 
 /// Largest burst kept as one record; longer writes are split. One tick's
 /// frames fit, so a receiver gets them in one piece.
@@ -61,7 +61,7 @@ impl LineConfig {
     }
 
     /// Checks that the numbers describe a real line.
-    pub fn validate(&self) -> Result<(), LinkError> {
+    pub(crate) fn validate(&self) -> Result<(), LinkError> {
         if self.baud == 0 {
             return Err(LinkError::ZeroBaud);
         }
@@ -85,7 +85,7 @@ impl LineConfig {
     }
 
     /// Wire time of one byte, in nanoseconds (rounded up).
-    pub fn byte_time_ns(&self) -> Nanos {
+    pub(crate) fn byte_time_ns(&self) -> Nanos {
         (BITS_PER_BYTE * 1_000_000_000).div_ceil(u64::from(self.baud.max(1)))
     }
 
@@ -140,12 +140,12 @@ pub struct LineStats {
 
 impl LineStats {
     /// Every byte that did not arrive, whatever the cause.
-    pub fn bytes_lost(&self) -> u64 {
+    pub(crate) fn bytes_lost(&self) -> u64 {
         self.bytes_dropped + self.bytes_cut + self.bytes_overrun
     }
 
     /// Adds another line's counters to these.
-    pub fn add(&mut self, other: &LineStats) {
+    pub(crate) fn add(&mut self, other: &LineStats) {
         self.bytes_sent += other.bytes_sent;
         self.bytes_delivered += other.bytes_delivered;
         self.bits_flipped += other.bits_flipped;
@@ -236,7 +236,7 @@ impl Uart {
     }
 
     /// Changes the fault settings (rates and cut) from now on.
-    pub fn set_faults(
+    pub(crate) fn set_faults(
         &mut self,
         bit_flip_rate: f64,
         drop_rate: f64,
@@ -270,7 +270,7 @@ impl Uart {
     }
 
     /// Hands `bytes` to the transmitter at time `now`.
-    pub fn send(&mut self, now: Nanos, bytes: &[u8]) {
+    pub(crate) fn send(&mut self, now: Nanos, bytes: &[u8]) {
         let mut start = self.line_free_at.max(now);
         for chunk in bytes.chunks(BURST_CAPACITY) {
             self.send_chunk(start, chunk);

@@ -32,19 +32,19 @@ const BUS_BUF: usize = 64;
 /// ticks. An XM430 turns its torque off by itself at once; the poll only
 /// decides how soon the cell reboots it, and each poll costs the emulator
 /// a simulated READ and its status (about 1 us of host time per servo).
-pub const POLL_EVERY: u32 = 100;
+pub(crate) const POLL_EVERY: u32 = 100;
 
 /// XM430-W210 torque constant near stall, Nm per A (3.0 Nm at 2.3 A, 12 V).
-pub const TORQUE_PER_AMP: f64 = 1.3;
+pub(crate) const TORQUE_PER_AMP: f64 = 1.3;
 /// Present Current unit of the X series, A.
-pub const CURRENT_UNIT_A: f64 = 0.002_69;
+pub(crate) const CURRENT_UNIT_A: f64 = 0.002_69;
 /// Present Velocity unit of the X series, rad/s (0.229 rpm); also the
 /// Profile Velocity unit.
 pub const VELOCITY_UNIT_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
 
 /// Writes what the body did to a joint into its servo's control table:
 /// present position, velocity, current (from the joint torque) and Moving.
-pub fn write_present(d: &mut Device, theta: f64, velocity: f64, torque: f64) {
+pub(crate) fn write_present(d: &mut Device, theta: f64, velocity: f64, torque: f64) {
     d.set_present_position(rad_to_ticks_f64(theta));
     d.set_present_velocity((velocity / VELOCITY_UNIT_RAD_S).round() as i32);
     let units = (torque / TORQUE_PER_AMP / CURRENT_UNIT_A)
@@ -164,7 +164,7 @@ impl VirtualServo {
     /// packets), handed to the device as they came off the wire. The device
     /// is at Status Return Level 1, so writes get no answer; any answer
     /// would go to that master and is dropped here.
-    pub fn deliver_packet(&mut self, bytes: &[u8]) {
+    pub(crate) fn deliver_packet(&mut self, bytes: &[u8]) {
         self.bus.port_mut().overhear(bytes);
     }
 
@@ -207,18 +207,18 @@ impl VirtualServo {
     }
 
     /// Bytes sent to and received from the servo.
-    pub fn traffic(&self) -> (u64, u64) {
+    pub(crate) fn traffic(&self) -> (u64, u64) {
         self.bus.port().traffic()
     }
 }
 
 /// Dynamixel ticks to radians from straight (2048).
-pub fn ticks_to_rad_f64(ticks: i32) -> f64 {
+pub(crate) fn ticks_to_rad_f64(ticks: i32) -> f64 {
     f64::from(ticks - 2048) * std::f64::consts::TAU / 4096.0
 }
 
 /// Radians from straight to Dynamixel ticks.
-pub fn rad_to_ticks_f64(theta: f64) -> i32 {
+pub(crate) fn rad_to_ticks_f64(theta: f64) -> i32 {
     2048 + (theta * 4096.0 / std::f64::consts::TAU).round() as i32
 }
 
@@ -259,7 +259,7 @@ impl BusErrors {
     }
 
     /// Whether there were none.
-    pub fn is_zero(&self) -> bool {
+    pub(crate) fn is_zero(&self) -> bool {
         self.total() == 0
     }
 }

@@ -119,7 +119,7 @@ impl Body {
 
 /// Preallocated workspace for the compliant step.
 #[derive(Debug, Clone)]
-pub struct Compliant {
+pub(crate) struct Compliant {
     n: usize,
     /// Joint positions `p_0..=p_N` of the last solve, centred.
     px: Vec<f64>,
@@ -150,7 +150,7 @@ pub struct Compliant {
 }
 
 /// Inputs that do not change within a step.
-pub struct ServoParams<'a> {
+pub(crate) struct ServoParams<'a> {
     pub goal: &'a [f64],
     pub enabled: &'a [bool],
     pub stiffness: f64,
@@ -162,7 +162,7 @@ pub struct ServoParams<'a> {
 
 /// One substep's linear system in O(N) numbers, what a solver needs to form
 /// and solve `[M + B + dt K, -G^T; G, 0] [z; mu] = [Q; -beta C / dt]`.
-pub struct System<'a> {
+pub(crate) struct System<'a> {
     /// Joint positions `p_0..=p_N`, centred.
     pub px: &'a [f64],
     pub py: &'a [f64],
@@ -209,7 +209,7 @@ impl Compliant {
     }
     /// Servo torques (clamped spring, limp = 0, joint-limit spring) and the
     /// effective stiffness of each joint for the implicit part.
-    pub fn torques(&mut self, theta: &[f64], sp: &ServoParams) {
+    pub(crate) fn torques(&mut self, theta: &[f64], sp: &ServoParams) {
         for i in 0..self.n {
             let mut t = 0.0;
             let mut k = 0.0;
@@ -240,7 +240,7 @@ impl Compliant {
     /// the chain (length N + 1, `pts[N]` the chain end, from forward
     /// kinematics); `self.c` holds the friction coefficient of each sample
     /// point (N s/m). On success `self.z` holds the solution.
-    pub fn solve(&mut self, pts: &[[f64; 2]], dt: f64, beta: f64) -> Result<(), BodyError> {
+    pub(crate) fn solve(&mut self, pts: &[[f64; 2]], dt: f64, beta: f64) -> Result<(), BodyError> {
         let n = self.n;
         // Centre coordinates for conditioning.
         let (mut cx, mut cy) = (0.0, 0.0);
@@ -299,7 +299,7 @@ impl Compliant {
 
     /// Measures the speeds |v| of the friction sample points in the last
     /// [`Compliant::solve`] into `speeds`.
-    pub fn measure_speeds(&mut self) {
+    pub(crate) fn measure_speeds(&mut self) {
         let z = &self.z;
         let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
         for m in 0..self.n {

@@ -143,7 +143,7 @@ impl DriveConfig {
     }
 
     /// The configuration of cell `id` (seed and noise as set here).
-    pub fn cell_config(&self, id: u16) -> CellConfig {
+    pub(crate) fn cell_config(&self, id: u16) -> CellConfig {
         let mut c = CellConfig::new(id, self.params);
         c.seed = self.seed;
         if let Some(x) = self.noise {
@@ -153,7 +153,7 @@ impl DriveConfig {
     }
 
     /// Checks every setting; the error says what to change.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         let n = self.params.cells;
         if self.ports.is_empty() {
             return Err(ConfigError::NoPorts);

@@ -59,11 +59,11 @@ pub struct ReadFallback {
 
 impl ReadFallback {
     /// Silent fast reads in a row before the first sync probe.
-    pub const FIRST_PROBE: u32 = 3;
+    pub(crate) const FIRST_PROBE: u32 = 3;
     /// Silent fast reads between later sync probes.
-    pub const PROBE_EVERY: u32 = 50;
+    pub(crate) const PROBE_EVERY: u32 = 50;
     /// Sync cycles between tries of a fast read after a fallback.
-    pub const RETRY_FAST_EVERY: u64 = 200;
+    pub(crate) const RETRY_FAST_EVERY: u64 = 200;
 
     /// The policy of `mode` (only `Auto` ever switches).
     pub fn new(mode: ReadMode) -> Self {
@@ -82,7 +82,7 @@ impl ReadFallback {
     }
 
     /// At bring-up, `answered` of `n` servos replied to the first read.
-    pub fn after_first_read(&mut self, answered: usize) -> Next {
+    pub(crate) fn after_first_read(&mut self, answered: usize) -> Next {
         if self.auto && self.fast && answered == 0 {
             Next::ProbeSyncAll
         } else {
@@ -91,7 +91,7 @@ impl ReadFallback {
     }
 
     /// A cycle's read got `answered` of `n` replies.
-    pub fn after_read(&mut self, answered: usize, n: usize) -> Next {
+    pub(crate) fn after_read(&mut self, answered: usize, n: usize) -> Next {
         if !self.auto || n == 0 {
             return Next::Done;
         }

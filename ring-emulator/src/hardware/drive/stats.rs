@@ -103,7 +103,7 @@ pub fn describe(id: u8, e: &Event) -> Option<String> {
 
 impl DriveStats {
     /// Fills in the cycle-time figures from every cycle's bus time (ms).
-    pub fn set_cycle_times(&mut self, cycle_ms: &[f64]) {
+    pub(crate) fn set_cycle_times(&mut self, cycle_ms: &[f64]) {
         let mut sorted = cycle_ms.to_vec();
         sorted.sort_by(|a, b| a.total_cmp(b));
         self.cycle_ms_mean = crate::measure::recorder::mean_or_nan(cycle_ms);

@@ -376,7 +376,7 @@ pub fn write(dir: &Path, m: &Morphospace, physics: &str) -> Result<(), JobError>
     write_unless(dir, m, physics, &Stop::default())
 }
 
-/// [`write`], given up (nothing left behind) if `stop` is asked for
+/// [`write`](fn@write), given up (nothing left behind) if `stop` is asked for
 /// before the files are committed.
 pub fn write_unless(
     dir: &Path,

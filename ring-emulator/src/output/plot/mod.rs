@@ -32,7 +32,7 @@ use plotters::prelude::*;
 use super::error::OutputError;
 
 /// DejaVu Sans 2.37 (Debian `fonts-dejavu-core`), unmodified.
-pub static FONT_TTF: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
+pub(crate) static FONT_TTF: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 
 /// The font family name the figures use; registered on first use.
 const FAMILY: &str = "sans-serif";
@@ -51,13 +51,13 @@ impl Rgb {
 pub mod colors {
     use super::Rgb;
     /// omega_mc: gold.
-    pub const OMEGA_MC: Rgb = Rgb(222, 160, 0);
+    pub(crate) const OMEGA_MC: Rgb = Rgb(222, 160, 0);
     /// omega_me: blue.
-    pub const OMEGA_ME: Rgb = Rgb(31, 100, 200);
+    pub(crate) const OMEGA_ME: Rgb = Rgb(31, 100, 200);
     /// omega_ce: green.
-    pub const OMEGA_CE: Rgb = Rgb(30, 150, 60);
+    pub(crate) const OMEGA_CE: Rgb = Rgb(30, 150, 60);
     /// A qualitative palette for other series.
-    pub const PALETTE: [Rgb; 8] = [
+    pub(crate) const PALETTE: [Rgb; 8] = [
         Rgb(31, 100, 200),
         Rgb(222, 120, 0),
         Rgb(30, 150, 60),
@@ -70,7 +70,7 @@ pub mod colors {
 }
 
 /// Viridis-like colour map: `u` in [0, 1] (clamped; NaN gives grey).
-pub fn viridis(u: f64) -> Rgb {
+pub(crate) fn viridis(u: f64) -> Rgb {
     const STOPS: [(u8, u8, u8); 9] = [
         (68, 1, 84),
         (71, 44, 122),
@@ -347,7 +347,7 @@ pub(crate) mod test_util {
     use std::path::PathBuf;
 
     /// A fresh empty temporary directory for one test.
-    pub fn tmpdir(tag: &str) -> PathBuf {
+    pub(crate) fn tmpdir(tag: &str) -> PathBuf {
         use std::sync::atomic::{AtomicU32, Ordering};
         static N: AtomicU32 = AtomicU32::new(0);
         let d = std::env::temp_dir().join(format!(
@@ -362,7 +362,7 @@ pub(crate) mod test_util {
     }
 
     /// Asserts `path` is a PNG of non-trivial size.
-    pub fn assert_png(path: &std::path::Path) {
+    pub(crate) fn assert_png(path: &std::path::Path) {
         let b = std::fs::read(path).unwrap();
         assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
         assert!(b.len() > 5_000, "PNG too small: {} bytes", b.len());

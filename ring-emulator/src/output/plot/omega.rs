@@ -27,7 +27,7 @@ impl OmegaSeries {
     }
 
     /// A series with a ±σ band.
-    pub fn with_sigma(values: Vec<f64>, sigma: Vec<f64>) -> Self {
+    pub(crate) fn with_sigma(values: Vec<f64>, sigma: Vec<f64>) -> Self {
         OmegaSeries {
             values,
             sigma: Some(sigma),

@@ -38,12 +38,12 @@ impl QemuBoard {
     }
 
     /// The board of a machine name.
-    pub fn from_machine(name: &str) -> Option<QemuBoard> {
+    pub(crate) fn from_machine(name: &str) -> Option<QemuBoard> {
         QemuBoard::ALL.into_iter().find(|b| b.machine() == name)
     }
 
     /// The image's crate, relative to the repository.
-    pub fn crate_dir(self) -> &'static str {
+    pub(crate) fn crate_dir(self) -> &'static str {
         match self {
             QemuBoard::Mps2An386 => "crates/cell-m4f",
             QemuBoard::Netduinoplus2 => "crates/cell-stm32f4",
@@ -67,7 +67,7 @@ impl QemuBoard {
     }
 
     /// Where the image reads its config block (the boards' `memory.x`).
-    pub fn config_addr(self) -> u32 {
+    pub(crate) fn config_addr(self) -> u32 {
         self.wiring().config_addr
     }
 

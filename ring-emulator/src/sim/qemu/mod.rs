@@ -336,7 +336,7 @@ impl QemuCell {
 
     /// Writes bytes to UART0 and UART1 and, with the host clock, the token
     /// that makes the cell tick once they are in; does not wait for the tick.
-    pub fn send(&mut self, from_left: &[u8], from_right: &[u8]) -> Result<(), QemuError> {
+    pub(crate) fn send(&mut self, from_left: &[u8], from_right: &[u8]) -> Result<(), QemuError> {
         write_all(&mut self.left, from_left, self.timeout)?;
         write_all(&mut self.right, from_right, self.timeout)?;
         if self.host_clock {
