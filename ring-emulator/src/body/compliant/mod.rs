@@ -22,9 +22,10 @@
 //! `K` is the spring Hessian in these coordinates (`k_j delta_jl + k_0`, 0 for
 //! saturated or limp joints, plus the joint-limit spring). [`Compliant::solve`]
 //! reduces the system to O(N) numbers (a [`System`]: the chain and the suffix
-//! sums of the friction moments); `dense.rs` forms `M` from them in O(N^2) and
-//! solves by a dense Cholesky of size N + 2 and a 2x2 Schur complement (a
-//! faster solver of the same [`System`] can sit beside it). This is
+//! sums of the friction moments); `linear.rs` solves it in O(N) through the
+//! semiseparable structure of `M`. `dense.rs` (tests only) forms `M` in
+//! O(N^2) and solves by a dense Cholesky of size N + 2 and a 2x2 Schur
+//! complement: the oracle the linear solve is tested against, step by step. This is
 //! equivalent to the maximal-coordinate pin-joint model of docs/physics.md
 //! (friction sampled at the cells), but far smaller.
 //!
@@ -39,7 +40,10 @@ use nalgebra::Point2;
 use super::friction::Law;
 use super::{closure, shape, Body, BodyError, StepReport};
 
+#[cfg(test)]
 mod dense;
+mod linear;
+mod semiseparable;
 
 impl Body {
     /// One compliant step of `dt` towards `goal_buf` under friction `law`,
@@ -146,7 +150,10 @@ pub(crate) struct Compliant {
     /// Sample points of the last solve, centred.
     sx: Vec<f64>,
     sy: Vec<f64>,
-    dense: dense::Dense,
+    linear: linear::Linear,
+    /// Tests only: the dense oracle solves every system too.
+    #[cfg(test)]
+    oracle: Option<Oracle>,
 }
 
 /// Inputs that do not change within a step.
@@ -204,7 +211,9 @@ impl Compliant {
             frac: frac.to_vec(),
             sx: vec![0.0; n * kp],
             sy: vec![0.0; n * kp],
-            dense: dense::Dense::new(n),
+            linear: linear::Linear::new(n),
+            #[cfg(test)]
+            oracle: None,
         }
     }
     /// Servo torques (clamped spring, limp = 0, joint-limit spring) and the
@@ -294,7 +303,21 @@ impl Compliant {
             dt,
             beta,
         };
-        self.dense.solve(&system, &mut self.z)
+        self.linear.solve(&system, &mut self.z)?;
+        #[cfg(test)]
+        if let Some(oracle) = &mut self.oracle {
+            let mut z = vec![0.0; self.z.len()];
+            oracle.dense.solve(&system, &mut z)?;
+            // Rates below 1e-6 m/s or rad/s are a ring at rest: there the
+            // difference is measured against that floor.
+            let scale = z.iter().fold(1e-6f64, |m, x| m.max(x.abs()));
+            for (a, b) in z.iter().zip(&self.z) {
+                oracle.difference = oracle.difference.max((a - b).abs() / scale);
+            }
+            let r = oracle.dense.relative_residual(&self.linear.y);
+            oracle.residual = oracle.residual.max(r);
+        }
+        Ok(())
     }
 
     /// Measures the speeds |v| of the friction sample points in the last
@@ -318,3 +341,40 @@ impl Compliant {
         }
     }
 }
+
+/// The dense solve beside the linear one, and the largest differences seen.
+#[cfg(test)]
+#[derive(Debug, Clone)]
+struct Oracle {
+    dense: dense::Dense,
+    /// Largest `max |z_dense - z_linear| / max(|z_dense|, 1e-6)` of any solve.
+    difference: f64,
+    /// Largest relative residual of the linear solve in the dense matrix.
+    residual: f64,
+}
+
+#[cfg(test)]
+impl Body {
+    /// From now on every compliant system is also solved by the dense
+    /// oracle.
+    pub(crate) fn check_against_dense_oracle(&mut self) {
+        self.comp.oracle = Some(Oracle {
+            dense: dense::Dense::new(self.n),
+            difference: 0.0,
+            residual: 0.0,
+        });
+    }
+
+    /// The largest relative difference between the linear and the dense
+    /// solution of any system so far, and the largest relative residual of
+    /// the linear solution in the dense oracle's matrix.
+    pub(crate) fn oracle_differences(&self) -> (f64, f64) {
+        self.comp
+            .oracle
+            .as_ref()
+            .map_or((0.0, 0.0), |o| (o.difference, o.residual))
+    }
+}
+
+#[cfg(test)]
+mod tests;
