@@ -60,7 +60,12 @@ pub use tracker::{Sample, SeriesColumns, Tracker, TrackerConfig, WindowSummary};
 pub enum MetricsError {
     /// Wrong number of points (expected, got).
     #[error("expected {expected} points, got {got}")]
-    LengthMismatch { expected: usize, got: usize },
+    LengthMismatch {
+        /// The number of points needed.
+        expected: usize,
+        /// The number of points given.
+        got: usize,
+    },
     /// Fewer than 3 points.
     #[error("need at least 3 points, got {0}")]
     TooFewPoints(usize),
@@ -71,7 +76,7 @@ pub enum MetricsError {
 
 /// Wrap an angle into `(-pi, pi]`.
 #[inline]
-pub fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let mut x = a % TAU;
     if x > PI {
         x -= TAU;
