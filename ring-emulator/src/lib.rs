@@ -19,6 +19,7 @@
 //! | [`bounded`], [`limits`] | the bounded reader of input files, and the longest run: below `sim`, so every stage uses them |
 //! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
+#![deny(missing_docs)]
 pub mod body;
 pub mod bounded;
 pub mod chain;
@@ -30,5 +31,7 @@ pub mod measure;
 mod nullable;
 pub mod output;
 pub mod parse;
+// documented by its own change
+#[allow(missing_docs)]
 pub mod recording;
 pub mod sim;

@@ -40,7 +40,7 @@ const TIME_SCALE: Bound<f64> = Bound::<f64>::positive_to(MAX_TIME_SCALE);
 /// Arguments of `loopy serve-bus`.
 #[derive(Args, Debug)]
 #[command(after_help = HARDWARE_STOP_HELP)]
-pub struct ServeBusArgs {
+pub(crate) struct ServeBusArgs {
     /// Number of servos (IDs 0..N-1), 3 to 253.
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
     pub cells: u16,
@@ -63,6 +63,7 @@ pub struct ServeBusArgs {
     /// ...for this many wall seconds.
     #[arg(long, value_name = "S", default_value_t = 1.0, allow_negative_numbers = true, value_parser = duration("--unplug-for"))]
     pub unplug_for: f64,
+    /// The ring's body on the floor.
     #[command(flatten)]
     pub body: BodyArgs,
     /// Ignore FAST_SYNC_READ / FAST_BULK_READ like servo firmware older than v45.
@@ -72,6 +73,7 @@ pub struct ServeBusArgs {
     /// --trace-every) here on exit.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Rows and size limits of trace.csv.
     #[command(flatten)]
     pub trace: TraceArgs,
 }
@@ -79,13 +81,14 @@ pub struct ServeBusArgs {
 /// Arguments of `loopy drive`.
 #[derive(Args, Debug)]
 #[command(after_help = HARDWARE_STOP_HELP)]
-pub struct DriveArgs {
+pub(crate) struct DriveArgs {
     /// Serial port of the servos (repeat for a second adapter).
     #[arg(long = "port", value_name = "DEV", required = true)]
     pub ports: Vec<String>,
     /// Baud rate the servos are set to, 9600 to 10500000.
     #[arg(long, default_value_t = 4_000_000, allow_negative_numbers = true, value_parser = whole::<u32>("--baud", Bound::whole(BAUD_MIN.into(), BAUD_MAX.into())))]
     pub baud: u32,
+    /// The cell model and its parameters.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Robot seconds to drive after the start ramp (default 600, or the
@@ -153,13 +156,14 @@ pub struct DriveArgs {
     /// Output directory (summary.json, trace.csv, hardware.json, ring.html).
     #[arg(long, default_value = "out-robot")]
     pub out: PathBuf,
+    /// Rows and size limits of trace.csv.
     #[command(flatten)]
     pub trace: TraceArgs,
 }
 
 /// `loopy serve-bus`: until `stop` (or --wall-seconds), then writes its
 /// trace.
-pub fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError> {
+pub(crate) fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError> {
     let out = a.out.as_deref().map(|p| Output::dir("--out", p));
     check_outputs(&[], out.as_slice())?;
     let mut cfg = ServeConfig::new(a.cells);
@@ -256,7 +260,7 @@ fn rx_summary(rx: &RxStats) -> String {
 
 /// `loopy drive`: until the end of the run or `stop`, then the safe stop
 /// and the results.
-pub fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
+pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let p = a.model.params(a.experiment)?;
     let mut cfg = DriveConfig::new(a.ports.clone(), p, a.model.preset.name());

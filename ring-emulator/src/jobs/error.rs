@@ -53,8 +53,9 @@ pub enum JobError {
         from: f64,
         /// Its end, s.
         to: f64,
-        /// The recording's first and last frame times, s.
+        /// The recording's first frame time, s.
         first: f64,
+        /// The recording's last frame time, s.
         last: f64,
     },
     /// A fault schedule that cannot be read or cannot happen.
@@ -141,7 +142,7 @@ pub enum JobError {
 }
 
 /// The name of a stop signal, e.g. `SIGINT`.
-pub fn signal_name(signal: u8) -> &'static str {
+pub(crate) fn signal_name(signal: u8) -> &'static str {
     match signal {
         1 => "SIGHUP",
         2 => "SIGINT",
@@ -151,6 +152,6 @@ pub fn signal_name(signal: u8) -> &'static str {
 }
 
 /// A sample at `t` that could not be measured.
-pub fn metrics_at(t: f64) -> impl Fn(MetricsError) -> JobError {
+pub(crate) fn metrics_at(t: f64) -> impl Fn(MetricsError) -> JobError {
     move |error| JobError::Metrics { t, error }
 }

@@ -37,6 +37,7 @@
 //! ```
 
 pub mod animation;
+pub use crate::bounded;
 pub mod budget;
 mod dir;
 mod error;
@@ -59,7 +60,7 @@ pub use crate::measure::recovery::FaultOutcome;
 pub use crate::sim::chemistry::Chemistry;
 pub use crate::sim::link::LinkErrors;
 pub use crate::sim::servo::BusErrors;
-pub use trace::{read_trace, Trace, TraceWriter};
+pub use trace::{read_trace, strip_bom, Trace, TraceWriter};
 
 #[cfg(test)]
 mod tests;

@@ -190,6 +190,12 @@ impl Trace {
     }
 }
 
+/// `text` without its UTF-8 byte-order mark, if it has one: the one place
+/// every text reader (trace.csv, Vicon CSV) drops it.
+pub fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
 /// Reads a `trace.csv` written by [`TraceWriter`]. The header must match
 /// exactly; every row must have `1 + 3 * cells` numbers.
 pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
@@ -205,6 +211,7 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         Some(l) => l.map_err(|e| OutputError::io("read", path, e))?,
         None => return Err(fmt(1, "empty file, expected a trace header".into())),
     };
+    let head = strip_bom(&head);
     let cols: Vec<&str> = head.trim_end().split(',').collect();
     if cols.is_empty() || cols[0] != "t" || cols.len() % 3 != 1 {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));
@@ -257,7 +264,12 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
 /// Checks a `trace.csv` of `cells` cells with `rows` rows, one every
 /// `every` seconds, against `limit` bytes; the remedy is the
 /// `--trace-every` that would fit.
-pub fn check_trace(cells: usize, every: f64, rows: u64, limit: u64) -> Result<u64, TooLarge> {
+pub(crate) fn check_trace(
+    cells: usize,
+    every: f64,
+    rows: u64,
+    limit: u64,
+) -> Result<u64, TooLarge> {
     let header = header(cells).len() as u64;
     let row = trace_row_bytes(cells);
     let fit = limit.saturating_sub(header) / row;

@@ -9,10 +9,13 @@
 //! # Ok::<(), ring_emulator::recording::RecordingError>(())
 //! ```
 
+pub mod bounds;
 mod c3d;
+mod c3d_scan;
 mod error;
 mod floor;
 mod gaps;
+pub mod invariants;
 mod markers;
 mod raw;
 mod trace;
@@ -22,6 +25,7 @@ mod vicon;
 use std::borrow::Cow;
 use std::path::Path;
 
+pub use bounds::RecordingBound;
 pub use error::{ErrorKind, FloorProblem, HeaderProblem, Position, RecordingError};
 pub use floor::MAX_FLATNESS;
 pub use markers::MIN_MARKERS;
@@ -30,6 +34,7 @@ pub use types::{
     SignedAxis, SourceInfo, VerticalChoice,
 };
 
+use crate::output::strip_bom;
 use raw::Raw;
 
 /// The format of a file's content, or `None` if it is none of them.
@@ -38,7 +43,7 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
         return Some(Format::C3d);
     }
     let text = String::from_utf8_lossy(bytes);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let text = strip_bom(&text);
     let first = text.lines().next().unwrap_or("").trim_end();
     if first == "t" || first.starts_with("t,x0,y0,theta0") {
         Some(Format::TraceCsv)
@@ -49,6 +54,10 @@ pub fn detect(bytes: &[u8]) -> Option<Format> {
     }
 }
 
+/// The largest recording read, bytes. A recording is read whole; 4 GB
+/// holds 36 markers at 100 Hz for 19 hours as C3D floats.
+pub const MAX_RECORDING_BYTES: u64 = 4_000_000_000;
+
 /// Reads `path` into a clean recording of floor positions in metres.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError> {
     read_inner(path, opts).map_err(|k| k.at(path))
@@ -56,7 +65,8 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
 
 fn read_inner(path: &Path, opts: &ReadOptions) -> Result<Recording, ErrorKind> {
     check_options(opts)?;
-    let bytes = std::fs::read(path).map_err(ErrorKind::Io)?;
+    let bytes = crate::output::bounded::read_within(path, MAX_RECORDING_BYTES, "a recording")
+        .map_err(ErrorKind::Io)?;
     let format = match opts.format.or_else(|| detect(&bytes)) {
         Some(f) => f,
         None => {
@@ -102,6 +112,7 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
     }
     let chosen = markers::select(&raw.labels, &raw.skip_by_default, opts.markers.as_deref())?;
     let names: Vec<String> = chosen.iter().map(|&i| raw.labels[i].clone()).collect();
+    check_bounds(&raw, &chosen, &names)?;
     let scale = raw.units.metres();
     let metres = |p: [f64; 3]| p.map(|v| v * scale);
 
@@ -148,7 +159,7 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
     let filled = gaps::fill(&names, &raw.times_s, tracks, max_gap_frames)?;
     let excluded_frames = filled.valid.iter().filter(|v| !**v).count();
     let interpolated_frames = filled.markers.iter().map(|m| m.interpolated_frames).sum();
-    Ok(Recording {
+    let rec = Recording {
         source: SourceInfo {
             file: path.display().to_string(),
             format: raw.format,
@@ -167,7 +178,38 @@ fn assemble(path: &Path, raw: Raw, opts: &ReadOptions) -> Result<Recording, Erro
         times_s: raw.times_s,
         positions: filled.positions,
         valid: filled.valid,
-    })
+    };
+    bounds::LINK_M.check(rec.mean_link_m(rec.len()), "the valid frames")?;
+    Ok(rec)
+}
+
+/// The bound table's checks on what the file claims: rate, frames, times,
+/// marker count and names, coordinates (in metres).
+fn check_bounds(raw: &Raw, chosen: &[usize], names: &[String]) -> Result<(), ErrorKind> {
+    use bounds::{COORDINATE_M, FRAMES, MARKERS, RATE_HZ, TIME_S};
+    RATE_HZ.check(raw.frame_rate_hz, "the file")?;
+    FRAMES.check(raw.times_s.len() as f64, "the file")?;
+    for (i, &t) in raw.times_s.iter().enumerate() {
+        TIME_S.check(t, format!("frame {} of the file", i + 1))?;
+    }
+    MARKERS.check(chosen.len() as f64, "the markers selected")?;
+    if let Some(name) = bounds::first_duplicate(names.iter().map(String::as_str)) {
+        return Err(ErrorKind::DuplicateName { name: name.into() });
+    }
+    let scale = raw.units.metres();
+    for (f, row) in raw.points.iter().enumerate() {
+        for (&i, name) in chosen.iter().zip(names) {
+            if let Some(p) = row[i] {
+                for (v, axis) in p.iter().zip(["x", "y", "z"]) {
+                    COORDINATE_M.check(
+                        v * scale,
+                        format!("frame {} of the file, marker {name} {axis}", f + 1),
+                    )?;
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// What the unknown content looks like, for the error message.
@@ -191,11 +233,21 @@ fn describe_unknown(path: &Path, bytes: &[u8]) -> String {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
-        Some("c3d") if bytes.len() >= 2 => format!(
-            "{what}; the name ends in .c3d but byte 2 is {:#04x}, not the C3D key {:#04x}",
-            bytes[1],
-            c3d::KEY
-        ),
+        Some("c3d") if bytes.len() >= 2 => {
+            let wrong = if bytes[1] != c3d::KEY {
+                format!(
+                    "its byte 1 is {:#04x}, not the C3D key {:#04x}",
+                    bytes[1],
+                    c3d::KEY
+                )
+            } else {
+                format!(
+                    "its byte 0 (the parameter block number) is {:#04x}, expected 0x01 to 0x1f",
+                    bytes[0]
+                )
+            };
+            format!("{what}; the name ends in .c3d but {wrong}")
+        }
         _ => what,
     }
 }

@@ -40,7 +40,7 @@ impl QemuBoard {
     }
 
     /// The image's crate, relative to the repository.
-    pub fn crate_dir(self) -> &'static str {
+    pub(crate) fn crate_dir(self) -> &'static str {
         match self {
             QemuBoard::Mps2An386 => "crates/cell-m4f",
             QemuBoard::Netduinoplus2 => "crates/cell-stm32f4",
@@ -64,7 +64,7 @@ impl QemuBoard {
     }
 
     /// Where the image reads its config block (the boards' `memory.x`).
-    pub fn config_addr(self) -> u32 {
+    pub(crate) fn config_addr(self) -> u32 {
         self.wiring().config_addr
     }
 
