@@ -35,15 +35,24 @@ impl std::error::Error for InputTooLarge {}
 /// The bytes of `path`, refused past `max_bytes` (`what` names the kind of
 /// file in the message).
 pub(crate) fn read_within(path: &Path, max_bytes: u64, what: &'static str) -> io::Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    File::open(path)?
-        .take(max_bytes.saturating_add(1))
-        .read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > max_bytes {
-        return Err(io::Error::new(
+    let too_large = || {
+        io::Error::new(
             io::ErrorKind::FileTooLarge,
             InputTooLarge { what, max_bytes },
-        ));
+        )
+    };
+    let file = File::open(path)?;
+    // A regular file says its size: refused before reading. Pipes and
+    // devices (`/dev/zero`) are read up to one byte past the bound.
+    let meta = file.metadata()?;
+    if meta.is_file() && meta.len() > max_bytes {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::new();
+    file.take(max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(too_large());
     }
     Ok(bytes)
 }

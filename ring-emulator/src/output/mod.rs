@@ -37,7 +37,6 @@
 //! ```
 
 pub mod animation;
-pub use crate::bounded;
 pub mod budget;
 mod dir;
 mod error;

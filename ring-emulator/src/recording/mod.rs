@@ -65,7 +65,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
 
 fn read_inner(path: &Path, opts: &ReadOptions) -> Result<Recording, ErrorKind> {
     check_options(opts)?;
-    let bytes = crate::output::bounded::read_within(path, MAX_RECORDING_BYTES, "a recording")
+    let bytes = crate::bounded::read_within(path, MAX_RECORDING_BYTES, "a recording")
         .map_err(ErrorKind::Io)?;
     let format = match opts.format.or_else(|| detect(&bytes)) {
         Some(f) => f,
