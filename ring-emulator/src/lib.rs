@@ -28,7 +28,5 @@ pub mod measure;
 mod nullable;
 pub mod output;
 pub mod parse;
-// documented by its own change
-#[allow(missing_docs)]
 pub mod recording;
 pub mod sim;

@@ -11,6 +11,7 @@ use super::error::ErrorKind;
 pub struct RecordingBound {
     /// What the messages call it, e.g. "frame rate, Hz".
     pub field: &'static str,
+    /// The values accepted, in the unit of `field`.
     pub bound: Bound<f64>,
     /// Why a researcher would accept the bound, one line.
     pub why: &'static str,

@@ -155,7 +155,9 @@ pub fn marker_names(cells: usize) -> Vec<String> {
 /// A C3D parameter: group, name and value.
 #[derive(Clone, Debug)]
 pub enum C3dValue {
+    /// 16-bit integers (one value, or an array).
     Int(Vec<i16>),
+    /// One 32-bit float.
     Float(f32),
     /// Strings of one length (padded with blanks).
     Chars(Vec<String>),

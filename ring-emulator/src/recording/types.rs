@@ -31,10 +31,13 @@ impl fmt::Display for Format {
 /// The length unit a file declares. Positions are always converted to metres.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LengthUnit {
+    /// `mm`, 1e-3 m.
     #[serde(rename = "mm")]
     Millimetre,
+    /// `cm`, 1e-2 m.
     #[serde(rename = "cm")]
     Centimetre,
+    /// `m`.
     #[serde(rename = "m")]
     Metre,
 }
@@ -64,8 +67,11 @@ impl LengthUnit {
 /// A coordinate axis of the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Axis {
+    /// The file's first coordinate.
     X,
+    /// The file's second coordinate.
     Y,
+    /// The file's third coordinate.
     Z,
 }
 
@@ -88,16 +94,22 @@ impl Axis {
 /// A signed coordinate axis of the file, e.g. `+Z` (z-up) or `+Y` (y-up).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SignedAxis {
+    /// `+X`: along X, increasing.
     #[serde(rename = "+X")]
     PlusX,
+    /// `-X`: along X, decreasing.
     #[serde(rename = "-X")]
     MinusX,
+    /// `+Y`: along Y, increasing.
     #[serde(rename = "+Y")]
     PlusY,
+    /// `-Y`: along Y, decreasing.
     #[serde(rename = "-Y")]
     MinusY,
+    /// `+Z`: along Z, increasing.
     #[serde(rename = "+Z")]
     PlusZ,
+    /// `-Z`: along Z, decreasing.
     #[serde(rename = "-Z")]
     MinusZ,
 }
@@ -285,7 +297,9 @@ pub struct MarkerInfo {
 pub struct SourceInfo {
     /// The path as given.
     pub file: String,
+    /// The format it was read as.
     pub format: Format,
+    /// Frames per second of the file, Hz.
     pub frame_rate_hz: f64,
     /// Number of frames read.
     pub frames: usize,
@@ -294,6 +308,7 @@ pub struct SourceInfo {
     pub first_frame: i64,
     /// The length unit the file declares.
     pub units: LengthUnit,
+    /// Number of markers selected, one per cell.
     pub marker_count: usize,
     /// The cells' markers in ring order.
     pub markers: Vec<MarkerInfo>,
@@ -312,6 +327,7 @@ pub struct SourceInfo {
 /// A clean recording of 2-D cell positions on the floor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
+    /// Where it came from and what was done to it.
     pub source: SourceInfo,
     /// Time of each frame, s. Mocap files: `(frame number - 1) / rate`, so
     /// frame 1 is at 0 s; trace.csv: its `t` column.
