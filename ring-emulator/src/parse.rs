@@ -59,10 +59,10 @@ pub enum ArgError {
     #[error("unknown preset {0:?}; choose one of: {names}", names = names(Preset::ALL, Preset::name))]
     Preset(String),
     /// An unknown experiment.
-    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(&Kind::ALL, Kind::name))]
+    #[error("unknown experiment {0:?}; choose one of: {names}", names = names(<Kind as strum::VariantArray>::VARIANTS, Kind::name))]
     Experiment(String),
     /// An unknown QEMU board.
-    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(&QemuBoard::ALL, QemuBoard::machine))]
+    #[error("unknown QEMU board {0:?}; choose one of: {names}", names = names(<QemuBoard as strum::VariantArray>::VARIANTS, QemuBoard::machine))]
     Board(String),
     /// Not a cell ID.
     #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
@@ -274,12 +274,12 @@ pub(crate) fn parse_preset(s: &str) -> Result<Preset, ArgError> {
 
 /// Parses an experiment name.
 pub(crate) fn parse_kind(s: &str) -> Result<Kind, ArgError> {
-    Kind::from_name(s).ok_or_else(|| ArgError::Experiment(s.to_string()))
+    s.parse().map_err(|_| ArgError::Experiment(s.to_string()))
 }
 
 /// Parses a QEMU machine name.
 pub(crate) fn parse_board(s: &str) -> Result<QemuBoard, ArgError> {
-    QemuBoard::from_machine(s).ok_or_else(|| ArgError::Board(s.to_string()))
+    s.parse().map_err(|_| ArgError::Board(s.to_string()))
 }
 
 /// Parses `--shard K/N`.

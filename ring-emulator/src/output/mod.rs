@@ -37,7 +37,7 @@
 //! ```
 
 pub mod animation;
-pub mod bounded;
+pub use crate::bounded;
 pub mod budget;
 mod dir;
 mod error;
