@@ -5,9 +5,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use cell_firmware::Params;
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 
-use super::args::{BodyArgs, BudgetArgs};
+use super::args::{choice, BodyArgs, BudgetArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -68,29 +68,8 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "AXIS", allow_hyphen_values = true, value_parser = parse_axis)]
     vertical: Option<SignedAxis>,
     /// Read the file as this format instead of telling it from the content.
-    #[arg(long, value_enum)]
-    format: Option<FormatArg>,
-}
-
-/// The formats `--format` forces.
-#[derive(Copy, Clone, Debug, ValueEnum)]
-pub enum FormatArg {
-    /// The emulator's trace.csv.
-    Trace,
-    /// Vicon Nexus CSV.
-    Vicon,
-    /// C3D.
-    C3d,
-}
-
-impl From<FormatArg> for Format {
-    fn from(f: FormatArg) -> Format {
-        match f {
-            FormatArg::Trace => Format::TraceCsv,
-            FormatArg::Vicon => Format::ViconCsv,
-            FormatArg::C3d => Format::C3d,
-        }
-    }
+    #[arg(long, value_parser = choice::<Format>())]
+    format: Option<Format>,
 }
 
 /// A `--markers` list.
@@ -161,7 +140,7 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
         .collect();
     check_outputs(&[Input::new("FILE", a.file.as_path())], &outputs)?;
     let opts = ReadOptions {
-        format: a.format.map(Format::from),
+        format: a.format,
         markers: a.markers.map(|m| m.0),
         max_gap: MaxGap::Seconds(a.max_gap),
         vertical: a.vertical,

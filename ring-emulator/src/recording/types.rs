@@ -6,15 +6,31 @@ use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 
-/// A file format this module reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// A file format this module reads. Its strum names are `--format`'s,
+/// its serde names `summary.json`'s, its `Display` the messages'.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Format {
     /// The emulator's own `trace.csv` (2-D, metres, robot seconds).
+    #[strum(serialize = "trace", message = "The emulator's trace.csv.")]
     TraceCsv,
     /// A Vicon Nexus CSV export with a Trajectories section.
+    #[strum(serialize = "vicon", message = "Vicon Nexus CSV.")]
     ViconCsv,
     /// A C3D file (Vicon, Qualisys, OptiTrack, ...).
+    #[strum(serialize = "c3d", message = "C3D.")]
     C3d,
 }
 
