@@ -134,7 +134,7 @@ pub enum BodyFileError {
 
 impl BodyFile {
     /// Pretty JSON with a trailing newline.
-    pub(crate) fn to_json_pretty(&self) -> String {
+    pub fn to_json_pretty(&self) -> String {
         // Plain numbers and strings: serialising cannot fail.
         let mut s = serde_json::to_string_pretty(self).expect("body file serialises");
         s.push('\n');

@@ -199,7 +199,7 @@ impl GoalsReader {
 
     /// Reads the next row into `row`; false at the end of the file. Blank
     /// lines are skipped.
-    pub(crate) fn next_row(&mut self, row: &mut GoalRow) -> Result<bool, OutputError> {
+    pub fn next_row(&mut self, row: &mut GoalRow) -> Result<bool, OutputError> {
         let text = loop {
             let Some(l) = self.lines.next() else {
                 return Ok(false);
