@@ -17,6 +17,7 @@
 //! | [`cli`] | the `loopy` command line |
 //! | [`output`] | summary, trace, figures, animation, written atomically |
 //! | [`bounded`], [`limits`] | the bounded reader of input files, and the longest run: below `sim`, so every stage uses them |
+//! | [`world`] | the world around the ring: obstacles, floor patches, slope and light (world.toml) |
 //! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -33,3 +34,4 @@ pub mod output;
 pub mod parse;
 pub mod recording;
 pub mod sim;
+pub mod world;

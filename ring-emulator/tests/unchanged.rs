@@ -117,7 +117,7 @@ fn every_subcommand_keeps_its_flags() {
     let want: [(&str, &str); 9] = [
         (
             "run",
-            "--cells --preset --param --seconds --seed --mode --friction --servo --sync --fail \
+            "--cells --preset --param --seconds --seed --mode --friction --servo --world --sync --fail \
              --bit-flip-rate --drop-rate --out --trace-every --max-output-mb --qemu-cells \
              --firmware --help",
         ),

@@ -75,11 +75,13 @@ pub mod file;
 mod friction;
 mod shape;
 mod stiff;
+mod world;
 
 pub use config::{BodyConfig, Field, FieldValue, Friction, ServoModel};
 pub use error::BodyError;
 pub use file::{BodyFile, BodyFileError};
 pub use friction::procrustes;
+pub use world::{BodyWorld, ContactForce, WorldStats, CONTACT_MARGIN};
 
 use core::f64::consts::{PI, TAU};
 use nalgebra::Point2;
@@ -149,6 +151,8 @@ pub struct Body {
     proj: shape::Projector,
     comp: compliant::Compliant,
     offset: f64,
+    /// Obstacles, patches and slope, when a world moves the body.
+    world: Option<Box<BodyWorld>>,
 }
 
 impl Body {
@@ -193,8 +197,25 @@ impl Body {
             comp: compliant::Compliant::new(n, &frac),
             frac,
             offset: 0.0,
+            world: None,
             cfg: config,
         })
+    }
+
+    /// Puts the body in `world` (docs/environment.md). A world that does
+    /// not move the body (nothing, or only a light) leaves it as it is, to
+    /// the bit; otherwise every step takes the compliant model, stiff
+    /// servos without a torque limit.
+    pub fn set_world(&mut self, world: std::sync::Arc<crate::world::World>) {
+        if world.moves_body() {
+            let samples = self.samp_local.len();
+            self.world = Some(Box::new(BodyWorld::new(world, samples)));
+        }
+    }
+
+    /// The world's state on the body, if a world moves it.
+    pub fn world(&self) -> Option<&BodyWorld> {
+        self.world.as_deref()
     }
 
     /// Number of cells.
@@ -318,6 +339,9 @@ impl Body {
         dt: f64,
     ) -> Result<StepReport, BodyError> {
         match (self.cfg.servo, enabled.iter().all(|&e| e)) {
+            (ServoModel::Stiff, _) if self.world.is_some() => {
+                self.compliant_step(law, enabled, dt, f64::INFINITY)
+            }
             (ServoModel::Stiff, true) => Ok(self.stiff_step(law)),
             (ServoModel::Stiff, false) => self.compliant_step(law, enabled, dt, f64::INFINITY),
             (ServoModel::TorqueLimited, _) => {

@@ -63,6 +63,34 @@ impl BodyArgs {
     }
 }
 
+/// The world around the ring.
+#[derive(Args, Debug, Clone)]
+pub struct WorldArgs {
+    /// A world file: obstacles, floor patches, a slope, a light
+    /// (docs/environment.md).
+    #[arg(long, value_name = "FILE")]
+    pub world: Option<PathBuf>,
+}
+
+impl WorldArgs {
+    /// The world of `--world`, checked against the ring of `cells` cells
+    /// with body `body` at t = 0.
+    pub fn world(
+        &self,
+        cells: usize,
+        body: &BodyConfig,
+    ) -> Result<Option<std::sync::Arc<crate::world::World>>, crate::world::WorldFileError> {
+        let Some(path) = &self.world else {
+            return Ok(None);
+        };
+        let world = crate::world::World::read(path)?;
+        if let Ok(ring) = crate::body::Body::circle(cells, body.clone()) {
+            world.check_clear_of(ring.positions())?;
+        }
+        Ok(Some(std::sync::Arc::new(world)))
+    }
+}
+
 /// Where the results go.
 #[derive(Args, Debug, Clone)]
 pub struct OutputArgs {

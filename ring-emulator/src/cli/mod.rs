@@ -102,6 +102,9 @@ pub enum CliError {
     /// An output path that would overwrite an input, or of the wrong kind.
     #[error(transparent)]
     Paths(#[from] crate::output::paths::OutputClash),
+    /// A world file (`--world`) that cannot be used.
+    #[error(transparent)]
+    World(#[from] crate::world::WorldFileError),
 }
 
 impl From<crate::sim::RingError> for CliError {

@@ -6,7 +6,7 @@ use cell_firmware::dispersion::{analyze, growth_rate};
 use cell_firmware::{Preset, SyncMode};
 use clap::Args;
 
-use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs};
+use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs, WorldArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -38,6 +38,8 @@ pub(crate) struct RunArgs {
     mode: Mode,
     #[command(flatten)]
     body: BodyArgs,
+    #[command(flatten)]
+    world: WorldArgs,
     /// Cell pacing.
     #[arg(long, default_value = "lockstep", value_parser = choice::<SyncMode>())]
     sync: SyncMode,
@@ -131,6 +133,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     ring.seed = a.seed;
     ring.sync = a.sync;
     ring.body = a.body.body((Friction::Viscous, ServoModel::Stiff));
+    ring.world = a.world.world(usize::from(a.model.cells), &ring.body)?;
     ring.qemu = qemu_setup(a)?;
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
@@ -142,6 +145,7 @@ pub(crate) fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
     let inputs = [
         Input::new("--faults", a.faults.as_deref()),
         Input::new("--firmware", a.firmware.as_deref()),
+        Input::new("--world", a.world.world.as_deref()),
     ];
     check_outputs(&inputs, &[Output::dir("--out", &a.output.out)])?;
     let ring = ring_config(&a)?;

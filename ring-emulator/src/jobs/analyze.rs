@@ -152,6 +152,7 @@ pub fn analyze(rec: &Recording, spec: &AnalyzeSpec, stop: &Stop) -> Result<Analy
         servo: NO_BODY_MODEL.into(),
         link_length_m: rec.mean_link_m(end),
         model: spec.model.clone(),
+        world: None,
     };
     recorder = recorder.with_animation(Animation::new(title.clone(), physics.describe()));
     let mut pts = vec![Point2::origin(); n];

@@ -34,6 +34,9 @@ use crate::sim::{Mode, Ring, RingConfig, RingError};
 /// sampling, so the trace holds every sample the summary was made from.
 pub const TRACE_DT: f64 = SAMPLE_DT;
 
+/// The contacts, forces and obstacle poses of a run in a world.
+pub(crate) const WORLD_FILE: &str = "world.csv";
+
 /// The file of [`RunSpec::goals`].
 pub(crate) const GOALS_FILE: &str = "goals.csv";
 
@@ -206,6 +209,22 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         "{spinner} robot time {msg} [{bar:30}] {percent}% eta {eta}",
     );
 
+    let mut world = ring
+        .body()
+        .world()
+        .map(|_| crate::world::WorldRecorder::new(ring.body()));
+    let mut world_csv = match (&mut dir, &world) {
+        (Some(d), Some(_)) => {
+            let mut f = d.create_file(WORLD_FILE)?;
+            std::io::Write::write_all(
+                &mut f,
+                crate::world::WorldRecorder::csv_header(ring.body()).as_bytes(),
+            )
+            .map_err(|e| dir_error(WORLD_FILE, e))?;
+            Some(f)
+        }
+        _ => None,
+    };
     let mut pts = Vec::with_capacity(n);
     let started = Instant::now();
     // The initial pose, as the first sample and the first trace row.
@@ -237,6 +256,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
             recorder.closure_offset(body.closure_offset());
         }
         if tick % physics_every == 0 {
+            if let Some(w) = &mut world {
+                w.observe(ring.time_s(), physics_every as f64 * dt, ring.body());
+            }
             if let Some(g) = &mut goals {
                 let (goal, on) = ring.body_input();
                 g.push(ring.time_s(), goal, on)
@@ -248,6 +270,11 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
                 as_arrays(ring.body().positions(), &mut pts);
                 tr.push(ring.time_s(), &pts, ring.body().joint_angles())
                     .map_err(|e| dir_error("trace.csv", e))?;
+            }
+            if let Some(f) = &mut world_csv {
+                let row = crate::world::WorldRecorder::csv_row(ring.time_s(), ring.body());
+                std::io::Write::write_all(f, row.as_bytes())
+                    .map_err(|e| dir_error(WORLD_FILE, e))?;
             }
         }
         if tick % 4096 == 0 {
@@ -272,6 +299,10 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         notes: notes(spec, &ring, trace.as_ref().and_then(|t| t.stopped_at())),
     });
     measured.summary.chemistry = Some(ring.chemistry());
+    if let Some(w) = &world {
+        measured.summary.world = w.finish(ring.body(), measured.summary.omega_ce);
+        measured.summary.physics.world = Some(crate::world::WORLD_MODEL.to_string());
+    }
     if let Some(r) = recovery {
         measured.summary.faults = r.finish(&ring);
     }
@@ -281,6 +312,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         }
         if let Some(g) = goals {
             g.finish().map_err(|e| dir_error(GOALS_FILE, e))?;
+        }
+        if let Some(f) = world_csv {
+            std::io::Write::flush(&mut { f }).map_err(|e| dir_error(WORLD_FILE, e))?;
         }
         let title = format!(
             "Loopy, {} cells, preset {}, v = {}",

@@ -215,6 +215,7 @@ impl Recorder {
             chemistry: None,
             faults: Vec::new(),
             source: None,
+            world: None,
         };
         Measured {
             summary,
@@ -302,5 +303,6 @@ pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
         servo: <&str>::from(body.servo).into(),
         link_length_m: body.link_length,
         model: MODEL_EMULATOR.to_string(),
+        world: None,
     }
 }

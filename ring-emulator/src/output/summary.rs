@@ -150,6 +150,10 @@ pub struct Summary {
     /// writes it (schema 4). Omitted for runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<serde_json::Value>,
+    /// The world the ring ran in (`--world`): contacts, forces,
+    /// penetration, obstacle displacement. Omitted without a world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<crate::world::WorldSummary>,
 }
 
 /// What one servo's hardware alerts came to (event counts).
@@ -201,6 +205,10 @@ pub struct PhysicsInfo {
     /// (e.g. `"mujoco-contacts"`). Schema 4; older files read as emulator.
     #[serde(default = "emulator_model")]
     pub model: String,
+    /// How the body meets a world that moves it (contacts, patches,
+    /// slope); omitted without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<String>,
 }
 
 fn emulator_model() -> String {

@@ -44,6 +44,7 @@ fn sample_summary() -> Summary {
             servo: "compliant".into(),
             link_length_m: 0.1,
             model: "emulator".into(),
+            world: None,
         },
         closure_offset_rad: 1e-3,
         schema_version: SCHEMA_VERSION,
@@ -53,6 +54,7 @@ fn sample_summary() -> Summary {
         chemistry: None,
         faults: Vec::new(),
         source: None,
+        world: None,
     }
 }
 

@@ -100,6 +100,9 @@ impl Dense {
         for j in 1..n {
             self.q[2 + j] = sys.tau[j] - sys.tau[0];
         }
+        for (q, f) in self.q.iter_mut().zip(sys.force) {
+            *q += f;
+        }
         let (ex, ey) = (sys.px[n], sys.py[n]);
         self.gx[0] = 0.0;
         self.gx[1] = 0.0;

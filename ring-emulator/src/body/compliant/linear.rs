@@ -37,10 +37,13 @@ pub(super) struct Linear {
     gy: Vec<f64>,
     yx: Vec<f64>,
     yy: Vec<f64>,
+    /// The factors of the last solve.
+    last: Option<Solved>,
 }
 
 /// The `V` border after the theta block's elimination: its 2x2 Schur
 /// complement `[m00 m01; m01 m11]`.
+#[derive(Debug, Clone, Copy)]
 struct Border {
     m00: f64,
     m01: f64,
@@ -66,6 +69,7 @@ impl Linear {
             gy: vec![0.0; nz],
             yx: vec![0.0; nz],
             yy: vec![0.0; nz],
+            last: None,
         }
     }
 
@@ -132,9 +136,13 @@ impl Linear {
         for j in 1..n {
             self.y[2 + j] = sys.tau[j] - sys.tau[0];
         }
+        for (y, f) in self.y.iter_mut().zip(sys.force) {
+            *y += f;
+        }
         for r in 2..nz {
             self.y[r] += rho * (self.gx[r] * bx + self.gy[r] * by);
         }
+        self.last = None;
         self.block_solve(&border, Rhs::Y);
         self.yx.copy_from_slice(&self.gx);
         self.block_solve(&border, Rhs::Yx);
@@ -152,8 +160,44 @@ impl Linear {
         }
         let mu0 = (s11 * r0 - s01 * r1) / det;
         let mu1 = (-s10 * r0 + s00 * r1) / det;
+        self.last = Some(Solved {
+            border,
+            schur: [s00, s01, s10, s11],
+            det,
+        });
         for i in 0..nz {
             z[i] = self.y[i] + self.yx[i] * mu0 + self.yy[i] * mu1;
+        }
+        Ok(())
+    }
+
+    /// The response of the last solved system to one more generalised
+    /// force `r` (N + 2, in place): the same matrix, the closure rows
+    /// homogeneous (`G z = 0`). The contact solver's columns.
+    pub(super) fn solve_more(&mut self, r: &mut [f64]) -> Result<(), BodyError> {
+        let s = self.last.ok_or(BodyError::Singular)?;
+        let (head, theta) = r.split_at_mut(2);
+        self.factor.solve(theta);
+        let (mut rx, mut ry) = (head[0], head[1]);
+        for j in 0..theta.len() {
+            rx -= self.bx[j] * theta[j];
+            ry -= self.by[j] * theta[j];
+        }
+        let b = s.border;
+        let vx = (b.m11 * rx - b.m01 * ry) / b.det;
+        let vy = (-b.m01 * rx + b.m00 * ry) / b.det;
+        head[0] = vx;
+        head[1] = vy;
+        for j in 0..theta.len() {
+            theta[j] -= self.fbx[j] * vx + self.fby[j] * vy;
+        }
+        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        let (r0, r1) = (-dot(&self.gx, r), -dot(&self.gy, r));
+        let [s00, s01, s10, s11] = s.schur;
+        let mu0 = (s11 * r0 - s01 * r1) / s.det;
+        let mu1 = (-s10 * r0 + s00 * r1) / s.det;
+        for i in 0..r.len() {
+            r[i] += self.yx[i] * mu0 + self.yy[i] * mu1;
         }
         Ok(())
     }
@@ -181,6 +225,15 @@ impl Linear {
             theta[j] -= self.fbx[j] * vx + self.fby[j] * vy;
         }
     }
+}
+
+/// What [`Linear::solve`] keeps for [`Linear::solve_more`].
+#[derive(Debug, Clone, Copy)]
+struct Solved {
+    border: Border,
+    /// `G S G^T` of the closure multipliers, row-major, and its determinant.
+    schur: [f64; 4],
+    det: f64,
 }
 
 /// Which of the three right-hand sides [`Linear::block_solve`] solves.

@@ -38,7 +38,8 @@
 use nalgebra::Point2;
 
 use super::friction::Law;
-use super::{closure, shape, Body, BodyError, StepReport};
+use super::world::PatchLaw;
+use super::{closure, sample_points, shape, Body, BodyError, StepReport};
 
 #[cfg(test)]
 mod dense;
@@ -79,13 +80,57 @@ impl Body {
                 damping: self.cfg.servo_damping,
             };
             self.comp.torques(&self.theta, &sp);
-            for it in 0..law.solves() {
+            let mut solves = law.solves();
+            let mut measure = L::SPEED_DEPENDENT;
+            if let Some(w) = &mut self.world {
+                sample_points(&self.local[..n], &self.frac, &mut self.samp_world);
+                let weight = (self.cfg.mass_per_cell, self.cfg.gravity);
+                w.begin_substep(
+                    &self.local,
+                    &self.samp_world,
+                    self.frac.len(),
+                    weight,
+                    &mut self.comp.force,
+                );
+                if w.coulomb_patches() {
+                    solves = solves.max(self.cfg.coulomb_iterations);
+                    measure = true;
+                }
+            }
+            let patch_law = PatchLaw {
+                link_length: l,
+                points: self.frac.len(),
+                normal_load: self.cfg.mass_per_cell
+                    * self.cfg.gravity
+                    * self
+                        .world
+                        .as_ref()
+                        .and_then(|w| w.world().slope)
+                        .map_or(1.0, |s| s.angle.cos()),
+                eps_speed: self.cfg.coulomb_eps_speed,
+            };
+            for it in 0..solves {
                 law.coefficients(&self.comp.speeds, &mut self.comp.c);
+                if let Some(w) = &self.world {
+                    w.patch_coefficients(&mut self.comp.c, &self.comp.speeds, patch_law);
+                }
                 self.comp.solve(&self.local, h, 1.0)?;
-                if L::SPEED_DEPENDENT {
+                if let Some(w) = &mut self.world {
+                    self.comp.solve_contacts(
+                        w,
+                        &self.local,
+                        h,
+                        self.cfg.friction,
+                        self.cfg.gravity,
+                    )?;
+                }
+                if measure {
                     self.comp.measure_speeds();
                 }
                 rep.iterations = rep.iterations.max(it + 1);
+            }
+            if let Some(w) = &mut self.world {
+                w.end_substep(h);
             }
             // Integrate.
             let z = &self.comp.z;
@@ -145,6 +190,9 @@ pub(crate) struct Compliant {
     pub speeds: Vec<f64>,
     /// The last solve's generalised velocity (see the module docs).
     pub z: Vec<f64>,
+    /// Generalised external force of the world (N + 2, in `z`'s order), or
+    /// empty.
+    pub force: Vec<f64>,
     kp: usize,
     frac: Vec<f64>,
     /// Sample points of the last solve, centred.
@@ -182,6 +230,9 @@ pub(crate) struct System<'a> {
     pub tau: &'a [f64],
     pub kk: &'a [f64],
     pub bb: &'a [f64],
+    /// Generalised external force (the slope's weight), N + 2 entries
+    /// in the order of `z`, or empty for none.
+    pub force: &'a [f64],
     /// The substep, s.
     pub dt: f64,
     /// Fraction of the closure error removed in one substep.
@@ -207,6 +258,7 @@ impl Compliant {
             c: vec![0.0; n * kp],
             speeds: vec![0.0; n * kp],
             z: vec![0.0; n + 2],
+            force: Vec::new(),
             kp,
             frac: frac.to_vec(),
             sx: vec![0.0; n * kp],
@@ -300,6 +352,7 @@ impl Compliant {
             tau: &self.tau,
             kk: &self.kk,
             bb: &self.bb,
+            force: &self.force,
             dt,
             beta,
         };
@@ -318,6 +371,12 @@ impl Compliant {
             oracle.residual = oracle.residual.max(r);
         }
         Ok(())
+    }
+
+    /// The last solved system's response to one more generalised force
+    /// (in place), the closure rows homogeneous.
+    pub(crate) fn solve_more(&mut self, r: &mut [f64]) -> Result<(), BodyError> {
+        self.linear.solve_more(r)
     }
 
     /// Measures the speeds |v| of the friction sample points in the last

@@ -87,6 +87,8 @@ pub struct RingConfig {
     pub overload_after_s: f64,
     /// Cells run as firmware in QEMU (fidelity mode, lockstep).
     pub qemu: Option<QemuSetup>,
+    /// The world around the ring (`--world`), if any.
+    pub world: Option<std::sync::Arc<crate::world::World>>,
 }
 
 /// Which cells run in QEMU, and on what image.
@@ -124,6 +126,7 @@ impl RingConfig {
             physics_dt: 0.01,
             overload_after_s: 1.0,
             qemu: None,
+            world: None,
         }
     }
 
@@ -326,7 +329,10 @@ impl Ring {
                 ))
             }
         };
-        let body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
+        let mut body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
+        if let Some(w) = &cfg.world {
+            body.set_world(w.clone());
+        }
         Ok(Ring {
             tick_ns: cfg.tick_ns(),
             physics_every: cfg.physics_every(),

@@ -1,0 +1,229 @@
+//! What a run in a world records: `summary.json`'s `world` block, and
+//! `world.csv`, one row per trace row: the contacts, their forces, the
+//! deepest penetration and every obstacle's pose.
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use crate::body::Body;
+
+/// How the body meets the world, as `physics.world` says it.
+pub const WORLD_MODEL: &str = "contacts, patches and slope in the compliant model \
+    (stiff servos: the compliant model without a torque limit); contact impulses by \
+    projected Gauss-Seidel on the contacts' Delassus matrix";
+
+/// |omega_ce| above this is a ring that still turns, rad/s.
+pub const TURNING: f64 = 1e-3;
+
+/// One obstacle's contacts over the run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleContacts {
+    /// Its index in the world file.
+    pub obstacle: usize,
+    /// The line of its table.
+    pub line: usize,
+    /// Robot time of the first contact, s (null: never touched).
+    pub first_contact_s: Option<f64>,
+    /// Robot seconds in contact (body steps with a contact x their length).
+    pub contact_s: f64,
+    /// The links that touched it.
+    pub links: Vec<usize>,
+    /// The largest total force on it, N.
+    pub peak_force_n: f64,
+    /// How far its centre moved, m (0 for a fixed one).
+    pub displacement_m: f64,
+    /// Its final pose: x, y (m), turn (rad).
+    pub final_pose: [f64; 3],
+}
+
+/// `summary.json`'s `world` block (only for a run with `--world`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WorldSummary {
+    /// The world file.
+    pub file: String,
+    /// Obstacles, of which movable; patches; slope in degrees.
+    pub obstacles: usize,
+    /// Movable obstacles.
+    pub movable: usize,
+    /// Friction patches.
+    pub patches: usize,
+    /// The slope, degrees (0: flat).
+    pub slope_deg: f64,
+    /// Whether a light is given (read by the cells only once wired).
+    pub light: bool,
+    /// Body steps with at least one contact.
+    pub contact_steps: u64,
+    /// The most contacts at once.
+    pub max_contacts: usize,
+    /// Every obstacle touched, with its contacts.
+    pub contacts: Vec<ObstacleContacts>,
+    /// The largest force at one contact, N.
+    pub peak_force_n: f64,
+    /// The deepest penetration of a link into an obstacle, m.
+    pub max_penetration_m: f64,
+    /// The largest distance an obstacle's centre moved, m.
+    pub max_obstacle_displacement_m: f64,
+    /// The cells' centroid at the start and at the end, m.
+    pub centroid_start: [f64; 2],
+    /// See `centroid_start`.
+    pub centroid_end: [f64; 2],
+    /// Distance from the centroid to the nearest obstacle's centre at the
+    /// start and at the end, m (null without obstacles).
+    pub clearance_start_m: Option<f64>,
+    /// See `clearance_start_m`.
+    pub clearance_end_m: Option<f64>,
+    /// Whether the centroid ended more than 1 cm further from the nearest
+    /// obstacle than it started.
+    pub moved_away: Option<bool>,
+    /// Whether |omega_ce| over the settled window exceeds [`TURNING`].
+    pub still_turns: bool,
+    /// The most PGS sweeps one contact solve took.
+    pub max_solver_sweeps: usize,
+}
+
+/// Watches the world on a body during a run.
+#[derive(Debug, Clone)]
+pub struct WorldRecorder {
+    per: Vec<(Option<f64>, f64, BTreeSet<usize>, f64)>,
+    contact_steps: u64,
+    centroid_start: Point2<f64>,
+}
+
+fn centroid(p: &[Point2<f64>]) -> Point2<f64> {
+    let s = p
+        .iter()
+        .fold(nalgebra::Vector2::zeros(), |a, q| a + q.coords);
+    Point2::from(s / p.len() as f64)
+}
+
+impl WorldRecorder {
+    /// A recorder for `body` at t = 0.
+    pub fn new(body: &Body) -> WorldRecorder {
+        let k = body.world().map_or(0, |w| w.poses().len());
+        WorldRecorder {
+            per: vec![(None, 0.0, BTreeSet::new(), 0.0); k],
+            contact_steps: 0,
+            centroid_start: centroid(body.positions()),
+        }
+    }
+
+    /// After a body step of `dt` ending at `t`.
+    pub fn observe(&mut self, t: f64, dt: f64, body: &Body) {
+        let Some(w) = body.world() else { return };
+        let forces = w.contact_forces();
+        if forces.is_empty() {
+            return;
+        }
+        self.contact_steps += 1;
+        let mut touched = BTreeSet::new();
+        let mut total = vec![0.0; self.per.len()];
+        for f in forces {
+            let Some(c) = f.at else { continue };
+            let per = &mut self.per[c.obstacle];
+            per.0.get_or_insert(t);
+            per.2.insert(c.link);
+            touched.insert(c.obstacle);
+            total[c.obstacle] += f.normal;
+        }
+        for o in touched {
+            self.per[o].1 += dt;
+            self.per[o].3 = f64::max(self.per[o].3, total[o]);
+        }
+    }
+
+    /// The header of `world.csv` for `body`'s world.
+    pub fn csv_header(body: &Body) -> String {
+        let mut h =
+            String::from("t,contacts,normal_force_n,tangent_force_n,peak_force_n,penetration_m");
+        let k = body.world().map_or(0, |w| w.poses().len());
+        for i in 0..k {
+            let _ = write!(h, ",obstacle{i}_x,obstacle{i}_y,obstacle{i}_turn");
+        }
+        h.push('\n');
+        h
+    }
+
+    /// One `world.csv` row at `t`.
+    pub fn csv_row(t: f64, body: &Body) -> String {
+        let mut r = String::new();
+        let Some(w) = body.world() else { return r };
+        let f = w.contact_forces();
+        let (mut n, mut tg, mut peak, mut pen) = (0.0, 0.0, 0.0f64, 0.0f64);
+        for c in f {
+            n += c.normal;
+            tg += c.tangent;
+            peak = peak.max((c.normal * c.normal + c.tangent * c.tangent).sqrt());
+            pen = pen.max(c.at.map_or(0.0, |a| -a.gap));
+        }
+        let _ = write!(r, "{t},{},{n},{tg},{peak},{pen}", f.len());
+        for p in w.poses() {
+            let _ = write!(r, ",{},{},{}", p[0], p[1], p[2]);
+        }
+        r.push('\n');
+        r
+    }
+
+    /// The `world` block at the end of the run; `omega_ce` the summary's.
+    pub fn finish(&self, body: &Body, omega_ce: f64) -> Option<WorldSummary> {
+        let w = body.world()?;
+        let world = w.world();
+        let stats = w.stats();
+        let end = centroid(body.positions());
+        let nearest = |c: Point2<f64>, poses: &[[f64; 3]]| {
+            poses
+                .iter()
+                .map(|p| ((p[0] - c.x).powi(2) + (p[1] - c.y).powi(2)).sqrt())
+                .reduce(f64::min)
+        };
+        let start_poses = world.geometry().start_poses();
+        let clearance_start = nearest(self.centroid_start, &start_poses);
+        let clearance_end = nearest(end, w.poses());
+        let displacements: Vec<f64> = w.displacements().collect();
+        let contacts = self
+            .per
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.0.is_some())
+            .map(|(i, p)| ObstacleContacts {
+                obstacle: i,
+                line: world.obstacles[i].line,
+                first_contact_s: p.0,
+                contact_s: p.1,
+                links: p.2.iter().copied().collect(),
+                peak_force_n: p.3,
+                displacement_m: displacements[i],
+                final_pose: w.poses()[i],
+            })
+            .collect();
+        Some(WorldSummary {
+            file: world.path.display().to_string(),
+            obstacles: world.obstacles.len(),
+            movable: world
+                .obstacles
+                .iter()
+                .filter(|o| o.movable.is_some())
+                .count(),
+            patches: world.patches.len(),
+            slope_deg: world.slope.map_or(0.0, |s| s.angle.to_degrees()),
+            light: world.light.is_some(),
+            contact_steps: self.contact_steps,
+            max_contacts: stats.max_contacts,
+            contacts,
+            peak_force_n: stats.peak_force,
+            max_penetration_m: stats.max_penetration.max(0.0),
+            max_obstacle_displacement_m: displacements.iter().copied().fold(0.0, f64::max),
+            centroid_start: [self.centroid_start.x, self.centroid_start.y],
+            centroid_end: [end.x, end.y],
+            clearance_start_m: clearance_start,
+            clearance_end_m: clearance_end,
+            moved_away: clearance_start
+                .zip(clearance_end)
+                .map(|(a, b)| b > a + 0.01),
+            still_turns: omega_ce.abs() > TURNING,
+            max_solver_sweeps: stats.max_iterations,
+        })
+    }
+}
