@@ -56,12 +56,14 @@ pub enum WorldFileError {
     },
     /// The file is no TOML, or a key is unknown, missing or of the wrong
     /// type (toml's message names the key).
-    #[error("{}:{line}: {message}", path.display())]
+    #[error("{}:{line}: {}{message}", path.display(), key.as_ref().map(|k| format!("`{k}`: ")).unwrap_or_default())]
     Parse {
         /// The file.
         path: PathBuf,
         /// 1-based line of the error (0: the whole file).
         line: usize,
+        /// The key written on that line, if one is.
+        key: Option<String>,
         /// toml's message.
         message: String,
     },
@@ -509,10 +511,20 @@ impl World {
     /// Parses and checks `text`, the content of `path`.
     pub fn parse(path: &Path, text: &str) -> Result<World, WorldFileError> {
         let c = Checker { path, text };
-        let file: WorldToml = toml::from_str(text).map_err(|e| WorldFileError::Parse {
-            path: path.to_path_buf(),
-            line: e.span().map_or(0, |s| c.line(s)),
-            message: e.message().trim().to_string(),
+        let file: WorldToml = toml::from_str(text).map_err(|e| {
+            let line = e.span().map_or(0, |s| c.line(s));
+            let key = text
+                .lines()
+                .nth(line.wrapping_sub(1))
+                .and_then(|l| l.split_once('='))
+                .map(|(k, _)| k.trim().to_string())
+                .filter(|k| !k.is_empty());
+            WorldFileError::Parse {
+                path: path.to_path_buf(),
+                line,
+                key,
+                message: e.message().trim().to_string(),
+            }
         })?;
         for (what, n, span) in [
             (

@@ -1,0 +1,162 @@
+//! `loopy run --world`: bad world files exit 2 naming the line and the key
+//! and write nothing; a world that does not move the body changes no byte
+//! of the trace; a wall is touched and not entered.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn loopy() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_loopy"))
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("loopy-world-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(world: Option<&Path>, out: &Path, seconds: &str) -> Output {
+    let mut c = loopy();
+    c.args(["run", "--mode", "fast", "--seconds", seconds, "--out"])
+        .arg(out);
+    if let Some(w) = world {
+        c.arg("--world").arg(w);
+    }
+    c.output().unwrap()
+}
+
+/// `text` as a world file is refused: exit 2, the line and `key` named on
+/// stderr, no output directory.
+fn refused(tag: &str, text: &str, line: usize, key: &str) {
+    let d = tmp(tag);
+    let w = d.join("world.toml");
+    std::fs::write(&w, text).unwrap();
+    let out = d.join("out");
+    let o = run(Some(&w), &out, "1");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("world.toml:{line}:")), "{tag}: {err}");
+    assert!(err.contains(key), "{tag}: {err}");
+    assert!(!out.exists(), "{tag}: output written");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_file_that_does_not_parse_exits_2_naming_its_line() {
+    refused(
+        "parse",
+        "[[obstacle]]\nshape = \"box\"\ncenter = [0.7, \n",
+        3,
+        "center",
+    );
+}
+
+#[test]
+fn an_unknown_key_exits_2() {
+    refused("unknown", "[slope]\nangle_deg = 3\ntilt = 2\n", 3, "tilt");
+}
+
+#[test]
+fn an_out_of_range_key_exits_2() {
+    refused(
+        "range",
+        "[[obstacle]]\nshape = \"circle\"\ncenter = [2, 0]\nradius = 0.1\n\n[[obstacle]]\nshape = \"box\"\ncenter = [3, 0]\nsize = [0.2, 5000]\n",
+        9,
+        "obstacle[1].size",
+    );
+}
+
+#[test]
+fn a_polygon_with_two_points_exits_2() {
+    refused(
+        "polygon",
+        "[[obstacle]]\nshape = \"polygon\"\npoints = [[1, 1], [2, 2]]\n",
+        3,
+        "obstacle[0].points",
+    );
+}
+
+#[test]
+fn an_obstacle_on_the_ring_at_the_start_exits_2() {
+    refused(
+        "overlap",
+        "[[obstacle]]\nshape = \"circle\"\ncenter = [0.57, 0]\nradius = 0.05\n",
+        1,
+        "obstacle[0]",
+    );
+}
+
+#[test]
+fn a_negative_patch_coefficient_exits_2() {
+    refused(
+        "patch",
+        "[[patch]]\npoints = [[0, 0], [1, 0], [1, 1]]\nfriction = \"coulomb\"\ncoefficient = -0.5\n",
+        4,
+        "patch[0].coefficient",
+    );
+}
+
+#[test]
+fn an_empty_world_and_a_light_alone_give_the_no_world_trace_byte_for_byte() {
+    let d = tmp("same");
+    let none = d.join("none");
+    assert!(run(None, &none, "5").status.success());
+    let want = std::fs::read(none.join("trace.csv")).unwrap();
+    for (tag, text) in [
+        ("empty", ""),
+        (
+            "light",
+            "[light]\nposition = [2.0, 0.0]\nintensity = 1.0\nfalloff = \"inverse-square\"\n",
+        ),
+    ] {
+        let w = d.join(format!("{tag}.toml"));
+        std::fs::write(&w, text).unwrap();
+        let out = d.join(tag);
+        let o = run(Some(&w), &out, "5");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            std::fs::read(out.join("trace.csv")).unwrap() == want,
+            "{tag}: trace differs"
+        );
+        assert!(!out.join("world.csv").exists());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The wall, closer (x = 0.58) so that a short run reaches it.
+#[test]
+fn the_lobes_touch_a_wall_and_do_not_enter_it() {
+    let d = tmp("wall");
+    let w = d.join("wall.toml");
+    std::fs::write(
+        &w,
+        "[[obstacle]]\nshape = \"box\"\ncenter = [0.68, 0.0]\nsize = [0.2, 1.0]\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = run(Some(&w), &out, "200");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let world = &s["world"];
+    assert!(
+        world["contacts"][0]["links"]
+            .as_array()
+            .is_some_and(|l| !l.is_empty()),
+        "{world}"
+    );
+    assert!(
+        world["max_penetration_m"].as_f64().unwrap() <= 1e-3,
+        "{world}"
+    );
+    assert!(world["peak_force_n"].as_f64().unwrap() > 0.0, "{world}");
+    assert!(
+        world["still_turns"].is_boolean() && world["moved_away"].is_boolean(),
+        "{world}"
+    );
+    assert!(s["physics"]["world"].is_string());
+    let csv = std::fs::read_to_string(out.join("world.csv")).unwrap();
+    assert!(csv.starts_with("t,contacts,normal_force_n,"));
+    let _ = std::fs::remove_dir_all(&d);
+}
