@@ -304,7 +304,7 @@ impl super::compliant::Compliant {
         };
         let jac = |bw: &BodyWorld, r: usize| -> [f64; 3] {
             let c = &bw.contacts[r / 2];
-            let dir = if r % 2 == 0 {
+            let dir = if r.is_multiple_of(2) {
                 c.normal
             } else {
                 Vector2::new(-c.normal.y, c.normal.x)
@@ -345,12 +345,12 @@ impl super::compliant::Compliant {
                         continue;
                     }
                     let mut res = bw.v[r] + dot(row, &bw.lambda);
-                    if r % 2 == 0 {
+                    if r.is_multiple_of(2) {
                         res += bias(c.gap);
                     }
                     let old = bw.lambda[r];
                     let mut new = old - res / dd;
-                    new = if r % 2 == 0 {
+                    new = if r.is_multiple_of(2) {
                         new.max(0.0)
                     } else {
                         let lim = mu * bw.lambda[r - 1];

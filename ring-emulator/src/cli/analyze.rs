@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use cell_firmware::Params;
 use clap::{Args, Subcommand};
 
-use super::args::{choice, BodyArgs, BudgetArgs};
+use super::args::{choice, BodyArgs, BudgetArgs, WorldArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -200,6 +200,8 @@ pub struct ReplayArgs {
     body: Option<PathBuf>,
     #[command(flatten)]
     models: BodyArgs,
+    #[command(flatten)]
+    world: WorldArgs,
     /// The trace to write.
     #[arg(long, value_name = "FILE", default_value = "trace.csv")]
     out: PathBuf,
@@ -215,6 +217,7 @@ pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
     let inputs = [
         Input::new("--goals", a.goals.as_path()),
         Input::new("--body", a.body.as_deref()),
+        Input::new("--world", a.world.world.as_deref()),
     ];
     check_outputs(&inputs, &[Output::file("--out", &a.out)])?;
     let (cells, body) = match &a.body {
@@ -231,6 +234,10 @@ pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
         out: a.out,
         trace_every: a.trace_every,
         guard: a.budget.guard(stop),
+        world: match &a.world.world {
+            Some(p) => Some(std::sync::Arc::new(crate::world::World::read(p)?)),
+            None => None,
+        },
     };
     let o = replay(&spec)?;
     println!(

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{choice, BodyArgs, BudgetArgs, ModelArgs, OutputArgs};
+use super::args::{choice, BodyArgs, BudgetArgs, ModelArgs, OutputArgs, WorldArgs};
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
 use crate::body::BodyConfig;
@@ -86,6 +86,8 @@ pub struct ExperimentArgs {
     #[command(flatten)]
     body: BodyArgs,
     #[command(flatten)]
+    world: WorldArgs,
+    #[command(flatten)]
     output: OutputArgs,
     #[command(flatten)]
     budget: BudgetArgs,
@@ -93,11 +95,15 @@ pub struct ExperimentArgs {
 
 /// `loopy experiment`; `stop` ends it early, leaving no file behind.
 pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
-    check_outputs(&[], &[Output::dir("--out", &a.output.out)])?;
+    check_outputs(
+        &[Input::new("--world", a.world.world.as_deref())],
+        &[Output::dir("--out", &a.output.out)],
+    )?;
     let kind = a.kind;
     let mut ring = RingConfig::new(a.model.params(Some(kind))?);
     ring.seed = a.seed;
     ring.body = a.body.body(kind.default_physics());
+    ring.world = a.world.world(usize::from(a.model.cells), &ring.body)?;
     let mut spec = ExperimentSpec::new(kind, ring, a.mode, a.model.preset.name());
     spec.values = a.values;
     spec.step_seconds = a.step_seconds;

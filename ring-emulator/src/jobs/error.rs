@@ -18,6 +18,9 @@ pub enum JobError {
     /// Writing or reading a result failed.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The world file does not fit the ring (an obstacle on it at t = 0).
+    #[error(transparent)]
+    World(#[from] crate::world::WorldFileError),
     /// A sample could not be measured.
     #[error("metrics at t = {t:.3} s")]
     Metrics {

@@ -39,6 +39,8 @@ pub struct ReplaySpec {
     pub trace_every: f64,
     /// The limits the replay is held to.
     pub guard: Guard,
+    /// The world around the ring (`--world`), if any.
+    pub world: Option<std::sync::Arc<crate::world::World>>,
 }
 
 /// A finished replay.
@@ -93,6 +95,10 @@ pub fn replay(spec: &ReplaySpec) -> Result<ReplayOutcome, JobError> {
     }
     let mut body = Body::circle(n, spec.body.clone())
         .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?;
+    if let Some(w) = &spec.world {
+        w.check_clear_of(body.positions())?;
+        body.set_world(w.clone());
+    }
     let (dir, name) = split_file(&spec.out)?;
     let mut out = OutputDir::create(&dir)?;
     let limit = spec.guard.max_output_bytes;

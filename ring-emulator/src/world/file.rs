@@ -213,7 +213,7 @@ impl Checker<'_> {
             .map(|&p| self.point(p, v.span(), key.clone()))
             .collect::<Result<Vec<_>, _>>()?;
         let area = signed_area(&pts);
-        if !(area.abs() > 1e-12) {
+        if area.abs() <= 1e-12 {
             return Err(self.err(v.span(), key, "the polygon has no area".into()));
         }
         if simple_polygon_crossing(&pts) {
