@@ -30,7 +30,7 @@ pub const CONTACT_MARGIN: f64 = 0.005;
 
 /// PGS stops when no impulse changes by more than this fraction of the
 /// largest, or after [`PGS_MAX_ITERATIONS`].
-pub const PGS_TOL: f64 = 1e-12;
+pub const PGS_TOL: f64 = 1e-10;
 
 /// The iteration cap of the contact solve.
 pub const PGS_MAX_ITERATIONS: usize = 2000;

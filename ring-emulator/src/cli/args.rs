@@ -86,6 +86,7 @@ impl WorldArgs {
         let world = crate::world::World::read(path)?;
         if let Ok(ring) = crate::body::Body::circle(cells, body.clone()) {
             world.check_clear_of(ring.positions())?;
+            world.check_body(body)?;
         }
         Ok(Some(std::sync::Arc::new(world)))
     }

@@ -14,6 +14,7 @@ use crate::jobs::experiment::morphospace::{
 use crate::jobs::experiment::{
     run_experiment, ExperimentSpec, FailureOrder, Kind, MIN_STEP_SECONDS,
 };
+use crate::jobs::world_experiment::{run_world_experiment, WorldExperiment, WorldExperimentSpec};
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
 use crate::output::paths::{check_outputs, Input, Output};
@@ -48,9 +49,11 @@ pub enum FailureOrderArg {
 #[derive(Args, Debug)]
 #[command(after_help = JOB_STOP_HELP)]
 pub struct ExperimentArgs {
-    /// Which experiment: wave-speed, lobe-size, lobe-count or failure.
-    #[arg(value_parser = parse_kind)]
-    kind: Kind,
+    /// Which experiment: wave-speed, lobe-size, lobe-count or failure;
+    /// or a world experiment: obstacle, push, terrain or slope
+    /// (docs/environment.md).
+    #[arg(value_parser = parse_experiment)]
+    kind: ExperimentKind,
     #[command(flatten)]
     model: ModelArgs,
     /// Robot seconds per step (the paper: 5 minutes; at least 5).
@@ -93,13 +96,87 @@ pub struct ExperimentArgs {
     budget: BudgetArgs,
 }
 
+/// A paper experiment or a world experiment.
+#[derive(Clone, Copy, Debug)]
+enum ExperimentKind {
+    Paper(Kind),
+    World(WorldExperiment),
+}
+
+fn parse_experiment(s: &str) -> Result<ExperimentKind, crate::parse::ArgError> {
+    match s.parse::<WorldExperiment>() {
+        Ok(w) => Ok(ExperimentKind::World(w)),
+        Err(_) => parse_kind(s).map(ExperimentKind::Paper),
+    }
+}
+
+/// `loopy experiment obstacle|push|terrain|slope`: one run per case of
+/// `--step-seconds` (default 600 s) each.
+fn cmd_world_experiment(
+    kind: WorldExperiment,
+    a: &ExperimentArgs,
+    stop: &Stop,
+) -> Result<(), CliError> {
+    let mut ring = RingConfig::new(a.model.params(None)?);
+    ring.seed = a.seed;
+    ring.body = a.body.body((
+        crate::body::Friction::Viscous,
+        crate::body::ServoModel::Stiff,
+    ));
+    let spec = WorldExperimentSpec {
+        kind,
+        ring,
+        mode: a.mode,
+        preset: a.model.preset.name().to_string(),
+        seconds: a.step_seconds,
+        guard: a.budget.guard(stop),
+    };
+    let results = run_world_experiment(&spec, &a.output.out)?;
+    println!(
+        "{}: {} mode, {} s per case",
+        kind.name(),
+        a.mode.name(),
+        a.step_seconds
+    );
+    println!(
+        "{:>24} {:>10} {:>10} {:>12} {:>12} {:>8} {:>10} {:>10}",
+        "case",
+        "omega_ce",
+        "omega_mc",
+        "vx (mm/s)",
+        "vy (mm/s)",
+        "contact",
+        "peak (N)",
+        "moved (m)"
+    );
+    for r in &results {
+        let w = r.world.as_ref();
+        println!(
+            "{:>24} {:>+10.5} {:>+10.4} {:>+12.4} {:>+12.4} {:>8} {:>10.3} {:>10.4}",
+            r.label,
+            r.omega_ce,
+            r.omega_mc,
+            1e3 * r.centroid_velocity[0],
+            1e3 * r.centroid_velocity[1],
+            w.map_or(0, |w| w.contact_steps),
+            w.map_or(0.0, |w| w.peak_force_n),
+            w.map_or(0.0, |w| w.max_obstacle_displacement_m)
+        );
+    }
+    println!("wrote {}", a.output.out.display());
+    Ok(())
+}
+
 /// `loopy experiment`; `stop` ends it early, leaving no file behind.
 pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
+    let kind = match a.kind {
+        ExperimentKind::Paper(k) => k,
+        ExperimentKind::World(w) => return cmd_world_experiment(w, &a, stop),
+    };
     check_outputs(
         &[Input::new("--world", a.world.world.as_deref())],
         &[Output::dir("--out", &a.output.out)],
     )?;
-    let kind = a.kind;
     let mut ring = RingConfig::new(a.model.params(Some(kind))?);
     ring.seed = a.seed;
     ring.body = a.body.body(kind.default_physics());

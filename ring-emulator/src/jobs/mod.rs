@@ -18,6 +18,7 @@ pub mod experiment;
 pub mod guard;
 pub mod replay;
 pub mod run;
+pub mod world_experiment;
 
 pub use error::JobError;
 pub use guard::{Guard, Stop, MAX_SECONDS};

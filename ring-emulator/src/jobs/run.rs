@@ -75,6 +75,8 @@ pub struct RunOutcome {
     pub samples: Vec<Sample>,
     /// Wall-clock seconds of the simulation loop.
     pub wall_s: f64,
+    /// The body at the end (its world's contacts and obstacle poses).
+    pub body: crate::body::Body,
 }
 
 /// A progress bar on stderr over `ticks` in the indicatif `template`, or a
@@ -328,6 +330,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         summary: measured.summary,
         samples: measured.samples,
         wall_s,
+        body: ring.body().clone(),
     })
 }
 

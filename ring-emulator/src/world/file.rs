@@ -568,6 +568,7 @@ impl World {
                 Some(Slope {
                     angle: angle.to_radians(),
                     direction: dir.to_radians(),
+                    line: c.line(s.angle_deg.span()),
                 })
             }
             None => None,

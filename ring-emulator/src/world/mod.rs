@@ -7,6 +7,7 @@
 //! and the obstacles); the body solves the contacts (`body/compliant/contact.rs`).
 //! A world with nothing but a light leaves the body as it is.
 
+pub mod draw;
 mod file;
 mod geometry;
 pub mod light;
@@ -98,6 +99,8 @@ pub struct Slope {
     pub angle: f64,
     /// The downhill direction in the floor plane, rad from +x.
     pub direction: f64,
+    /// The line of `angle_deg` in the world file.
+    pub line: usize,
 }
 
 impl Slope {
@@ -160,6 +163,28 @@ impl World {
     /// The first patch holding `p`, if any.
     pub fn patch_at(&self, p: Point2<f64>) -> Option<&Patch> {
         self.patches.iter().find(|patch| patch.contains(p))
+    }
+
+    /// Refuses a slope the ring would slide down under `body`'s Coulomb
+    /// friction: the pull m g sin(angle) of a cell at or above its friction
+    /// force has no quasi-static motion (it accelerates).
+    pub fn check_body(&self, body: &crate::body::BodyConfig) -> Result<(), WorldFileError> {
+        let Some(s) = self.slope else { return Ok(()) };
+        let pull = body.mass_per_cell * body.gravity * s.angle.sin();
+        if body.friction == Friction::Coulomb && pull >= body.coulomb_force {
+            let slide = (body.coulomb_force / (body.mass_per_cell * body.gravity)).asin();
+            return Err(WorldFileError::Value {
+                path: self.path.clone(),
+                line: s.line,
+                key: "slope.angle_deg".into(),
+                problem: format!(
+                    "under Coulomb friction the ring slides from {:.2} degrees (pull {pull:.3} N per cell >= friction {} N): no quasi-static motion",
+                    slide.to_degrees(),
+                    body.coulomb_force
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Refuses an obstacle that overlaps the ring of cells `cells` (links

@@ -252,3 +252,41 @@ fn a_movable_box_is_pushed() {
     assert!(moved > 1e-3, "moved {moved}");
     assert!(bw.stats().max_penetration < 1e-3, "{:?}", bw.stats());
 }
+
+/// A viscous patch under the whole ring sets its drag: the slope's drift
+/// follows the patch's coefficient, not the floor's.
+#[test]
+fn a_patch_sets_the_friction_of_the_points_inside() {
+    let cfg = BodyConfig::default();
+    let w = Arc::new(
+        parse("[[patch]]\npoints = [[-5, -5], [5, -5], [5, 5], [-5, 5]]\nfriction = \"viscous\"\ncoefficient = 250\n[slope]\nangle_deg = 3\n")
+            .unwrap(),
+    );
+    let rate =
+        cfg.mass_per_cell * cfg.gravity * 3f64.to_radians().sin() / (250.0 * cfg.link_length);
+    let d = drift(Some(w), false) / 10.0;
+    assert!((d.x / rate - 1.0).abs() < 1e-9, "{} against {rate}", d.x);
+    assert!(d.y.abs() < 1e-9 * rate);
+    // A Coulomb patch on a gentle slope holds a ring at rest, but for the
+    // IRLS regularisation's creep: pull / f x eps_speed = tan(3 deg) / 0.8 x 1e-4 m/s.
+    let w = Arc::new(
+        parse("[[patch]]\npoints = [[-5, -5], [5, -5], [5, 5], [-5, 5]]\nfriction = \"coulomb\"\ncoefficient = 0.8\n[slope]\nangle_deg = 3\n")
+            .unwrap(),
+    );
+    let creep = 3f64.to_radians().tan() / 0.8 * cfg.coulomb_eps_speed;
+    let d = drift(Some(w), false) / 10.0;
+    assert!((d.norm() / creep - 1.0).abs() < 1e-6, "{d} against {creep}");
+}
+
+#[test]
+fn a_slope_the_ring_would_slide_down_under_coulomb_is_refused() {
+    let w = parse("[slope]\nangle_deg = 30\n").unwrap();
+    let coulomb = BodyConfig {
+        friction: Friction::Coulomb,
+        ..BodyConfig::default()
+    };
+    let e = w.check_body(&coulomb).unwrap_err();
+    assert_eq!(e.line(), 2);
+    assert!(e.to_string().contains("slides from 25.1"), "{e}");
+    w.check_body(&BodyConfig::default()).unwrap();
+}
