@@ -91,6 +91,9 @@ fn panel(area: &Area<'_>, p: &Panel<'_>, half: f64) -> DrawResult {
         let start = w.geometry().start_poses();
         for (i, o) in w.obstacles.iter().enumerate() {
             let now = p.poses.get(i).copied().unwrap_or(start[i]);
+            if now[0].abs() > 2.0 * half || now[1].abs() > 2.0 * half {
+                continue;
+            }
             if o.movable.is_some() {
                 chart.draw_series(LineSeries::new(
                     outline(&o.shape, start[i], start[i]),
@@ -166,7 +169,7 @@ fn panel(area: &Area<'_>, p: &Panel<'_>, half: f64) -> DrawResult {
     for (k, line) in p.notes.iter().enumerate() {
         chart.draw_series(std::iter::once(Text::new(
             line.clone(),
-            (-0.97 * half, -0.8 * half - 0.09 * half * k as f64),
+            (-0.97 * half, -0.62 * half - 0.1 * half * k as f64),
             font(12.0),
         )))?;
     }

@@ -179,6 +179,14 @@ impl Geometry {
             if let Ok(Some(c)) =
                 query::contact(&Pose::IDENTITY, &seg, &at, self.shapes[i].as_ref(), margin)
             {
+                // A contact at the link's far end is the next link's, at
+                // its start: one row per point keeps the contacts' matrix
+                // regular.
+                let ab = seg.b - seg.a;
+                let t = (c.point1 - seg.a).dot(ab) / ab.length_squared().max(1e-300);
+                if t > 1.0 - 1e-9 {
+                    return;
+                }
                 out.push(ContactPoint {
                     link,
                     obstacle: i,
