@@ -402,6 +402,24 @@ impl super::compliant::Compliant {
     }
 }
 
+#[cfg(test)]
+impl BodyWorld {
+    /// The last contact problem: its rows, the Delassus matrix (row-major),
+    /// the free velocities plus the gap bias of each row, and the impulses
+    /// PGS found.
+    pub(crate) fn last_problem(&self, h: f64) -> (usize, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let rows = 2 * self.contacts.len();
+        let q = (0..rows)
+            .map(|r| {
+                let gap = self.contacts[r / 2].gap;
+                let bias = if gap >= 0.0 { gap / h } else { 0.5 * gap / h };
+                self.v[r] + if r.is_multiple_of(2) { bias } else { 0.0 }
+            })
+            .collect();
+        (rows, self.d.clone(), q, self.lambda.clone())
+    }
+}
+
 impl BodyWorld {
     /// Moves the movable obstacles by their last velocities over `h`.
     pub(super) fn end_substep(&mut self, h: f64) {

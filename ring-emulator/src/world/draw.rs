@@ -191,7 +191,7 @@ where
 {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let len = (dx * dx + dy * dy).sqrt();
-    if !(len > 1e-9) {
+    if len.is_nan() || len <= 1e-9 {
         return Ok(());
     }
     let (ux, uy) = (dx / len, dy / len);

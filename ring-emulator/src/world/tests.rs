@@ -290,3 +290,75 @@ fn a_slope_the_ring_would_slide_down_under_coulomb_is_refused() {
     assert!(e.to_string().contains("slides from 25.1"), "{e}");
     w.check_body(&BodyConfig::default()).unwrap();
 }
+
+/// Without friction between link and wall the contact problem is the QP
+/// `min 1/2 l^T D l + q^T l, l >= 0`: PGS agrees with clarabel's interior
+/// point solution on every contact solve of a ring against a wall.
+#[test]
+fn the_contact_solve_is_clarabels_qp_solution() {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+    };
+    let w = Arc::new(
+        parse("[[obstacle]]\nshape = \"box\"\ncenter = [0.63, 0]\nsize = [0.1, 1.0]\ncontact_friction = 0\n").unwrap(),
+    );
+    let mut body = Body::circle(36, BodyConfig::default()).unwrap();
+    body.set_world(w);
+    let mut goals = vec![0.0; 36];
+    let on = vec![true; 36];
+    let (mut compared, mut worst) = (0, 0.0f64);
+    for step in 0..1500 {
+        wave(step as f64 * 0.01, &mut goals);
+        body.step(&goals, &on, 0.01).unwrap();
+        let (rows, d, q, lambda) = body.world().unwrap().last_problem(0.01);
+        if rows == 0 {
+            continue;
+        }
+        // The normal rows (the tangential ones are held at 0 by mu = 0).
+        let k = rows / 2;
+        let p: Vec<Vec<f64>> = (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| if j >= i { d[2 * i * rows + 2 * j] } else { 0.0 })
+                    .collect()
+            })
+            .collect();
+        let p = CscMatrix::from(&p);
+        let qn: Vec<f64> = (0..k).map(|i| q[2 * i]).collect();
+        let a = CscMatrix::from(
+            &(0..k)
+                .map(|i| {
+                    (0..k)
+                        .map(|j| if i == j { -1.0 } else { 0.0 })
+                        .collect::<Vec<_>>()
+                })
+                .collect::<Vec<_>>(),
+        );
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: 1e-12,
+            tol_gap_rel: 1e-12,
+            tol_feas: 1e-12,
+            ..DefaultSettings::default()
+        };
+        let mut solver =
+            DefaultSolver::new(&p, &qn, &a, &vec![0.0; k], &[NonnegativeConeT(k)], settings)
+                .unwrap();
+        solver.solve();
+        assert!(matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ));
+        for i in 0..k {
+            // Newtons: clarabel's interior point leaves about 1e-9 N on a
+            // contact PGS holds at exactly 0.
+            worst = worst.max((lambda[2 * i] - solver.solution.x[i]).abs());
+            assert_eq!(lambda[2 * i + 1], 0.0);
+        }
+        compared += 1;
+    }
+    assert!(compared > 100, "{compared} contact solves");
+    assert!(worst < 1e-6, "PGS against clarabel: {worst:e} N");
+    eprintln!("{compared} contact solves, largest difference {worst:e} N");
+}
