@@ -60,7 +60,8 @@ fn world(c: &mut Criterion) {
     g.finish();
 }
 
-/// A 2,000-cell ring among 1,000 pegs just outside it, against the same
+/// A 2,000-cell ring among 1,000 pegs 4 mm outside it (inside the contact
+/// margin: every peg is a contact row), against the same
 /// ring with one far peg: with the BVH broad phase the step costs the
 /// contacts, not cells x obstacles.
 fn large(c: &mut Criterion) {
@@ -81,7 +82,7 @@ fn large(c: &mut Criterion) {
     let ring_pegs: Vec<Obstacle> = (0..1000)
         .map(|k| {
             let a = std::f64::consts::TAU * k as f64 / 1000.0;
-            peg((r + 0.06) * a.cos(), (r + 0.06) * a.sin())
+            peg((r + 0.054) * a.cos(), (r + 0.054) * a.sin())
         })
         .collect();
     let mut g = c.benchmark_group("world-large");

@@ -87,6 +87,7 @@ pub struct BodyWorld {
     stats: WorldStats,
     cols: Vec<Vec<f64>>,
     resp: Vec<Vec<f64>>,
+    /// The Delassus diagonal of each row.
     d: Vec<f64>,
     v: Vec<f64>,
     lambda: Vec<f64>,
@@ -280,17 +281,7 @@ impl super::compliant::Compliant {
             }
         }
         let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
-        bw.d.clear();
-        bw.d.resize(rows * rows, 0.0);
-        bw.v.clear();
-        for i in 0..rows {
-            for j in 0..rows {
-                bw.d[i * rows + j] = dot(&bw.cols[i], &bw.resp[j]);
-            }
-            bw.v.push(dot(&bw.cols[i], &self.z));
-        }
-        // A movable obstacle's own floor friction: its mobility C^-1
-        // between the contacts on it.
+        // A movable obstacle's own floor friction: its mobility C^-1.
         let mobility = |bw: &BodyWorld, o: usize| -> Option<[f64; 3]> {
             let m = bw.world.obstacles[o].movable?;
             let c = match floor {
@@ -313,20 +304,21 @@ impl super::compliant::Compliant {
             let (dx, dy) = (c.point.x - p[0], c.point.y - p[1]);
             [dir.x, dir.y, dx * dir.y - dy * dir.x]
         };
-        for i in 0..rows {
-            let oi = bw.contacts[i / 2].obstacle;
-            let Some(w) = mobility(bw, oi) else { continue };
-            let ji = jac(bw, i);
-            for j in 0..rows {
-                if bw.contacts[j / 2].obstacle != oi {
-                    continue;
-                }
-                let jj = jac(bw, j);
-                bw.d[i * rows + j] +=
-                    ji[0] * w[0] * jj[0] + ji[1] * w[1] * jj[1] + ji[2] * w[2] * jj[2];
+        // The free velocities, and the diagonal of the Delassus matrix
+        // D = J A^-1 J^T (+ the obstacle's mobility): PGS runs on `z` and the
+        // obstacle velocities themselves, O(rows x N) a sweep, without
+        // forming D.
+        bw.v.clear();
+        bw.d.clear();
+        for r in 0..rows {
+            bw.v.push(dot(&bw.cols[r], &self.z));
+            let mut dd = dot(&bw.cols[r], &bw.resp[r]);
+            if let Some(w) = mobility(bw, bw.contacts[r / 2].obstacle) {
+                let j = jac(bw, r);
+                dd += j[0] * w[0] * j[0] + j[1] * w[1] * j[1] + j[2] * w[2] * j[2];
             }
+            bw.d.push(dd);
         }
-        // Projected Gauss-Seidel.
         bw.lambda.clear();
         bw.lambda.resize(rows, 0.0);
         let bias = |gap: f64| if gap >= 0.0 { gap / h } else { 0.5 * gap / h };
@@ -335,57 +327,48 @@ impl super::compliant::Compliant {
             sweeps += 1;
             let mut change: f64 = 0.0;
             let mut largest: f64 = 1e-300;
-            for a in 0..k {
-                let c = &bw.contacts[a];
-                let mu = bw.world.obstacles[c.obstacle].contact_friction;
-                for r in [2 * a, 2 * a + 1] {
-                    let row = &bw.d[r * rows..(r + 1) * rows];
-                    let dd = row[r];
-                    if !(dd > 0.0) {
-                        continue;
-                    }
-                    let mut res = bw.v[r] + dot(row, &bw.lambda);
-                    if r.is_multiple_of(2) {
-                        res += bias(c.gap);
-                    }
-                    let old = bw.lambda[r];
-                    let mut new = old - res / dd;
-                    new = if r.is_multiple_of(2) {
-                        new.max(0.0)
-                    } else {
-                        let lim = mu * bw.lambda[r - 1];
-                        new.clamp(-lim, lim)
-                    };
-                    bw.lambda[r] = new;
-                    change = change.max((new - old).abs());
-                    largest = largest.max(new.abs());
+            for r in 0..rows {
+                let dd = bw.d[r];
+                if !(dd > 0.0) {
+                    continue;
                 }
+                let c = bw.contacts[r / 2];
+                let w = mobility(bw, c.obstacle);
+                let j = jac(bw, r);
+                // The velocity along the row relative to the obstacle.
+                let mut res = dot(&bw.cols[r], &self.z);
+                if w.is_some() {
+                    let u = bw.velocity[c.obstacle];
+                    res -= j[0] * u[0] + j[1] * u[1] + j[2] * u[2];
+                }
+                let old = bw.lambda[r];
+                let new = if r.is_multiple_of(2) {
+                    (old - (res + bias(c.gap)) / dd).max(0.0)
+                } else {
+                    let lim = bw.world.obstacles[c.obstacle].contact_friction * bw.lambda[r - 1];
+                    (old - res / dd).clamp(-lim, lim)
+                };
+                let delta = new - old;
+                if delta != 0.0 {
+                    bw.lambda[r] = new;
+                    for (z, q) in self.z.iter_mut().zip(&bw.resp[r]) {
+                        *z += delta * q;
+                    }
+                    if let Some(w) = w {
+                        for q in 0..3 {
+                            bw.velocity[c.obstacle][q] -= w[q] * j[q] * delta;
+                        }
+                    }
+                }
+                change = change.max(delta.abs());
+                largest = largest.max(new.abs());
             }
             if change <= PGS_TOL * largest {
                 break;
             }
         }
         bw.stats.max_iterations = bw.stats.max_iterations.max(sweeps);
-        for r in 0..rows {
-            let l = bw.lambda[r];
-            if l != 0.0 {
-                for (z, w) in self.z.iter_mut().zip(&bw.resp[r]) {
-                    *z += l * w;
-                }
-            }
-        }
-        // The obstacles move under the reactions.
         let mut total = 0.0;
-        for r in 0..rows {
-            let o = bw.contacts[r / 2].obstacle;
-            if let Some(w) = mobility(bw, o) {
-                let j = jac(bw, r);
-                let l = bw.lambda[r];
-                for q in 0..3 {
-                    bw.velocity[o][q] -= w[q] * j[q] * l;
-                }
-            }
-        }
         for a in 0..k {
             let (ln, lt) = (bw.lambda[2 * a], bw.lambda[2 * a + 1]);
             let f = (ln * ln + lt * lt).sqrt();
@@ -404,11 +387,17 @@ impl super::compliant::Compliant {
 
 #[cfg(test)]
 impl BodyWorld {
-    /// The last contact problem: its rows, the Delassus matrix (row-major),
+    /// The last contact problem: its rows, the Delassus matrix (row-major,
+    /// fixed obstacles),
     /// the free velocities plus the gap bias of each row, and the impulses
     /// PGS found.
     pub(crate) fn last_problem(&self, h: f64) -> (usize, Vec<f64>, Vec<f64>, Vec<f64>) {
+        // Fixed obstacles only: the ring's part of D.
         let rows = 2 * self.contacts.len();
+        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        let d = (0..rows * rows)
+            .map(|ij| dot(&self.cols[ij / rows], &self.resp[ij % rows]))
+            .collect();
         let q = (0..rows)
             .map(|r| {
                 let gap = self.contacts[r / 2].gap;
@@ -416,7 +405,7 @@ impl BodyWorld {
                 self.v[r] + if r.is_multiple_of(2) { bias } else { 0.0 }
             })
             .collect();
-        (rows, self.d.clone(), q, self.lambda.clone())
+        (rows, d, q, self.lambda.clone())
     }
 }
 
