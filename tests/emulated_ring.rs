@@ -35,10 +35,10 @@ struct Ring {
 
 impl Ring {
     fn new(n: usize, mode: SyncMode, timeout: u32, chunky: bool) -> Ring {
-        let p = Preset::Calibrated3Lobes.params(n as u16);
+        let p = Preset::Calibrated3Lobes.params(n as u32);
         let cells = (0..n)
             .map(|i| {
-                let mut c = CellConfig::new(i as u16, p);
+                let mut c = CellConfig::new(i as u32, p);
                 c.mode = mode;
                 c.neighbour_timeout_ticks = timeout;
                 c.seed = 42;
@@ -140,7 +140,7 @@ impl Ring {
 }
 
 fn centralized(init: &[Morphogens], steps: u32) -> Vec<Morphogens> {
-    let p = Preset::Calibrated3Lobes.params(init.len() as u16);
+    let p = Preset::Calibrated3Lobes.params(init.len() as u32);
     run(init, &p, steps as usize)
 }
 

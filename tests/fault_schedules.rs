@@ -12,7 +12,7 @@ use ring_emulator::measure::recovery::Recovery;
 use ring_emulator::sim::faults::{Fault, FaultInjector, FaultKind, FaultSchedule};
 use ring_emulator::sim::{Mode, Ring, RingConfig};
 
-const CELLS: u16 = 12;
+const CELLS: u32 = 12;
 /// The pattern has formed by then (the fastest mode grows at about 0.02/s).
 const WARM_UP_S: f64 = 500.0;
 /// Faults start within this window after the warm-up.
@@ -36,7 +36,7 @@ fn fault() -> impl Strategy<Value = Fault> {
             Just(FaultKind::Cut),
             Just(FaultKind::Poison),
         ],
-        0..usize::from(CELLS),
+        0..CELLS as usize,
         0.0..FAULT_WINDOW_S,
         0.1..LONGEST_S,
     )

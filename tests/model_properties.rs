@@ -194,7 +194,7 @@ fn mode_phase(x: &[f32], k: usize) -> f64 {
 #[test]
 fn transport_phase_speed_is_the_central_difference_one() {
     for &(k, n, v, s) in &[
-        (3usize, 36u16, 1.0f32, 1.0f32),
+        (3usize, 36u32, 1.0f32, 1.0f32),
         (3, 36, -2.0, 0.75),
         (1, 36, 1.0, 1.0),
         (5, 20, 0.5, 1.0),
@@ -252,7 +252,7 @@ fn settle(preset: Preset, time: f32) -> Vec<f32> {
     let p = preset.params(36);
     let n = p.cells as usize;
     let init: Vec<Morphogens> = (0..n)
-        .map(|i| CellConfig::new(i as u16, p).initial_state())
+        .map(|i| CellConfig::new(i as u32, p).initial_state())
         .collect();
     let mut act: Vec<f32> = init.iter().map(|c| c.act).collect();
     let mut inh: Vec<f32> = init.iter().map(|c| c.inh).collect();
@@ -313,7 +313,7 @@ fn paper_preset_relaxes_to_a_circle() {
     let p = Preset::Paper.params(36);
     let n = p.cells as usize;
     let init: Vec<Morphogens> = (0..n)
-        .map(|i| CellConfig::new(i as u16, p).initial_state())
+        .map(|i| CellConfig::new(i as u32, p).initial_state())
         .collect();
     let end = run(&init, &p, (250.0 / p.dt) as usize);
     let act: Vec<f32> = end.iter().map(|c| c.act).collect();

@@ -30,7 +30,7 @@ const QEMU_CELLS: [usize; 3] = [0, 12, 24];
 const SEED: u64 = 42;
 
 fn config(i: usize) -> CellConfig {
-    let mut c = CellConfig::new(i as u16, Preset::Calibrated.params(N as u16));
+    let mut c = CellConfig::new(i as u32, Preset::Calibrated.params(N as u32));
     c.seed = SEED;
     c
 }

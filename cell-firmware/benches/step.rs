@@ -6,9 +6,9 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::hint::black_box;
 
 fn ring(n: usize) -> Vec<Morphogens> {
-    let p = Preset::Calibrated3Lobes.params(n.min(u16::MAX as usize) as u16);
+    let p = Preset::Calibrated3Lobes.params(n as u32);
     (0..n)
-        .map(|i| CellConfig::new((i % 65_536) as u16, p).initial_state())
+        .map(|i| CellConfig::new(i as u32, p).initial_state())
         .collect()
 }
 

@@ -24,7 +24,7 @@ fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32, f32) {
             CellConfig {
                 seed,
                 noise,
-                ..CellConfig::new(c as u16, *p)
+                ..CellConfig::new(c as u32, *p)
             }
             .initial_state()
         })

@@ -17,7 +17,7 @@ fn main() {
     for &n in &[36usize, 1000, 1_000_000] {
         let p = Preset::Calibrated3Lobes.params(36);
         let cells: Vec<Morphogens> = (0..n)
-            .map(|i| CellConfig::new((i % 65536) as u16, p).initial_state())
+            .map(|i| CellConfig::new(i as u32, p).initial_state())
             .collect();
         let mut act: Vec<f32> = cells.iter().map(|c| c.act).collect();
         let mut inh: Vec<f32> = cells.iter().map(|c| c.inh).collect();

@@ -27,6 +27,11 @@ pub trait BoundValue: Copy + PartialOrd {
     fn is_whole(self) -> bool;
     /// Writes the value as messages print it.
     fn write(self, f: &mut fmt::Formatter<'_>) -> fmt::Result;
+    /// Writes the value of a whole-number bound: in digits, as it is typed
+    /// (`16777215`, not `1.6777215e7`).
+    fn write_whole(self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write(f)
+    }
 }
 
 impl<T> Bound<T> {
@@ -98,6 +103,13 @@ macro_rules! float_bounds {
             fn write(self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
                 fmt::Display::fmt(&Num(self), f)
             }
+            fn write_whole(self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                if self.is_whole() && self.abs() < 4.5e15 {
+                    write!(f, "{}", self as i64)
+                } else {
+                    self.write(f)
+                }
+            }
         }
     )*};
 }
@@ -129,7 +141,7 @@ impl<T: BoundValue> fmt::Display for Bound<T> {
         } else {
             "a number"
         };
-        let (min, max) = (Shown(self.min), Shown(self.max));
+        let (min, max) = (Shown(self.min, self.whole), Shown(self.max, self.whole));
         match (self.min_open, self.max.finite(), self.min.finite()) {
             (_, false, false) => write!(f, "a finite number"),
             (false, true, _) => write!(f, "{kind} from {min} to {max}"),
@@ -140,12 +152,17 @@ impl<T: BoundValue> fmt::Display for Bound<T> {
     }
 }
 
-/// A bound's value as [`BoundValue::write`] prints it.
-struct Shown<T>(T);
+/// A bound's value as [`BoundValue::write`] (or, in a whole-number
+/// bound, [`BoundValue::write_whole`]) prints it.
+struct Shown<T>(T, bool);
 
 impl<T: BoundValue> fmt::Display for Shown<T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        self.0.write(f)
+        if self.1 {
+            self.0.write_whole(f)
+        } else {
+            self.0.write(f)
+        }
     }
 }
 

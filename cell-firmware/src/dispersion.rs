@@ -19,13 +19,13 @@ use crate::model::rest_state;
 use crate::params::Params;
 
 /// Growth rate (largest real eigenvalue part, per time unit) of ring mode `k`.
-pub fn growth_rate(p: &Params, k: u16) -> f32 {
+pub fn growth_rate(p: &Params, k: u32) -> f32 {
     growth_rate_at_rest(p, rest_state(p).act, k)
 }
 
 /// [`growth_rate`] with the rest state's q (a Newton iteration) computed
 /// once by the caller, for scans over every mode.
-fn growth_rate_at_rest(p: &Params, q: f32, k: u16) -> f32 {
+fn growth_rate_at_rest(p: &Params, q: f32, k: u32) -> f32 {
     let n = p.cells.max(1) as f32;
     let fa = 1.0 - 3.0 * q * q;
     let theta = core::f32::consts::TAU * k as f32 / n;
@@ -54,7 +54,7 @@ pub fn fill_growth_rates(p: &Params, out: &mut [f32]) -> usize {
     let count = mode_count(p).min(out.len());
     let q = rest_state(p).act;
     for (k, slot) in out[..count].iter_mut().enumerate() {
-        *slot = growth_rate_at_rest(p, q, k as u16);
+        *slot = growth_rate_at_rest(p, q, k as u32);
     }
     count
 }
@@ -64,25 +64,25 @@ pub fn fill_growth_rates(p: &Params, out: &mut [f32]) -> usize {
 pub struct Report {
     /// The fastest growing mode with k > 0 and its growth rate, whether
     /// positive or not.
-    pub fastest: (u16, f32),
+    pub fastest: (u32, f32),
     /// The lowest and highest unstable mode (growth > 0), if any.
-    pub band: Option<(u16, u16)>,
+    pub band: Option<(u32, u32)>,
     /// How many modes k = 0..=N/2 are unstable.
-    pub unstable_modes: u16,
+    pub unstable_modes: u32,
     /// The predicted lobe count: the fastest growing mode k > 0 if it is
     /// unstable, `None` (a circle) otherwise.
-    pub lobes: Option<u16>,
+    pub lobes: Option<u32>,
 }
 
 /// Scans every mode k = 0..=N/2 (no storage needed).
 pub fn analyze(p: &Params) -> Report {
     // Every mode k = 0..=N/2, and k = 1 even below 2 cells, so that
     // `fastest` always names a mode.
-    let modes = mode_count(p).max(2) as u16;
+    let modes = mode_count(p).max(2) as u32;
     let q = rest_state(p).act;
-    let mut fastest = (1u16, f32::NEG_INFINITY);
-    let mut band: Option<(u16, u16)> = None;
-    let mut unstable = 0u16;
+    let mut fastest = (1u32, f32::NEG_INFINITY);
+    let mut band: Option<(u32, u32)> = None;
+    let mut unstable = 0u32;
     for k in 0..modes {
         let g = growth_rate_at_rest(p, q, k);
         if k > 0 && g > fastest.1 {
@@ -114,7 +114,7 @@ mod tests {
     use crate::params::Preset;
 
     /// The predicted lobe count at (gamma_act, beta) around `base`.
-    fn lobes_of(base: Params) -> impl Fn(f32, f32) -> Option<u16> {
+    fn lobes_of(base: Params) -> impl Fn(f32, f32) -> Option<u32> {
         move |gamma_act, beta| {
             analyze(&Params {
                 gamma_act,
@@ -132,7 +132,7 @@ mod tests {
             let mut rates = [0.0f32; 19];
             assert_eq!(fill_growth_rates(&p, &mut rates), 19);
             for (k, g) in rates.iter().enumerate() {
-                assert_eq!(g.to_bits(), growth_rate(&p, k as u16).to_bits(), "k {k}");
+                assert_eq!(g.to_bits(), growth_rate(&p, k as u32).to_bits(), "k {k}");
             }
         }
     }

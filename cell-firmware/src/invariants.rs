@@ -375,9 +375,9 @@ pub fn max_stall_ticks(timeout: u32) -> u32 {
 /// room, alpha and v where valid.
 pub fn cell_config(u: &mut Unstructured<'_>) -> Result<CellConfig> {
     let preset = Preset::ALL[usize::from(u.arbitrary::<u8>()?) % Preset::ALL.len()];
-    let cells = 3 + u16::from(u.arbitrary::<u8>()?) % 251;
+    let cells = 3 + u32::from(u.arbitrary::<u8>()?) % 251;
     let p = tweak(u, preset.params(cells))?;
-    let mut c = CellConfig::new(u16::from(u.arbitrary::<u8>()?), p);
+    let mut c = CellConfig::new(u32::from(u.arbitrary::<u8>()?), p);
     let flags = u.arbitrary::<u8>()?;
     if flags & 1 != 0 {
         c.mode = SyncMode::FreeRunning;

@@ -15,7 +15,7 @@ impl SplitMix64 {
 
     /// A generator for one cell: the seed mixed with the cell ID, so each
     /// cell draws different noise from one ring-wide seed.
-    pub fn for_cell(seed: u64, id: u16) -> Self {
+    pub fn for_cell(seed: u64, id: u32) -> Self {
         let mut mix = SplitMix64::new(seed ^ (id as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
         SplitMix64::new(mix.next_u64())
     }

@@ -10,7 +10,7 @@
 
 use std::fmt;
 
-use cell_firmware::params::{CELLS_LIMIT, CELLS_MAX};
+use cell_firmware::params::{CELLS_LIMIT, CELLS_MAX, CELLS_MIN, DYNAMIXEL_IDS};
 use cell_firmware::Bound;
 use cell_firmware::{ParamError, Params, Preset};
 
@@ -67,12 +67,15 @@ pub enum ArgError {
     /// Not a cell ID.
     #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
     NotAnId(String),
+    /// Not a servo ID on a Dynamixel bus.
+    #[error("{0} is not a servo ID on a Dynamixel bus (a whole number from 0 to {max})", max = DYNAMIXEL_IDS - 1)]
+    NotABusId(u32),
     /// An empty entry in an ID list, e.g. `,` or `1,,2`.
     #[error("{0:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none")]
     EmptyId(String),
     /// An ID listed twice.
     #[error("cell ID {0} is listed twice")]
-    Duplicate(u16),
+    Duplicate(u32),
     /// A cell the ring does not have.
     #[error(
         "{flag}: cell {id} does not exist in a ring of {cells} cells (IDs run 0..{})",
@@ -82,9 +85,9 @@ pub enum ArgError {
         /// The flag.
         flag: &'static str,
         /// The cell.
-        id: u16,
+        id: u32,
         /// Cells in the ring.
-        cells: u16,
+        cells: u32,
     },
     /// A `--param` the model refuses.
     #[error("--param {key}")]
@@ -214,7 +217,7 @@ pub(crate) fn real32(
 
 /// Parses `--cells` with the bound of `--param cells=` (one statement of
 /// it, `cell_firmware::params::CELLS_LIMIT`).
-pub(crate) fn parse_cells(s: &str) -> Result<u16, ArgError> {
+pub(crate) fn parse_cells(s: &str) -> Result<u32, ArgError> {
     let limit = &CELLS_LIMIT;
     let b = limit.bound;
     let bound = Bound::whole(b.min as i128, b.max as i128);
@@ -226,6 +229,23 @@ pub(crate) fn parse_cells(s: &str) -> Result<u16, ArgError> {
             text,
             range,
             why: Some(limit.why()),
+        },
+        e => e,
+    })
+}
+
+/// Parses the `--cells` of a command that drives one Dynamixel bus:
+/// 3 to [`DYNAMIXEL_IDS`] servos.
+pub(crate) fn parse_bus_cells(s: &str) -> Result<u16, ArgError> {
+    let bound = Bound::whole(i128::from(CELLS_MIN), i128::from(DYNAMIXEL_IDS));
+    parse_whole("--cells", bound, s).map_err(|e| match e {
+        ArgError::OutOfRange {
+            flag, text, range, ..
+        } => ArgError::OutOfRange {
+            flag,
+            text,
+            range,
+            why: Some("a Dynamixel bus has IDs 0..=252"),
         },
         e => e,
     })
@@ -292,7 +312,7 @@ pub(crate) fn parse_shard(s: &str) -> Result<Shard, ArgError> {
 /// validated.
 pub(crate) fn build_params(
     preset: Preset,
-    cells: u16,
+    cells: u32,
     kind: Option<Kind>,
     overrides: &[ParamOverride],
 ) -> Result<Params, ArgError> {
@@ -312,10 +332,12 @@ pub(crate) fn build_params(
 
 /// Parses a comma-separated list of cell IDs, e.g. `0,12,24`. An empty
 /// string means none. An empty entry (`,`, `1,,2`, `3,`), an ID no ring has
-/// (253 or more) and a duplicate are errors, since they hide a typing
+/// ([`CELLS_MAX`] or more) and a duplicate are errors, since they hide a typing
 /// mistake.
-pub(crate) fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
+pub(crate) fn parse_ids(s: &str) -> Result<Vec<u32>, ArgError> {
     let mut ids = Vec::new();
+    // A list may name a third of a ring of a million cells.
+    let mut seen = std::collections::HashSet::new();
     if s.trim().is_empty() {
         return Ok(ids);
     }
@@ -323,12 +345,12 @@ pub(crate) fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
         if part.is_empty() {
             return Err(ArgError::EmptyId(s.to_string()));
         }
-        let id: u16 = part
+        let id: u32 = part
             .parse()
             .ok()
             .filter(|&id| id < CELLS_MAX)
             .ok_or_else(|| ArgError::NotAnId(part.to_string()))?;
-        if ids.contains(&id) {
+        if !seen.insert(id) {
             return Err(ArgError::Duplicate(id));
         }
         ids.push(id);
@@ -336,8 +358,22 @@ pub(crate) fn parse_ids(s: &str) -> Result<Vec<u16>, ArgError> {
     Ok(ids)
 }
 
+/// Parses a list of servo IDs on one Dynamixel bus, as [`parse_ids`] but
+/// each below [`DYNAMIXEL_IDS`].
+pub(crate) fn parse_bus_ids(s: &str) -> Result<Vec<u16>, ArgError> {
+    parse_ids(s)?
+        .into_iter()
+        .map(|id| {
+            u16::try_from(id)
+                .ok()
+                .filter(|&i| u32::from(i) < DYNAMIXEL_IDS)
+                .ok_or(ArgError::NotABusId(id))
+        })
+        .collect()
+}
+
 /// Checks that every ID names a cell of a ring of `cells`.
-pub(crate) fn check_ids(flag: &'static str, ids: &[u16], cells: u16) -> Result<(), ArgError> {
+pub(crate) fn check_ids(flag: &'static str, ids: &[u32], cells: u32) -> Result<(), ArgError> {
     match ids.iter().find(|&&id| id >= cells) {
         Some(&id) => Err(ArgError::NoSuchCell { flag, id, cells }),
         None => Ok(()),
@@ -366,11 +402,20 @@ pub fn duration(
 
 /// A comma-separated list of cell IDs as one clap value.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub(crate) struct IdList(pub Vec<u16>);
+pub(crate) struct IdList(pub Vec<u32>);
 
 /// Parses an [`IdList`].
 pub(crate) fn parse_id_list(s: &str) -> Result<IdList, ArgError> {
     parse_ids(s).map(IdList)
+}
+
+/// A comma-separated list of servo IDs on one Dynamixel bus.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct BusIdList(pub Vec<u16>);
+
+/// Parses a [`BusIdList`].
+pub(crate) fn parse_bus_id_list(s: &str) -> Result<BusIdList, ArgError> {
+    parse_bus_ids(s).map(BusIdList)
 }
 
 #[cfg(test)]
@@ -397,18 +442,20 @@ mod tests {
     #[test]
     fn id_lists_parse_and_reject_mistakes() {
         assert_eq!(parse_ids("0,12, 24").unwrap(), vec![0, 12, 24]);
-        assert_eq!(parse_ids("").unwrap(), Vec::<u16>::new());
-        assert_eq!(parse_ids(" ").unwrap(), Vec::<u16>::new());
+        assert_eq!(parse_ids("").unwrap(), Vec::<u32>::new());
+        assert_eq!(parse_ids(" ").unwrap(), Vec::<u32>::new());
         assert!(parse_ids("1,x").unwrap_err().to_string().contains("\"x\""));
         assert!(parse_ids("3,3").unwrap_err().to_string().contains("twice"));
         for bad in [",", "1,,2", "3,", ",4"] {
             let msg = parse_ids(bad).unwrap_err().to_string();
             assert!(msg.contains("empty entry"), "{bad}: {msg}");
         }
-        for bad in ["-1", "253", "70000"] {
+        for bad in ["-1", "16777215", "1e20"] {
             let msg = parse_ids(bad).unwrap_err().to_string();
-            assert!(msg.contains("from 0 to 252"), "{bad}: {msg}");
+            assert!(msg.contains("from 0 to 16777214"), "{bad}: {msg}");
         }
+        assert!(check_ids("--fail", &[253], 253).is_err());
+        assert!(check_ids("--fail", &[70_000], 100_000).is_ok());
         assert!(check_ids("--fail", &[1, 36], 36)
             .unwrap_err()
             .to_string()
@@ -454,11 +501,18 @@ mod tests {
     fn cells_and_param_cells_state_one_bound() {
         let flag = parse_cells("-5").unwrap_err().to_string();
         assert!(
-            flag.starts_with("--cells must be a whole number from 3 to 253, got -5 ("),
+            flag.starts_with("--cells must be a whole number from 3 to 16777215, got -5 ("),
             "{flag}"
         );
-        assert_eq!(parse_cells("253").unwrap(), 253);
-        assert!(parse_cells("254").is_err());
+        assert_eq!(parse_cells("1000000").unwrap(), 1_000_000);
+        assert_eq!(parse_cells("16777215").unwrap(), 16_777_215);
+        assert!(parse_cells("16777216").is_err());
+        assert!(parse_bus_cells("253").is_ok());
+        let bus = parse_bus_cells("254").unwrap_err().to_string();
+        assert!(
+            bus.contains("from 3 to 253") && bus.contains("Dynamixel"),
+            "{bus}"
+        );
         let p = build_params(
             Preset::Calibrated,
             36,

@@ -86,7 +86,7 @@ fn bad_flags_and_values_fail_clearly_and_leave_nothing() {
         ),
         (
             &["--cells", "2"],
-            "--cells must be a whole number from 3 to 253, got 2",
+            "--cells must be a whole number from 3 to 16777215, got 2",
         ),
         (&["--frobnicate"], "unexpected argument"),
     ];

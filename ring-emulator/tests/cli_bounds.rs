@@ -39,7 +39,7 @@ fn refused(sub: &str, args: &[&str], needle: &str, out: Option<&Path>) {
     }
 }
 
-const CELLS: &str = "--cells must be a whole number from 3 to 253, got";
+const CELLS: &str = "--cells must be a whole number from 3 to 16777215, got";
 
 #[test]
 fn run_refuses_numbers_outside_their_range() {
@@ -47,10 +47,12 @@ fn run_refuses_numbers_outside_their_range() {
     let cases: &[(&[&str], &str)] = &[
         (
             &["--cells", "-5"],
-            "--cells must be a whole number from 3 to 253, got -5",
+            "--cells must be a whole number from 3 to 16777215, got -5",
         ),
+        (&["--cells", "0"], CELLS),
         (&["--cells", "2"], CELLS),
-        (&["--cells", "254"], CELLS),
+        (&["--cells", "16777216"], CELLS),
+        (&["--cells", "10000000000"], CELLS),
         (&["--cells", "3.5"], CELLS),
         (
             &["--seed", "-5"],
@@ -80,7 +82,7 @@ fn run_refuses_parameters_outside_their_meaning() {
     let cases: &[(&str, &str)] = &[
         (
             "cells=2",
-            "cells must be a whole number from 3 to 253, got 2",
+            "cells must be a whole number from 3 to 16777215, got 2",
         ),
         ("beta=-1", "beta must be a finite number > 0, got -1"),
         ("beta=0", "beta must be a finite number > 0, got 0"),
@@ -112,12 +114,15 @@ fn the_two_ways_to_set_cells_state_one_bound() {
         assert_eq!(o.status.code(), Some(2));
         let e = String::from_utf8_lossy(&o.stderr).into_owned();
         let (_, tail) = e.split_once(" must be ").expect("a bound");
-        tail.lines()
-            .next()
-            .unwrap_or("")
-            .replace("got 300", "got X")
+        let line = tail.lines().next().unwrap_or("");
+        // The value as given ("20000000") and as an f32 prints ("2e7").
+        let (bound, _) = line.split_once(", got").expect("the value");
+        bound.to_string()
     };
-    assert_eq!(msg(&["--cells", "300"]), msg(&["--param", "cells=300"]));
+    assert_eq!(
+        msg(&["--cells", "20000000"]),
+        msg(&["--param", "cells=20000000"])
+    );
 }
 
 #[test]
@@ -131,7 +136,11 @@ fn id_lists_refuse_empty_entries_duplicates_and_missing_cells() {
             ("3,3", "listed twice"),
             ("-1", "is not a cell ID"),
             ("x", "is not a cell ID"),
-            ("253", "is not a cell ID (a whole number from 0 to 252)"),
+            (
+                "16777215",
+                "is not a cell ID (a whole number from 0 to 16777214)",
+            ),
+            ("253", "does not exist in a ring of 36 cells"),
             ("36", "does not exist in a ring of 36 cells"),
         ];
         for (list, needle) in cases {
@@ -201,7 +210,10 @@ fn experiment_and_morphospace_refuse_bad_values() {
 fn serve_bus_and_drive_refuse_bad_values_before_touching_a_port() {
     let out = scratch("hw");
     let serve: &[(&[&str], &str)] = &[
-        (&["--cells", "-5"], CELLS),
+        (
+            &["--cells", "-5"],
+            "--cells must be a whole number from 3 to 253, got -5 (a Dynamixel bus has IDs 0..=252)",
+        ),
         (
             &["--return-delay-us", "600"],
             "--return-delay-us must be a whole number from 0 to 508, got 600",
@@ -223,6 +235,7 @@ fn serve_bus_and_drive_refuse_bad_values_before_touching_a_port() {
             "--baud must be a whole number from 9600 to 10500000, got -1",
         ),
         (&["--cells", "-5"], CELLS),
+        (&["--cells", "254"], "254 cells: Dynamixel IDs run 0..252"),
         (&["--seconds", "-1"], "--seconds must be"),
         (&["--prerun", "-1"], "--prerun must be"),
         (

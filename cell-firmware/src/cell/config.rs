@@ -11,7 +11,7 @@ use crate::wire::MAX_WIRE_LEN;
 #[derive(Clone, Copy, Debug)]
 pub struct CellConfig {
     /// The cell's position in the ring (mixed into the noise seed).
-    pub id: u16,
+    pub id: u32,
     /// Model parameters.
     pub params: Params,
     /// Lockstep or free-running.
@@ -55,7 +55,7 @@ pub const DEFAULT_TIMEOUT_TICKS: u32 = 50;
 
 impl CellConfig {
     /// Lockstep, a 50-tick timeout, seed 0, noise 0.01, default joint limits.
-    pub fn new(id: u16, params: Params) -> Self {
+    pub fn new(id: u32, params: Params) -> Self {
         CellConfig {
             id,
             params,

@@ -3,9 +3,9 @@ use crate::params::Preset;
 use crate::wire::MAX_WIRE_LEN;
 
 fn pair_ring(n: usize) -> std::vec::Vec<Cell> {
-    let p = Preset::Calibrated3Lobes.params(n as u16);
+    let p = Preset::Calibrated3Lobes.params(n as u32);
     (0..n)
-        .map(|i| Cell::new(CellConfig::new(i as u16, p)).unwrap())
+        .map(|i| Cell::new(CellConfig::new(i as u32, p)).unwrap())
         .collect()
 }
 

@@ -11,7 +11,7 @@
 //! | 4 | `u16` | layout version, 1 |
 //! | 6 | `u16` | block length, 96 |
 //! | 8 | `u16` | cell ID (position in the ring) |
-//! | 10 | `u16` | cells in the ring N |
+//! | 10 | `u16` | cells in the ring N (a board's ring is a bus's, far below 65,536; [`Block::emit`] writes a larger N or ID as 0, which [`Block::parse`] refuses) |
 //! | 12 | `u8` | mode: 0 lockstep, 1 free-running |
 //! | 13 | `u8` | servo ID on the Dynamixel bus |
 //! | 14 | `u8` | servo Status Return Level (0, 1, 2) |
@@ -269,9 +269,9 @@ pub enum ConfigError {
     /// The cell ID is not below the number of cells.
     CellId {
         /// The cell ID.
-        id: u16,
+        id: u32,
         /// The number of cells.
-        cells: u16,
+        cells: u32,
     },
 }
 
@@ -381,10 +381,10 @@ impl Block {
             v: f32_at(b, field::V),
             s: f32_at(b, field::S),
             dt: f32_at(b, field::DT),
-            cells: u16_at(b, field::CELLS),
+            cells: u32::from(u16_at(b, field::CELLS)),
         };
         params.validate().map_err(ConfigError::Params)?;
-        let id = u16_at(b, field::CELL_ID);
+        let id = u32::from(u16_at(b, field::CELL_ID));
         if id >= params.cells {
             return Err(ConfigError::CellId {
                 id,
@@ -430,8 +430,14 @@ impl Block {
         put(field::MAGIC, &MAGIC);
         put(field::VERSION, &VERSION.to_le_bytes());
         put(field::LENGTH, &(LEN as u16).to_le_bytes());
-        put(field::CELL_ID, &c.id.to_le_bytes());
-        put(field::CELLS, &p.cells.to_le_bytes());
+        // N = 0 (and then ID 0) stands for a ring the layout cannot hold.
+        let narrow = |x: u32| u16::try_from(x).unwrap_or(0);
+        let (id, cells) = match narrow(p.cells) {
+            0 => (0, 0),
+            cells => (narrow(c.id), cells),
+        };
+        put(field::CELL_ID, &id.to_le_bytes());
+        put(field::CELLS, &cells.to_le_bytes());
         put(field::GAMMA_ACT, &p.gamma_act.to_le_bytes());
         put(field::GAMMA_INH, &p.gamma_inh.to_le_bytes());
         put(field::GAMMA_PAS, &p.gamma_pas.to_le_bytes());

@@ -44,6 +44,19 @@ fn emit_parse_roundtrip() {
 }
 
 #[test]
+fn a_ring_the_layout_cannot_hold_is_written_as_none() {
+    let mut c = sample();
+    c.cell.params.cells = 70_000;
+    c.cell.id = 69_999;
+    let b = c.emit();
+    assert_eq!(
+        (u16_at(&b, field::CELL_ID), u16_at(&b, field::CELLS)),
+        (0, 0)
+    );
+    assert!(matches!(Block::parse(&b), Err(ConfigError::Params(_))));
+}
+
+#[test]
 fn every_field_lands_at_its_offset() {
     let c = sample();
     let b = c.emit();
@@ -226,7 +239,7 @@ proptest::proptest! {
     }
 
     #[test]
-    fn any_valid_block_roundtrips(id in 0u16..36, seed: u64, servo: u8, words: [u32; 8]) {
+    fn any_valid_block_roundtrips(id in 0u32..36, seed: u64, servo: u8, words: [u32; 8]) {
         let mut c = Block::default();
         c.cell.id = id;
         c.cell.seed = seed;

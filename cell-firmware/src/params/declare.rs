@@ -51,14 +51,15 @@ impl FieldValue for f32 {
     }
 }
 
-impl FieldValue for u16 {
+impl FieldValue for u32 {
     const HOLDS_ANY_FINITE: bool = false;
     fn from_f32(value: f32) -> Self {
         // In bound, so whole and in range.
-        value as u16
+        value as u32
     }
     fn to_f32(self) -> f32 {
-        f32::from(self)
+        // The bounds of whole-number fields stay within 2^24, exact in f32.
+        self as f32
     }
 }
 

@@ -53,7 +53,9 @@ pub use crate::bound::{Bound, Num};
 pub use declare::Limit;
 pub use presets::{Preset, CALIBRATED_DT, CALIBRATED_GAMMA_INH, CALIBRATED_S};
 pub use stability::StabilityBound;
-pub use table::{Params, ALPHA_MAX, CELLS_LIMIT, CELLS_MAX, CELLS_MIN, DT_MIN, V_MAX};
+pub use table::{
+    Params, ALPHA_MAX, CELLS_LIMIT, CELLS_MAX, CELLS_MIN, DT_MIN, DYNAMIXEL_IDS, V_MAX,
+};
 
 /// Longest parameter key kept in [`ParamError::UnknownKey`].
 pub const MAX_KEY_LEN: usize = 24;

@@ -100,7 +100,7 @@ impl Preset {
     }
 
     /// The parameters for a ring of `cells` cells.
-    pub fn params(self, cells: u16) -> Params {
+    pub fn params(self, cells: u32) -> Params {
         let paper = Params {
             cells,
             ..Params::PAPER

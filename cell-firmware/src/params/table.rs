@@ -8,10 +8,16 @@ use super::Limit;
 use crate::bound::Bound;
 
 /// Fewest cells: three make the smallest closed ring.
-pub const CELLS_MIN: u16 = 3;
-/// Most cells: every cell's servo has its own Dynamixel ID on the robot's
-/// shared buses, and IDs run 0..=252.
-pub const CELLS_MAX: u16 = 253;
+pub const CELLS_MIN: u32 = 3;
+/// Most cells in a ring: 2^24 - 1. Every whole number up to 2^24 is exact
+/// in `f32` (`get`/`set` carry N as an `f32`, and `2 pi / N` is formed
+/// from it), and any larger value rounds to 2^24 or more, outside the
+/// bound. A Dynamixel bus holds far fewer ([`DYNAMIXEL_IDS`]); a ring
+/// without a bus (fast mode) is bounded by this and by memory.
+pub const CELLS_MAX: u32 = (1 << 24) - 1;
+/// Servo IDs on one Dynamixel bus: IDs run 0..=252 (253 is reserved, 254
+/// is broadcast), so a bus drives at most 253 cells.
+pub const DYNAMIXEL_IDS: u32 = 253;
 /// Largest stimulation. At rest every joint turns by
 /// `2 pi / N + alpha^(1/3)` rad; `alpha <= 1` keeps that inside the cells'
 /// default +-2 rad joint limits for every ring of 7 or more cells
@@ -89,11 +95,11 @@ parameters! {
             why: "time step in s; below 1 us an f32 state hardly moves, and the explicit-Euler bound caps it from above",
         },
         /// Number of cells in the ring.
-        cells: u16 {
+        cells: u32 {
             unit: "cells",
             bound: Bound::whole(CELLS_MIN as f32, CELLS_MAX as f32),
             paper: 36,
-            why: "3 cells make the smallest closed ring, and each servo needs its own Dynamixel ID 0..=252",
+            why: "3 cells make the smallest closed ring, and below 2^24 every N is exact in f32; a Dynamixel bus holds at most 253 of them",
         },
     }
 }

@@ -87,7 +87,7 @@ fn every_limit_holds_at_its_edges() {
     let with = |key: &str, v: f32| {
         let mut p = base;
         match key {
-            "cells" => p.cells = v as u16,
+            "cells" => p.cells = v as u32,
             _ => p.set(key, v).unwrap(),
         }
         p.validate()
@@ -124,8 +124,13 @@ fn every_limit_holds_at_its_edges() {
     assert!(rejected("dt", 9e-7));
     assert!(with("cells", 3.0).is_ok());
     assert!(with("cells", 253.0).is_ok());
+    assert!(with("cells", 1_000_000.0).is_ok());
+    assert!(with("cells", CELLS_MAX as f32 - 1.0).is_ok());
     assert!(rejected("cells", 2.0));
-    assert!(rejected("cells", 254.0));
+    // 2^24 + 1 rounds to 2^24 in f32: still outside.
+    let mut p = base;
+    assert!(p.set("cells", 16_777_217.0).is_err());
+    assert!(p.set("cells", 1e10).is_err());
 }
 
 #[test]
@@ -159,7 +164,7 @@ fn display_messages() {
     p = Preset::Calibrated.params(2);
     let msg = p.validate().unwrap_err().to_string();
     assert!(
-        msg.starts_with("cells must be a whole number from 3 to 253, got 2 ("),
+        msg.starts_with("cells must be a whole number from 3 to 16777215, got 2 ("),
         "{msg}"
     );
     p = Preset::Calibrated.params(36);
@@ -194,7 +199,7 @@ fn set_by_name() {
     assert_eq!(p, Preset::Calibrated.params(36));
     p.set("cells", 12.0).unwrap();
     assert_eq!(p.cells, 12);
-    for bad in [2.5, 2.0, 254.0, -5.0, f32::NAN] {
+    for bad in [2.5, 2.0, 16_777_216.0, 1e10, -5.0, f32::NAN] {
         assert!(
             matches!(
                 p.set("cells", bad),

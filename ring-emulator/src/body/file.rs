@@ -282,7 +282,7 @@ mod tests {
         let cases = [
             (
                 with("cells", "2"),
-                ":2: cells = 2: must be a whole number from 3 to 253",
+                ":2: cells = 2: must be a whole number from 3 to 16777215",
             ),
             (
                 with("servo", "\"soft\""),

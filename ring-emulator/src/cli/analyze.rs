@@ -266,9 +266,9 @@ enum ExportWhat {
 /// Arguments of `loopy export body`.
 #[derive(Args, Debug)]
 pub struct ExportBodyArgs {
-    /// Number of cells in the ring, 3 to 253.
+    /// Number of cells in the ring, 3 to 16777215.
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
-    cells: u16,
+    cells: u32,
     #[command(flatten)]
     models: BodyArgs,
     /// Mass of one cell, kg, > 0 and <= 100 (only engines with inertia
@@ -286,7 +286,7 @@ pub fn cmd_export(a: ExportArgs) -> Result<(), CliError> {
         ExportWhat::Body(b) => {
             check_outputs(&[], &[Output::file("--out", &b.out)])?;
             let cfg = b.models.body((Friction::Viscous, ServoModel::Stiff));
-            let mut file = BodyFile::new(usize::from(b.cells), &cfg);
+            let mut file = BodyFile::new(b.cells as usize, &cfg);
             if let Some(m) = b.mass_per_cell {
                 file.mass_per_cell_kg = m;
             }

@@ -21,9 +21,9 @@ use cell_firmware::Bound;
 /// The model: ring size, preset and parameter overrides.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Number of cells in the ring, 3 to 253 (the bound of `--param cells=`).
+    /// Number of cells in the ring, 3 to 16777215 (the bound of `--param cells=`; fidelity and QEMU modes: at most 253, one Dynamixel bus).
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
-    pub cells: u16,
+    pub cells: u32,
     /// Parameter preset (see `loopy presets`).
     #[arg(long, default_value = "calibrated-3-lobes", value_parser = parse_preset)]
     pub preset: Preset,

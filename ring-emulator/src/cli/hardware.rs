@@ -4,6 +4,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use cell_firmware::params::DYNAMIXEL_IDS;
 use cell_firmware::JointLimits;
 use clap::Args;
 use hal_dynamixel::decoder::RxStats;
@@ -14,12 +15,12 @@ use super::signals::HARDWARE_STOP_HELP;
 use super::CliError;
 use crate::body::{Friction, ServoModel};
 use crate::hardware::drive::{
-    experiment_schedule, BAUD_MAX, BAUD_MIN, CYCLE_MS_MAX, JOINT_LIMIT_MAX, MARGIN_US_MAX,
-    PROFILE_VELOCITY_MAX, RETRIES_MAX,
+    experiment_schedule, ConfigError, BAUD_MAX, BAUD_MIN, CYCLE_MS_MAX, JOINT_LIMIT_MAX,
+    MARGIN_US_MAX, PROFILE_VELOCITY_MAX, RETRIES_MAX,
 };
 use crate::hardware::serve_bus::{MAX_RETURN_DELAY_US, MAX_TIME_SCALE};
 use crate::hardware::{
-    drive, DriveConfig, OnStop, ReadMode, ServeBus, ServeConfig, ServeError, Step,
+    drive, DriveConfig, DriveError, OnStop, ReadMode, ServeBus, ServeConfig, ServeError, Step,
 };
 use crate::jobs::experiment::Kind;
 use crate::jobs::run::TRACE_DT;
@@ -29,8 +30,8 @@ use crate::output::paths::{check_outputs, Output};
 use crate::output::trace::check_trace;
 use crate::output::OutputError;
 use crate::parse::{
-    duration, parse_cells, parse_id_list, parse_kind, real, real32, seconds, whole, IdList,
-    PROBABILITY, SEED,
+    duration, parse_bus_cells, parse_bus_id_list, parse_kind, real, real32, seconds, whole,
+    BusIdList, PROBABILITY, SEED,
 };
 use cell_firmware::Bound;
 
@@ -42,7 +43,7 @@ const TIME_SCALE: Bound<f64> = Bound::<f64>::positive_to(MAX_TIME_SCALE);
 #[command(after_help = HARDWARE_STOP_HELP)]
 pub(crate) struct ServeBusArgs {
     /// Number of servos (IDs 0..N-1), 3 to 253.
-    #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
+    #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_bus_cells)]
     pub cells: u16,
     /// Two pseudo-terminals, IDs 0..N/2-1 and N/2..N-1 (0-17 and 18-35), as on the lab robot.
     #[arg(long)]
@@ -107,8 +108,8 @@ pub(crate) struct DriveArgs {
     pub seed: u64,
     /// Servos whose torque is turned off (the paper's actuator failure), e.g.
     /// `0,5,9`; each ID once, below --cells ("": none).
-    #[arg(long, value_name = "ID,...", default_value = "", allow_negative_numbers = true, value_parser = parse_id_list)]
-    pub fail: IdList,
+    #[arg(long, value_name = "ID,...", default_value = "", allow_negative_numbers = true, value_parser = parse_bus_id_list)]
+    pub fail: BusIdList,
     /// A change at robot time T after the ramp (repeatable): `300:v=2`,
     /// `600:beta=300`, `900:fail=3,4`, `1200:restore=3`.
     #[arg(long = "step", value_name = "T:KEY=VALUE", allow_hyphen_values = true, value_parser = Step::parse)]
@@ -263,6 +264,12 @@ fn rx_summary(rx: &RxStats) -> String {
 pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let p = a.model.params(a.experiment)?;
+    let Some(bus_cells) = u16::try_from(p.cells)
+        .ok()
+        .filter(|&n| u32::from(n) <= DYNAMIXEL_IDS)
+    else {
+        return Err(DriveError::from(ConfigError::TooManyCells(p.cells)).into());
+    };
     let mut cfg = DriveConfig::new(a.ports.clone(), p, a.model.preset.name());
     cfg.baud = a.baud;
     cfg.seed = a.seed;
@@ -270,7 +277,7 @@ pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     cfg.prerun_s = a.prerun;
     cfg.seconds = a.seconds.unwrap_or(600.0);
     if let Some(kind) = a.experiment {
-        let (steps, total) = experiment_schedule(kind, a.model.cells, a.warmup, a.step_seconds);
+        let (steps, total) = experiment_schedule(kind, bus_cells, a.warmup, a.step_seconds);
         cfg.schedule = steps;
         cfg.seconds = a.seconds.unwrap_or(total);
     }

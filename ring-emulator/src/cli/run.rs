@@ -15,7 +15,9 @@ use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
 use crate::output::paths::{check_outputs, Input, Output};
-use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, SEED};
+use crate::parse::{
+    check_ids, parse_board, parse_cells, parse_id_list, rate, seconds, whole, IdList, SEED,
+};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::{Mode, QemuSetup, RingConfig};
@@ -118,7 +120,7 @@ fn qemu_setup(a: &RunArgs) -> Result<Option<QemuSetup>, CliError> {
     Ok(Some(QemuSetup {
         board: a.qemu_board,
         firmware,
-        cells: a.qemu_cells.0.iter().map(|&i| usize::from(i)).collect(),
+        cells: a.qemu_cells.0.iter().map(|&i| i as usize).collect(),
         timeout: std::time::Duration::from_secs(30),
     }))
 }
@@ -128,6 +130,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     check_ids("--fail", &a.fail.0, a.model.cells)?;
     check_ids("--qemu-cells", &a.qemu_cells.0, a.model.cells)?;
     let mut ring = RingConfig::new(a.model.params(None)?);
+    ring.check_bus(a.mode)?;
     ring.seed = a.seed;
     ring.sync = a.sync;
     ring.body = a.body.body((Friction::Viscous, ServoModel::Stiff));
@@ -181,14 +184,31 @@ pub(crate) struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Robot seconds of each real-time-factor run.
-    #[arg(long, default_value = "20", allow_negative_numbers = true, value_parser = seconds("--seconds"))]
-    seconds: f64,
+    /// Robot seconds of each real-time-factor run (--scale: of each row, default 2).
+    #[arg(long, allow_negative_numbers = true, value_parser = seconds("--seconds"))]
+    seconds: Option<f64>,
+    /// Print the scale table instead: wall time per robot second, peak
+    /// memory and body solver iterations against N, for every body model in
+    /// fast mode.
+    #[arg(long)]
+    scale: bool,
+    /// The ring sizes of --scale, e.g. 36,1000,100000.
+    #[arg(long, value_name = "N,...", value_delimiter = ',', default_value = "36,253,1000,2000,8000", value_parser = parse_cells)]
+    cells: Vec<u32>,
 }
 
 /// `loopy bench`.
 pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
-    let report = bench::run_all(a.seconds)?;
+    if a.scale {
+        let rows = crate::jobs::bench_scale::scale_table(&a.cells, a.seconds.unwrap_or(2.0))?;
+        if a.json {
+            println!("{}", crate::jobs::bench_scale::scale_json(&rows));
+        } else {
+            print!("{}", crate::jobs::bench_scale::scale_text(&rows));
+        }
+        return Ok(());
+    }
+    let report = bench::run_all(a.seconds.unwrap_or(20.0))?;
     if a.json {
         println!("{}", report.to_json());
     } else {

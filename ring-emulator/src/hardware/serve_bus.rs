@@ -33,7 +33,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use cell_firmware::params::{CELLS_MAX, CELLS_MIN};
+use cell_firmware::params::{CELLS_MIN, DYNAMIXEL_IDS};
 use hal_dynamixel::decoder::RxStats;
 use hal_dynamixel::device::DEVICE_RX;
 use hal_dynamixel::packet::code;
@@ -49,8 +49,8 @@ use crate::output::{OutputDir, OutputError};
 use crate::sim::servo::{rad_to_ticks_f64, ticks_to_rad_f64, write_present};
 
 /// Most servos on one emulated bus (Dynamixel IDs 0..=252): the ring's
-/// bound, `cell_firmware::params::CELLS_MAX`.
-pub(crate) const MAX_SERVOS: usize = CELLS_MAX as usize;
+/// bound, `cell_firmware::params::DYNAMIXEL_IDS`.
+pub(crate) const MAX_SERVOS: usize = DYNAMIXEL_IDS as usize;
 /// Longest Return Delay Time, us: the item holds 254 units of 2 us.
 pub(crate) const MAX_RETURN_DELAY_US: u16 = 508;
 /// Fastest robot time, robot seconds per wall second.
@@ -121,7 +121,7 @@ impl ServeConfig {
 
     fn validate(&self) -> Result<(), ServeError> {
         let bad = |what, value: f64, bound| Err(ServeError::OutOfRange { what, value, bound });
-        if !(CELLS_MIN..=CELLS_MAX).contains(&self.cells) {
+        if !(CELLS_MIN..=DYNAMIXEL_IDS).contains(&u32::from(self.cells)) {
             return bad(
                 "--cells",
                 f64::from(self.cells),

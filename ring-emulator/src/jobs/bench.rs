@@ -4,6 +4,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use cell_firmware::params::{CELLS_MAX, CELLS_MIN};
 use cell_firmware::{step_ring, CellConfig, Preset};
 
 use crate::sim::{Mode, Ring, RingConfig, RingError};
@@ -64,9 +65,11 @@ impl BenchReport {
 
 /// Throughput of the ring kernel on `cells` cells.
 pub(crate) fn kernel_throughput(cells: usize) -> KernelFigure {
-    let n16 = u16::try_from(cells.clamp(3, 65_535)).unwrap_or(u16::MAX);
-    let p = Preset::Calibrated3Lobes.params(n16);
-    let init = |i: usize| CellConfig::new((i % 65_536) as u16, p).initial_state();
+    let n = u32::try_from(cells)
+        .unwrap_or(u32::MAX)
+        .clamp(CELLS_MIN, CELLS_MAX);
+    let p = Preset::Calibrated3Lobes.params(n);
+    let init = |i: usize| CellConfig::new(i as u32, p).initial_state();
     let mut act: Vec<f32> = (0..cells).map(|i| init(i).act).collect();
     let mut inh: Vec<f32> = (0..cells).map(|i| init(i).inh).collect();
     let mut pas: Vec<f32> = vec![init(0).pas; cells];

@@ -15,6 +15,9 @@ pub enum JobError {
     /// The ring could not be built or advanced.
     #[error(transparent)]
     Ring(#[from] RingError),
+    /// A ring larger than the memory there is.
+    #[error(transparent)]
+    Memory(#[from] super::memory::TooLittleMemory),
     /// Writing or reading a result failed.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -77,7 +80,7 @@ pub enum JobError {
         /// The offending value.
         value: f64,
         /// Cells in the ring.
-        cells: u16,
+        cells: u32,
     },
     /// A stepped parameter value the model refuses.
     #[error("step {param} = {value}")]

@@ -6,16 +6,20 @@
 //! | [`run`] | `loopy run`: the emulated ring for a while |
 //! | [`experiment`] | the paper's four experiments, the morphology space |
 //! | [`bench`](mod@bench) | `loopy bench`: kernel throughput and real-time factors |
+//! | [`bench_scale`] | `loopy bench --scale`: wall time, memory and solver iterations against N |
 //! | [`analyze`] | `loopy analyze`: the metrics and figures of a recorded motion |
 //! | [`replay`] | `loopy replay`: the body on a goal schedule |
 //! | [`error`] | the jobs' one error type |
 //! | [`guard`] | what keeps a job safe to leave running: its longest time, its output limit |
+//! | [`memory`] | what a fast run needs per cell, and the refusal of a ring larger than memory |
 
 pub mod analyze;
 pub mod bench;
+pub mod bench_scale;
 pub mod error;
 pub mod experiment;
 pub mod guard;
+pub mod memory;
 pub mod replay;
 pub mod run;
 

@@ -16,6 +16,7 @@ use nalgebra::Point2;
 
 use super::error::{metrics_at, JobError};
 use super::guard::{check_seconds, Guard, Stop};
+use super::memory;
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::recovery::Recovery;
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
@@ -49,7 +50,7 @@ pub struct RunSpec {
     /// Robot seconds to run.
     pub seconds: f64,
     /// Cells whose servo torque is off from the start.
-    pub fail: Vec<u16>,
+    pub fail: Vec<u32>,
     /// Show a progress bar on stderr.
     pub progress: bool,
     /// Robot seconds between rows of `trace.csv` ([`TRACE_DT`] by default),
@@ -101,14 +102,14 @@ fn build_ring(spec: &RunSpec) -> Result<Ring, JobError> {
     let mut ring = Ring::new(spec.ring.clone(), spec.mode)?;
     let n = ring.len();
     for &id in &spec.fail {
-        if usize::from(id) >= n {
+        if id as usize >= n {
             return Err(JobError::Ring(RingError::NoSuchCell {
                 what: "--fail",
-                cell: usize::from(id),
+                cell: id as usize,
                 cells: n,
             }));
         }
-        ring.set_torque(usize::from(id), false);
+        ring.set_torque(id as usize, false);
     }
     Ok(ring)
 }
@@ -147,6 +148,15 @@ fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String>
 
 /// Runs the ring and, if `out` is given, writes the results there.
 pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
+    if spec.mode == Mode::Fast {
+        let cells = u64::from(spec.ring.params.cells);
+        memory::check_fits(
+            cells,
+            &spec.ring.body,
+            out.is_some(),
+            memory::available_bytes(),
+        )?;
+    }
     let mut ring = build_ring(spec)?;
     let mut injector = FaultInjector::new(spec.faults.clone(), &mut ring, spec.seconds)?;
     let mut recovery = (!spec.faults.is_empty()).then(|| Recovery::new(&ring));

@@ -43,12 +43,17 @@ pub fn ring_mode(x: &[f64], k: usize) -> (f64, f64) {
 /// Dominant ring mode `k` in `1..=N/2` of a profile (largest `|Y_k|`), or 0
 /// if the profile is flat (peak-to-peak below 1e-6).
 pub fn dominant_mode(x: &[f64]) -> usize {
-    strongest_mode(x, |k| ring_mode(x, k))
+    strongest_mode_of(x, near_strongest(x), |k| ring_mode(x, k))
 }
 
-/// The `k` in `1..=N/2` with the largest `|mode(k)|`, or 0 for a flat
-/// profile (peak-to-peak below 1e-6) or fewer than three cells.
-fn strongest_mode(x: &[f64], mode: impl Fn(usize) -> (f64, f64)) -> usize {
+/// The `k` among `ks` (in increasing order) with the largest `|mode(k)|`,
+/// the lowest on a tie, or 0 for a flat profile (peak-to-peak below 1e-6)
+/// or fewer than three cells.
+fn strongest_mode_of(
+    x: &[f64],
+    ks: impl IntoIterator<Item = usize>,
+    mode: impl Fn(usize) -> (f64, f64),
+) -> usize {
     let n = x.len();
     let (lo, hi) = x
         .iter()
@@ -57,7 +62,7 @@ fn strongest_mode(x: &[f64], mode: impl Fn(usize) -> (f64, f64)) -> usize {
         return 0;
     }
     let mut best = (0, 0.0);
-    for k in 1..=n / 2 {
+    for k in ks {
         let (re, im) = mode(k);
         let m = re * re + im * im;
         if m > best.1 {
@@ -114,9 +119,64 @@ pub(super) fn ring_mode_tw(x: &[f64], k: usize, c: &[f64], s: &[f64]) -> (f64, f
     (re, im)
 }
 
-/// [`dominant_mode`] with a twiddle table.
+/// [`dominant_mode`] with a twiddle table: the FFT's spectrum finds the
+/// modes within rounding of the strongest, and those are compared exactly
+/// ([`ring_mode_tw`]), so the answer is the direct sum's in O(N log N).
 pub(super) fn dominant_mode_tw(x: &[f64], c: &[f64], s: &[f64]) -> usize {
-    strongest_mode(x, |k| ring_mode_tw(x, k % x.len(), c, s))
+    strongest_mode_of(x, near_strongest(x), |k| ring_mode_tw(x, k % x.len(), c, s))
+}
+
+/// The modes k in `1..=N/2` whose FFT power is within rounding of the
+/// largest, in increasing order: the only ones that can be the strongest.
+fn near_strongest(x: &[f64]) -> Vec<usize> {
+    let n = x.len();
+    if n < 3 {
+        return Vec::new();
+    }
+    let power = mode_power(x);
+    let top = power[1..=n / 2].iter().copied().fold(0.0, f64::max);
+    let near = |k: &usize| power[*k] >= top * (1.0 - 1e-9) - 1e-300;
+    (1..=n / 2).filter(near).collect()
+}
+
+/// `|Y_k|^2` for k = 0..=N/2, by a real FFT.
+fn mode_power(x: &[f64]) -> Vec<f64> {
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(x.len());
+    let mut input = x.to_vec();
+    let mut spectrum = fft.make_output_vec();
+    // The lengths are the plan's own.
+    if fft.process(&mut input, &mut spectrum).is_err() {
+        return vec![0.0; x.len() / 2 + 1];
+    }
+    spectrum.iter().map(|y| y.norm_sqr()).collect()
+}
+
+/// `out[r] = sum_j a[(j + r) mod N] b[j]` for every r, by FFT.
+pub(super) fn circular_correlation(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let n = a.len();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(n);
+    let inverse = planner.plan_fft_inverse(n);
+    let (mut xa, mut xb) = (a.to_vec(), b.to_vec());
+    let (mut fa, mut fb) = (forward.make_output_vec(), forward.make_output_vec());
+    let mut out = inverse.make_output_vec();
+    // The lengths are the plans' own.
+    let ok = forward.process(&mut xa, &mut fa).is_ok() && forward.process(&mut xb, &mut fb).is_ok();
+    for (p, q) in fa.iter_mut().zip(&fb) {
+        *p *= q.conj();
+    }
+    // A real signal's spectrum has real ends; rounding may leave a trace.
+    fa[0].im = 0.0;
+    if n.is_multiple_of(2) {
+        fa[n / 2].im = 0.0;
+    }
+    if !ok || inverse.process(&mut fa, &mut out).is_err() {
+        return vec![f64::NAN; n];
+    }
+    let scale = 1.0 / n as f64;
+    out.iter_mut().for_each(|v| *v *= scale);
+    out
 }
 
 /// [`radius_mode`] from the radii and polar angles of the vertices.
@@ -284,6 +344,30 @@ mod tests {
             let (x1, y1) = radius_mode_pa(&r, &a, k);
             assert!((x0 - x1).abs() < 1e-12 && (y0 - y1).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_fft_finds_the_direct_sums_dominant_mode() {
+        for (n, k) in [(36, 3), (37, 5), (253, 11), (1000, 3), (4099, 40)] {
+            let mut rng = fastrand::Rng::with_seed(n as u64);
+            let th: Vec<f64> = (0..n)
+                .map(|i| {
+                    let a = TAU * (k * i) as f64 / n as f64;
+                    0.2 * a.cos() + 0.1 * (2.0 * a).sin() + 0.05 * (rng.f64() - 0.5)
+                })
+                .collect();
+            let c: Vec<f64> = (0..n).map(|m| (TAU * m as f64 / n as f64).cos()).collect();
+            let s: Vec<f64> = (0..n).map(|m| (TAU * m as f64 / n as f64).sin()).collect();
+            assert_eq!(dominant_mode_tw(&th, &c, &s), dominant_mode(&th), "N {n}");
+            assert_eq!(dominant_mode(&th), k, "N {n}");
+            let other: Vec<f64> = th.iter().map(|x| x * x - 0.3).collect();
+            let corr = circular_correlation(&th, &other);
+            for r in [0, 1, n / 2, n - 1] {
+                let direct: f64 = (0..n).map(|j| th[(j + r) % n] * other[j]).sum();
+                assert!((corr[r] - direct).abs() < 1e-12 * n as f64, "N {n} r {r}");
+            }
+        }
+        assert_eq!(dominant_mode_tw(&[0.0; 40], &[1.0; 40], &[0.0; 40]), 0);
     }
 
     #[test]

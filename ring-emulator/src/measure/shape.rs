@@ -180,9 +180,8 @@ pub fn turning_distance(a: &[Point2<f64>], b: &[Point2<f64>]) -> Result<f64, Met
         (u.x * v.y - u.y * v.x).atan2(u.x * v.x + u.y * v.y)
     };
     let nf = n as f64;
-    let mut best = f64::MAX;
-    for r in 0..n {
-        // Two passes: mean, then variance (no cancellation).
+    // Two passes: mean, then variance (no cancellation).
+    let exact = |r: usize| {
         let diff = |j: usize| {
             let idx = j + r;
             let h = if idx >= n {
@@ -193,10 +192,72 @@ pub fn turning_distance(a: &[Point2<f64>], b: &[Point2<f64>]) -> Result<f64, Met
             h - hb[j]
         };
         let mean = (0..n).map(diff).sum::<f64>() / nf;
-        let var = (0..n).map(|j| (diff(j) - mean).powi(2)).sum::<f64>() / nf;
-        best = best.min(var);
+        (0..n).map(|j| (diff(j) - mean).powi(2)).sum::<f64>() / nf
+    };
+    // Small rings: every shift exactly. Larger: the FFT gives every shift's
+    // variance in O(N log N), and the shifts within rounding of its minimum
+    // are evaluated exactly. Against a regular N-gon the variance hardly
+    // depends on the shift, so the two may differ in the last bits.
+    let shifts = if n <= EVERY_SHIFT_MAX {
+        (0..n).collect()
+    } else {
+        best_shifts(&ha, &hb, wind_a)
+    };
+    let mut best = f64::MAX;
+    for r in shifts {
+        best = best.min(exact(r));
     }
     Ok(best.sqrt())
+}
+
+/// Up to this many vertices [`turning_distance`] evaluates every shift
+/// (O(N^2), 2.6e5 terms at 512), so the figures of every ring a Dynamixel
+/// bus holds stay those of the definition to the bit.
+const EVERY_SHIFT_MAX: usize = 512;
+
+/// Most shifts [`turning_distance`] evaluates exactly above
+/// [`EVERY_SHIFT_MAX`].
+const SHIFT_CANDIDATES: usize = 32;
+
+/// The shifts `r` whose heading-difference variance, computed for every `r`
+/// at once by FFT cross-correlation, is within rounding of the smallest
+/// (at most [`SHIFT_CANDIDATES`], the smallest first). `ha` extends past
+/// its end by `ha[i] + wind`.
+fn best_shifts(ha: &[f64], hb: &[f64], wind: f64) -> Vec<usize> {
+    let n = ha.len();
+    let nf = n as f64;
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / nf;
+    let (ma, mb) = (mean(ha), mean(hb));
+    // Centred: the variance does not change, the rounding shrinks.
+    let a: Vec<f64> = ha.iter().map(|h| h - ma).collect();
+    let b: Vec<f64> = hb.iter().map(|h| h - mb).collect();
+    let circular = super::modes::circular_correlation(&a, &b);
+    let (sum_a2, sum_b2) = (
+        a.iter().map(|x| x * x).sum::<f64>(),
+        b.iter().map(|x| x * x).sum::<f64>(),
+    );
+    // suffix_b[m] = sum of b[m..].
+    let mut suffix_b = vec![0.0; n + 1];
+    for j in (0..n).rev() {
+        suffix_b[j] = suffix_b[j + 1] + b[j];
+    }
+    let mut prefix_a = 0.0;
+    let mut var = Vec::with_capacity(n);
+    for r in 0..n {
+        // The window a[r..n], then a[0..r] + wind.
+        let s1 = r as f64 * wind;
+        let s2a = sum_a2 + 2.0 * wind * prefix_a + r as f64 * wind * wind;
+        let cross = circular[r] + wind * suffix_b[n - r];
+        let s2 = s2a - 2.0 * cross + sum_b2;
+        var.push(s2 / nf - (s1 / nf).powi(2));
+        prefix_a += a[r];
+    }
+    let floor = var.iter().copied().fold(f64::INFINITY, f64::min);
+    let tol = 1e-9 * ((sum_a2 + sum_b2) / nf + wind * wind) + 1e-300;
+    let mut near: Vec<usize> = (0..n).filter(|&r| var[r] <= floor + tol).collect();
+    near.sort_by(|&x, &y| var[x].total_cmp(&var[y]));
+    near.truncate(SHIFT_CANDIDATES);
+    near
 }
 
 /// Turning distance against the regular N-gon.
@@ -230,6 +291,62 @@ mod tests {
         let a2 = lobed(36, 3, 0.4, 0.0, 0.0);
         assert!(turning_distance_to_regular(&a2).unwrap() > d);
         assert!(turning_distance(&a, &reg[..35]).is_err());
+    }
+
+    /// The O(N^2) definition: every shift evaluated exactly.
+    fn turning_distance_by_every_shift(a: &[Point2<f64>], b: &[Point2<f64>]) -> f64 {
+        let n = a.len();
+        let (mut ha, mut hb) = (vec![0.0; n], vec![0.0; n]);
+        headings(a, &mut ha);
+        headings(b, &mut hb);
+        let u = a[0] - a[n - 1];
+        let v = a[1] - a[0];
+        let wind = ha[n - 1] - ha[0] + (u.x * v.y - u.y * v.x).atan2(u.x * v.x + u.y * v.y);
+        let nf = n as f64;
+        let mut best = f64::MAX;
+        for r in 0..n {
+            let d: Vec<f64> = (0..n)
+                .map(|j| {
+                    let i = j + r;
+                    (if i >= n { ha[i - n] + wind } else { ha[i] }) - hb[j]
+                })
+                .collect();
+            let mean = d.iter().sum::<f64>() / nf;
+            best = best.min(d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / nf);
+        }
+        best.sqrt()
+    }
+
+    #[test]
+    fn turning_distance_by_fft_is_the_minimum_over_every_shift() {
+        for (n, k, amp, noise) in [
+            (36, 3, 0.25, 0.0),
+            (253, 7, 0.05, 0.002),
+            (513, 5, 0.1, 0.01),
+            (1000, 3, 0.2, 0.001),
+            (1031, 9, 1e-4, 1e-5),
+        ] {
+            let mut rng = fastrand::Rng::with_seed(n as u64);
+            let mut a = lobed(n, k, amp, 0.3, 0.0);
+            for p in &mut a {
+                p.x += noise * (rng.f64() - 0.5);
+                p.y += noise * (rng.f64() - 0.5);
+            }
+            let mut b = lobed(n, k + 1, amp * 0.5, 1.0, 0.0);
+            b.rotate_left(n / 3);
+            for (x, y) in [(&a, &b), (&a, &regular_polygon(n)), (&b, &a)] {
+                let fast = turning_distance(x, y).unwrap();
+                let every = turning_distance_by_every_shift(x, y);
+                if n <= EVERY_SHIFT_MAX {
+                    assert_eq!(fast.to_bits(), every.to_bits(), "N {n}");
+                } else {
+                    assert!(
+                        (fast - every).abs() <= 1e-12 * every,
+                        "N {n}: {fast} {every}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -157,7 +157,7 @@ impl GoalsReader {
         let fields = head.split(',').count();
         // t, then as many goals as flags.
         let cells = fields.saturating_sub(1) / 2;
-        if fields < 7 || fields % 2 == 0 || !(3..=usize::from(CELLS_MAX)).contains(&cells) {
+        if fields < 7 || fields % 2 == 0 || !(3..=CELLS_MAX as usize).contains(&cells) {
             return Err(format_error(
                 &path,
                 1,

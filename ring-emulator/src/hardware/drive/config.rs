@@ -167,7 +167,7 @@ impl DriveConfig {
     }
 
     /// The configuration of cell `id` (seed and noise as set here).
-    pub(crate) fn cell_config(&self, id: u16) -> CellConfig {
+    pub(crate) fn cell_config(&self, id: u32) -> CellConfig {
         let mut c = CellConfig::new(id, self.params);
         c.seed = self.seed;
         if let Some(x) = self.noise {
@@ -182,7 +182,7 @@ impl DriveConfig {
         if self.ports.is_empty() {
             return Err(ConfigError::NoPorts);
         }
-        if n > cell_firmware::params::CELLS_MAX {
+        if n > cell_firmware::params::DYNAMIXEL_IDS {
             return Err(ConfigError::TooManyCells(n));
         }
         self.params.validate().map_err(ConfigError::Params)?;
@@ -212,13 +212,8 @@ impl DriveConfig {
         if self.out.is_some() {
             // A row per cycle at most, at least every trace_every_s.
             let rows = (self.seconds / self.trace_every_s).ceil() as u64 + 1;
-            check_trace(
-                usize::from(n),
-                self.trace_every_s,
-                rows,
-                self.max_output_bytes,
-            )
-            .map_err(ConfigError::TooLarge)?;
+            check_trace(n as usize, self.trace_every_s, rows, self.max_output_bytes)
+                .map_err(ConfigError::TooLarge)?;
         }
         if !(0.0..=CYCLE_MS_MAX).contains(&self.cycle_ms) {
             return Err(ConfigError::OutOfRange {
@@ -269,7 +264,7 @@ impl DriveConfig {
                 });
             }
         }
-        let servo = |what, ids: &[u16]| match ids.iter().find(|&&id| id >= n) {
+        let servo = |what, ids: &[u16]| match ids.iter().find(|&&id| u32::from(id) >= n) {
             Some(&id) => Err(ConfigError::NoSuchServo { what, id, cells: n }),
             None => Ok(()),
         };

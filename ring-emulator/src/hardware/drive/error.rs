@@ -16,7 +16,7 @@ pub enum ConfigError {
     NoPorts,
     /// More servos than Dynamixel IDs.
     #[error("{0} cells: Dynamixel IDs run 0..252")]
-    TooManyCells(u16),
+    TooManyCells(u32),
     /// Bad model parameters.
     #[error("parameters")]
     Params(#[source] ParamError),
@@ -38,7 +38,7 @@ pub enum ConfigError {
         /// The ID.
         id: u16,
         /// Servos in the ring.
-        cells: u16,
+        cells: u32,
     },
     /// A scheduled parameter value the model refuses.
     #[error("after the step {key} = {value}")]

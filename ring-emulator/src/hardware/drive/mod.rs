@@ -245,7 +245,7 @@ fn control_loop(
     stop: &Stop,
     log: &dyn Fn(&str),
 ) -> Result<f64, DriveError> {
-    let n = usize::from(cfg.params.cells);
+    let n = cfg.params.cells as usize;
     let cycle_wall = Duration::from_secs_f64(cfg.cycle_ms / 1000.0);
     let mut goals = vec![0u32; n];
     let Robot { ports, mut present } = robot;
@@ -368,7 +368,7 @@ pub fn drive(cfg: &DriveConfig, stop: &Stop) -> Result<DriveOutcome, DriveError>
             eprintln!("{s}");
         }
     };
-    let n = usize::from(cfg.params.cells);
+    let n = cfg.params.cells as usize;
     let mut dir = match &cfg.out {
         Some(p) => Some(OutputDir::create(p)?),
         None => None,

@@ -7,7 +7,7 @@ use std::fmt;
 use cell_firmware::Params;
 
 use crate::jobs::experiment::Kind;
-use crate::parse::{parse_ids, parse_param, ArgError};
+use crate::parse::{parse_bus_ids, parse_param, ArgError};
 
 /// A change at a given robot time (the paper's experiment schedules).
 #[derive(Clone, Debug, PartialEq)]
@@ -85,7 +85,7 @@ impl Step {
         let (k, v) = kv
             .split_once('=')
             .ok_or_else(|| StepError::Form(s.into()))?;
-        let ids = |v: &str| match parse_ids(v) {
+        let ids = |v: &str| match parse_bus_ids(v) {
             Ok(ids) if ids.is_empty() => Err(StepError::NoIds(s.into())),
             r => r.map_err(StepError::Value),
         };
@@ -105,7 +105,7 @@ impl Step {
 /// The steps of experiment `kind` on `cells` servos: value k at
 /// `warmup + k * step_s`; returns them and the total robot seconds.
 pub fn experiment_schedule(kind: Kind, cells: u16, warmup: f64, step_s: f64) -> (Vec<Step>, f64) {
-    let values = kind.default_values(cells);
+    let values = kind.default_values(u32::from(cells));
     let mut steps = Vec::new();
     for (k, &v) in values.iter().enumerate() {
         let at_s = warmup + k as f64 * step_s;

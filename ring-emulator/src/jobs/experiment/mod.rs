@@ -97,7 +97,7 @@ impl Kind {
     }
 
     /// The paper's schedule for a ring of `cells`.
-    pub fn default_values(self, cells: u16) -> Vec<f64> {
+    pub fn default_values(self, cells: u32) -> Vec<f64> {
         match self {
             Kind::WaveSpeed => vec![-2.0, -1.0, 0.0, 1.0, 2.0],
             Kind::LobeSize => vec![100.0, 225.0, 300.0, 500.0],
@@ -145,8 +145,8 @@ impl FailureOrder {
     }
 
     /// The order in which the `n` cells fail.
-    pub fn cells(self, n: usize, seed: u64) -> Vec<u16> {
-        let mut ids: Vec<u16> = (0..n as u16).collect();
+    pub fn cells(self, n: usize, seed: u64) -> Vec<u32> {
+        let mut ids: Vec<u32> = (0..n as u32).collect();
         if self == FailureOrder::Random {
             fastrand::Rng::with_seed(seed ^ 0x6661_696c_7572_6521).shuffle(&mut ids);
         }
@@ -348,7 +348,7 @@ pub struct ExperimentInfo {
     /// Robot seconds of warm-up before the first step.
     pub warmup_seconds: f64,
     /// failure: the order in which cells failed, per run.
-    pub failure_orders: Vec<(String, Vec<u16>)>,
+    pub failure_orders: Vec<(String, Vec<u32>)>,
     /// The wave-speed path, if run.
     pub path: Option<CellPath>,
     /// Robot seconds simulated per wall second.
@@ -545,7 +545,7 @@ fn run_step(
     i: usize,
     v: f64,
     order: Option<FailureOrder>,
-    cells: Option<&[u16]>,
+    cells: Option<&[u32]>,
 ) -> Result<StepResult, JobError> {
     let dt = f64::from(spec.ring.params.dt);
     let n = spec.ring.params.cells as usize;
@@ -553,7 +553,7 @@ fn run_step(
     match cells {
         Some(c) => {
             for &id in &c[..v as usize] {
-                r.ring.set_torque(usize::from(id), false);
+                r.ring.set_torque(id as usize, false);
             }
             r.failed = v as usize;
         }

@@ -142,9 +142,9 @@ pub struct Point {
     pub q_act_range: f64,
     /// Linear theory: predicted lobes (fastest unstable mode), `null` for a
     /// circle.
-    pub theory_lobes: Option<u16>,
+    pub theory_lobes: Option<u32>,
     /// Linear theory: unstable band (lowest, highest mode).
-    pub theory_band: Option<(u16, u16)>,
+    pub theory_band: Option<(u32, u32)>,
     /// Linear theory: growth rate of the fastest mode k > 0 (1/s).
     #[serde(deserialize_with = "nullable::deserialize")]
     pub theory_growth: f64,

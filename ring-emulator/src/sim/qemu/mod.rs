@@ -119,7 +119,7 @@ pub struct QemuCell {
     /// Packets seen on the servo line before the current tick's goal.
     pending_packets: Vec<Vec<u8>>,
     timeout: Duration,
-    id: u16,
+    id: u32,
 }
 
 impl fmt::Debug for QemuCell {
@@ -307,7 +307,7 @@ impl QemuCell {
     }
 
     /// The cell's ring position.
-    pub fn id(&self) -> u16 {
+    pub fn id(&self) -> u32 {
         self.id
     }
 
@@ -460,7 +460,7 @@ impl QemuCells {
 
     /// The ring positions, in the order of [`QemuCells::round`]'s results.
     pub fn ids(&self) -> Vec<usize> {
-        self.cells.iter().map(|c| usize::from(c.id())).collect()
+        self.cells.iter().map(|c| c.id() as usize).collect()
     }
 
     /// The cells.

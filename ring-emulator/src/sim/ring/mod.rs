@@ -16,8 +16,8 @@
 //! the body moves every `physics_every` ticks.
 
 use cell_firmware::{
-    config::Board, frames_per_tick, Cell, CellConfig, JointLimits, ModelError, Morphogens,
-    ParamError, Params, Side, SyncMode, WireStats,
+    config::Board, frames_per_tick, params::DYNAMIXEL_IDS, Cell, CellConfig, JointLimits,
+    ModelError, Morphogens, ParamError, Params, Side, SyncMode, WireStats,
 };
 use hal_dynamixel::BusError;
 
@@ -134,7 +134,7 @@ impl RingConfig {
             .collect()
     }
 
-    fn cell_config(&self, id: u16) -> CellConfig {
+    fn cell_config(&self, id: u32) -> CellConfig {
         CellConfig {
             id,
             params: self.params,
@@ -157,14 +157,21 @@ impl RingConfig {
         ((self.physics_dt / f64::from(self.params.dt)).round() as u64).max(1)
     }
 
+    /// Refuses a ring that does not fit the Dynamixel bus of `mode`: in
+    /// fidelity mode (host or QEMU cells) every servo has its own ID on one
+    /// bus. Fast mode has no bus.
+    pub fn check_bus(&self, mode: Mode) -> Result<(), RingError> {
+        if mode == Mode::Fidelity && self.params.cells > DYNAMIXEL_IDS {
+            return Err(RingError::TooManyCells(self.params.cells));
+        }
+        Ok(())
+    }
+
     /// Checks every part; the error says what to change.
     pub fn validate(&self) -> Result<(), RingError> {
         self.params.validate().map_err(RingError::Params)?;
         self.body.validate().map_err(RingError::Body)?;
         self.neighbour_line.validate().map_err(RingError::Link)?;
-        if self.params.cells > 253 {
-            return Err(RingError::TooManyCells(self.params.cells));
-        }
         if self.servo_baud == 0 {
             return Err(RingError::ZeroServoBaud);
         }
@@ -202,9 +209,11 @@ pub enum RingError {
     /// The ring kernel refused the state.
     #[error("chemistry")]
     Chemistry(#[source] ModelError),
-    /// More cells than Dynamixel IDs.
-    #[error("{0} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells")]
-    TooManyCells(u16),
+    /// More cells than one Dynamixel bus has IDs.
+    #[error(
+        "{0} cells: Dynamixel IDs run 0..252, so a ring on a bus (fidelity and QEMU modes) has at most 253 cells; fast mode has no bus"
+    )]
+    TooManyCells(u32),
     /// A servo baud rate of zero.
     #[error("the servo baud rate must be positive")]
     ZeroServoBaud,
@@ -242,9 +251,9 @@ pub enum RingError {
     #[error("a running ring of {from} cells cannot become {to} cells")]
     CellsChanged {
         /// Its size.
-        from: u16,
+        from: u32,
         /// The size asked for.
-        to: u16,
+        to: u32,
     },
     /// dt sets the tick rate and cannot change during a run.
     #[error("dt sets the tick rate and cannot change during a run")]
@@ -273,6 +282,30 @@ pub struct Ring {
     goal_ticks: Vec<u32>,
     goals: Vec<f64>,
     enabled: Vec<bool>,
+    iterations: BodyIterations,
+}
+
+/// Solver iterations of the body steps so far (projection or IRLS, the
+/// largest in a substep, as [`crate::body::StepReport`] counts them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BodyIterations {
+    /// Body steps taken.
+    pub steps: u64,
+    /// Iterations summed over the steps.
+    pub total: u64,
+    /// The most in one step.
+    pub max: usize,
+}
+
+impl BodyIterations {
+    /// Mean iterations per body step (0 before the first).
+    pub fn mean(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.total as f64 / self.steps as f64
+        }
+    }
 }
 
 impl Ring {
@@ -280,7 +313,8 @@ impl Ring {
     /// regular polygon.
     pub fn new(cfg: RingConfig, mode: Mode) -> Result<Ring, RingError> {
         cfg.validate()?;
-        let n = usize::from(cfg.params.cells);
+        cfg.check_bus(mode)?;
+        let n = cfg.params.cells as usize;
         let configs = cfg.cell_configs();
         let engine = match mode {
             Mode::Fast => Engine::Fast(RingChemistry::new(&configs)),
@@ -340,6 +374,7 @@ impl Ring {
             goal_ticks: vec![0; n],
             goals: vec![0.0; n],
             enabled: vec![true; n],
+            iterations: BodyIterations::default(),
         })
     }
 
@@ -511,9 +546,13 @@ impl Ring {
                 }
             }
         }
-        self.body
+        let report = self
+            .body
             .step(&self.goals, &self.enabled, dt)
             .map_err(RingError::Body)?;
+        self.iterations.steps += 1;
+        self.iterations.total += report.iterations as u64;
+        self.iterations.max = self.iterations.max.max(report.iterations);
         if let Engine::Fidelity(f) = &mut self.engine {
             let theta = self.body.joint_angles();
             let vel = self.body.joint_velocities();
@@ -524,6 +563,11 @@ impl Ring {
             }
         }
         Ok(())
+    }
+
+    /// Solver iterations of the body steps so far.
+    pub fn body_iterations(&self) -> BodyIterations {
+        self.iterations
     }
 
     /// Errors on the neighbour links so far.

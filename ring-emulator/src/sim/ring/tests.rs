@@ -1,7 +1,7 @@
 use super::*;
 use cell_firmware::{command, joint_angle, Preset};
 
-fn config(cells: u16) -> RingConfig {
+fn config(cells: u32) -> RingConfig {
     RingConfig::new(Preset::Calibrated3Lobes.params(cells))
 }
 

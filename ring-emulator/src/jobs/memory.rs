@@ -1,0 +1,151 @@
+//! What a fast run holds per cell, so that a ring too large for the
+//! machine is refused before it starts (naming the bytes it would need).
+//!
+//! The figures count the per-cell vectors of the data structures a run
+//! allocates, in 8-byte words; `loopy bench --scale` prints the peak RSS
+//! beside them, and a test holds the measured growth below the estimate.
+
+use cell_firmware::CellConfig;
+
+use crate::body::BodyConfig;
+
+/// 8-byte words per cell in the body: `body/mod.rs` (8 `f64` and 2 points,
+/// 12), the closure's shape (4), the compliant model (10), its O(N) solve
+/// (`linear.rs`: 10 plus two blocks of rank 6, 22) and the semiseparable
+/// Cholesky (1 plus two blocks of 6, 13). Every body keeps the compliant
+/// solve, since a limp joint switches to it.
+const BODY_WORDS: u64 = 12 + 4 + 10 + 22 + 13;
+/// 8-byte words per friction point: its local and world positions (4), the
+/// compliant model's coefficient, speed and position (4) and the IRLS
+/// weight (1).
+const POINT_WORDS: u64 = 4 + 4 + 1;
+/// 8-byte words per cell in the metrics: the tracker's 16 vectors, the
+/// recorder's reference and frame (6), the FFT scratch of a turning
+/// distance (7 vectors and two half spectra, 9) and a trace row (2).
+const METRIC_WORDS: u64 = 16 + 6 + 9 + 2;
+/// Bytes per cell in the ring: three morphogens and their next values
+/// (`f32`), torque and enable flags, goal ticks and goals.
+const RING_BYTES: u64 = 6 * 4 + 1 + 1 + 4 + 8;
+/// What a run needs whatever its size: the program, the per-sample series
+/// and the output buffers.
+const BASE_BYTES: u64 = 64 << 20;
+
+/// Bytes of one animation frame per cell: a position and a value, kept for
+/// up to twice the page's frame count before every other one is dropped.
+fn animation_bytes_per_cell() -> u64 {
+    let frames = 2 * crate::output::animation::Animation::new("", "").max_frames as u64;
+    frames * (16 + 8)
+}
+
+/// Bytes per cell of a fast run of `body`; `animation`: with an output
+/// directory (`ring.html` keeps its frames in memory until the end).
+pub fn fast_run_bytes_per_cell(body: &BodyConfig, animation: bool) -> u64 {
+    // The joint itself is a friction point besides the link's own.
+    let points = body.friction_points_per_link as u64 + 1;
+    let state = 8 * (BODY_WORDS + points * POINT_WORDS + METRIC_WORDS) + RING_BYTES;
+    // The cells' configurations, built once at the start.
+    let configs = std::mem::size_of::<CellConfig>() as u64;
+    state
+        + configs
+        + if animation {
+            animation_bytes_per_cell()
+        } else {
+            0
+        }
+}
+
+/// Bytes a fast run of `cells` cells of `body` needs, about.
+pub fn fast_run_bytes(cells: u64, body: &BodyConfig, animation: bool) -> u64 {
+    BASE_BYTES.saturating_add(cells.saturating_mul(fast_run_bytes_per_cell(body, animation)))
+}
+
+/// The memory available to a new run (`MemAvailable` in `/proc/meminfo`),
+/// or `None` where the system does not say.
+pub fn available_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    mem_available(&text)
+}
+
+/// `MemAvailable` of a `/proc/meminfo` text, in bytes.
+fn mem_available(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// A run too large for the memory there is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "--cells {cells}: a fast run of {cells} cells needs about {need} bytes ({per_cell} per cell), \
+     more than the {available} bytes of memory available (MemAvailable)"
+)]
+pub struct TooLittleMemory {
+    /// Cells asked for.
+    pub cells: u64,
+    /// Bytes the run would need.
+    pub need: u64,
+    /// Bytes per cell in that.
+    pub per_cell: u64,
+    /// Bytes available.
+    pub available: u64,
+}
+
+/// Refuses a fast run of `cells` cells that would need more than
+/// `available` bytes (`None`: unknown, not refused).
+pub fn check_fits(
+    cells: u64,
+    body: &BodyConfig,
+    animation: bool,
+    available: Option<u64>,
+) -> Result<(), TooLittleMemory> {
+    let need = fast_run_bytes(cells, body, animation);
+    match available {
+        Some(available) if need > available => Err(TooLittleMemory {
+            cells,
+            need,
+            per_cell: fast_run_bytes_per_cell(body, animation),
+            available,
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Peak resident memory of this process so far (`VmHWM` in
+/// `/proc/self/status`), in bytes.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ring_larger_than_memory_is_refused_with_the_bytes_it_needs() {
+        let meminfo = "MemTotal:  1000 kB\nMemAvailable:    2048 kB\n";
+        assert_eq!(mem_available(meminfo), Some(2 << 20));
+        assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
+        let body = BodyConfig::default();
+        let per_cell = fast_run_bytes_per_cell(&body, true);
+        let e = check_fits(1_000_000, &body, true, Some(1 << 30)).unwrap_err();
+        assert_eq!(e.need, BASE_BYTES + 1_000_000 * per_cell);
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("needs about {} bytes", e.need)),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("1073741824 bytes of memory available"),
+            "{msg}"
+        );
+        assert!(check_fits(1_000, &body, true, Some(1 << 30)).is_ok());
+        assert!(check_fits(u64::MAX, &body, true, None).is_ok());
+        // A fast run stays about 1 kB per cell without the animation.
+        let state = fast_run_bytes_per_cell(&body, false);
+        assert!((500..4_000).contains(&state), "{state}");
+        assert!(per_cell > state);
+    }
+}

@@ -1,0 +1,118 @@
+//! Rings beyond one Dynamixel bus: fast mode takes them, a bus refuses
+//! them naming its bound, a ring larger than memory is refused naming the
+//! bytes, and a fast run's memory grows about linearly in N (a bounded
+//! number of bytes per cell). No timing is asserted.
+
+use std::process::Command;
+
+use ring_emulator::body::BodyConfig;
+use ring_emulator::jobs::bench_scale::{scale_row, BodyModel};
+use ring_emulator::jobs::memory::{available_bytes, fast_run_bytes, fast_run_bytes_per_cell};
+
+fn loopy() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_loopy"))
+}
+
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("loopy-scale-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// `loopy run ARGS --out DIR`: exit code 2, `needle` on stderr, no DIR.
+fn refused(args: &[&str], needle: &str) {
+    let out = scratch("refused");
+    let o = loopy()
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: wanted {needle:?} in {err}");
+    assert!(!out.exists(), "{args:?} left {}", out.display());
+}
+
+#[test]
+fn a_fast_ring_beyond_one_bus_runs() {
+    let out = scratch("fast");
+    let o = loopy()
+        .args([
+            "run",
+            "--mode",
+            "fast",
+            "--cells",
+            "300",
+            "--seconds",
+            "0.2",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"cells\": 300"), "{summary}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_bus_refuses_more_cells_than_dynamixel_ids() {
+    let bound = "Dynamixel IDs run 0..252, so a ring on a bus (fidelity and QEMU modes) has at most 253 cells";
+    refused(&["--mode", "fidelity", "--cells", "254"], bound);
+    refused(
+        &["--mode", "fidelity", "--cells", "300", "--qemu-cells", "0"],
+        bound,
+    );
+    let o = loopy()
+        .args(["serve-bus", "--cells", "254"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--cells must be a whole number from 3 to 253, got 254 (a Dynamixel bus has IDs 0..=252)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn cells_outside_the_ring_bound_are_refused_naming_it() {
+    let bound = "--cells must be a whole number from 3 to 16777215, got";
+    for n in ["0", "2", "10000000000"] {
+        refused(&["--mode", "fast", "--cells", n], bound);
+    }
+}
+
+#[test]
+fn a_ring_larger_than_memory_is_refused_naming_the_bytes() {
+    let n: u64 = 16_777_215;
+    let need = fast_run_bytes(n, &BodyConfig::default(), true);
+    match available_bytes() {
+        Some(available) if need > available => refused(
+            &["--mode", "fast", "--cells", "16777215"],
+            &format!("a fast run of 16777215 cells needs about {need} bytes"),
+        ),
+        // A machine that holds it: nothing to refuse (the unit test of
+        // jobs::memory covers the message).
+        _ => eprintln!("{need} bytes fit here; not refused"),
+    }
+}
+
+#[test]
+fn a_fast_runs_memory_grows_by_a_bounded_amount_per_cell() {
+    let model = BodyModel::ALL[3];
+    let cells = 20_000;
+    let row = scale_row(model, cells, 0.05).unwrap();
+    let (Some(before), Some(peak)) = (row.rss_before, row.peak_rss) else {
+        eprintln!("no peak-RSS reset here; not measured");
+        return;
+    };
+    let per_cell = peak.saturating_sub(before) / u64::from(cells);
+    let estimate = fast_run_bytes_per_cell(&BodyConfig::default(), false);
+    assert!(
+        per_cell <= estimate,
+        "{per_cell} bytes per cell measured, estimate {estimate}"
+    );
+}
