@@ -180,7 +180,7 @@ pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
     let mut ring = RingConfig::new(a.model.params(Some(kind))?);
     ring.seed = a.seed;
     ring.body = a.body.body(kind.default_physics());
-    ring.world = a.world.world(usize::from(a.model.cells), &ring.body)?;
+    ring.world = a.world.world(a.model.cells as usize, &ring.body)?;
     let mut spec = ExperimentSpec::new(kind, ring, a.mode, a.model.preset.name());
     spec.values = a.values;
     spec.step_seconds = a.step_seconds;
