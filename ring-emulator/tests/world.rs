@@ -160,3 +160,43 @@ fn the_lobes_touch_a_wall_and_do_not_enter_it() {
     assert!(csv.starts_with("t,contacts,normal_force_n,"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Every world experiment runs (5 s per case here) and writes its figure
+/// and its numbers.
+#[test]
+fn each_world_experiment_writes_its_figure() {
+    for kind in ["obstacle", "push", "terrain", "slope"] {
+        let d = tmp(kind);
+        let out = d.join("out");
+        let o = loopy()
+            .args([
+                "experiment",
+                kind,
+                "--mode",
+                "fast",
+                "--step-seconds",
+                "5",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{kind}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            std::fs::metadata(out.join(format!("{kind}.png")))
+                .unwrap()
+                .len()
+                > 1000
+        );
+        let r: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("world-experiment.json")).unwrap(),
+        )
+        .unwrap();
+        assert!(r.as_array().is_some_and(|c| c.len() >= 3), "{kind}: {r}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
