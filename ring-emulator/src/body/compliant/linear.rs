@@ -109,9 +109,25 @@ impl Linear {
             .factor(&self.d, &self.u, &self.w)
             .ok_or(BodyError::Singular)?;
         self.fbx.copy_from_slice(&self.bx);
-        self.factor.solve(&mut self.fbx);
         self.fby.copy_from_slice(&self.by);
-        self.factor.solve(&mut self.fby);
+        // Right-hand side: the servo forces plus rho G^T b.
+        self.y[..3].fill(0.0);
+        for j in 1..n {
+            self.y[2 + j] = sys.tau[j] - sys.tau[0];
+        }
+        for r in 2..nz {
+            self.y[r] += rho * (self.gx[r] * bx + self.gy[r] * by);
+        }
+        self.yx.copy_from_slice(&self.gx);
+        self.yy.copy_from_slice(&self.gy);
+        // The theta blocks of all five right-hand sides in one pass.
+        self.factor.solve_many([
+            &mut self.fbx[..],
+            &mut self.fby[..],
+            &mut self.y[2..],
+            &mut self.yx[2..],
+            &mut self.yy[2..],
+        ]);
         let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
         let (m00, m01, m11) = (
             sys.s0[0] - dot(&self.bx, &self.fbx),
@@ -127,18 +143,8 @@ impl Linear {
         if !(border.det > 0.0) || !border.det.is_finite() {
             return Err(BodyError::Singular);
         }
-        // Right-hand side: the servo forces plus rho G^T b.
-        self.y[..3].fill(0.0);
-        for j in 1..n {
-            self.y[2 + j] = sys.tau[j] - sys.tau[0];
-        }
-        for r in 2..nz {
-            self.y[r] += rho * (self.gx[r] * bx + self.gy[r] * by);
-        }
         self.block_solve(&border, Rhs::Y);
-        self.yx.copy_from_slice(&self.gx);
         self.block_solve(&border, Rhs::Yx);
-        self.yy.copy_from_slice(&self.gy);
         self.block_solve(&border, Rhs::Yy);
         let s00 = dot(&self.gx, &self.yx);
         let s01 = dot(&self.gx, &self.yy);
@@ -158,8 +164,9 @@ impl Linear {
         Ok(())
     }
 
-    /// Solves the full matrix (border and theta block) for one right-hand
-    /// side, in place.
+    /// Finishes the solve of the full matrix (border and theta block) for
+    /// one right-hand side whose theta block the factor has solved, in
+    /// place.
     fn block_solve(&mut self, border: &Border, which: Rhs) {
         let r = match which {
             Rhs::Y => &mut self.y,
@@ -167,7 +174,6 @@ impl Linear {
             Rhs::Yy => &mut self.yy,
         };
         let (head, theta) = r.split_at_mut(2);
-        self.factor.solve(theta);
         let (mut rx, mut ry) = (head[0], head[1]);
         for j in 0..theta.len() {
             rx -= self.bx[j] * theta[j];

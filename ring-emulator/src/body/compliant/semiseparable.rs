@@ -62,22 +62,36 @@ impl<const R: usize> SemiseparableCholesky<R> {
     }
 
     /// Solves `A x = b` in place with the last factor.
+    #[cfg(test)]
     pub(super) fn solve(&self, b: &mut [f64]) {
+        self.solve_many([b]);
+    }
+
+    /// Solves `A x = b` in place for each of `M` right-hand sides at once:
+    /// each one's arithmetic is [`Self::solve`]'s, in the same order, but
+    /// their recurrences interleave (one alone waits on its own latency).
+    pub(super) fn solve_many<const M: usize>(&self, mut bs: [&mut [f64]; M]) {
         let n = self.diag.len();
-        let mut t = [0.0; R];
+        let mut t = [[0.0; R]; M];
         for j in 0..n {
-            let y = (b[j] - dot(&self.u[j], &t)) / self.diag[j];
-            b[j] = y;
-            for k in 0..R {
-                t[k] += self.g[j][k] * y;
+            let (u, g, dj) = (&self.u[j], &self.g[j], self.diag[j]);
+            for (b, t) in bs.iter_mut().zip(&mut t) {
+                let y = (b[j] - dot(u, t)) / dj;
+                b[j] = y;
+                for k in 0..R {
+                    t[k] += g[k] * y;
+                }
             }
         }
-        let mut v = [0.0; R];
+        let mut v = [[0.0; R]; M];
         for l in (0..n).rev() {
-            let x = (b[l] - dot(&self.g[l], &v)) / self.diag[l];
-            b[l] = x;
-            for k in 0..R {
-                v[k] += self.u[l][k] * x;
+            let (u, g, dl) = (&self.u[l], &self.g[l], self.diag[l]);
+            for (b, v) in bs.iter_mut().zip(&mut v) {
+                let x = (b[l] - dot(g, v)) / dl;
+                b[l] = x;
+                for k in 0..R {
+                    v[k] += u[k] * x;
+                }
             }
         }
     }
