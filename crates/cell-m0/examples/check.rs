@@ -77,7 +77,7 @@ fn finite(r: &mut SplitMix64) -> f32 {
 
 fn step_vectors() -> Vec<StepVector> {
     let mut r = SplitMix64::new(7);
-    let base = Preset::Calibrated.params(N as u16);
+    let base = Preset::Calibrated.params(N as u32);
     (0..STEPS)
         .map(|i| {
             if i < STEPS / 2 {
@@ -95,7 +95,7 @@ fn step_vectors() -> Vec<StepVector> {
                     v: uniform(&mut r, -2.0, 2.0),
                     s: uniform(&mut r, 0.5, 1.5),
                     dt: uniform(&mut r, 1e-4, 2e-3),
-                    cells: N as u16,
+                    cells: N as u32,
                 };
                 StepVector {
                     params,
@@ -118,7 +118,7 @@ fn step_vectors() -> Vec<StepVector> {
                     v: finite(&mut r),
                     s: finite(&mut r),
                     dt: finite(&mut r),
-                    cells: N as u16,
+                    cells: N as u32,
                 };
                 StepVector {
                     params,
@@ -132,7 +132,7 @@ fn step_vectors() -> Vec<StepVector> {
 }
 
 fn config(i: usize) -> CellConfig {
-    let mut c = CellConfig::new(i as u16, Preset::Calibrated.params(N as u16));
+    let mut c = CellConfig::new(i as u32, Preset::Calibrated.params(N as u32));
     c.seed = SEED;
     c
 }

@@ -9,8 +9,8 @@ use cell_firmware::{Morphogens, Params};
 pub const MAGIC: [u8; 4] = *b"LPTV";
 /// Header: magic, step vectors (`u32`), ticks (`u32`), bench flag (`u32`).
 pub const HEADER_LEN: usize = 16;
-/// One step vector: 8 `f32` parameters, `cells` (`u16`) and 2 bytes of
-/// padding, then own, left and right morphogens (3 x 3 `f32`).
+/// One step vector: 8 `f32` parameters, `cells` (`u32`; a `u16` and 2 zero
+/// bytes in files from before rings outgrew a `u16`), then own, left and right morphogens (3 x 3 `f32`).
 pub const STEP_LEN: usize = 72;
 
 /// The header of `vectors.bin`.
@@ -76,7 +76,7 @@ impl StepVector {
             p.v.to_bits(),
             p.s.to_bits(),
             p.dt.to_bits(),
-            u32::from(p.cells),
+            p.cells,
             m[0].act.to_bits(),
             m[0].inh.to_bits(),
             m[0].pas.to_bits(),
@@ -112,7 +112,7 @@ impl StepVector {
                 v: f(5),
                 s: f(6),
                 dt: f(7),
-                cells: word(b, 8) as u16,
+                cells: word(b, 8),
             },
             own: m(9),
             left: m(12),

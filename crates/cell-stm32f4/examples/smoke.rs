@@ -66,7 +66,7 @@ fn main() -> ExitCode {
 }
 
 fn config(i: usize) -> CellConfig {
-    let mut c = CellConfig::new(i as u16, Preset::Calibrated.params(N as u16));
+    let mut c = CellConfig::new(i as u32, Preset::Calibrated.params(N as u32));
     c.seed = SEED;
     c
 }

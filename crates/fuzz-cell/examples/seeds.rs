@@ -17,7 +17,7 @@ const NOISE: u8 = 3; // 3 / 255
 const TIMEOUT: u32 = 8;
 
 fn ring_config(id: u16) -> CellConfig {
-    let mut c = CellConfig::new(id, Preset::ALL[usize::from(PRESET)].params(3));
+    let mut c = CellConfig::new(u32::from(id), Preset::ALL[usize::from(PRESET)].params(3));
     c.mode = SyncMode::Lockstep;
     c.neighbour_timeout_ticks = TIMEOUT;
     c.link_frames_per_tick = 2;
