@@ -1,4 +1,5 @@
-//! Properties of the morphogen update on a ring: locality, conservation of
+//! Properties of the morphogen update on a ring: locality (the neighbours'
+//! states and the cell's own light reading, nothing else), conservation of
 //! the passive morphogen, the central difference's phase speed, and the ring
 //! kernel's bit-identity with the per-cell step.
 // Ring code indexes neighbours (i - 1, i + 1), so index loops read best.
@@ -7,7 +8,7 @@ mod common;
 
 use cell_firmware::model::{count_lobes, step_cells, step_ring};
 use cell_firmware::{step, CellConfig, Morphogens, Params, Preset};
-use common::{bits, run};
+use common::{bits, run, run_lit};
 use proptest::prelude::*;
 
 fn ring_distance(a: usize, b: usize, n: usize) -> usize {
@@ -20,13 +21,14 @@ fn params() -> impl Strategy<Value = Params> {
     (
         (0.0f32..5.0, 0.0f32..600.0, 0.0f32..5.0),
         (-1.0f32..1.0, 0.0f32..600.0, -3.0f32..3.0),
-        (0.25f32..2.0, 1e-5f32..1e-3),
+        (0.25f32..2.0, 1e-5f32..1e-3, -1.0f32..1.0),
     )
-        .prop_map(|((ga, gi, gp), (alpha, beta, v), (s, dt))| Params {
+        .prop_map(|((ga, gi, gp), (alpha, beta, v), (s, dt, k_light))| Params {
             gamma_act: ga,
             gamma_inh: gi,
             gamma_pas: gp,
             alpha,
+            k_light,
             beta,
             v,
             s,
@@ -47,26 +49,70 @@ fn ring(min: usize, max: usize) -> impl Strategy<Value = Vec<Morphogens>> {
     prop::collection::vec(morphogens(), min..max)
 }
 
+/// A ring and every cell's light reading.
+fn lit_ring(min: usize, max: usize) -> impl Strategy<Value = (Vec<Morphogens>, Vec<f32>)> {
+    prop::collection::vec((morphogens(), 0.0f32..=1.0), min..max)
+        .prop_map(|cells| cells.into_iter().unzip())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 
-    /// Cell m's next state does not change when any cell at distance >= 2 changes.
+    /// Cell m's next state does not change when any cell at distance >= 2
+    /// changes, nor when any other cell's light reading changes.
     #[test]
-    fn next_state_ignores_cells_two_away(p in params(), cur in ring(5, 40), m_seed in any::<usize>(),
-                                          j_seed in any::<usize>(), new in morphogens()) {
+    fn next_state_ignores_cells_two_away(p in params(), (cur, light) in lit_ring(5, 40),
+                                          m_seed in any::<usize>(), j_seed in any::<usize>(),
+                                          new in morphogens(), other_seed in any::<usize>(),
+                                          new_light in 0.0f32..=1.0) {
         let n = cur.len();
         let m = m_seed % n;
         let far: Vec<usize> = (0..n).filter(|&j| ring_distance(j, m, n) >= 2).collect();
         let j = far[j_seed % far.len()];
-        let before = step(cur[m], cur[(m + n - 1) % n], cur[(m + 1) % n], &p);
+        let before = step(cur[m], cur[(m + n - 1) % n], cur[(m + 1) % n], light[m], &p);
         let mut changed = cur.clone();
         changed[j] = new;
-        let after = step(changed[m], changed[(m + n - 1) % n], changed[(m + 1) % n], &p);
+        let after = step(changed[m], changed[(m + n - 1) % n], changed[(m + 1) % n], light[m], &p);
         prop_assert_eq!(bits(before), bits(after));
-        // The same through the ring loop.
-        let r1 = run(&cur, &p, 1);
-        let r2 = run(&changed, &p, 1);
+        // The same through the ring loop, with any other cell's reading
+        // changed too (a neighbour's included).
+        let other = (m + 1 + other_seed % (n - 1)) % n;
+        let mut relit = light.clone();
+        relit[other] = new_light;
+        let r1 = run_lit(&cur, &light, &p, 1);
+        let r2 = run_lit(&changed, &relit, &p, 1);
         prop_assert_eq!(bits(r1[m]), bits(r2[m]));
+    }
+
+    /// A change of cell j's reading reaches no cell beyond distance k - 1
+    /// in k steps: the reading enters j's own update, then spreads as a
+    /// state does.
+    #[test]
+    fn a_reading_spreads_from_its_own_cell(p in params(), (cur, light) in lit_ring(3, 30),
+                                           j_seed in any::<usize>(), new_light in 0.0f32..=1.0,
+                                           k in 1usize..8) {
+        let n = cur.len();
+        let j = j_seed % n;
+        let mut relit = light.clone();
+        relit[j] = new_light;
+        let a = run_lit(&cur, &light, &p, k);
+        let b = run_lit(&cur, &relit, &p, k);
+        for i in 0..n {
+            if ring_distance(i, j, n) >= k {
+                prop_assert_eq!(bits(a[i]), bits(b[i]), "cell {} reached from {}'s reading in {} steps", i, j, k);
+            }
+        }
+    }
+
+    /// At k_light = 0 the readings change no bit: the dark ring's update.
+    #[test]
+    fn zero_gain_ignores_the_readings(p in params(), (cur, light) in lit_ring(3, 40), steps in 1usize..4) {
+        let p = Params { k_light: 0.0, ..p };
+        let dark = run(&cur, &p, steps);
+        let lit = run_lit(&cur, &light, &p, steps);
+        for (d, l) in dark.iter().zip(&lit) {
+            prop_assert_eq!(bits(*d), bits(*l));
+        }
     }
 
     /// After k steps a change at cell j has reached no cell beyond distance k.
@@ -104,7 +150,7 @@ proptest! {
         let mut b = cur.clone();
         let mut max_abs = 0.0f64;
         for _ in 0..steps {
-            step_cells(&a, &mut b, &p).unwrap();
+            step_cells(&a, &[], &mut b, &p).unwrap();
             std::mem::swap(&mut a, &mut b);
             for c in &a {
                 max_abs = max_abs.max(c.pas.abs() as f64);
@@ -114,21 +160,24 @@ proptest! {
         prop_assert!((sum(&a) - s0).abs() <= tol, "drift {} > tol {}", (sum(&a) - s0).abs(), tol);
     }
 
-    /// The SoA ring kernel gives the same bits as `step` per cell, N = 3 included.
+    /// The SoA ring kernel gives the same bits as `step` per cell, N = 3
+    /// included, dark and lit.
     #[test]
-    fn ring_kernel_is_bit_identical(p in params(), cur in ring(3, 80), steps in 1usize..5) {
+    fn ring_kernel_is_bit_identical(p in params(), (cur, lit) in lit_ring(3, 80), steps in 1usize..5,
+                                    dark in any::<bool>()) {
+        let light = if dark { Vec::new() } else { lit };
         let n = cur.len();
         let mut act: Vec<f32> = cur.iter().map(|c| c.act).collect();
         let mut inh: Vec<f32> = cur.iter().map(|c| c.inh).collect();
         let mut pas: Vec<f32> = cur.iter().map(|c| c.pas).collect();
         let (mut na, mut ni, mut np) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for _ in 0..steps {
-            step_ring(&act, &inh, &pas, &mut na, &mut ni, &mut np, &p).unwrap();
+            step_ring(&act, &inh, &pas, &light, &mut na, &mut ni, &mut np, &p).unwrap();
             std::mem::swap(&mut act, &mut na);
             std::mem::swap(&mut inh, &mut ni);
             std::mem::swap(&mut pas, &mut np);
         }
-        let reference = run(&cur, &p, steps);
+        let reference = run_lit(&cur, &light, &p, steps);
         for i in 0..n {
             prop_assert_eq!(bits(reference[i]), [act[i].to_bits(), inh[i].to_bits(), pas[i].to_bits()]);
         }
@@ -156,10 +205,10 @@ fn ring_kernel_bit_identical_at_three_cells() {
         },
     ];
     let mut next = [Morphogens::default(); 3];
-    step_cells(&cur, &mut next, &p).unwrap();
+    step_cells(&cur, &[], &mut next, &p).unwrap();
     let (a, i, q) = (cur.map(|c| c.act), cur.map(|c| c.inh), cur.map(|c| c.pas));
     let (mut na, mut ni, mut nq) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
-    step_ring(&a, &i, &q, &mut na, &mut ni, &mut nq, &p).unwrap();
+    step_ring(&a, &i, &q, &[], &mut na, &mut ni, &mut nq, &p).unwrap();
     for c in 0..3 {
         assert_eq!(
             bits(next[c]),
@@ -259,7 +308,7 @@ fn settle(preset: Preset, time: f32) -> Vec<f32> {
     let mut pas: Vec<f32> = init.iter().map(|c| c.pas).collect();
     let (mut na, mut ni, mut np) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for _ in 0..(time / p.dt) as usize {
-        step_ring(&act, &inh, &pas, &mut na, &mut ni, &mut np, &p).unwrap();
+        step_ring(&act, &inh, &pas, &[], &mut na, &mut ni, &mut np, &p).unwrap();
         std::mem::swap(&mut act, &mut na);
         std::mem::swap(&mut inh, &mut ni);
         std::mem::swap(&mut pas, &mut np);

@@ -35,7 +35,7 @@ fn settle(p: &Params, time: f32, seed: u64, noise: f32) -> (usize, f32, f32) {
     let (mut a2, mut i2, mut q2) = (a.clone(), i.clone(), q.clone());
     let steps = (time / p.dt) as usize;
     for _ in 0..steps {
-        step_ring(&a, &i, &q, &mut a2, &mut i2, &mut q2, p).unwrap();
+        step_ring(&a, &i, &q, &[], &mut a2, &mut i2, &mut q2, p).unwrap();
         std::mem::swap(&mut a, &mut a2);
         std::mem::swap(&mut i, &mut i2);
         std::mem::swap(&mut q, &mut q2);

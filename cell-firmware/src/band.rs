@@ -13,6 +13,8 @@
 //! transport with `|v| <= gamma` is an average as well. The explicit Euler
 //! step and `|v| > gamma` can overshoot, so the band is [`MARGIN`] times
 //! the smallest such `A` (about 1.414 for alpha = 0.001: |q| <= 2.83).
+//! With light the production is `alpha + k_light I` with `0 <= I <= 1`, so
+//! `|alpha|` above becomes `|alpha| + |k_light|`.
 //!
 //! q_pas has no reaction: it only moves and spreads, so it stays within
 //! the range it started in (2 pi / N everywhere). The band allows a joint
@@ -42,7 +44,7 @@ impl Band {
     /// The band of a ring with parameters `p`.
     pub fn of(p: &Params) -> Band {
         Band {
-            reaction: MARGIN * invariant_edge(p.alpha) as f32,
+            reaction: MARGIN * invariant_edge(largest_production(p)) as f32,
             pas: PAS_LIMIT,
         }
     }
@@ -52,6 +54,12 @@ impl Band {
         // `<=` is false for NaN, so non-finite values fall outside.
         m.act.abs() <= self.reaction && m.inh.abs() <= self.reaction && m.pas.abs() <= self.pas
     }
+}
+
+/// The largest |production| a cell meets: `|alpha| + |k_light|` times the
+/// brightest reading (alpha's own magnitude when the ring is dark).
+fn largest_production(p: &Params) -> f32 {
+    p.alpha.abs() + p.k_light.abs() * crate::light::READING_MAX
 }
 
 /// The smallest A > 0 with A^3 >= 2 A + |alpha|, by Newton's method from
@@ -121,7 +129,7 @@ mod tests {
                 for _ in 0..100_000 {
                     let [a, i, ps] = &q;
                     let [na, ni, np] = &mut next;
-                    step_ring(a, i, ps, na, ni, np, &p).unwrap();
+                    step_ring(a, i, ps, &[], na, ni, np, &p).unwrap();
                     core::mem::swap(&mut q, &mut next);
                     for (a, i) in q[0].iter().zip(&q[1]) {
                         largest = largest.max(a.abs()).max(i.abs());

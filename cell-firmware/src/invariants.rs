@@ -394,7 +394,8 @@ pub fn cell_config(u: &mut Unstructured<'_>) -> Result<CellConfig> {
     Ok(c)
 }
 
-/// `p` with the script's alpha and v, if that validates.
+/// `p` with the script's alpha, v and light gain, if that validates (the
+/// gain reuses v's byte, so older scripts read as they did).
 fn tweak(u: &mut Unstructured<'_>, p: Params) -> Result<Params> {
     let (how, alpha, v) = (u.arbitrary::<u8>()?, u.arbitrary::<u8>()?, unit(u)?);
     let q = Params {
@@ -404,6 +405,7 @@ fn tweak(u: &mut Unstructured<'_>, p: Params) -> Result<Params> {
             p.alpha
         },
         v: if how & 2 != 0 { 30.0 * v } else { p.v },
+        k_light: if how & 4 != 0 { v } else { p.k_light },
         ..p
     };
     Ok(if q.validate().is_ok() { q } else { p })
@@ -502,7 +504,12 @@ fn cell_script(u: &mut Unstructured<'_>) -> Result<CellRun> {
                 cell.reboot();
                 run.stalled = 0;
             }
-            5 => cell.set_torque(op & 16 != 0),
+            5 => {
+                cell.set_torque(op & 16 != 0);
+                // A reading from the op's top bits: 0 to full scale.
+                let reading = f32::from(op >> 5) / 7.0;
+                assert!(cell.set_light(reading).is_ok(), "{reading} is a reading");
+            }
             6 => {
                 let p = tweak(u, cell.config().params)?;
                 assert!(cell.set_params(p).is_ok(), "{p:?} validated");

@@ -10,6 +10,7 @@
 //! | [`params`] | [`Params`], declared one entry per parameter (its `table.rs`: field, unit, bound, printed value, help text), presets (named by strum), validation (explicit-Euler bounds) |
 //! | [`model`] | the update `step` (equations Qad, Qid, Qpd, time_update) and the ring kernel |
 //! | [`dispersion`] | linear stability of the rest state per ring mode |
+//! | [`light`] | the cell's light reading: its bound, the boards' `LightSensor` trait |
 //! | [`angle`] | joint angle, Dynamixel goal ticks, joint limits |
 //! | [`wire`] | the neighbour frame: sync word, CRC, Reed-Solomon parity, streaming decoder |
 //! | [`bound`] | [`Bound`], the one bound type of every checked number, and its message phrase |
@@ -59,6 +60,7 @@ pub mod config;
 pub mod dispersion;
 #[cfg(feature = "invariants")]
 pub mod invariants;
+pub mod light;
 pub mod model;
 pub mod params;
 pub mod rng;
@@ -71,6 +73,7 @@ pub use cell::{
     frames_per_tick, Cell, CellConfig, CellStats, NeighbourStatus, Side, SyncMode, TickOutput,
     WireBuf, UNPLACED_STEP,
 };
+pub use light::{LightSensor, ReadingError};
 pub use model::{rest_state, step, step_ring, ModelError, Morphogens};
 pub use params::{ParamError, Params, Preset};
 pub use wire::{Flags, Frame, FrameDecoder, WireError, WireStats, MAX_WIRE_LEN};

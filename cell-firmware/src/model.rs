@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! qdot_act = v (a[m+1] - a[m-1]) / (2s) + gamma_act (a[m-1] - 2 a[m] + a[m+1]) / (2s)
-//!            + (a[m] - a[m]^3 - i[m] + alpha)
+//!            + (a[m] - a[m]^3 - i[m] + (alpha + k_light I[m]))
 //! qdot_inh = v (i[m+1] - i[m-1]) / (2s) + gamma_inh (i[m-1] - 2 i[m] + i[m+1]) / (2s)
 //!            + beta (a[m] - i[m])
 //! qdot_pas = v (p[m+1] - p[m-1]) / (2s) + gamma_pas (p[m-1] - 2 p[m] + p[m+1]) / (2s)
@@ -15,6 +15,11 @@
 //! [`step_ring`], so every platform and both functions give the same bits.
 //! The order is `((v (r - l) + gamma ((l - 2 m) + r)) / (2s) + reaction) dt + q`:
 //! transport and diffusion are summed before their common division by 2s.
+//!
+//! `I[m]` is cell m's own light reading ([`crate::light`]): the one source
+//! term from outside the ring, added to the activator's production next to
+//! the stimulation alpha. At `k_light = 0` the sum is not formed and alpha
+//! is used as it is, so a dark ring gives today's bits whatever it reads.
 
 use crate::params::Params;
 use core::fmt;
@@ -59,6 +64,7 @@ struct Coef {
     gi: f32,
     gp: f32,
     alpha: f32,
+    k_light: f32,
     beta: f32,
     dt: f32,
 }
@@ -73,20 +79,33 @@ impl Coef {
             gi: p.gamma_inh,
             gp: p.gamma_pas,
             alpha: p.alpha,
+            k_light: p.k_light,
             beta: p.beta,
             dt: p.dt,
         }
     }
 }
 
+/// The activator's production at light reading `light`: alpha, plus
+/// `k_light light` unless the gain is 0 (then alpha's own bits).
+#[inline(always)]
+fn production(c: Coef, light: f32) -> f32 {
+    if c.k_light == 0.0 {
+        c.alpha
+    } else {
+        c.alpha + c.k_light * light
+    }
+}
+
 // The one place the arithmetic is written. Arguments: left, own, right.
 // Transport and diffusion share the one division by 2s: the paper's terms
 // v (r - l) / (2s) + gamma (l - 2m + r) / (2s), summed before dividing, which
-// halves the divisions (the kernel's bottleneck).
+// halves the divisions (the kernel's bottleneck). `production` is the
+// function `production`'s value, computed once per ring when it is dark.
 #[inline(always)]
-fn act_next(c: Coef, l: f32, m: f32, r: f32, inh: f32) -> f32 {
+fn act_next(c: Coef, l: f32, m: f32, r: f32, inh: f32, production: f32) -> f32 {
     let qdot =
-        (c.v * (r - l) + c.ga * (l - 2.0 * m + r)) / c.two_s + (m - m * m * m - inh + c.alpha);
+        (c.v * (r - l) + c.ga * (l - 2.0 * m + r)) / c.two_s + (m - m * m * m - inh + production);
     qdot * c.dt + m
 }
 
@@ -103,16 +122,30 @@ fn pas_next(c: Coef, l: f32, m: f32, r: f32) -> f32 {
 }
 
 /// One explicit Euler step of one cell. `left` is cell m-1, `right` is cell
-/// m+1 (the paper's indices). Pure: depends on nothing but its arguments.
+/// m+1 (the paper's indices), `light` the cell's own reading. Pure: depends
+/// on nothing but its arguments.
 #[inline]
-pub fn step(own: Morphogens, left: Morphogens, right: Morphogens, p: &Params) -> Morphogens {
-    step_with(Coef::new(p), own, left, right)
+pub fn step(
+    own: Morphogens,
+    left: Morphogens,
+    right: Morphogens,
+    light: f32,
+    p: &Params,
+) -> Morphogens {
+    let c = Coef::new(p);
+    step_with(c, own, left, right, production(c, light))
 }
 
 #[inline(always)]
-fn step_with(c: Coef, own: Morphogens, left: Morphogens, right: Morphogens) -> Morphogens {
+fn step_with(
+    c: Coef,
+    own: Morphogens,
+    left: Morphogens,
+    right: Morphogens,
+    production: f32,
+) -> Morphogens {
     Morphogens {
-        act: act_next(c, left.act, own.act, right.act, own.inh),
+        act: act_next(c, left.act, own.act, right.act, own.inh, production),
         inh: inh_next(c, left.inh, own.inh, right.inh, own.act),
         pas: pas_next(c, left.pas, own.pas, right.pas),
     }
@@ -149,13 +182,17 @@ pub fn rest_state(p: &Params) -> Morphogens {
 }
 
 /// One step of a whole ring held as structure-of-arrays slices: cell i's
-/// left is i-1 and right is i+1, wrapping around. Bit-identical to calling
-/// [`step`] on each cell (same arithmetic in the same order). The two
-/// wrap-around cells are done apart so the interior loop vectorizes.
+/// left is i-1 and right is i+1, wrapping around; `light[i]` is cell i's
+/// reading, and an empty `light` is a dark ring (every reading 0).
+/// Bit-identical to calling [`step`] on each cell (same arithmetic in the
+/// same order). The two wrap-around cells are done apart so the interior
+/// loop vectorizes.
+#[allow(clippy::too_many_arguments)]
 pub fn step_ring(
     act: &[f32],
     inh: &[f32],
     pas: &[f32],
+    light: &[f32],
     next_act: &mut [f32],
     next_inh: &mut [f32],
     next_pas: &mut [f32],
@@ -167,6 +204,7 @@ pub fn step_ring(
         || next_act.len() != n
         || next_inh.len() != n
         || next_pas.len() != n
+        || !(light.is_empty() || light.len() == n)
     {
         return Err(ModelError::LengthMismatch);
     }
@@ -174,6 +212,8 @@ pub fn step_ring(
         return Err(ModelError::TooFewCells);
     }
     let c = Coef::new(p);
+    let dark = production(c, 0.0);
+    let production_at = |i: usize| light.get(i).map_or(dark, |&l| production(c, l));
     let cell = |i: usize| Morphogens {
         act: act[i],
         inh: inh[i],
@@ -181,7 +221,7 @@ pub fn step_ring(
     };
     // Wrap-around cells.
     for (i, l, r) in [(0, n - 1, 1), (n - 1, n - 2, 0)] {
-        let s = step_with(c, cell(i), cell(l), cell(r));
+        let s = step_with(c, cell(i), cell(l), cell(r), production_at(i));
         next_act[i] = s.act;
         next_inh[i] = s.inh;
         next_pas[i] = s.pas;
@@ -194,23 +234,34 @@ pub fn step_ring(
     let na = &mut next_act[1..m + 1];
     let ni = &mut next_inh[1..m + 1];
     let np = &mut next_pas[1..m + 1];
-    for i in 0..m {
-        na[i] = act_next(c, al[i], ac[i], ar[i], ic[i]);
-        ni[i] = inh_next(c, il[i], ic[i], ir[i], ac[i]);
-        np[i] = pas_next(c, pl[i], pc[i], pr[i]);
+    if light.is_empty() || c.k_light == 0.0 {
+        for i in 0..m {
+            na[i] = act_next(c, al[i], ac[i], ar[i], ic[i], dark);
+            ni[i] = inh_next(c, il[i], ic[i], ir[i], ac[i]);
+            np[i] = pas_next(c, pl[i], pc[i], pr[i]);
+        }
+    } else {
+        let lc = &light[1..m + 1];
+        for i in 0..m {
+            na[i] = act_next(c, al[i], ac[i], ar[i], ic[i], production(c, lc[i]));
+            ni[i] = inh_next(c, il[i], ic[i], ir[i], ac[i]);
+            np[i] = pas_next(c, pl[i], pc[i], pr[i]);
+        }
     }
     Ok(())
 }
 
-/// One step of a ring held as an array of cells, calling [`step`] per cell:
-/// the centralized reference loop.
+/// One step of a ring held as an array of cells, calling [`step`] per cell
+/// with its reading `light[i]` (empty: a dark ring): the centralized
+/// reference loop.
 pub fn step_cells(
     cur: &[Morphogens],
+    light: &[f32],
     next: &mut [Morphogens],
     p: &Params,
 ) -> Result<(), ModelError> {
     let n = cur.len();
-    if next.len() != n {
+    if next.len() != n || !(light.is_empty() || light.len() == n) {
         return Err(ModelError::LengthMismatch);
     }
     if n < 3 {
@@ -219,7 +270,7 @@ pub fn step_cells(
     for (i, out) in next.iter_mut().enumerate() {
         let l = cur[(i + n - 1) % n];
         let r = cur[(i + 1) % n];
-        *out = step(cur[i], l, r, p);
+        *out = step(cur[i], l, r, light.get(i).copied().unwrap_or(0.0), p);
     }
     Ok(())
 }
@@ -274,6 +325,7 @@ mod tests {
             gamma_inh: 2.0,
             gamma_pas: 3.0,
             alpha: 0.25,
+            k_light: 0.0,
             beta: 4.0,
             v: 1.0,
             s: 1.0,
@@ -291,7 +343,7 @@ mod tests {
             inh: 0.5,
             pas: 2.0,
         };
-        let n = step(own, left, right, &p);
+        let n = step(own, left, right, 0.0, &p);
         assert_eq!(
             n,
             Morphogens {
@@ -300,6 +352,21 @@ mod tests {
                 pas: 1.5
             }
         );
+
+        // Light: k_light = 0.5 at reading 0.5 adds 0.25 to the production:
+        // act qdot = 0.5 + (0.375 + 0.25) = 1.125, next = 0.5625 + 0.5;
+        // inhibitor and passive morphogen unchanged.
+        let lit = step(own, left, right, 0.5, &Params { k_light: 0.5, ..p });
+        assert_eq!(
+            lit,
+            Morphogens {
+                act: 1.0625,
+                inh: 0.875,
+                pas: 1.5
+            }
+        );
+        // At gain 0 any reading gives the dark bits.
+        assert_eq!(step(own, left, right, 1.0, &p), n);
 
         // Diffusion alone, uneven neighbours: v = 0, alpha = 0, beta = 0.
         // own = (0,0,0), left = (1, 2, 4), right = (3, 2, 0)
@@ -324,6 +391,7 @@ mod tests {
                 inh: 2.0,
                 pas: 0.0,
             },
+            0.0,
             &p2,
         );
         assert_eq!(
@@ -343,7 +411,7 @@ mod tests {
         assert!((r.act - 0.1).abs() < 1e-7);
         assert_eq!(r.act, r.inh);
         assert!((r.pas - core::f32::consts::TAU / 36.0).abs() < 1e-9);
-        let n = step(r, r, r, &p);
+        let n = step(r, r, r, 0.0, &p);
         assert!((n.act - r.act).abs() < 1e-8 && n.inh == r.inh && n.pas == r.pas);
         assert_eq!(cbrt(-27.0), -3.0);
         assert_eq!(cbrt(8.0), 2.0);
@@ -358,7 +426,7 @@ mod tests {
         let mut o2 = [0.0f32; 3];
         let mut short = [0.0f32; 2];
         assert_eq!(
-            step_ring(&a, &a, &a, &mut o, &mut o2, &mut short, &p),
+            step_ring(&a, &a, &a, &[], &mut o, &mut o2, &mut short, &p),
             Err(ModelError::LengthMismatch)
         );
         let s2 = [0.0f32; 2];
@@ -366,7 +434,7 @@ mod tests {
         let mut t2 = [0.0f32; 2];
         let mut t3 = [0.0f32; 2];
         assert_eq!(
-            step_ring(&s2, &s2, &s2, &mut t1, &mut t2, &mut t3, &p),
+            step_ring(&s2, &s2, &s2, &[], &mut t1, &mut t2, &mut t3, &p),
             Err(ModelError::TooFewCells)
         );
     }

@@ -61,6 +61,7 @@ pub use output::{NeighbourStatus, TickOutput, WireBuf};
 
 use crate::angle::{command, joint_angle};
 use crate::band::Band;
+use crate::light::{self, ReadingError};
 use crate::model::{step, Morphogens};
 use crate::params::{ParamError, Params};
 use crate::wire::{Flags, Frame, FrameDecoder, WireStats};
@@ -131,6 +132,8 @@ pub struct Cell {
     band: Band,
     /// Ticks since the last step (lockstep, placed).
     stalled: u32,
+    /// The light reading the next step takes ([`Cell::set_light`]).
+    light: f32,
     stats: CellStats,
 }
 
@@ -165,6 +168,7 @@ impl Cell {
             decoders: [FrameDecoder::new(), FrameDecoder::new()],
             band: Band::of(&config.params),
             stalled: 0,
+            light: 0.0,
             stats: CellStats::default(),
         })
     }
@@ -333,7 +337,7 @@ impl Cell {
     }
 
     fn advance(&mut self, left: Morphogens, right: Morphogens) {
-        let next = step(self.cur, left, right, &self.config.params);
+        let next = step(self.cur, left, right, self.light, &self.config.params);
         self.prev = self.cur;
         self.cur = next;
         self.step = self.step.wrapping_add(1);
@@ -402,6 +406,21 @@ impl Cell {
             self.reboot();
         }
         Ok(())
+    }
+
+    /// The light reading the cell's next steps take, from its own sensor
+    /// (a board's [`crate::light::LightSensor`], the host's emulated one),
+    /// checked against [`crate::light::READING`]; a reading outside it is
+    /// refused and the cell keeps its last one. A cell starts dark (0) and
+    /// keeps its reading over a reboot: the light is the world's.
+    pub fn set_light(&mut self, reading: f32) -> Result<(), ReadingError> {
+        self.light = light::check(reading)?;
+        Ok(())
+    }
+
+    /// The light reading the next step takes.
+    pub fn light(&self) -> f32 {
+        self.light
     }
 
     /// Sets the actuator's torque state, reported in the frame flags.

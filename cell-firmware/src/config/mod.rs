@@ -377,6 +377,9 @@ impl Block {
             gamma_inh: f32_at(b, field::GAMMA_INH),
             gamma_pas: f32_at(b, field::GAMMA_PAS),
             alpha: f32_at(b, field::ALPHA),
+            // Layout 1 has no room for the light gain: a board reads its
+            // sensor, and its chemistry takes the reading with gain 0.
+            k_light: 0.0,
             beta: f32_at(b, field::BETA),
             v: f32_at(b, field::V),
             s: f32_at(b, field::S),
@@ -420,7 +423,8 @@ impl Block {
 
     /// The block's bytes, CRC included. Writes what it is given: a block
     /// [`Block::parse`] would reject (e.g. invalid parameters) is emitted
-    /// as is.
+    /// as is. Layout 1 has no field for `k_light`: it reads back as 0, and
+    /// the host refuses to start a QEMU cell with another gain.
     pub fn emit(&self) -> [u8; LEN] {
         let mut b = [0u8; LEN];
         let mut put = |f: field::Field, bytes: &[u8]| b[f].copy_from_slice(bytes);

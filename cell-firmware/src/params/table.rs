@@ -60,6 +60,15 @@ parameters! {
             paper: 0.001,
             why: "stimulation; at rest every joint turns by 2 pi/N + alpha^(1/3) rad, which alpha <= 1 keeps inside the +-2 rad joint limits for 7 or more cells",
         },
+        /// Light gain: the cell's light reading `I` (a fraction of its
+        /// sensor's full scale, [`crate::light::READING`]) adds `k_light I`
+        /// to the activator's production, next to alpha.
+        k_light: f32 {
+            unit: "1/s",
+            bound: Bound::closed(-ALPHA_MAX, ALPHA_MAX),
+            paper: 0.0,
+            why: "light gain; a reading I in [0, 1] adds k_light I to the activator's production, so |k_light| <= 1 moves it by at most alpha's own range; 0 is the dark cell",
+        },
         /// Inhibition rate.
         beta: f32 {
             unit: "1/s",
