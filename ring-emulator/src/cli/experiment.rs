@@ -48,7 +48,7 @@ pub enum FailureOrderArg {
 #[derive(Args, Debug)]
 #[command(after_help = JOB_STOP_HELP)]
 pub struct ExperimentArgs {
-    /// Which experiment: wave-speed, lobe-size, lobe-count or failure.
+    /// Which experiment: wave-speed, lobe-size, lobe-count, failure or light.
     #[arg(value_parser = parse_kind)]
     kind: Kind,
     #[command(flatten)]
@@ -141,6 +141,13 @@ pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
             s.omega_ce_std,
             s.lobes,
             s.turning_distance
+        );
+    }
+    for (s, d) in out.steps.iter().filter_map(|s| s.drift.map(|d| (s, d))) {
+        println!(
+            "k_light {:>+6}: centroid ({:+.4}, {:+.4}) -> ({:+.4}, {:+.4}) m, towards the light {:+.3} mm/s, across {:+.3} mm/s, speed {:.3} mm/s",
+            s.value, d.from[0], d.from[1], d.to[0], d.to[1],
+            1e3 * d.toward_light, 1e3 * d.across, 1e3 * d.speed
         );
     }
     if let Some(p) = &out.path {

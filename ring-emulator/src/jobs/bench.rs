@@ -77,7 +77,7 @@ pub(crate) fn kernel_throughput(cells: usize) -> KernelFigure {
     for _ in 0..3 {
         let t0 = Instant::now();
         for _ in 0..steps {
-            let _ = step_ring(&act, &inh, &pas, &mut na, &mut ni, &mut np, &p);
+            let _ = step_ring(&act, &inh, &pas, &[], &mut na, &mut ni, &mut np, &p);
             std::mem::swap(&mut act, &mut na);
             std::mem::swap(&mut inh, &mut ni);
             std::mem::swap(&mut pas, &mut np);

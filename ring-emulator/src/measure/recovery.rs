@@ -136,7 +136,7 @@ impl Recovery {
     /// After each tick of `ring`: steps the clean twin, looks every few
     /// ticks.
     pub fn observe(&mut self, ring: &Ring) {
-        if self.reference.step(&self.params).is_ok() {
+        if self.reference.step(&self.params, ring.light()).is_ok() {
             self.remember();
         }
         for (i, f) in self.followed.iter_mut().enumerate() {

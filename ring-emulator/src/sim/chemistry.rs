@@ -58,10 +58,11 @@ impl RingChemistry {
         }
     }
 
-    /// One step of every cell with parameters `p`.
-    pub fn step(&mut self, p: &Params) -> Result<(), ModelError> {
+    /// One step of every cell with parameters `p`, cell i reading
+    /// `light[i]` (empty: a dark ring).
+    pub fn step(&mut self, p: &Params, light: &[f32]) -> Result<(), ModelError> {
         let [na, ni, np] = &mut self.next;
-        step_ring(&self.act, &self.inh, &self.pas, na, ni, np, p)?;
+        step_ring(&self.act, &self.inh, &self.pas, light, na, ni, np, p)?;
         std::mem::swap(&mut self.act, na);
         std::mem::swap(&mut self.inh, ni);
         std::mem::swap(&mut self.pas, np);

@@ -11,7 +11,7 @@
 //! thread on the 2-core machines here, so the engine is single-threaded.
 
 use cell_firmware::{
-    Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, Side, WireStats,
+    Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, ReadingError, Params, Side, WireStats,
 };
 
 use super::link::{LineConfig, LinkError, Nanos, Uart};
@@ -144,6 +144,16 @@ impl Node {
         match &mut self.brain {
             Brain::Host(c) => c.set_params(p).map(|()| true),
             Brain::Qemu(_) => Ok(false),
+        }
+    }
+
+    /// The cell's light reading, checked. A QEMU cell has no light input
+    /// (its ring refuses a gain other than 0, see `RingError::QemuHasNoLight`),
+    /// so it drops it.
+    pub(crate) fn set_light(&mut self, reading: f32) -> Result<(), ReadingError> {
+        match &mut self.brain {
+            Brain::Host(c) => c.set_light(reading),
+            Brain::Qemu(_) => cell_firmware::light::check(reading).map(drop),
         }
     }
 

@@ -104,7 +104,7 @@ impl Cells {
         for _ in 0..cells.prerun {
             cells
                 .chem
-                .step(&cells.params)
+                .step(&cells.params, &[])
                 .map_err(DriveError::Chemistry)?;
         }
         Ok(cells)
@@ -139,7 +139,7 @@ impl Cells {
                 }
             }
             self.chem
-                .step(&self.params)
+                .step(&self.params, &[])
                 .map_err(DriveError::Chemistry)?;
         }
         Ok(torque)

@@ -6,7 +6,12 @@
 //! - `lobe-count`: gamma_act = 0.4, 0.9, 1.3;
 //! - `failure`: servo torque turned off one cell more per step, 0 to N
 //!   failed, once in sequence around the chain and once in seeded random
-//!   order (two continuous runs from the same start).
+//!   order (two continuous runs from the same start);
+//! - `light`: k_light = -0.004 to 0.004 with every cell reading a linear
+//!   light gradient along +x ([`light`]); each step also gives the
+//!   centroid's drift. The gains are small because the production they
+//!   add to is: at |alpha + k_light I| of about 0.0025 the calibrated
+//!   3-lobe ring stops making lobes (docs/calibration.md, "Light").
 //!
 //! Every run starts with a warm-up at the base parameters (the preset, plus
 //! beta = 225 for wave-speed), because the 3-lobe pattern needs about 250 s
@@ -27,6 +32,7 @@
 //! Sign: the paper's transport term moves the pattern towards lower cell
 //! index, so `omega_mc` is negative for v > 0 here; the paper's figures show
 //! the mirror image.
+pub mod light;
 pub mod morphospace;
 mod plots;
 mod runner;
@@ -77,6 +83,8 @@ pub enum Kind {
     LobeCount,
     /// Servo torque off one cell more per step.
     Failure,
+    /// Steps in the light gain k_light under a light gradient.
+    Light,
 }
 
 impl Kind {
@@ -93,6 +101,7 @@ impl Kind {
             Kind::LobeSize => "beta",
             Kind::LobeCount => "gamma_act",
             Kind::Failure => "failed",
+            Kind::Light => "k_light",
         }
     }
 
@@ -103,6 +112,7 @@ impl Kind {
             Kind::LobeSize => vec![100.0, 225.0, 300.0, 500.0],
             Kind::LobeCount => vec![0.4, 0.9, 1.3],
             Kind::Failure => (0..=cells).map(f64::from).collect(),
+            Kind::Light => vec![-0.004, -0.002, -0.001, 0.0, 0.001, 0.002, 0.004],
         }
     }
 
@@ -257,6 +267,9 @@ pub struct StepResult {
     pub amplitude: f64,
     /// Mean turning distance to the regular N-gon (rad).
     pub turning_distance: f64,
+    /// light: how the centroid moved over the settled half.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drift: Option<light::Drift>,
 }
 
 /// One row of `timeseries.csv`: means over a block of [`BLOCK_DT`].
@@ -571,6 +584,7 @@ fn run_step(
     let half = (spec.step_seconds / 2.0 / dt).round() * dt;
     r.advance(half, "step", i as i64, v, None)?;
     r.recorder.start_window();
+    let (settled_from, centroid_from) = (r.ring.time_s(), light::centroid(r.ring.body().positions()));
     let mut acc = StepAcc::default();
     r.advance(
         spec.step_seconds - half,
@@ -580,6 +594,10 @@ fn run_step(
         Some(&mut acc),
     )?;
     let w = r.recorder.window_summary();
+    let drift = (spec.kind == Kind::Light).then(|| {
+        let to = light::centroid(r.ring.body().positions());
+        light::Drift::new(centroid_from, to, r.ring.time_s() - settled_from)
+    });
     let pv = f64::from(r.ring.config().params.v);
     let ps = f64::from(r.ring.config().params.s);
     Ok(StepResult {
@@ -599,6 +617,7 @@ fn run_step(
         lobes: acc.lobes() as u32,
         amplitude: mean_or_nan(&acc.amplitude),
         turning_distance: mean_or_nan(&acc.turning),
+        drift,
     })
 }
 

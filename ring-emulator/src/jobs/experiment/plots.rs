@@ -18,6 +18,7 @@ fn step_label(kind: Kind, v: f64) -> String {
         Kind::WaveSpeed => format!("v = {v}"),
         Kind::LobeSize => format!("β = {v}"),
         Kind::LobeCount => format!("γ_act = {v}"),
+        Kind::Light => format!("k_light = {v}"),
     }
 }
 
@@ -27,6 +28,7 @@ fn axis_label(kind: Kind) -> &'static str {
         Kind::LobeSize => "inhibition rate β",
         Kind::LobeCount => "activator diffusion γ_act",
         Kind::Failure => "number of failed motors",
+        Kind::Light => "light gain k_light (1/s)",
     }
 }
 
@@ -300,6 +302,9 @@ pub(super) fn write_figures(
     }
     if let Some(path) = &out.path {
         path_figure(dir, spec, &physics, path)?;
+    }
+    if spec.kind == Kind::Light {
+        super::light::drift_figure(dir, spec, &physics, &out.steps)?;
     }
     Ok(())
 }

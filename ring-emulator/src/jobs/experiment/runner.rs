@@ -3,7 +3,7 @@
 
 use nalgebra::Point2;
 
-use super::{CellPath, ExperimentSpec, Row, BLOCK_DT, SAMPLE_DT};
+use super::{light, CellPath, ExperimentSpec, Kind, Row, BLOCK_DT, SAMPLE_DT};
 use crate::jobs::error::{metrics_at, JobError};
 use crate::jobs::guard::Stop;
 use crate::measure::recorder::RecorderConfig;
@@ -44,6 +44,8 @@ pub(super) struct Runner<'a> {
     stop: &'a Stop,
     ticks_done: u64,
     until_sample: u64,
+    /// light: every cell's reading, set before each tick.
+    readings: Option<Vec<f32>>,
 }
 
 #[derive(Default)]
@@ -87,6 +89,7 @@ impl<'a> Runner<'a> {
             stop,
             ticks_done: 0,
             until_sample: sample_every,
+            readings: (spec.kind == Kind::Light).then(|| Vec::with_capacity(n)),
         };
         r.sample()?;
         Ok(r)
@@ -102,6 +105,9 @@ impl<'a> Runner<'a> {
 
     /// One tick; returns the new sample if one was taken.
     fn tick(&mut self) -> Result<Option<Sample>, JobError> {
+        if let Some(readings) = &mut self.readings {
+            light::set_readings(&mut self.ring, readings)?;
+        }
         self.ring.tick()?;
         self.ticks_done += 1;
         if self.ticks_done & 4095 == 0 {

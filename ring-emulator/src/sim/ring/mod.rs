@@ -17,7 +17,7 @@
 
 use cell_firmware::{
     config::Board, frames_per_tick, Cell, CellConfig, JointLimits, ModelError, Morphogens,
-    ParamError, Params, Side, SyncMode, WireStats,
+    ParamError, Params, ReadingError, Side, SyncMode, WireStats,
 };
 use hal_dynamixel::BusError;
 
@@ -252,6 +252,33 @@ pub enum RingError {
     /// Links exist only in fidelity mode.
     #[error("links exist only in fidelity mode")]
     NoLinks,
+    /// A QEMU cell cannot sense light.
+    #[error(
+        "QEMU cell {cell} cannot sense light (k_light = {k_light}): its config block has no field for the gain and its host link carries only the clock token; run the light with host cells or k_light = 0"
+    )]
+    QemuHasNoLight {
+        /// The cell.
+        cell: usize,
+        /// The gain asked for.
+        k_light: f32,
+    },
+    /// Not one light reading per cell.
+    #[error("{got} light readings for a ring of {cells} cells")]
+    LightCount {
+        /// Readings given.
+        got: usize,
+        /// Cells in the ring.
+        cells: usize,
+    },
+    /// A light reading out of its bound.
+    #[error("cell {cell}'s light reading")]
+    Light {
+        /// The cell.
+        cell: usize,
+        /// The broken bound.
+        #[source]
+        error: ReadingError,
+    },
 }
 
 enum Engine {
@@ -273,6 +300,8 @@ pub struct Ring {
     goal_ticks: Vec<u32>,
     goals: Vec<f64>,
     enabled: Vec<bool>,
+    /// Every cell's light reading ([`Ring::set_light`]).
+    light: Vec<f32>,
 }
 
 impl Ring {
@@ -295,6 +324,11 @@ impl Ring {
                         cell,
                         cells: n,
                     });
+                }
+                if let (Some(&cell), k_light) = (qemu_ids.first(), cfg.params.k_light) {
+                    if k_light != 0.0 {
+                        return Err(RingError::QemuHasNoLight { cell, k_light });
+                    }
                 }
                 let mut cells = Vec::with_capacity(n);
                 for (i, c) in configs.iter().enumerate() {
@@ -340,6 +374,7 @@ impl Ring {
             goal_ticks: vec![0; n],
             goals: vec![0.0; n],
             enabled: vec![true; n],
+            light: vec![0.0; n],
         })
     }
 
@@ -485,7 +520,9 @@ impl Ring {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
             Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
-            Engine::Fast(r) => r.step(&self.cfg.params).map_err(RingError::Chemistry)?,
+            Engine::Fast(r) => r
+                .step(&self.cfg.params, &self.light)
+                .map_err(RingError::Chemistry)?,
         }
         self.tick += 1;
         if self.tick.is_multiple_of(self.physics_every) {
@@ -635,5 +672,6 @@ impl Ring {
     }
 }
 
+mod light;
 #[cfg(test)]
 mod tests;

@@ -1,0 +1,115 @@
+//! The light each cell's sensor reads, fed by the host to the emulated
+//! cells: the same readings reach the fast kernel and every fidelity cell,
+//! so the two modes step with the same bits.
+
+use super::{Engine, Ring, RingError};
+
+impl Ring {
+    /// Every cell's light reading from the next tick on, cell i's as
+    /// `readings[i]`, each checked against `cell_firmware::light::READING`
+    /// (0 to 1, the sensor's full scale). On an error nothing changes.
+    /// A step takes the readings set before the tick that takes it.
+    pub fn set_light(&mut self, readings: &[f32]) -> Result<(), RingError> {
+        if readings.len() != self.n {
+            return Err(RingError::LightCount {
+                got: readings.len(),
+                cells: self.n,
+            });
+        }
+        for (cell, &r) in readings.iter().enumerate() {
+            cell_firmware::light::check(r).map_err(|error| RingError::Light { cell, error })?;
+        }
+        if let Engine::Fidelity(f) = &mut self.engine {
+            for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
+                node.set_light(r)
+                    .map_err(|error| RingError::Light { cell, error })?;
+            }
+        }
+        self.light.copy_from_slice(readings);
+        Ok(())
+    }
+
+    /// Every cell's light reading as last set (0 until then).
+    pub fn light(&self) -> &[f32] {
+        &self.light
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Mode, RingConfig};
+    use super::*;
+    use cell_firmware::{Morphogens, Params, Preset};
+
+    fn lit(k_light: f32) -> RingConfig {
+        RingConfig::new(Params {
+            k_light,
+            ..Preset::Calibrated3Lobes.params(12)
+        })
+    }
+
+    fn bits(m: Morphogens) -> [u32; 3] {
+        [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
+    }
+
+    fn gradient(n: usize) -> Vec<f32> {
+        (0..n).map(|i| i as f32 / (n - 1) as f32).collect()
+    }
+
+    #[test]
+    fn readings_are_checked_and_a_refused_set_changes_nothing() {
+        let mut ring = Ring::new(lit(0.5), Mode::Fast).unwrap();
+        let e = ring.set_light(&[0.5; 11]).unwrap_err();
+        assert_eq!(e.to_string(), "11 light readings for a ring of 12 cells");
+        let mut bad = vec![0.25; 12];
+        bad[7] = -0.5;
+        let e = ring.set_light(&bad).unwrap_err();
+        assert_eq!(e.to_string(), "cell 7's light reading");
+        let cause = std::error::Error::source(&e).unwrap().to_string();
+        assert!(cause.contains("from 0 to 1") && cause.contains("-0.5"), "{cause}");
+        for v in [f32::NAN, f32::INFINITY, 1.5] {
+            bad[7] = v;
+            assert!(ring.set_light(&bad).is_err());
+        }
+        assert_eq!(ring.light(), &[0.0; 12]);
+        ring.set_light(&gradient(12)).unwrap();
+        assert_eq!(ring.light(), &gradient(12)[..]);
+    }
+
+    #[test]
+    fn fast_and_fidelity_step_the_lit_ring_with_the_same_bits() {
+        let mut fid = Ring::new(lit(-0.3), Mode::Fidelity).unwrap();
+        let mut fast = Ring::new(lit(-0.3), Mode::Fast).unwrap();
+        fid.set_light(&gradient(12)).unwrap();
+        fast.set_light(&gradient(12)).unwrap();
+        let mut dark = Ring::new(lit(-0.3), Mode::Fast).unwrap();
+        for _ in 0..400 {
+            fid.tick().unwrap();
+            dark.tick().unwrap();
+        }
+        let k = fid.step_number(0);
+        assert!((0..12).all(|i| fid.step_number(i) == k) && k > 390);
+        while fast.step_number(0) < k {
+            fast.tick().unwrap();
+        }
+        for i in 0..12 {
+            assert_eq!(bits(fid.morphogens(i)), bits(fast.morphogens(i)), "cell {i}");
+        }
+        // And the light did something.
+        assert!((0..12).any(|i| fid.morphogens(i).act != dark.morphogens(i).act));
+    }
+
+    #[test]
+    fn zero_gain_ignores_the_light() {
+        let mut lit_ring = Ring::new(lit(0.0), Mode::Fast).unwrap();
+        let mut dark = Ring::new(lit(0.0), Mode::Fast).unwrap();
+        lit_ring.set_light(&[1.0; 12]).unwrap();
+        for _ in 0..200 {
+            lit_ring.tick().unwrap();
+            dark.tick().unwrap();
+        }
+        for i in 0..12 {
+            assert_eq!(bits(lit_ring.morphogens(i)), bits(dark.morphogens(i)));
+        }
+    }
+}
