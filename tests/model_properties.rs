@@ -23,18 +23,20 @@ fn params() -> impl Strategy<Value = Params> {
         (-1.0f32..1.0, 0.0f32..600.0, -3.0f32..3.0),
         (0.25f32..2.0, 1e-5f32..1e-3, -1.0f32..1.0),
     )
-        .prop_map(|((ga, gi, gp), (alpha, beta, v), (s, dt, k_light))| Params {
-            gamma_act: ga,
-            gamma_inh: gi,
-            gamma_pas: gp,
-            alpha,
-            k_light,
-            beta,
-            v,
-            s,
-            dt,
-            cells: 36,
-        })
+        .prop_map(
+            |((ga, gi, gp), (alpha, beta, v), (s, dt, k_light))| Params {
+                gamma_act: ga,
+                gamma_inh: gi,
+                gamma_pas: gp,
+                alpha,
+                k_light,
+                beta,
+                v,
+                s,
+                dt,
+                cells: 36,
+            },
+        )
 }
 
 fn morphogens() -> impl Strategy<Value = Morphogens> {

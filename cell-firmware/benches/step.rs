@@ -25,7 +25,17 @@ fn bench(c: &mut Criterion) {
         let (mut na, mut ni, mut np) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         g.bench_function(BenchmarkId::new("step_ring", n), |b| {
             b.iter(|| {
-                step_ring(&act, &inh, &pas, &[], &mut na, &mut ni, &mut np, black_box(&p)).unwrap();
+                step_ring(
+                    &act,
+                    &inh,
+                    &pas,
+                    &[],
+                    &mut na,
+                    &mut ni,
+                    &mut np,
+                    black_box(&p),
+                )
+                .unwrap();
                 std::mem::swap(&mut act, &mut na);
                 std::mem::swap(&mut inh, &mut ni);
                 std::mem::swap(&mut pas, &mut np);

@@ -26,7 +26,17 @@ fn main() {
         let iters = 4_000_000_000 / n;
         let (t0, w0) = (cpu_secs(), std::time::Instant::now());
         for _ in 0..iters {
-            step_ring(&act, &inh, &pas, &[], &mut na, &mut ni, &mut np, black_box(&p)).unwrap();
+            step_ring(
+                &act,
+                &inh,
+                &pas,
+                &[],
+                &mut na,
+                &mut ni,
+                &mut np,
+                black_box(&p),
+            )
+            .unwrap();
             std::mem::swap(&mut act, &mut na);
             std::mem::swap(&mut inh, &mut ni);
             std::mem::swap(&mut pas, &mut np);

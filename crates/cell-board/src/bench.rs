@@ -34,6 +34,7 @@ pub fn run(block: &Block, clk: &impl Clock, out: &mut impl core::fmt::Write) {
             black_box(m),
             black_box(nb),
             black_box(nb),
+            black_box(0.0),
             black_box(&p),
         ));
     }

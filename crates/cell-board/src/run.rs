@@ -5,7 +5,7 @@
 //! write).
 
 use cell_firmware::config::{Block, ConfigError};
-use cell_firmware::{Cell, ParamError, Side};
+use cell_firmware::{Cell, LightSensor, ParamError, Side};
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, ReadReady, Write};
 use hal_dynamixel::bus::{Bus, BusConfig};
@@ -179,7 +179,9 @@ pub struct Links<L, R, K> {
 ///    cell; then a tick when due: once at start, then per [`Pacer`] (new
 ///    frames from both sides, or the tick period) or, with the host clock,
 ///    per [`HostClock`] token.
-/// 3. A tick: `cell.tick()`, its frames written left and right, then the
+/// 3. A tick: the light sensor read into the cell (`Cell::set_light`; a
+///    reading out of its bound is refused and the cell keeps its last),
+///    `cell.tick()`, its frames written left and right, then the
 ///    supervisor's tick: poll or recovery when due, then
 ///    `GOAL_POSITION = goal`, the tick's last packet. Its events are
 ///    printed (`servo <id>: hardware alert: overload`, `reboot`, `up`);
@@ -188,13 +190,14 @@ pub struct Links<L, R, K> {
 ///    <g>, state <act> <inh> <pas>` (f32 bits in hex) and the link, bus
 ///    and servo counters, then [`Exit::Done`].
 #[allow(clippy::too_many_arguments)]
-pub fn run<L, R, K, S, C, P, O, B>(
+pub fn run<L, R, K, S, C, P, O, B, G>(
     block: &Block,
     links: &mut Links<L, R, K>,
     bus: &mut Bus<S, C, P, BUS_BUF>,
     clock: &C,
     out: &mut O,
     board: &mut B,
+    light: &mut G,
 ) -> Exit
 where
     L: Read + ReadReady + Write,
@@ -205,6 +208,7 @@ where
     P: OutputPin,
     O: core::fmt::Write,
     B: Board,
+    G: LightSensor,
 {
     let b = &block.board;
     let mut cell = match Cell::new(block.cell) {
@@ -292,6 +296,7 @@ where
             }
         }
         first = false;
+        let _ = cell.set_light(light.read());
         let tick = cell.tick();
         if links.left.write_all(tick.to_left.as_bytes()).is_err() {
             write_errors = write_errors.wrapping_add(1);

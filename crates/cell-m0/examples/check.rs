@@ -91,6 +91,7 @@ fn step_vectors() -> Vec<StepVector> {
                     gamma_inh: base.gamma_inh * uniform(&mut r, 0.0, 2.0),
                     gamma_pas: base.gamma_pas * uniform(&mut r, 0.0, 2.0),
                     alpha: base.alpha * uniform(&mut r, 0.0, 2.0),
+                    k_light: 0.0,
                     beta: base.beta * uniform(&mut r, 0.0, 2.0),
                     v: uniform(&mut r, -2.0, 2.0),
                     s: uniform(&mut r, 0.5, 1.5),
@@ -114,6 +115,7 @@ fn step_vectors() -> Vec<StepVector> {
                     gamma_inh: finite(&mut r),
                     gamma_pas: finite(&mut r),
                     alpha: finite(&mut r),
+                    k_light: 0.0,
                     beta: finite(&mut r),
                     v: finite(&mut r),
                     s: finite(&mut r),
@@ -262,7 +264,7 @@ fn run(elf: &Path, dir: &Path) -> Result<(), String> {
     // Step vectors.
     let (mut equal, mut nans) = (0u32, 0u32);
     for (i, v) in vectors.iter().enumerate() {
-        let m = step(v.own, v.left, v.right, &v.params);
+        let m = step(v.own, v.left, v.right, 0.0, &v.params);
         let want = [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()];
         let line = lines
             .iter()

@@ -108,6 +108,8 @@ impl StepVector {
                 gamma_inh: f(1),
                 gamma_pas: f(2),
                 alpha: f(3),
+                // The vectors carry no light: the dark step.
+                k_light: 0.0,
                 beta: f(4),
                 v: f(5),
                 s: f(6),

@@ -80,7 +80,7 @@ fn run(out: &mut Out, clk: &cell_board::systick::SysTickClock) -> Result<(), Err
     for i in 0..header.steps {
         f.read_exact(&mut v)?;
         let s = StepVector::parse(&v);
-        let m = step(s.own, s.left, s.right, &s.params);
+        let m = step(s.own, s.left, s.right, 0.0, &s.params);
         writeln!(
             out,
             "step {i} {:08x} {:08x} {:08x}",

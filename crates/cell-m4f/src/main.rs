@@ -88,7 +88,11 @@ fn main() -> ! {
         right,
         clock_line,
     };
-    match run::run(&block, &mut links, &mut bus, &clk, &mut out, &mut M4f) {
+    // The MPS2 board has no light sensor: the cell reads dark.
+    let mut light = cell_firmware::light::Dark;
+    match run::run(
+        &block, &mut links, &mut bus, &clk, &mut out, &mut M4f, &mut light,
+    ) {
         Exit::Done => debug::exit(debug::EXIT_SUCCESS),
         Exit::HostSilent => debug::exit(debug::EXIT_FAILURE),
         // Block::parse validated them (the defaults are a valid preset).

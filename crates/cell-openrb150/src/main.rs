@@ -12,10 +12,11 @@
 
 use core::fmt::Write as _;
 
+use atsamd_hal::adc::{Accumulation, Adc, Adc0, AdcBuilder, AdcResolution, Prescaler, Reference};
 use atsamd_hal::clock::{ClockGenId, ClockSource, GenericClockController};
 use atsamd_hal::ehal::digital::OutputPin as _;
 use atsamd_hal::fugit::RateExtU32 as _;
-use atsamd_hal::gpio::Pins;
+use atsamd_hal::gpio::{AlternateB, Pin, Pins, PA02};
 use atsamd_hal::pac::{self, interrupt, Interrupt};
 use atsamd_hal::sercom::uart::{self, BaudMode, Flags, Oversampling, Status, ValidConfig};
 use atsamd_hal::sercom::{Sercom2, Sercom3, Sercom5};
@@ -24,6 +25,7 @@ use cell_board::irq_serial::{self as irq, IrqUart, IsrSide, Port, Rings, RxError
 use cell_board::run::{self, Exit, Links, BUS_BUF};
 use cell_board::systick::{self, SysTickClock};
 use cell_firmware::config::{Block, LEN};
+use cell_firmware::light::{self, Dark, LightSensor};
 use cell_openrb150::CONFIG_ADDR;
 use cortex_m::peripheral::NVIC;
 use cortex_m_rt::entry;
@@ -150,6 +152,35 @@ struct OpenRb {
     watchdog: Watchdog,
 }
 
+/// The cell's light sensor: a photodiode's amplifier on A0 (PA02, AIN0),
+/// one 12-bit conversion per tick against VDDANA / 2 (the ADC's full
+/// scale, a reading of 1).
+struct AdcLight {
+    adc: Adc<Adc0>,
+    pin: Pin<PA02, AlternateB>,
+}
+
+impl LightSensor for AdcLight {
+    fn read(&mut self) -> f32 {
+        light::from_adc(self.adc.read(&mut self.pin), 12)
+    }
+}
+
+/// The ADC sensor, or dark if the ADC did not come up.
+enum Light {
+    Adc(AdcLight),
+    Dark(Dark),
+}
+
+impl LightSensor for Light {
+    fn read(&mut self) -> f32 {
+        match self {
+            Light::Adc(a) => a.read(),
+            Light::Dark(d) => d.read(),
+        }
+    }
+}
+
 impl run::Board for OpenRb {
     fn pass(&mut self) {
         self.watchdog.feed();
@@ -208,6 +239,7 @@ fn main() -> ! {
     let _ = dxl_power.set_high();
     let mut led = pins.pb08.into_push_pull_output();
     let _ = led.set_high();
+    let light_pin = pins.pa02.into_alternate::<atsamd_hal::gpio::B>();
 
     let gclk0 = clocks.gclk0();
     let (Some(c2), Some(c3), Some(c5)) = (
@@ -307,7 +339,28 @@ fn main() -> ! {
         clock_line: run::NoLine,
     };
     let mut board = OpenRb { watchdog };
-    let exit = run::run(&block, &mut links, &mut bus, &clk, &mut out, &mut board);
+    // GCLK0 (48 MHz) / 32 = 1.5 MHz, inside the ADC's 2.1 MHz.
+    let adc = clocks.adc(&gclk0).and_then(|c| {
+        AdcBuilder::new(Accumulation::single(AdcResolution::_12))
+            .with_clock_cycles_per_sample(5)
+            .with_clock_divider(Prescaler::Div32)
+            .with_vref(Reference::Intvcc1)
+            .enable(p.adc, &mut p.pm, &c)
+            .ok()
+    });
+    let mut light = match adc {
+        Some(adc) => Light::Adc(AdcLight {
+            adc,
+            pin: light_pin,
+        }),
+        None => {
+            let _ = writeln!(out, "light: no ADC clock, reading dark");
+            Light::Dark(Dark)
+        }
+    };
+    let exit = run::run(
+        &block, &mut links, &mut bus, &clk, &mut out, &mut board, &mut light,
+    );
     let _ = writeln!(
         out,
         "stopped: {}",

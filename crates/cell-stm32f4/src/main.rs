@@ -19,6 +19,7 @@ use cell_board::irq_serial::{self as irq, IsrSide, Port, Rings, Slot, Stats};
 use cell_board::run::{self, Exit, Links, BUS_BUF};
 use cell_board::systick::{self, SysTickClock};
 use cell_firmware::config::{Block, LEN};
+use cell_firmware::light;
 use cell_stm32f4::CONFIG_ADDR;
 use cortex_m_rt::entry;
 use hal_dynamixel::bus::{Bus, NoPin};
@@ -32,6 +33,23 @@ use stm32f4xx_hal::watchdog::IndependentWatchdog;
 
 use crate::console::Console;
 use crate::usart::{tc, Usart};
+
+/// The cell's light sensor: a photodiode's amplifier on PA1 (ADC1_IN1),
+/// one 12-bit conversion per tick (480 cycles of sampling), VDDA full scale
+/// a reading of 1.
+#[cfg(not(feature = "qemu"))]
+struct AdcLight {
+    adc: stm32f4xx_hal::adc::Adc<pac::ADC1>,
+    pin: stm32f4xx_hal::gpio::PA1<stm32f4xx_hal::gpio::Analog>,
+}
+
+#[cfg(not(feature = "qemu"))]
+impl light::LightSensor for AdcLight {
+    fn read(&mut self) -> f32 {
+        use stm32f4xx_hal::adc::config::SampleTime;
+        light::from_adc(self.adc.convert(&self.pin, SampleTime::Cycles_480), 12)
+    }
+}
 
 /// Watchdog timeout: a loop pass takes microseconds and the longest Bus
 /// wait (a level-2 reply at 57,600 baud) a few ms.
@@ -401,7 +419,22 @@ fn main() -> ! {
         right,
         clock_line,
     };
-    let exit = run::run(&block, &mut links, &mut bus, &clk, &mut out, &mut board);
+    // In QEMU the host refuses a lit ring with QEMU cells: no sensor there.
+    #[cfg(feature = "qemu")]
+    let mut light = light::Dark;
+    #[cfg(not(feature = "qemu"))]
+    let mut light = AdcLight {
+        adc: stm32f4xx_hal::adc::Adc::new(
+            dp.ADC1,
+            true,
+            stm32f4xx_hal::adc::config::AdcConfig::default(),
+            &mut rcc,
+        ),
+        pin: gpioa.pa1.into_analog(),
+    };
+    let exit = run::run(
+        &block, &mut links, &mut bus, &clk, &mut out, &mut board, &mut light,
+    );
     let dropped: u32 = STATS
         .iter()
         .map(|s| s.rx_dropped.load(core::sync::atomic::Ordering::Relaxed))

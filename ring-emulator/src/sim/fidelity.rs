@@ -11,7 +11,8 @@
 //! thread on the 2-core machines here, so the engine is single-threaded.
 
 use cell_firmware::{
-    Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, ReadingError, Params, Side, WireStats,
+    Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, ReadingError,
+    Side, WireStats,
 };
 
 use super::link::{LineConfig, LinkError, Nanos, Uart};

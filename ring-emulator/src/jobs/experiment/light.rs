@@ -31,7 +31,12 @@ pub fn gradient_reading(x: f64) -> f32 {
 /// Gives every cell the reading of the gradient at its body position.
 pub(super) fn set_readings(ring: &mut Ring, readings: &mut Vec<f32>) -> Result<(), RingError> {
     readings.clear();
-    readings.extend(ring.body().positions().iter().map(|p| gradient_reading(p.x)));
+    readings.extend(
+        ring.body()
+            .positions()
+            .iter()
+            .map(|p| gradient_reading(p.x)),
+    );
     ring.set_light(readings)
 }
 

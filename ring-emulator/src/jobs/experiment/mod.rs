@@ -584,7 +584,8 @@ fn run_step(
     let half = (spec.step_seconds / 2.0 / dt).round() * dt;
     r.advance(half, "step", i as i64, v, None)?;
     r.recorder.start_window();
-    let (settled_from, centroid_from) = (r.ring.time_s(), light::centroid(r.ring.body().positions()));
+    let (settled_from, centroid_from) =
+        (r.ring.time_s(), light::centroid(r.ring.body().positions()));
     let mut acc = StepAcc::default();
     r.advance(
         spec.step_seconds - half,

@@ -66,7 +66,10 @@ mod tests {
         let e = ring.set_light(&bad).unwrap_err();
         assert_eq!(e.to_string(), "cell 7's light reading");
         let cause = std::error::Error::source(&e).unwrap().to_string();
-        assert!(cause.contains("from 0 to 1") && cause.contains("-0.5"), "{cause}");
+        assert!(
+            cause.contains("from 0 to 1") && cause.contains("-0.5"),
+            "{cause}"
+        );
         for v in [f32::NAN, f32::INFINITY, 1.5] {
             bad[7] = v;
             assert!(ring.set_light(&bad).is_err());
@@ -93,7 +96,11 @@ mod tests {
             fast.tick().unwrap();
         }
         for i in 0..12 {
-            assert_eq!(bits(fid.morphogens(i)), bits(fast.morphogens(i)), "cell {i}");
+            assert_eq!(
+                bits(fid.morphogens(i)),
+                bits(fast.morphogens(i)),
+                "cell {i}"
+            );
         }
         // And the light did something.
         assert!((0..12).any(|i| fid.morphogens(i).act != dark.morphogens(i).act));
