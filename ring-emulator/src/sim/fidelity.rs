@@ -149,7 +149,7 @@ impl Node {
     }
 
     /// The cell's light reading, checked. A QEMU cell has no light input
-    /// (its ring refuses a gain other than 0, see `RingError::QemuHasNoLight`),
+    /// (its ring refuses a gain other than 0, see `LightError::QemuCell`),
     /// so it drops it.
     pub(crate) fn set_light(&mut self, reading: f32) -> Result<(), ReadingError> {
         match &mut self.brain {

@@ -2,7 +2,50 @@
 //! cells: the same readings reach the fast kernel and every fidelity cell,
 //! so the two modes step with the same bits.
 
+use cell_firmware::ReadingError;
+
 use super::{Engine, Ring, RingError};
+
+/// Why the ring refused a light input.
+#[derive(Debug, thiserror::Error)]
+pub enum LightError {
+    /// A QEMU cell cannot sense light.
+    #[error(
+        "QEMU cell {cell} cannot sense light (k_light = {k_light}): its config block has no field for the gain and its host link carries only the clock token; run the light with host cells or k_light = 0"
+    )]
+    QemuCell {
+        /// The cell.
+        cell: usize,
+        /// The gain asked for.
+        k_light: f32,
+    },
+    /// Not one light reading per cell.
+    #[error("{got} light readings for a ring of {cells} cells")]
+    Count {
+        /// Readings given.
+        got: usize,
+        /// Cells in the ring.
+        cells: usize,
+    },
+    /// A light reading out of its bound.
+    #[error("cell {cell}'s light reading")]
+    Reading {
+        /// The cell.
+        cell: usize,
+        /// The broken bound.
+        #[source]
+        error: ReadingError,
+    },
+}
+
+/// QEMU cells (`qemu_ids`) run only a dark chemistry: `Err` for a gain
+/// other than 0.
+pub(super) fn refuse_qemu_light(qemu_ids: &[usize], k_light: f32) -> Result<(), LightError> {
+    match qemu_ids.first() {
+        Some(&cell) if k_light != 0.0 => Err(LightError::QemuCell { cell, k_light }),
+        _ => Ok(()),
+    }
+}
 
 impl Ring {
     /// Every cell's light reading from the next tick on, cell i's as
@@ -11,18 +54,19 @@ impl Ring {
     /// A step takes the readings set before the tick that takes it.
     pub fn set_light(&mut self, readings: &[f32]) -> Result<(), RingError> {
         if readings.len() != self.n {
-            return Err(RingError::LightCount {
+            return Err(LightError::Count {
                 got: readings.len(),
                 cells: self.n,
-            });
+            }
+            .into());
         }
         for (cell, &r) in readings.iter().enumerate() {
-            cell_firmware::light::check(r).map_err(|error| RingError::Light { cell, error })?;
+            cell_firmware::light::check(r).map_err(|error| LightError::Reading { cell, error })?;
         }
         if let Engine::Fidelity(f) = &mut self.engine {
             for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
                 node.set_light(r)
-                    .map_err(|error| RingError::Light { cell, error })?;
+                    .map_err(|error| LightError::Reading { cell, error })?;
             }
         }
         self.light.copy_from_slice(readings);
@@ -104,6 +148,25 @@ mod tests {
         }
         // And the light did something.
         assert!((0..12).any(|i| fid.morphogens(i).act != dark.morphogens(i).act));
+    }
+
+    #[test]
+    fn qemu_cells_refuse_a_lit_ring_before_any_starts() {
+        use super::super::QemuSetup;
+        use crate::sim::qemu::QemuBoard;
+        let mut cfg = lit(0.002);
+        cfg.qemu = Some(QemuSetup {
+            board: QemuBoard::Mps2An386,
+            firmware: "/nonexistent/image".into(),
+            cells: vec![4, 7],
+            timeout: std::time::Duration::from_secs(1),
+        });
+        let e = Ring::new(cfg, Mode::Fidelity).err().unwrap();
+        assert!(
+            matches!(e, RingError::Light(LightError::QemuCell { cell: 4, .. })),
+            "{e}"
+        );
+        assert!(e.to_string().contains("k_light = 0.002"), "{e}");
     }
 
     #[test]
