@@ -255,6 +255,7 @@ fn transport_phase_speed_is_the_central_difference_one() {
             gamma_inh: 0.0,
             gamma_pas: 0.0,
             alpha: 0.0,
+            k_light: 0.0,
             beta: 0.0,
             v,
             s,
