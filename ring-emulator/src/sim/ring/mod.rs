@@ -264,6 +264,9 @@ pub enum RingError {
     /// Links exist only in fidelity mode.
     #[error("links exist only in fidelity mode")]
     NoLinks,
+    /// A light input refused ([`Ring::set_light`], or QEMU cells in a lit ring).
+    #[error(transparent)]
+    Light(#[from] LightError),
 }
 
 enum Engine {
@@ -286,6 +289,8 @@ pub struct Ring {
     goals: Vec<f64>,
     enabled: Vec<bool>,
     iterations: BodyIterations,
+    /// Every cell's light reading ([`Ring::set_light`]).
+    light: Vec<f32>,
 }
 
 /// Solver iterations of the body steps so far (projection or IRLS, the
@@ -333,6 +338,7 @@ impl Ring {
                         cells: n,
                     });
                 }
+                light::refuse_qemu_light(qemu_ids, cfg.params.k_light)?;
                 let mut cells = Vec::with_capacity(n);
                 for (i, c) in configs.iter().enumerate() {
                     cells.push(match &cfg.qemu {
@@ -381,6 +387,7 @@ impl Ring {
             goals: vec![0.0; n],
             enabled: vec![true; n],
             iterations: BodyIterations::default(),
+            light: vec![0.0; n],
         })
     }
 
@@ -526,7 +533,9 @@ impl Ring {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
             Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
-            Engine::Fast(r) => r.step(&self.cfg.params).map_err(RingError::Chemistry)?,
+            Engine::Fast(r) => r
+                .step(&self.cfg.params, &self.light)
+                .map_err(RingError::Chemistry)?,
         }
         self.tick += 1;
         if self.tick.is_multiple_of(self.physics_every) {
@@ -685,5 +694,7 @@ impl Ring {
     }
 }
 
+mod light;
+pub use light::LightError;
 #[cfg(test)]
 mod tests;
