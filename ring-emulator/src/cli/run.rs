@@ -15,9 +15,14 @@ use crate::jobs::bench;
 use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
 use crate::output::paths::{check_outputs, Input, Output};
-use crate::parse::{check_ids, parse_board, parse_id_list, rate, seconds, whole, IdList, SEED};
+use crate::parse::{
+    check_ids, parse_board, parse_id_list, parse_whole, rate, seconds, whole, ArgError, IdList,
+    SEED,
+};
+use crate::sim::bus::{CELLS_PER_BUS, IDS_PER_BUS};
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
+use crate::sim::ring::THREADS;
 use crate::sim::{Mode, QemuSetup, RingConfig};
 
 /// Arguments of `loopy run`.
@@ -80,6 +85,34 @@ pub(crate) struct RunArgs {
     /// validation/mujoco.
     #[arg(long)]
     goals: bool,
+    /// Servos per Dynamixel bus in fidelity mode, 1 to 253 (a bus has the
+    /// IDs 0..252): cell i has ID i % N on bus i / N.
+    #[arg(long, value_name = "N", default_value_t = IDS_PER_BUS, allow_negative_numbers = true, value_parser = parse_cells_per_bus)]
+    cells_per_bus: u16,
+    /// Threads of the fidelity engine, 1 to 1024 [default: all cores]; the
+    /// results are the same for any count.
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = whole::<usize>("--threads", THREADS))]
+    threads: Option<usize>,
+}
+
+/// Parses `--cells-per-bus`, naming the Dynamixel bound.
+fn parse_cells_per_bus(s: &str) -> Result<u16, ArgError> {
+    parse_whole("--cells-per-bus", CELLS_PER_BUS, s).map_err(|e| match e {
+        ArgError::OutOfRange {
+            flag, text, range, ..
+        } => ArgError::OutOfRange {
+            flag,
+            text,
+            range,
+            why: Some("a Dynamixel bus has the servo IDs 0..252"),
+        },
+        e => e,
+    })
+}
+
+/// All cores the machine offers (1 if it does not say).
+fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
 }
 
 fn parse_fault(text: &str) -> Result<Fault, String> {
@@ -134,6 +167,11 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     ring.qemu = qemu_setup(a)?;
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
+    ring.cells_per_bus = a.cells_per_bus;
+    ring.threads = a
+        .threads
+        .unwrap_or_else(all_cores)
+        .min(THREADS.max as usize);
     Ok(ring)
 }
 

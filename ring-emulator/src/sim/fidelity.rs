@@ -2,17 +2,21 @@
 //! firmware in QEMU) with its two incoming UARTs and its servo.
 //!
 //! Each UART direction is stored with the cell that receives it, so a cell
-//! reads only what it owns and writes into its neighbours' inboxes. Bytes
-//! sent at time t cannot arrive before t plus one byte time, so the order in
-//! which cells tick within a tick does not matter.
+//! reads only what it owns. A tick has two passes: every cell takes what
+//! has arrived, ticks, keeps its servo and puts what it sends in its
+//! outbox; then every cell's inboxes take their neighbours' outboxes. Bytes
+//! sent at time t cannot arrive before t plus one byte time, so no cell
+//! depends on another within a pass, and each pass runs over chunks of
+//! cells on a thread pool with the same bits for any thread count.
 //!
-//! Splitting the ring over two threads was tried and measured: with a
-//! handshake every tick (about 3 us of work per half) it ran slower than one
-//! thread on the 2-core machines here, so the engine is single-threaded.
+//! A pass costs a fork and a join (a few us): a 36-cell ring has about 3 us
+//! of work per half, so small rings, and rings on one thread, run both
+//! passes on the calling thread ([`MIN_CELLS_PER_THREAD`]).
 
 use cell_firmware::{
     Cell, CellStats, FrameDecoder, Morphogens, NeighbourStatus, ParamError, Params, Side, WireStats,
 };
+use rayon::prelude::*;
 
 use super::link::{LineConfig, LinkError, Nanos, Uart};
 use super::qemu::{QemuCell, QemuError};
@@ -177,10 +181,84 @@ impl Node {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-enum Inbox {
-    FromLeft,
-    FromRight,
+impl Node {
+    /// Cell `i`'s tick at `now`: it takes what has arrived, ticks and keeps
+    /// its servo (`torque_on`: what the cell commands), and puts what it
+    /// sends in `out`.
+    fn tick(&mut self, i: usize, now: Nanos, torque_on: bool, out: &mut Outbox) -> TickCounts {
+        let now_us = now / 1000;
+        let mut counts = TickCounts::default();
+        out.to_left.clear();
+        out.to_right.clear();
+        let Node {
+            brain,
+            servo,
+            from_left,
+            from_right,
+            muted_until,
+        } = self;
+        let muted = now < *muted_until;
+        match brain {
+            Brain::Host(cell) => {
+                from_left.deliver(now, |b| cell.receive(Side::Left, b));
+                from_right.deliver(now, |b| cell.receive(Side::Right, b));
+                let sent = cell.tick();
+                servo.command(now_us, sent.command.ticks, torque_on);
+                counts.timeouts = u64::from(sent.left != NeighbourStatus::Live)
+                    + u64::from(sent.right != NeighbourStatus::Live);
+                counts.advances = u64::from(sent.advanced);
+                if !muted {
+                    out.to_left.extend_from_slice(sent.to_left.as_bytes());
+                    out.to_right.extend_from_slice(sent.to_right.as_bytes());
+                }
+            }
+            Brain::Qemu(q) => {
+                let result = if q.booted {
+                    q.cell.collect()
+                } else {
+                    q.booted = true;
+                    q.cell.first_tick()
+                };
+                let sent = match result {
+                    Ok(sent) => sent,
+                    Err(error) => {
+                        counts.error = Some(QemuCellError { cell: i, error });
+                        return counts;
+                    }
+                };
+                let last = &mut q.last;
+                let before = last.map(|(step, _)| step);
+                q.own
+                    .feed(&sent.to_left, |f| *last = Some((f.step, f.state)));
+                let after = last.map(|(step, _)| step);
+                counts.advances = u64::from(before.is_some() && after != before);
+                for packet in &sent.servo_packets {
+                    servo.deliver_packet(packet);
+                }
+                // The firmware drives its own servo; a failure is injected
+                // from the host side of the bus.
+                servo.set_torque(now_us, torque_on);
+                if !muted {
+                    out.to_left.extend_from_slice(&sent.to_left);
+                    out.to_right.extend_from_slice(&sent.to_right);
+                }
+            }
+        }
+        counts
+    }
+
+    /// Cell `i`'s inboxes take what its neighbours sent at `now`.
+    fn take_sent(&mut self, i: usize, now: Nanos, outboxes: &[Outbox]) {
+        let n = outboxes.len();
+        let from_left = &outboxes[(i + n - 1) % n].to_right;
+        let from_right = &outboxes[(i + 1) % n].to_left;
+        if !from_left.is_empty() {
+            self.from_left.send(now, from_left);
+        }
+        if !from_right.is_empty() {
+            self.from_right.send(now, from_right);
+        }
+    }
 }
 
 /// Keeps the first failure of a tick.
@@ -188,25 +266,82 @@ fn error_slot(first: &mut Option<QemuCellError>, cell: usize, error: QemuError) 
     first.get_or_insert(QemuCellError { cell, error });
 }
 
+#[derive(Clone, Copy, Debug)]
+enum Inbox {
+    FromLeft,
+    FromRight,
+}
+
+/// Fewest cells a thread takes in a pass: below twice this the ring ticks
+/// on the calling thread (a fork and join costs about what 50 cells do).
+pub const MIN_CELLS_PER_THREAD: usize = 128;
+
+/// What a cell sent in a tick, until its neighbours' inboxes take it.
+#[derive(Debug, Default)]
+struct Outbox {
+    to_left: Vec<u8>,
+    to_right: Vec<u8>,
+}
+
+/// What the cells of a tick add to the ring's counters: sums, and the
+/// failure of the lowest cell, so that any split gives the same.
+#[derive(Debug, Default)]
+struct TickCounts {
+    timeouts: u64,
+    advances: u64,
+    error: Option<QemuCellError>,
+}
+
+impl TickCounts {
+    fn merge(mut self, other: TickCounts) -> TickCounts {
+        self.timeouts += other.timeouts;
+        self.advances += other.advances;
+        self.error = match (self.error, other.error) {
+            (Some(a), Some(b)) => Some(if b.cell < a.cell { b } else { a }),
+            (a, b) => a.or(b),
+        };
+        self
+    }
+}
+
 /// All cells of a fidelity ring.
 #[derive(Debug)]
 pub struct Fidelity {
     nodes: Vec<Node>,
+    /// Cell i's outbox at index i (empty between ticks).
+    outboxes: Vec<Outbox>,
+    /// The threads of a pass; `None`: the calling thread.
+    pool: Option<rayon::ThreadPool>,
+    /// Fewest cells a thread takes ([`MIN_CELLS_PER_THREAD`]).
+    min_cells_per_thread: usize,
     /// Cell-ticks with a neighbour mirrored.
     timeouts: u64,
     /// Cell-ticks on which the cell advanced.
     advances: u64,
 }
 
+/// Why the fidelity engine cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum FidelityError {
+    /// Bad link settings.
+    #[error("neighbour link")]
+    Link(#[source] LinkError),
+    /// The thread pool did not start.
+    #[error("cannot start {0} threads")]
+    Threads(usize, #[source] rayon::ThreadPoolBuildError),
+}
+
 impl Fidelity {
     /// Wires `cells` and `servos` (cell i drives servo i) into a ring whose
-    /// every UART direction behaves as `line`.
+    /// every UART direction behaves as `line`, ticked on `threads` threads
+    /// (the results do not depend on it).
     pub fn new(
         cells: Vec<Brain>,
         servos: Vec<VirtualServo>,
         line: LineConfig,
         seed: u64,
-    ) -> Result<Fidelity, LinkError> {
+        threads: usize,
+    ) -> Result<Fidelity, FidelityError> {
         let n = cells.len();
         let mut nodes = Vec::with_capacity(n);
         for (i, (brain, servo)) in cells.into_iter().zip(servos).enumerate() {
@@ -216,27 +351,54 @@ impl Fidelity {
             nodes.push(Node {
                 brain,
                 servo,
-                from_left: Uart::new(line, from_left)?,
-                from_right: Uart::new(line, from_right)?,
+                from_left: Uart::new(line, from_left).map_err(FidelityError::Link)?,
+                from_right: Uart::new(line, from_right).map_err(FidelityError::Link)?,
                 muted_until: 0,
             });
         }
+        let pool = if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|k| format!("fidelity {k}"))
+                .build()
+                .map_err(|e| FidelityError::Threads(threads, e))?;
+            Some(pool)
+        } else {
+            None
+        };
         Ok(Fidelity {
+            outboxes: (0..n).map(|_| Outbox::default()).collect(),
             nodes,
+            pool,
+            min_cells_per_thread: MIN_CELLS_PER_THREAD,
             timeouts: 0,
             advances: 0,
         })
     }
 
+    /// Threads a pass runs on (1: the calling thread).
+    pub fn threads(&self) -> usize {
+        match &self.pool {
+            Some(pool) if self.nodes.len() >= 2 * self.min_cells_per_thread => {
+                pool.current_num_threads()
+            }
+            _ => 1,
+        }
+    }
+
+    /// Lets a thread take as few as `cells` cells (tests split small rings
+    /// this way; the bits do not change).
+    pub fn set_min_cells_per_thread(&mut self, cells: usize) {
+        self.min_cells_per_thread = cells.max(1);
+    }
+
     /// One tick of every cell at time `now`; `torque_on[i]` is what cell i
     /// commands its servo.
     pub fn tick(&mut self, now: Nanos, torque_on: &[bool]) -> Result<(), QemuCellError> {
-        let now_us = now / 1000;
         // The first QEMU failure of the tick.
         let mut error_first: Option<QemuCellError> = None;
-        let n = self.nodes.len();
         // QEMU cells get their input first so that they compute while the
-        // host cells tick; what they send is collected in the second pass.
+        // host cells tick; what they send is collected in the first pass.
         for (cell, node) in self.nodes.iter_mut().enumerate() {
             let Node {
                 brain: Brain::Qemu(q),
@@ -257,62 +419,50 @@ impl Fidelity {
                 }
             }
         }
-        for i in 0..n {
-            let torque_on = torque_on[i];
-            let Node {
-                brain,
-                servo,
-                from_left,
-                from_right,
-                muted_until,
-            } = &mut self.nodes[i];
-            let muted = now < *muted_until;
-            match brain {
-                Brain::Host(cell) => {
-                    from_left.deliver(now, |b| cell.receive(Side::Left, b));
-                    from_right.deliver(now, |b| cell.receive(Side::Right, b));
-                    let out = cell.tick();
-                    servo.command(now_us, out.command.ticks, torque_on);
-                    self.timeouts += u64::from(out.left != NeighbourStatus::Live)
-                        + u64::from(out.right != NeighbourStatus::Live);
-                    self.advances += u64::from(out.advanced);
-                    if !muted {
-                        self.send_both(now, i, out.to_left.as_bytes(), out.to_right.as_bytes());
-                    }
+        let Fidelity {
+            nodes,
+            outboxes,
+            pool,
+            min_cells_per_thread: min_len,
+            ..
+        } = self;
+        let n = nodes.len();
+        let counts = match pool {
+            Some(pool) if n >= 2 * *min_len => pool.install(|| {
+                let counts = nodes
+                    .par_iter_mut()
+                    .zip(outboxes.par_iter_mut())
+                    .zip(torque_on.par_iter())
+                    .enumerate()
+                    .with_min_len(*min_len)
+                    .map(|(i, ((node, out), &on))| node.tick(i, now, on, out))
+                    .reduce(TickCounts::default, TickCounts::merge);
+                let outboxes = &*outboxes;
+                nodes
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(*min_len)
+                    .for_each(|(i, node)| node.take_sent(i, now, outboxes));
+                counts
+            }),
+            _ => {
+                let counts = nodes
+                    .iter_mut()
+                    .zip(outboxes.iter_mut())
+                    .zip(torque_on)
+                    .enumerate()
+                    .map(|(i, ((node, out), &on))| node.tick(i, now, on, out))
+                    .fold(TickCounts::default(), TickCounts::merge);
+                for (i, node) in nodes.iter_mut().enumerate() {
+                    node.take_sent(i, now, outboxes);
                 }
-                Brain::Qemu(q) => {
-                    let result = if q.booted {
-                        q.cell.collect()
-                    } else {
-                        q.booted = true;
-                        q.cell.first_tick()
-                    };
-                    let out = match result {
-                        Ok(out) => out,
-                        Err(error) => {
-                            error_slot(&mut error_first, i, error);
-                            continue;
-                        }
-                    };
-                    let last = &mut q.last;
-                    let before = last.map(|(step, _)| step);
-                    q.own
-                        .feed(&out.to_left, |f| *last = Some((f.step, f.state)));
-                    let after = last.map(|(step, _)| step);
-                    self.advances += u64::from(before.is_some() && after != before);
-                    for packet in &out.servo_packets {
-                        servo.deliver_packet(packet);
-                    }
-                    // The firmware drives its own servo; a failure is
-                    // injected from the host side of the bus.
-                    servo.set_torque(now_us, torque_on);
-                    if !muted {
-                        self.send_both(now, i, &out.to_left, &out.to_right);
-                    }
-                }
+                counts
             }
-        }
-        match error_first {
+        };
+        debug_assert_eq!(n, outboxes.len());
+        self.timeouts += counts.timeouts;
+        self.advances += counts.advances;
+        match error_first.or(counts.error) {
             Some(e) => Err(e),
             None => Ok(()),
         }

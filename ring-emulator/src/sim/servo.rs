@@ -13,8 +13,8 @@
 //! [`VirtualServo::set_silent`].
 
 use serde::{Deserialize, Serialize};
-use std::cell::Cell;
-use std::rc::Rc;
+use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
 
 use hal_dynamixel::bus::NoPin;
 use hal_dynamixel::supervisor::{
@@ -55,8 +55,9 @@ pub(crate) fn write_present(d: &mut Device, theta: f64, velocity: f64, torque: f
 }
 
 /// Time of one servo's line in microseconds, shared by its port and its
-/// bus's clock (the fidelity engine is single-threaded).
-type LineTime = Rc<Cell<u64>>;
+/// bus's clock; atomic so that a servo may tick on any thread of the
+/// fidelity engine (only its own node ever touches it).
+type LineTime = Arc<AtomicU64>;
 
 /// One half-duplex line with one virtual servo on it.
 type ServoPort = SimPort<'static, 1, LineTime>;

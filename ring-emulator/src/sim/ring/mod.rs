@@ -21,8 +21,9 @@ use cell_firmware::{
 };
 use hal_dynamixel::BusError;
 
+use super::bus::{BusLayout, CellsPerBusError, IDS_PER_BUS};
 use super::chemistry::RingChemistry;
-use super::fidelity::{Brain, Fidelity, Node, QemuBrain, QemuCellError};
+use super::fidelity::{Brain, Fidelity, FidelityError, Node, QemuBrain, QemuCellError};
 use super::link::{LineConfig, LineStats, LinkError, Nanos, Uart};
 use super::qemu::{QemuBoard, QemuCell, HOST_TIMEOUT_MS};
 use super::servo::{ticks_to_rad_f64, VirtualServo};
@@ -77,8 +78,13 @@ pub struct RingConfig {
     pub limits: JointLimits,
     /// Each direction of each neighbour link.
     pub neighbour_line: LineConfig,
-    /// Baud rate of each cell's servo bus.
+    /// Baud rate of the servo buses.
     pub servo_baud: u32,
+    /// Servos per Dynamixel bus (fidelity mode): cell i has ID
+    /// `i % cells_per_bus` on bus `i / cells_per_bus` ([`BusLayout`]).
+    pub cells_per_bus: u16,
+    /// Threads the fidelity engine ticks on; any count gives the same bits.
+    pub threads: usize,
     /// Body mechanics.
     pub body: BodyConfig,
     /// Robot seconds between body steps (rounded to whole ticks).
@@ -104,8 +110,8 @@ pub struct QemuSetup {
 
 impl RingConfig {
     /// Defaults: lockstep, seed 0, the cell's default noise and timeout,
-    /// 1 Mbaud neighbour links with 2 us latency, 4 Mbaud servo buses,
-    /// default body, a body step every 10 ms.
+    /// 1 Mbaud neighbour links with 2 us latency, 4 Mbaud servo buses of
+    /// 253 servos, one thread, default body, a body step every 10 ms.
     pub fn new(params: Params) -> Self {
         let cell = CellConfig::new(0, params);
         RingConfig {
@@ -120,6 +126,8 @@ impl RingConfig {
                 ..LineConfig::clean(1_000_000)
             },
             servo_baud: 4_000_000,
+            cells_per_bus: IDS_PER_BUS,
+            threads: 1,
             body: BodyConfig::default(),
             physics_dt: 0.01,
             overload_after_s: 1.0,
@@ -165,6 +173,10 @@ impl RingConfig {
         if self.params.cells > 253 {
             return Err(RingError::TooManyCells(self.params.cells));
         }
+        self.bus_layout()?;
+        if !THREADS.contains(self.threads as i128) {
+            return Err(RingError::Threads(self.threads));
+        }
         if self.servo_baud == 0 {
             return Err(RingError::ZeroServoBaud);
         }
@@ -175,6 +187,17 @@ impl RingConfig {
             return Err(RingError::TickTooShort);
         }
         Ok(())
+    }
+}
+
+/// The bound of [`RingConfig::threads`] (`--threads`).
+pub const THREADS: cell_firmware::Bound<i128> = cell_firmware::Bound::whole(1, 1024);
+
+impl RingConfig {
+    /// Where each cell's servo sits: the one check of what a servo bus
+    /// holds (fidelity and QEMU rings; a fast ring has no bus).
+    pub fn bus_layout(&self) -> Result<BusLayout, RingError> {
+        BusLayout::new(usize::from(self.params.cells), self.cells_per_bus).map_err(RingError::Buses)
     }
 }
 
@@ -191,8 +214,10 @@ pub enum RingError {
     #[error("neighbour link")]
     Link(#[source] LinkError),
     /// A virtual servo did not come up.
-    #[error("servo {id} did not start")]
+    #[error("servo {id} on bus {bus} did not start")]
     Servo {
+        /// The servo's bus.
+        bus: usize,
         /// The servo's ID.
         id: u8,
         /// What the bus reported.
@@ -205,6 +230,15 @@ pub enum RingError {
     /// More cells than Dynamixel IDs.
     #[error("{0} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells")]
     TooManyCells(u16),
+    /// A bus of no servos, or of more than its IDs.
+    #[error(transparent)]
+    Buses(CellsPerBusError),
+    /// A thread count outside [`THREADS`].
+    #[error("--threads must be {THREADS}, got {0}")]
+    Threads(usize),
+    /// The threads of the fidelity engine did not start.
+    #[error("fidelity engine")]
+    Fidelity(#[source] FidelityError),
     /// A servo baud rate of zero.
     #[error("the servo baud rate must be positive")]
     ZeroServoBaud,
@@ -314,16 +348,21 @@ impl Ring {
                         _ => Brain::Host(Box::new(Cell::new(*c).map_err(RingError::Params)?)),
                     });
                 }
-                let servos = (0..n as u8)
-                    .map(|id| {
+                let buses = cfg.bus_layout()?;
+                let servos = (0..n)
+                    .map(|i| {
+                        let (bus, id) = buses.place(i);
                         VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
-                            .map_err(|error| RingError::Servo { id, error })
+                            .map_err(|error| RingError::Servo { bus, id, error })
                     })
                     .collect::<Result<Vec<_>, _>>()?;
-                Engine::Fidelity(Box::new(
-                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed)
-                        .map_err(RingError::Link)?,
-                ))
+                let fidelity =
+                    Fidelity::new(cells, servos, cfg.neighbour_line, cfg.seed, cfg.threads)
+                        .map_err(|e| match e {
+                            FidelityError::Link(e) => RingError::Link(e),
+                            e => RingError::Fidelity(e),
+                        })?;
+                Engine::Fidelity(Box::new(fidelity))
             }
         };
         let body = Body::circle(n, cfg.body.clone()).map_err(RingError::Body)?;
@@ -611,6 +650,22 @@ impl Ring {
             }
             Engine::Fast(_) => (0, 0),
         }
+    }
+
+    /// Bytes carried by each servo bus, to and from its servos (fidelity
+    /// mode; empty in fast mode), bus `b` at index `b`.
+    pub fn bus_traffic(&self) -> Vec<(u64, u64)> {
+        let (Engine::Fidelity(f), Ok(buses)) = (&self.engine, self.cfg.bus_layout()) else {
+            return Vec::new();
+        };
+        (0..buses.buses())
+            .map(|b| {
+                f.nodes()[buses.cells_on(b)]
+                    .iter()
+                    .map(|n| n.servo().traffic())
+                    .fold((0, 0), |(to, from), (a, b)| (to + a, from + b))
+            })
+            .collect()
     }
 
     /// The virtual servo of cell `i` (fidelity mode).

@@ -1,4 +1,5 @@
 use super::*;
+use crate::sim::servo::ticks_to_rad_f64;
 use cell_firmware::{command, joint_angle, Preset};
 
 fn config(cells: u16) -> RingConfig {
@@ -9,21 +10,24 @@ fn bits(m: Morphogens) -> [u32; 3] {
     [m.act.to_bits(), m.inh.to_bits(), m.pas.to_bits()]
 }
 
-#[test]
-fn fidelity_and_fast_give_bit_identical_morphogen_traces_in_lockstep() {
-    let mut fid = Ring::new(config(36), Mode::Fidelity).unwrap();
-    let mut fast = Ring::new(config(36), Mode::Fast).unwrap();
+/// Ticks a fidelity ring of `cfg` and a fast one; every time all fidelity
+/// cells are at the same step, their morphogens equal the fast ring's at
+/// that step to the bit.
+fn assert_fidelity_matches_fast(cfg: RingConfig) {
+    let n = usize::from(cfg.params.cells);
+    let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
+    let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
     let mut compared = 0;
     for _ in 0..3000 {
         fid.tick().unwrap();
         let k = fid.step_number(0);
-        if (0..36).any(|i| fid.step_number(i) != k) {
+        if (0..n).any(|i| fid.step_number(i) != k) {
             continue;
         }
         while fast.step_number(0) < k {
             fast.tick().unwrap();
         }
-        for i in 0..36 {
+        for i in 0..n {
             assert_eq!(
                 bits(fid.morphogens(i)),
                 bits(fast.morphogens(i)),
@@ -36,6 +40,139 @@ fn fidelity_and_fast_give_bit_identical_morphogen_traces_in_lockstep() {
     assert!(fid.step_number(0) >= 2990, "{}", fid.step_number(0));
     assert!(compared >= 2990);
     assert_eq!(fid.link_errors(), LinkErrors::default());
+}
+
+#[test]
+fn fidelity_and_fast_give_bit_identical_morphogen_traces_in_lockstep() {
+    assert_fidelity_matches_fast(config(36));
+}
+
+#[test]
+fn the_traces_stay_identical_with_the_servos_over_several_buses() {
+    for (cells, per_bus) in [(36, 18), (12, 4)] {
+        let mut cfg = config(cells);
+        cfg.cells_per_bus = per_bus;
+        assert_fidelity_matches_fast(cfg);
+    }
+}
+
+#[test]
+fn each_bus_has_its_own_servo_ids_and_packet_stream() {
+    let mut cfg = config(12);
+    cfg.cells_per_bus = 4;
+    let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
+    for _ in 0..50 {
+        ring.tick().unwrap();
+    }
+    let ids: Vec<u8> = (0..12)
+        .map(|i| ring.servo(i).unwrap().device().id())
+        .collect();
+    assert_eq!(ids, [0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3]);
+    let buses = ring.bus_traffic();
+    assert_eq!(buses.len(), 3);
+    // The same packets on every bus: only the IDs (and CRCs) differ.
+    assert!(
+        buses.iter().all(|&(to, from)| to > 0 && from > 0),
+        "{buses:?}"
+    );
+    let total = buses.iter().fold(0, |t, (a, b)| t + a + b);
+    assert_eq!(total, ring.traffic().1);
+    assert!(ring.servo_errors().is_zero());
+}
+
+#[test]
+fn with_the_servos_over_several_buses_the_goals_lag_fast_mode_by_one_tick() {
+    let mut cfg = config(36);
+    cfg.cells_per_bus = 12;
+    let limits = cfg.limits;
+    let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
+    let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
+    let every = fid.config().physics_every();
+    // The cells advance from their second tick on, so after tick t (a body
+    // step) the servos hold the goals of fast mode's step t - 1.
+    let mut steps = 0;
+    for t in 1..=1000u64 {
+        fid.tick().unwrap();
+        if t % every != 0 {
+            continue;
+        }
+        while fast.ticks() < t - 1 {
+            fast.tick().unwrap();
+        }
+        assert_eq!(fid.step_number(0), fast.step_number(0));
+        let (goals, enabled) = fid.body_input();
+        for i in 0..36 {
+            let want = command(joint_angle(fast.morphogens(i)), &limits).ticks;
+            assert_eq!(
+                goals[i].to_bits(),
+                ticks_to_rad_f64(want as i32).to_bits(),
+                "cell {i} tick {t}"
+            );
+            assert!(enabled[i]);
+        }
+        steps += 1;
+    }
+    assert_eq!(steps, 100);
+}
+
+#[test]
+fn any_thread_count_gives_the_same_bits() {
+    let run = |threads: usize| {
+        let mut cfg = config(24);
+        cfg.cells_per_bus = 10;
+        cfg.threads = threads;
+        // Faults draw from every link's generator: a split that reordered
+        // them would show.
+        cfg.neighbour_line.bit_flip_rate = 1e-4;
+        cfg.neighbour_line.drop_rate = 1e-4;
+        let mut ring = Ring::new(cfg, Mode::Fidelity).unwrap();
+        let f = ring.fidelity_mut().unwrap();
+        f.set_min_cells_per_thread(3);
+        assert_eq!(f.threads(), threads);
+        ring.set_torque(5, false);
+        for _ in 0..1500 {
+            ring.tick().unwrap();
+        }
+        let state: Vec<[u32; 3]> = (0..24).map(|i| bits(ring.morphogens(i))).collect();
+        let body: Vec<[u64; 2]> = ring
+            .body()
+            .positions()
+            .iter()
+            .map(|p| [p.x.to_bits(), p.y.to_bits()])
+            .collect();
+        let counts = (
+            ring.advances(),
+            ring.link_errors(),
+            ring.traffic(),
+            ring.bus_traffic(),
+        );
+        (state, body, format!("{counts:?}"))
+    };
+    let one = run(1);
+    assert!(one.2.contains("crc"), "{}", one.2);
+    for threads in [2, 4] {
+        assert_eq!(run(threads), one, "{threads} threads");
+    }
+}
+
+#[test]
+fn bad_bus_and_thread_settings_name_their_bound() {
+    for per_bus in [0, 300] {
+        let mut cfg = config(36);
+        cfg.cells_per_bus = per_bus;
+        let e = Ring::new(cfg, Mode::Fidelity).err().unwrap().to_string();
+        assert!(
+            e.contains("from 1 to 253") && e.contains("Dynamixel"),
+            "{e}"
+        );
+    }
+    let mut cfg = config(36);
+    cfg.threads = 0;
+    let e = Ring::new(cfg, Mode::Fidelity).err().unwrap().to_string();
+    assert!(
+        e.contains("--threads must be a whole number from 1 to 1024"),
+        "{e}"
+    );
 }
 
 #[test]
