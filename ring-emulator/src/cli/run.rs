@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use cell_firmware::dispersion::{analyze, growth_rate};
+use cell_firmware::params::DYNAMIXEL_IDS;
 use cell_firmware::{Preset, SyncMode};
 use clap::Args;
 
@@ -16,10 +17,10 @@ use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::parse::{
-    check_ids, parse_board, parse_id_list, parse_whole, rate, seconds, whole, ArgError, IdList,
-    SEED,
+    check_ids, parse_board, parse_cells, parse_id_list, parse_whole, rate, seconds, whole,
+    ArgError, IdList, SEED,
 };
-use crate::sim::bus::{CELLS_PER_BUS, IDS_PER_BUS};
+use crate::sim::bus::CELLS_PER_BUS;
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::ring::THREADS;
@@ -87,7 +88,7 @@ pub(crate) struct RunArgs {
     goals: bool,
     /// Servos per Dynamixel bus in fidelity mode, 1 to 253 (a bus has the
     /// IDs 0..252): cell i has ID i % N on bus i / N.
-    #[arg(long, value_name = "N", default_value_t = IDS_PER_BUS, allow_negative_numbers = true, value_parser = parse_cells_per_bus)]
+    #[arg(long, value_name = "N", default_value_t = DYNAMIXEL_IDS as u16, allow_negative_numbers = true, value_parser = parse_cells_per_bus)]
     cells_per_bus: u16,
     /// Threads of the fidelity engine, 1 to 1024 [default: all cores]; the
     /// results are the same for any count.
@@ -151,7 +152,7 @@ fn qemu_setup(a: &RunArgs) -> Result<Option<QemuSetup>, CliError> {
     Ok(Some(QemuSetup {
         board: a.qemu_board,
         firmware,
-        cells: a.qemu_cells.0.iter().map(|&i| usize::from(i)).collect(),
+        cells: a.qemu_cells.0.iter().map(|&i| i as usize).collect(),
         timeout: std::time::Duration::from_secs(30),
     }))
 }
@@ -161,13 +162,14 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     check_ids("--fail", &a.fail.0, a.model.cells)?;
     check_ids("--qemu-cells", &a.qemu_cells.0, a.model.cells)?;
     let mut ring = RingConfig::new(a.model.params(None)?);
+    ring.cells_per_bus = a.cells_per_bus;
+    ring.check_bus(a.mode)?;
     ring.seed = a.seed;
     ring.sync = a.sync;
     ring.body = a.body.body((Friction::Viscous, ServoModel::Stiff));
     ring.qemu = qemu_setup(a)?;
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
-    ring.cells_per_bus = a.cells_per_bus;
     ring.threads = a
         .threads
         .unwrap_or_else(all_cores)
@@ -219,14 +221,31 @@ pub(crate) struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Robot seconds of each real-time-factor run.
-    #[arg(long, default_value = "20", allow_negative_numbers = true, value_parser = seconds("--seconds"))]
-    seconds: f64,
+    /// Robot seconds of each real-time-factor run (--scale: of each row, default 2).
+    #[arg(long, allow_negative_numbers = true, value_parser = seconds("--seconds"))]
+    seconds: Option<f64>,
+    /// Print the scale table instead: wall time per robot second, peak
+    /// memory and body solver iterations against N, for every body model in
+    /// fast mode.
+    #[arg(long)]
+    scale: bool,
+    /// The ring sizes of --scale, e.g. 36,1000,100000.
+    #[arg(long, value_name = "N,...", value_delimiter = ',', default_value = "36,253,1000,2000,8000", value_parser = parse_cells)]
+    cells: Vec<u32>,
 }
 
 /// `loopy bench`.
 pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
-    let report = bench::run_all(a.seconds)?;
+    if a.scale {
+        let rows = crate::jobs::bench_scale::scale_table(&a.cells, a.seconds.unwrap_or(2.0))?;
+        if a.json {
+            println!("{}", crate::jobs::bench_scale::scale_json(&rows));
+        } else {
+            print!("{}", crate::jobs::bench_scale::scale_text(&rows));
+        }
+        return Ok(());
+    }
+    let report = bench::run_all(a.seconds.unwrap_or(20.0))?;
     if a.json {
         println!("{}", report.to_json());
     } else {

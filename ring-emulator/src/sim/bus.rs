@@ -8,13 +8,11 @@
 
 use std::ops::Range;
 
+use cell_firmware::params::DYNAMIXEL_IDS;
 use cell_firmware::Bound;
 
-/// Most servos on one bus: the Dynamixel IDs 0..=252.
-pub const IDS_PER_BUS: u16 = 253;
-
-/// The bound of `--cells-per-bus`.
-pub const CELLS_PER_BUS: Bound<i128> = Bound::whole(1, IDS_PER_BUS as i128);
+/// The bound of `--cells-per-bus`: 1 to the `DYNAMIXEL_IDS` of a bus.
+pub const CELLS_PER_BUS: Bound<i128> = Bound::whole(1, DYNAMIXEL_IDS as i128);
 
 /// Why the cells do not fit on buses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]

@@ -16,12 +16,12 @@
 //! the body moves every `physics_every` ticks.
 
 use cell_firmware::{
-    config::Board, frames_per_tick, Cell, CellConfig, JointLimits, ModelError, Morphogens,
-    ParamError, Params, Side, SyncMode, WireStats,
+    config::Board, frames_per_tick, params::DYNAMIXEL_IDS, Cell, CellConfig, JointLimits,
+    ModelError, Morphogens, ParamError, Params, Side, SyncMode, WireStats,
 };
 use hal_dynamixel::BusError;
 
-use super::bus::{BusLayout, CellsPerBusError, IDS_PER_BUS};
+use super::bus::{BusLayout, CellsPerBusError};
 use super::chemistry::RingChemistry;
 use super::fidelity::{Brain, Fidelity, FidelityError, Node, QemuBrain, QemuCellError};
 use super::link::{LineConfig, LineStats, LinkError, Nanos, Uart};
@@ -126,7 +126,7 @@ impl RingConfig {
                 ..LineConfig::clean(1_000_000)
             },
             servo_baud: 4_000_000,
-            cells_per_bus: IDS_PER_BUS,
+            cells_per_bus: DYNAMIXEL_IDS as u16,
             threads: 1,
             body: BodyConfig::default(),
             physics_dt: 0.01,
@@ -142,7 +142,7 @@ impl RingConfig {
             .collect()
     }
 
-    fn cell_config(&self, id: u16) -> CellConfig {
+    fn cell_config(&self, id: u32) -> CellConfig {
         CellConfig {
             id,
             params: self.params,
@@ -165,15 +165,22 @@ impl RingConfig {
         ((self.physics_dt / f64::from(self.params.dt)).round() as u64).max(1)
     }
 
+    /// Refuses servos that do not fit the Dynamixel buses of `mode`: in
+    /// fidelity mode (host or QEMU cells) a bus holds at most
+    /// `DYNAMIXEL_IDS` servos, each with its own ID, and a larger ring has
+    /// several buses ([`RingConfig::bus_layout`]). Fast mode has no bus.
+    pub fn check_bus(&self, mode: Mode) -> Result<(), RingError> {
+        if mode == Mode::Fidelity {
+            self.bus_layout()?;
+        }
+        Ok(())
+    }
+
     /// Checks every part; the error says what to change.
     pub fn validate(&self) -> Result<(), RingError> {
         self.params.validate().map_err(RingError::Params)?;
         self.body.validate().map_err(RingError::Body)?;
         self.neighbour_line.validate().map_err(RingError::Link)?;
-        if self.params.cells > 253 {
-            return Err(RingError::TooManyCells(self.params.cells));
-        }
-        self.bus_layout()?;
         if !THREADS.contains(self.threads as i128) {
             return Err(RingError::Threads(self.threads));
         }
@@ -197,7 +204,7 @@ impl RingConfig {
     /// Where each cell's servo sits: the one check of what a servo bus
     /// holds (fidelity and QEMU rings; a fast ring has no bus).
     pub fn bus_layout(&self) -> Result<BusLayout, RingError> {
-        BusLayout::new(usize::from(self.params.cells), self.cells_per_bus).map_err(RingError::Buses)
+        BusLayout::new(self.params.cells as usize, self.cells_per_bus).map_err(RingError::Buses)
     }
 }
 
@@ -227,9 +234,6 @@ pub enum RingError {
     /// The ring kernel refused the state.
     #[error("chemistry")]
     Chemistry(#[source] ModelError),
-    /// More cells than Dynamixel IDs.
-    #[error("{0} cells: Dynamixel IDs run 0..252, so a ring has at most 253 cells")]
-    TooManyCells(u16),
     /// A bus of no servos, or of more than its IDs.
     #[error(transparent)]
     Buses(CellsPerBusError),
@@ -276,9 +280,9 @@ pub enum RingError {
     #[error("a running ring of {from} cells cannot become {to} cells")]
     CellsChanged {
         /// Its size.
-        from: u16,
+        from: u32,
         /// The size asked for.
-        to: u16,
+        to: u32,
     },
     /// dt sets the tick rate and cannot change during a run.
     #[error("dt sets the tick rate and cannot change during a run")]
@@ -307,6 +311,30 @@ pub struct Ring {
     goal_ticks: Vec<u32>,
     goals: Vec<f64>,
     enabled: Vec<bool>,
+    iterations: BodyIterations,
+}
+
+/// Solver iterations of the body steps so far (projection or IRLS, the
+/// largest in a substep, as [`crate::body::StepReport`] counts them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BodyIterations {
+    /// Body steps taken.
+    pub steps: u64,
+    /// Iterations summed over the steps.
+    pub total: u64,
+    /// The most in one step.
+    pub max: usize,
+}
+
+impl BodyIterations {
+    /// Mean iterations per body step (0 before the first).
+    pub fn mean(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.total as f64 / self.steps as f64
+        }
+    }
 }
 
 impl Ring {
@@ -314,7 +342,8 @@ impl Ring {
     /// regular polygon.
     pub fn new(cfg: RingConfig, mode: Mode) -> Result<Ring, RingError> {
         cfg.validate()?;
-        let n = usize::from(cfg.params.cells);
+        cfg.check_bus(mode)?;
+        let n = cfg.params.cells as usize;
         let configs = cfg.cell_configs();
         let engine = match mode {
             Mode::Fast => Engine::Fast(RingChemistry::new(&configs)),
@@ -330,6 +359,7 @@ impl Ring {
                         cells: n,
                     });
                 }
+                let buses = cfg.bus_layout()?;
                 let mut cells = Vec::with_capacity(n);
                 for (i, c) in configs.iter().enumerate() {
                     cells.push(match &cfg.qemu {
@@ -337,7 +367,7 @@ impl Ring {
                             let board = Board {
                                 // The image derives its frames per tick from it.
                                 neighbour_baud: cfg.neighbour_line.baud,
-                                ..Board::host_clocked(i as u8, HOST_TIMEOUT_MS)
+                                ..Board::host_clocked(buses.place(i).1, HOST_TIMEOUT_MS)
                             };
                             let cell = QemuCell::spawn(q.board, &q.firmware, c, &board, q.timeout)
                                 .map_err(|error| {
@@ -348,7 +378,6 @@ impl Ring {
                         _ => Brain::Host(Box::new(Cell::new(*c).map_err(RingError::Params)?)),
                     });
                 }
-                let buses = cfg.bus_layout()?;
                 let servos = (0..n)
                     .map(|i| {
                         let (bus, id) = buses.place(i);
@@ -379,6 +408,7 @@ impl Ring {
             goal_ticks: vec![0; n],
             goals: vec![0.0; n],
             enabled: vec![true; n],
+            iterations: BodyIterations::default(),
         })
     }
 
@@ -550,9 +580,13 @@ impl Ring {
                 }
             }
         }
-        self.body
+        let report = self
+            .body
             .step(&self.goals, &self.enabled, dt)
             .map_err(RingError::Body)?;
+        self.iterations.steps += 1;
+        self.iterations.total += report.iterations as u64;
+        self.iterations.max = self.iterations.max.max(report.iterations);
         if let Engine::Fidelity(f) = &mut self.engine {
             let theta = self.body.joint_angles();
             let vel = self.body.joint_velocities();
@@ -563,6 +597,11 @@ impl Ring {
             }
         }
         Ok(())
+    }
+
+    /// Solver iterations of the body steps so far.
+    pub fn body_iterations(&self) -> BodyIterations {
+        self.iterations
     }
 
     /// Errors on the neighbour links so far.

@@ -2,7 +2,7 @@ use super::*;
 use crate::sim::servo::ticks_to_rad_f64;
 use cell_firmware::{command, joint_angle, Preset};
 
-fn config(cells: u16) -> RingConfig {
+fn config(cells: u32) -> RingConfig {
     RingConfig::new(Preset::Calibrated3Lobes.params(cells))
 }
 
@@ -14,7 +14,7 @@ fn bits(m: Morphogens) -> [u32; 3] {
 /// cells are at the same step, their morphogens equal the fast ring's at
 /// that step to the bit.
 fn assert_fidelity_matches_fast(cfg: RingConfig) {
-    let n = usize::from(cfg.params.cells);
+    let n = cfg.params.cells as usize;
     let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
     let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
     let mut compared = 0;
