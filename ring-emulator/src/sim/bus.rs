@@ -3,8 +3,18 @@
 //! A Dynamixel Protocol 2.0 bus addresses IDs 0..=252 (253 is reserved, 254
 //! is broadcast), so one bus holds at most 253 servos. A larger ring spreads
 //! its servos over several buses, as the lab robot splits its 36 servos over
-//! two adapters: cell i sits on bus `i / per_bus` with ID `i % per_bus`.
-//! `loopy run` (fidelity), `serve-bus` and `drive` all place cells this way.
+//! two adapters: cell i sits on bus `i / per_bus` with ID `i % per_bus`
+//! (`loopy run --cells-per-bus`, fidelity and QEMU cells). Each bus is its
+//! own packet stream: every servo keeps its own line time at the servo
+//! baud, and [`crate::sim::Ring::bus_traffic`] counts each bus's bytes.
+//!
+//! `loopy drive` and `loopy serve-bus` take rings of one bus's IDs (at most
+//! `DYNAMIXEL_IDS` cells): cell i is the servo with ID i, the layout above
+//! at the default `--cells-per-bus`. That one ID space may be wired over
+//! several adapters: `drive` takes a `--port` per adapter and finds each ID
+//! on whichever port answers it (an ID on two ports is refused), and
+//! `serve-bus --split` serves IDs `0..ceil(N/2)` on its first PTY and the
+//! rest on the second.
 
 use std::ops::Range;
 
