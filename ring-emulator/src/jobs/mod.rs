@@ -22,6 +22,7 @@ pub mod guard;
 pub mod memory;
 pub mod replay;
 pub mod run;
+pub mod world_experiment;
 
 pub use error::JobError;
 pub use guard::{Guard, Stop, MAX_SECONDS};
