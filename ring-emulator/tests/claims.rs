@@ -24,6 +24,7 @@ fn summary(preset: Preset, edit: impl FnOnce(&mut RingConfig)) -> Summary {
         fail: Vec::new(),
         progress: false,
         trace_every: TRACE_DT,
+        trace_layout: Default::default(),
         guard: Guard::default(),
         faults: Default::default(),
         goals: false,

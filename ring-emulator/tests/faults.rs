@@ -22,6 +22,7 @@ fn summary(seconds: f64, faults: &[&str], edit: impl FnOnce(&mut RingConfig)) ->
         fail: Vec::new(),
         progress: false,
         trace_every: TRACE_DT,
+        trace_layout: Default::default(),
         guard: Guard::default(),
         faults: FaultSchedule::new(faults),
         goals: false,

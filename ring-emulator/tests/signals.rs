@@ -191,6 +191,7 @@ fn a_stopped_job_returns_interrupted_and_writes_nothing() {
         fail: Vec::new(),
         progress: false,
         trace_every: TRACE_DT,
+        trace_layout: Default::default(),
         guard,
         faults: Default::default(),
         goals: false,

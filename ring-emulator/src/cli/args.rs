@@ -13,8 +13,10 @@ use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::jobs::experiment::Kind;
 use crate::jobs::{Guard, Stop};
 use crate::output::budget::{limit_bytes, DEFAULT_MAX_OUTPUT_MB, MAX_OUTPUT_MB};
+use crate::output::{TraceFormat, TraceLayout};
 use crate::parse::{
-    build_params, parse_cells, parse_param, parse_preset, real, seconds, ArgError, ParamOverride,
+    build_params, parse_cells, parse_param, parse_preset, real, seconds, whole, ArgError,
+    ParamOverride,
 };
 use cell_firmware::Bound;
 
@@ -107,6 +109,32 @@ pub struct TraceArgs {
     /// Size limits of trace.csv.
     #[command(flatten)]
     pub budget: BudgetArgs,
+}
+
+/// The bound of `--trace-cells` before the ring is known (then at most
+/// `(cells - 1) / 2`, to keep 3 cells).
+const TRACE_CELLS: Bound<i128> = Bound::whole(1, 1_000_000);
+
+/// The trace's format and the cells it records (`loopy run`).
+#[derive(Args, Debug, Clone)]
+pub struct TraceLayoutArgs {
+    /// The trace's file format (parquet: trace.parquet, for large rings).
+    #[arg(long, default_value = "csv", value_parser = choice::<TraceFormat>())]
+    pub trace_format: TraceFormat,
+    /// Record every K-th cell in the trace, from cell 0: 1 (every cell) to
+    /// (cells - 1) / 2, so that 3 cells are kept.
+    #[arg(long, value_name = "K", default_value_t = 1, allow_negative_numbers = true, value_parser = whole::<usize>("--trace-cells", TRACE_CELLS))]
+    pub trace_cells: usize,
+}
+
+impl TraceLayoutArgs {
+    /// The layout asked for.
+    pub fn layout(&self) -> TraceLayout {
+        TraceLayout {
+            format: self.trace_format,
+            cell_stride: self.trace_cells,
+        }
+    }
 }
 
 /// The value parser of a flag that takes one of `E`'s names: each strum

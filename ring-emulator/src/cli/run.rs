@@ -6,7 +6,7 @@ use cell_firmware::dispersion::{analyze, growth_rate};
 use cell_firmware::{Preset, SyncMode};
 use clap::Args;
 
-use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs};
+use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs, TraceLayoutArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
@@ -55,6 +55,8 @@ pub(crate) struct RunArgs {
     output: OutputArgs,
     #[command(flatten)]
     trace: TraceArgs,
+    #[command(flatten)]
+    trace_layout: TraceLayoutArgs,
     /// Cells to run as board firmware in QEMU (fidelity mode), e.g.
     /// `0,12,24`; each ID once, below --cells ("": none).
     #[arg(long, value_name = "ID,...", default_value = "", allow_negative_numbers = true, value_parser = parse_id_list)]
@@ -155,6 +157,7 @@ pub(crate) fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
         fail: a.fail.0.clone(),
         progress: true,
         trace_every: a.trace.trace_every.unwrap_or(TRACE_DT),
+        trace_layout: a.trace_layout.layout(),
         guard: a.trace.budget.guard(stop),
         faults,
         goals: a.goals,

@@ -1,6 +1,7 @@
 //! The main job: run a ring for a while, measure it as motion capture would,
-//! and write `summary.json`, `trace.csv`, the angular-velocity figure and the
-//! animation (and, asked for, `goals.csv`: what the body was told).
+//! and write `summary.json`, `trace.csv` (or `trace.parquet`), the
+//! angular-velocity figure and the animation (and, asked for, `goals.csv`:
+//! what the body was told).
 //!
 //! The trace holds the initial pose at t = 0 and, by default, a row at every
 //! metric sample ([`TRACE_DT`] = [`SAMPLE_DT`]), so `loopy analyze` on it
@@ -20,12 +21,12 @@ use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::recovery::Recovery;
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
 use crate::output::animation::{write_html, Animation};
-use crate::output::budget::{check_summary, trace_stopped_note};
+use crate::output::budget::{check_summary, trace_file_stopped_note};
 use crate::output::goals::check_goals;
 use crate::output::plot::{omega_png, OmegaPlot, OmegaSeries};
-use crate::output::trace::check_trace;
+use crate::output::trace::check_trace_file;
 use crate::output::GoalsWriter;
-use crate::output::{OutputDir, Summary};
+use crate::output::{OutputDir, Summary, TraceLayout};
 use crate::sim::faults::ticks::run_ticks;
 use crate::sim::faults::{FaultInjector, FaultSchedule};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
@@ -55,6 +56,9 @@ pub struct RunSpec {
     /// Robot seconds between rows of `trace.csv` ([`TRACE_DT`] by default),
     /// rounded to whole ticks.
     pub trace_every: f64,
+    /// The trace's format and cell stride (`trace.csv` of every cell by
+    /// default).
+    pub trace_layout: TraceLayout,
     /// The limits the run is held to.
     pub guard: Guard,
     /// Faults to inject (fidelity mode), each at its time.
@@ -140,7 +144,12 @@ fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String>
         notes.push(format!("servo torque off from the start: {:?}", spec.fail));
     }
     if let Some(t) = trace_stopped {
-        notes.push(trace_stopped_note(t, spec.guard.max_output_bytes));
+        let file = spec.trace_layout.format.file_name();
+        notes.push(trace_file_stopped_note(
+            file,
+            t,
+            spec.guard.max_output_bytes,
+        ));
     }
     notes
 }
@@ -157,9 +166,12 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let trace_every = ((spec.trace_every / dt).round() as u64).max(1);
     let physics_every = spec.ring.physics_every();
     let limit = spec.guard.max_output_bytes;
+    let trace_name = spec.trace_layout.format.file_name();
     if out.is_some() {
         let every = trace_every as f64 * dt;
-        check_trace(n, every, 1 + total_ticks / trace_every, limit)
+        let cells = spec.trace_layout.cells(n)?;
+        let rows = 1 + total_ticks / trace_every;
+        check_trace_file(spec.trace_layout.format, cells, every, rows, limit)
             .map_err(crate::output::OutputError::TooLarge)?;
         check_summary(spec.faults.faults().len(), limit)
             .map_err(crate::output::OutputError::TooLarge)?;
@@ -173,7 +185,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         None => None,
     };
     let mut trace = match &mut dir {
-        Some(d) => Some(d.trace_writer("trace.csv", n)?.with_limit(limit)),
+        Some(d) => Some(d.trace_file(&spec.trace_layout, n, limit)?),
         None => None,
     };
     let mut goals = match &mut dir {
@@ -216,7 +228,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     if let Some(tr) = &mut trace {
         as_arrays(body.positions(), &mut pts);
         tr.push(0.0, &pts, body.joint_angles())
-            .map_err(|e| dir_error("trace.csv", e))?;
+            .map_err(|e| dir_error(trace_name, e))?;
     }
     for tick in 1..=total_ticks {
         for fault in injector.apply_due(&mut ring)? {
@@ -247,7 +259,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
             if let Some(tr) = &mut trace {
                 as_arrays(ring.body().positions(), &mut pts);
                 tr.push(ring.time_s(), &pts, ring.body().joint_angles())
-                    .map_err(|e| dir_error("trace.csv", e))?;
+                    .map_err(|e| dir_error(trace_name, e))?;
             }
         }
         if tick % 4096 == 0 {
@@ -277,7 +289,7 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     }
     if let Some(dir) = dir {
         if let Some(tr) = trace {
-            tr.finish().map_err(|e| dir_error("trace.csv", e))?;
+            tr.finish().map_err(|e| dir_error(trace_name, e))?;
         }
         if let Some(g) = goals {
             g.finish().map_err(|e| dir_error(GOALS_FILE, e))?;

@@ -9,7 +9,11 @@
 //! [`TIMESERIES_ROW_BYTES`] = 128; `summary.json` grows by an entry per
 //! fault of a schedule, 190 to 330 bytes, estimated at its upper bound
 //! [`FAULT_ENTRY_BYTES`] = 384 (the rest of it is a few kB whatever the
-//! run). Writers also stop at the limit itself
+//! run). A `trace.parquet` row (one sample of one cell: t, cell, x, y,
+//! theta) takes 36 bytes plain, less once `t` and `cell` are
+//! dictionary-encoded, and Snappy adds at most a sixth to what it cannot
+//! compress: estimated at [`PARQUET_CELL_ROW_BYTES`] = 40, plus
+//! [`PARQUET_FILE_BYTES`] for the footer. Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
 //! estimate that was too low cannot take a file past it. Each file checks
 //! its own estimate (`trace::check_trace`, `goals::check_goals`).
@@ -24,6 +28,12 @@ pub const DEFAULT_MAX_OUTPUT_MB: f64 = 1000.0;
 pub(crate) const MAX_OUTPUT_MB: f64 = 1e6;
 /// Estimated bytes per number in `trace.csv`, separator included.
 pub const TRACE_VALUE_BYTES: u64 = 24;
+/// Estimated bytes per cell and sample of `trace.parquet`, at most.
+pub const PARQUET_CELL_ROW_BYTES: u64 = 40;
+/// Estimated bytes of `trace.parquet`'s magic, schema and footer.
+pub const PARQUET_FILE_BYTES: u64 = 4096;
+/// Estimated bytes of `trace.parquet`'s footer per row group.
+pub const PARQUET_ROW_GROUP_BYTES: u64 = 1024;
 /// Estimated bytes per row of `timeseries.csv`.
 pub const TIMESERIES_ROW_BYTES: u64 = 128;
 /// Bytes per fault entry of `summary.json`, at most: seven keys, the
@@ -38,6 +48,15 @@ pub(crate) fn limit_bytes(mb: f64) -> u64 {
 /// Estimated bytes of one `trace.csv` row for `cells` cells.
 pub(crate) fn trace_row_bytes(cells: usize) -> u64 {
     TRACE_VALUE_BYTES * (1 + 3 * cells as u64)
+}
+
+/// Estimated bytes of `trace.parquet` for `cells` recorded cells: the
+/// fixed part, and one sample.
+pub(crate) fn parquet_trace_bytes(cells: usize) -> (u64, u64) {
+    (
+        PARQUET_FILE_BYTES,
+        PARQUET_CELL_ROW_BYTES * cells as u64 + PARQUET_ROW_GROUP_BYTES.div_ceil(64),
+    )
 }
 
 /// What would bring an output under its limit.
@@ -142,8 +161,13 @@ impl fmt::Display for TwoDigits {
 /// The summary note of a `trace.csv` that stopped at robot time `t` for
 /// its `limit` (bytes).
 pub(crate) fn trace_stopped_note(t: f64, limit: u64) -> String {
+    trace_file_stopped_note("trace.csv", t, limit)
+}
+
+/// [`trace_stopped_note`] for the trace `file`.
+pub(crate) fn trace_file_stopped_note(file: &str, t: f64, limit: u64) -> String {
     format!(
-        "trace.csv stops at t = {t:.2} s: the next row would have taken it past its limit of {} MB (--max-output-mb)",
+        "{file} stops at t = {t:.2} s: the next row would have taken it past its limit of {} MB (--max-output-mb)",
         Megabytes(limit)
     )
 }

@@ -18,7 +18,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::error::OutputError;
-use super::trace::TraceWriter;
+use super::trace::{TraceLayout, TraceWriter};
+use super::trace_file::TraceFile;
 
 /// The suffix of files that are not committed yet.
 pub const PARTIAL_SUFFIX: &str = ".partial";
@@ -158,6 +159,21 @@ impl OutputDir {
     ) -> Result<TraceWriter<BufWriter<File>>, OutputError> {
         let p = self.partial_path(name)?;
         TraceWriter::create(&p, cells).map_err(|e| OutputError::io("create", &p, e))
+    }
+
+    /// The trace of a run of `ring` cells written as `layout` asks
+    /// (`trace.csv` or `trace.parquet`), held to `limit` bytes. Call
+    /// [`TraceFile::finish`] before [`commit`](Self::commit).
+    pub fn trace_file(
+        &mut self,
+        layout: &TraceLayout,
+        ring: usize,
+        limit: u64,
+    ) -> Result<TraceFile, OutputError> {
+        let cells = layout.cells(ring)?;
+        let p = self.partial_path(layout.format.file_name())?;
+        TraceFile::create(&p, layout.format, cells, limit)
+            .map_err(|e| OutputError::io("create", &p, e))
     }
 
     /// Renames every registered partial file to its final name and returns

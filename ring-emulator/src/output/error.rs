@@ -46,6 +46,29 @@ pub enum OutputError {
         /// What is inconsistent.
         message: String,
     },
+    /// The parquet crate could not read a file as Parquet.
+    #[error("{}: not a readable Parquet file", path.display())]
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// Why the parquet crate refused it.
+        source: parquet::errors::ParquetError,
+    },
+    /// A `--trace-cells` stride that would keep fewer than 3 cells.
+    #[error(
+        "{file}: --trace-cells must be a whole number from 1 to {max} for a ring of {ring} \
+         cells (the trace keeps every K-th cell, and at least 3), got {stride}"
+    )]
+    TraceCells {
+        /// The trace file.
+        file: &'static str,
+        /// The stride asked for.
+        stride: usize,
+        /// Cells in the ring.
+        ring: usize,
+        /// The largest stride that keeps 3 cells.
+        max: usize,
+    },
     /// A growing file would pass its size limit; refused before writing.
     #[error(transparent)]
     TooLarge(#[from] super::budget::TooLarge),
@@ -73,7 +96,9 @@ impl OutputError {
             OutputError::Io { path, .. }
             | OutputError::Json { path, .. }
             | OutputError::Format { path, .. }
-            | OutputError::Data { path, .. } => path,
+            | OutputError::Data { path, .. }
+            | OutputError::Parquet { path, .. } => path,
+            OutputError::TraceCells { file, .. } => Path::new(file),
             OutputError::TooLarge(t) => Path::new(t.file),
         }
     }

@@ -1,4 +1,5 @@
-//! The output layer of a run: `summary.json`, `trace.csv`, PNG figures and
+//! The output layer of a run: `summary.json`, `trace.csv` (or
+//! `trace.parquet`), PNG figures and
 //! the HTML animation, all written through an atomic [`OutputDir`].
 //!
 //! This module takes plain `f64` data (metres, radians, seconds, rad/s) so
@@ -45,6 +46,8 @@ pub mod paths;
 pub mod plot;
 pub mod summary;
 pub mod trace;
+mod trace_file;
+pub mod trace_parquet;
 
 pub use budget::TooLarge;
 pub use dir::{OutputDir, PARTIAL_SUFFIX, SUMMARY_FILE};
@@ -59,7 +62,9 @@ pub use crate::measure::recovery::FaultOutcome;
 pub use crate::sim::chemistry::Chemistry;
 pub use crate::sim::link::LinkErrors;
 pub use crate::sim::servo::BusErrors;
-pub use trace::{read_trace, strip_bom, Trace, TraceWriter};
+pub use trace::{read_trace, strip_bom, Trace, TraceCells, TraceFormat, TraceLayout, TraceWriter};
+pub use trace_file::TraceFile;
+pub use trace_parquet::{read_parquet_trace, ParquetTraceWriter};
 
 #[cfg(test)]
 mod tests;

@@ -1,7 +1,9 @@
 //! `trace.csv`: the world pose of every cell over time, streamed.
 //!
 //! Format: one header line `t,x0,y0,theta0,x1,y1,theta1,...`, then one line
-//! per sample. `t` is robot time in seconds; `xi`, `yi` are the world
+//! per sample. With a cell stride K (`--trace-cells K`) only every K-th
+//! cell from cell 0 is written, and the header names them by their ring
+//! index: `t,x0,y0,theta0,xK,yK,thetaK,...`. `t` is robot time in seconds; `xi`, `yi` are the world
 //! position of cell i in metres (x right, y up); `thetai` is the joint
 //! (exterior turning) angle of cell i in radians, counter-clockwise
 //! positive. Numbers use `.` as the decimal point, no thousands separator;
@@ -14,13 +16,132 @@ use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Write};
 use std::path::Path;
 
-use super::budget::{check_rows, trace_row_bytes, Remedy, TooLarge, TwoDigits};
+use super::budget::{
+    check_rows, parquet_trace_bytes, trace_row_bytes, Remedy, TooLarge, TwoDigits,
+};
 use super::error::OutputError;
+
+/// The file format of a run's trace (`--trace-format`).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+    strum::EnumMessage,
+)]
+#[strum(serialize_all = "kebab-case")]
+pub enum TraceFormat {
+    /// `trace.csv`: a text line per sample, three columns per cell.
+    #[default]
+    #[strum(message = "trace.csv: a text line per sample, three columns per cell.")]
+    Csv,
+    /// `trace.parquet`: columnar, a row per sample and cell.
+    #[strum(
+        message = "trace.parquet: columnar, a row per sample and cell (t, cell, x, y, theta)."
+    )]
+    Parquet,
+}
+
+impl TraceFormat {
+    /// The file the trace is written to.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            TraceFormat::Csv => "trace.csv",
+            TraceFormat::Parquet => "trace.parquet",
+        }
+    }
+}
+
+/// How a run writes its trace: the format and the cell stride
+/// (`--trace-format`, `--trace-cells`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceLayout {
+    /// CSV or Parquet.
+    pub format: TraceFormat,
+    /// Every this many cells, from cell 0; 1 for all.
+    pub cell_stride: usize,
+}
+
+impl Default for TraceLayout {
+    /// `trace.csv` of every cell.
+    fn default() -> Self {
+        TraceLayout {
+            format: TraceFormat::Csv,
+            cell_stride: 1,
+        }
+    }
+}
+
+impl TraceLayout {
+    /// The cells of a ring of `ring` cells this layout records; a stride
+    /// that would keep fewer than 3 is refused with its bound.
+    pub fn cells(&self, ring: usize) -> Result<TraceCells, OutputError> {
+        TraceCells::every(ring, self.cell_stride).ok_or(OutputError::TraceCells {
+            file: self.format.file_name(),
+            stride: self.cell_stride,
+            ring,
+            max: TraceCells::max_stride(ring).max(1),
+        })
+    }
+}
+
+/// The cells a trace records: every `stride`-th cell of a ring, from cell 0
+/// (`--trace-cells`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceCells {
+    ring: usize,
+    stride: usize,
+}
+
+impl TraceCells {
+    /// Every cell of a ring of `ring` cells.
+    pub fn all(ring: usize) -> Self {
+        TraceCells { ring, stride: 1 }
+    }
+
+    /// Every `stride`-th cell of a ring of `ring` cells, if the stride
+    /// keeps at least 3 cells (a ring): from 1 to [`max_stride`](Self::max_stride).
+    pub fn every(ring: usize, stride: usize) -> Option<Self> {
+        (1..=Self::max_stride(ring).max(1))
+            .contains(&stride)
+            .then_some(TraceCells { ring, stride })
+    }
+
+    /// The largest stride that keeps 3 cells of `ring`.
+    pub fn max_stride(ring: usize) -> usize {
+        ring.saturating_sub(1) / 2
+    }
+
+    /// Cells in the ring (what [`TraceWriter::push`] takes).
+    pub fn ring(&self) -> usize {
+        self.ring
+    }
+
+    /// The stride, 1 for every cell.
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Cells recorded.
+    pub fn recorded(&self) -> usize {
+        self.ring.div_ceil(self.stride)
+    }
+
+    /// The ring index of each recorded cell, in order.
+    pub fn ids(&self) -> impl Iterator<Item = usize> {
+        (0..self.ring).step_by(self.stride)
+    }
+}
 
 /// Streams samples to CSV with constant memory (one reused line buffer).
 pub struct TraceWriter<W: Write = BufWriter<File>> {
     out: W,
-    cells: usize,
+    cells: TraceCells,
     rows: u64,
     decimals: Option<usize>,
     line: String,
@@ -32,22 +153,32 @@ pub struct TraceWriter<W: Write = BufWriter<File>> {
 impl TraceWriter<BufWriter<File>> {
     /// Creates (truncates) `path` and writes the header.
     pub fn create(path: impl AsRef<Path>, cells: usize) -> io::Result<Self> {
+        Self::create_cells(path, TraceCells::all(cells))
+    }
+
+    /// As [`create`](Self::create), recording only `cells`.
+    pub fn create_cells(path: impl AsRef<Path>, cells: TraceCells) -> io::Result<Self> {
         let f = File::create(path)?;
-        TraceWriter::new(BufWriter::with_capacity(1 << 16, f), cells)
+        TraceWriter::with_cells(BufWriter::with_capacity(1 << 16, f), cells)
     }
 }
 
 impl<W: Write> TraceWriter<W> {
     /// Wraps `out` and writes the header for `cells` cells.
-    pub fn new(mut out: W, cells: usize) -> io::Result<Self> {
-        let head = header(cells);
+    pub fn new(out: W, cells: usize) -> io::Result<Self> {
+        Self::with_cells(out, TraceCells::all(cells))
+    }
+
+    /// Wraps `out` and writes the header of the recorded `cells`.
+    pub fn with_cells(mut out: W, cells: TraceCells) -> io::Result<Self> {
+        let head = header_of(cells);
         out.write_all(head.as_bytes())?;
         Ok(TraceWriter {
             out,
             cells,
             rows: 0,
             decimals: None,
-            line: String::with_capacity(64 * cells + 32),
+            line: String::with_capacity(64 * cells.recorded() + 32),
             bytes: head.len() as u64,
             limit: None,
             stopped_at: None,
@@ -81,9 +212,9 @@ impl<W: Write> TraceWriter<W> {
         self
     }
 
-    /// Number of cells per row.
+    /// Number of cells per sample pushed (the ring's, see [`TraceCells`]).
     pub fn cells(&self) -> usize {
-        self.cells
+        self.cells.ring()
     }
 
     /// Number of samples written so far.
@@ -97,27 +228,18 @@ impl<W: Write> TraceWriter<W> {
     /// written. Past the limit (see [`with_limit`](Self::with_limit)) the
     /// row is left out.
     pub fn push(&mut self, t: f64, positions: &[[f64; 2]], thetas: &[f64]) -> io::Result<()> {
-        if positions.len() != self.cells || thetas.len() != self.cells {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!(
-                    "trace sample has {} positions and {} angles, expected {} of each",
-                    positions.len(),
-                    thetas.len(),
-                    self.cells
-                ),
-            ));
-        }
+        check_sample(self.cells.ring(), positions, thetas)?;
         self.line.clear();
         let d = self.decimals;
         num(&mut self.line, t, d);
-        for (p, th) in positions.iter().zip(thetas) {
+        for i in self.cells.ids() {
+            let (p, th) = (positions[i], thetas[i]);
             self.line.push(',');
             num(&mut self.line, p[0], d);
             self.line.push(',');
             num(&mut self.line, p[1], d);
             self.line.push(',');
-            num(&mut self.line, *th, d);
+            num(&mut self.line, th, d);
         }
         self.line.push('\n');
         let len = self.line.len() as u64;
@@ -139,6 +261,21 @@ impl<W: Write> TraceWriter<W> {
     }
 }
 
+/// `InvalidInput` unless the sample has `ring` positions and angles.
+pub(super) fn check_sample(ring: usize, positions: &[[f64; 2]], thetas: &[f64]) -> io::Result<()> {
+    if positions.len() == ring && thetas.len() == ring {
+        return Ok(());
+    }
+    Err(io::Error::new(
+        io::ErrorKind::InvalidInput,
+        format!(
+            "trace sample has {} positions and {} angles, expected {ring} of each",
+            positions.len(),
+            thetas.len(),
+        ),
+    ))
+}
+
 fn num(s: &mut String, v: f64, decimals: Option<usize>) {
     // Writing to a String cannot fail.
     let _ = match decimals {
@@ -149,8 +286,17 @@ fn num(s: &mut String, v: f64, decimals: Option<usize>) {
 
 /// The header line (with `\n`) for `cells` cells.
 pub fn header(cells: usize) -> String {
+    header_of(TraceCells::all(cells))
+}
+
+/// The header line (with `\n`) of the recorded `cells`.
+pub fn header_of(cells: TraceCells) -> String {
+    header_ids(cells.ids())
+}
+
+fn header_ids(ids: impl Iterator<Item = usize>) -> String {
     let mut h = String::from("t");
-    for i in 0..cells {
+    for i in ids {
         let _ = write!(h, ",x{i},y{i},theta{i}");
     }
     h.push('\n');
@@ -160,8 +306,11 @@ pub fn header(cells: usize) -> String {
 /// A trace read back into memory, row by row.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trace {
-    /// Number of cells.
+    /// Number of cells recorded.
     pub cells: usize,
+    /// The ring index of each recorded cell: `0..cells`, or every K-th
+    /// cell (`0, K, 2K, ...`) of a trace written with `--trace-cells K`.
+    pub cell_ids: Vec<usize>,
     /// Robot time of each sample, s.
     pub t: Vec<f64>,
     /// `positions[row][cell]` = world `[x, y]` in metres.
@@ -217,14 +366,25 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));
     }
     let cells = (cols.len() - 1) / 3;
-    if head.trim_end() != header(cells).trim_end() {
+    // The stride is the second cell's index; 1 for a single cell.
+    let stride = cols
+        .get(4)
+        .and_then(|c| c.strip_prefix('x'))
+        .and_then(|i| i.parse::<usize>().ok())
+        .unwrap_or(1)
+        .max(1);
+    let cell_ids: Vec<usize> = (0..cells).map(|k| k * stride).collect();
+    if head.trim_end() != header_ids(cell_ids.iter().copied()).trim_end() {
         return Err(fmt(
             1,
-            "header columns must be t,x0,y0,theta0,x1,... in order".into(),
+            "header columns must be t,x0,y0,theta0,x1,... (or every K-th cell: \
+             t,x0,y0,theta0,xK,...) in order"
+                .into(),
         ));
     }
     let mut tr = Trace {
         cells,
+        cell_ids,
         ..Trace::default()
     };
     for (i, line) in lines.enumerate() {
@@ -270,8 +430,24 @@ pub(crate) fn check_trace(
     rows: u64,
     limit: u64,
 ) -> Result<u64, TooLarge> {
-    let header = header(cells).len() as u64;
-    let row = trace_row_bytes(cells);
+    check_trace_file(TraceFormat::Csv, TraceCells::all(cells), every, rows, limit)
+}
+
+/// [`check_trace`] for a trace of `format` recording `cells`.
+pub(crate) fn check_trace_file(
+    format: TraceFormat,
+    cells: TraceCells,
+    every: f64,
+    rows: u64,
+    limit: u64,
+) -> Result<u64, TooLarge> {
+    let (header, row) = match format {
+        TraceFormat::Csv => (
+            header_of(cells).len() as u64,
+            trace_row_bytes(cells.recorded()),
+        ),
+        TraceFormat::Parquet => parquet_trace_bytes(cells.recorded()),
+    };
     let fit = limit.saturating_sub(header) / row;
     let remedy = if fit == 0 {
         Remedy::RaiseLimit
@@ -279,7 +455,7 @@ pub(crate) fn check_trace(
         // Rows scale as 1 / every.
         Remedy::TraceEvery(TwoDigits::ceil(every * rows as f64 / fit as f64))
     };
-    check_rows("trace.csv", header, rows, row, limit, remedy)
+    check_rows(format.file_name(), header, rows, row, limit, remedy)
 }
 
 #[cfg(test)]
@@ -290,7 +466,8 @@ mod tests {
     #[test]
     fn a_long_trace_is_refused_with_the_interval_that_fits() {
         // 1e5 s at 0.05 s: 2e6 rows of 24 * 109 = 2616 bytes, 5.2 GB.
-        let e = check_trace(36, 0.05, 2_000_000, limit_bytes(1000.0)).unwrap_err();
+        let csv = |every, rows, limit| check_trace(36, every, rows, limit);
+        let e = csv(0.05, 2_000_000, limit_bytes(1000.0)).unwrap_err();
         assert_eq!(e.row_bytes, 2616);
         let msg = e.to_string();
         assert!(
@@ -301,10 +478,10 @@ mod tests {
             panic!("{e:?}")
         };
         let rows = (1e5 / every) as u64;
-        assert!(check_trace(36, every, rows, limit_bytes(1000.0)).is_ok());
+        assert!(csv(every, rows, limit_bytes(1000.0)).is_ok());
         // The default run fits.
-        assert!(check_trace(36, 0.05, 12_000, limit_bytes(1000.0)).is_ok());
-        let tiny = check_trace(36, 0.05, 12_000, 10).unwrap_err();
+        assert!(csv(0.05, 12_000, limit_bytes(1000.0)).is_ok());
+        let tiny = csv(0.05, 12_000, 10).unwrap_err();
         assert_eq!(tiny.remedy, Remedy::RaiseLimit);
     }
 }

@@ -80,6 +80,14 @@ pub enum ErrorKind {
         message: String,
     },
 
+    /// `trace.parquet` failed the emulator's own reader
+    /// ([`read_parquet_trace`](crate::output::read_parquet_trace)).
+    #[error("{message}")]
+    TraceParquet {
+        /// The reader's own message, with its causes.
+        message: String,
+    },
+
     /// The file ends inside the Trajectories header.
     #[error("{at}: the file ends inside the Trajectories header; expected the {expected} row")]
     TruncatedHeader {

@@ -39,6 +39,9 @@ use raw::Raw;
 
 /// The format of a file's content, or `None` if it is none of them.
 pub fn detect(bytes: &[u8]) -> Option<Format> {
+    if bytes.starts_with(crate::output::trace_parquet::PARQUET_MAGIC) {
+        return Some(Format::TraceCsv);
+    }
     if c3d::looks_like(bytes) {
         return Some(Format::C3d);
     }
@@ -76,7 +79,7 @@ fn read_inner(path: &Path, opts: &ReadOptions) -> Result<Recording, ErrorKind> {
         }
     };
     let raw = match format {
-        Format::TraceCsv => trace::read(path)?,
+        Format::TraceCsv => trace::read(path, &bytes)?,
         Format::ViconCsv => vicon::parse(&String::from_utf8_lossy(&bytes))?,
         Format::C3d => c3d::parse(&bytes)?,
     };

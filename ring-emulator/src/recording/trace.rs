@@ -1,20 +1,48 @@
-//! The emulator's `trace.csv`, through [`crate::output::read_trace`] (the
-//! one parser of that format); this file only checks what a recording needs
-//! on top: finite positions and evenly spaced, increasing time (each step
-//! within 1 % of the median step).
+//! The emulator's `trace.csv` or `trace.parquet` (told apart by the
+//! Parquet magic), through [`crate::output::read_trace`] and
+//! [`crate::output::read_parquet_trace`] (the one parser of each format);
+//! this file only checks what a recording needs on top: finite positions
+//! and evenly spaced, increasing time (each step within 1 % of the median
+//! step).
 
 use std::path::Path;
 
 use super::error::{ErrorKind, Position};
 use super::raw::Raw;
 use super::types::{Format, LengthUnit};
-use crate::output::{read_trace, OutputError};
+use crate::chain::Chain;
+use crate::output::trace_parquet::PARQUET_MAGIC;
+use crate::output::{read_parquet_trace, read_trace, OutputError, Trace};
 
 /// Allowed deviation of one time step from the mean step.
 const STEP_TOLERANCE: f64 = 0.01;
 
-pub(super) fn read(path: &Path) -> Result<Raw, ErrorKind> {
-    let trace = read_trace(path).map_err(|e| match e {
+/// Reads the trace at `path`, whose content starts with `head`.
+pub(super) fn read(path: &Path, head: &[u8]) -> Result<Raw, ErrorKind> {
+    let trace = if head.starts_with(PARQUET_MAGIC) {
+        read_parquet(path)?
+    } else {
+        read_csv(path)?
+    };
+    checked(trace)
+}
+
+fn read_parquet(path: &Path) -> Result<Trace, ErrorKind> {
+    read_parquet_trace(path).map_err(|e| match e {
+        OutputError::Io { source, .. } => ErrorKind::Io(source),
+        OutputError::Format { message, .. } => ErrorKind::TraceParquet { message },
+        // The path is the recording's own, named once by RecordingError.
+        OutputError::Parquet { source, .. } => ErrorKind::TraceParquet {
+            message: format!("not a readable Parquet file: {}", Chain(&source)),
+        },
+        other => ErrorKind::TraceParquet {
+            message: other.to_string(),
+        },
+    })
+}
+
+fn read_csv(path: &Path) -> Result<Trace, ErrorKind> {
+    read_trace(path).map_err(|e| match e {
         OutputError::Io { source, .. } => ErrorKind::Io(source),
         OutputError::Format { line, message, .. } => ErrorKind::Trace {
             at: Position::Line(line),
@@ -25,7 +53,11 @@ pub(super) fn read(path: &Path) -> Result<Raw, ErrorKind> {
             at: Position::Line(0),
             message: other.to_string(),
         },
-    })?;
+    })
+}
+
+/// The trace as a recording: finite positions, even time steps.
+fn checked(trace: Trace) -> Result<Raw, ErrorKind> {
     if trace.is_empty() {
         return Err(ErrorKind::NoFrames);
     }
@@ -65,7 +97,7 @@ pub(super) fn read(path: &Path) -> Result<Raw, ErrorKind> {
     let cells = trace.cells;
     Ok(Raw {
         format: Format::TraceCsv,
-        labels: (0..cells).map(|i| format!("cell{i}")).collect(),
+        labels: trace.cell_ids.iter().map(|i| format!("cell{i}")).collect(),
         skip_by_default: vec![false; cells],
         frame_rate_hz: 1.0 / dt,
         first_frame: 0,
