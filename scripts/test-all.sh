@@ -24,8 +24,9 @@ if ! python3 -c 'import dynamixel_sdk' >/dev/null 2>&1; then
     python3 -m pip install --quiet --disable-pip-version-check \
         -r validation/dynamixel-sdk/requirements.txt
 fi
-# MuJoCo and pytest, for the validation's short check (validation/mujoco).
-if ! python3 -c 'import mujoco, pytest' >/dev/null 2>&1; then
+# MuJoCo and pytest, for the validation's short check (validation/mujoco);
+# pyarrow and pandas, for the Parquet trace's check (tests/trace_formats.rs).
+if ! python3 -c 'import mujoco, pytest, pyarrow, pandas' >/dev/null 2>&1; then
     echo "== installing MuJoCo (validation/mujoco/requirements.txt)"
     python3 -m pip install --quiet --disable-pip-version-check \
         -r validation/mujoco/requirements.txt

@@ -9,11 +9,21 @@
 //! Size: frames are decimated to at most [`Animation::max_frames`] (600 by
 //! default) and coordinates are stored as integers on a grid of about
 //! 1/5000 of the ring's extent, so a 36-cell run is a few hundred kB.
+//! A large ring is decimated too, so that a browser draws it smoothly:
+//! above [`MAX_DRAWN_CELLS`] cells only every K-th cell (from cell 0) is
+//! kept, and the frames are cut so that the page holds at most
+//! [`MAX_DRAWN_POINTS`] points; the page says so under its title.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::error::OutputError;
+
+/// Most cells drawn per frame; a larger ring is drawn every K-th cell.
+pub const MAX_DRAWN_CELLS: usize = 2000;
+
+/// Most points (cells times frames) on a page.
+pub const MAX_DRAWN_POINTS: usize = 600_000;
 
 /// The frames and labels of an animation.
 ///
@@ -36,8 +46,14 @@ pub struct Animation {
     /// Colour value of each cell per frame (any unit); empty for a single
     /// colour. If not empty, one row per frame.
     pub values: Vec<Vec<f64>>,
-    /// Most frames written to the page (evenly decimated).
+    /// Most frames written to the page (evenly decimated); lowered for a
+    /// large ring to keep [`MAX_DRAWN_POINTS`].
     pub max_frames: usize,
+    /// Cells in the ring (0 before the first sample).
+    pub ring_cells: usize,
+    /// Every this many cells are kept, from cell 0 (1 up to
+    /// [`MAX_DRAWN_CELLS`] cells).
+    pub cell_stride: usize,
     stride: usize,
     /// Samples still to skip before the next kept one.
     seen: usize,
@@ -54,6 +70,8 @@ impl Animation {
             frames: Vec::new(),
             values: Vec::new(),
             max_frames: 600,
+            ring_cells: 0,
+            cell_stride: 1,
             stride: 1,
             seen: 0,
         }
@@ -68,10 +86,16 @@ impl Animation {
             return;
         }
         self.seen = self.stride - 1;
+        if self.times.is_empty() {
+            self.fit_ring(positions.len());
+        }
+        let k = self.cell_stride;
         self.times.push(t);
-        self.frames.push(positions.to_vec());
+        self.frames
+            .push(positions.iter().step_by(k).copied().collect());
         if !values.is_empty() {
-            self.values.push(values.to_vec());
+            self.values
+                .push(values.iter().step_by(k).copied().collect());
         }
         let cap = 2 * self.max_frames.max(2);
         if self.frames.len() >= cap {
@@ -83,6 +107,27 @@ impl Animation {
             // was dropped, so the next kept sample is half a new stride on.
             self.seen = self.stride / 2 - 1;
         }
+    }
+}
+
+impl Animation {
+    /// Sets the cell stride and frame count for a ring of `cells` cells.
+    fn fit_ring(&mut self, cells: usize) {
+        self.ring_cells = cells;
+        self.cell_stride = cells.div_ceil(MAX_DRAWN_CELLS).max(1);
+        let drawn = cells.div_ceil(self.cell_stride).max(1);
+        self.max_frames = self.max_frames.min((MAX_DRAWN_POINTS / drawn).max(2));
+    }
+
+    /// What the page says of its decimation of a large ring, if any.
+    fn decimation_note(&self, drawn: usize, frames: usize) -> Option<String> {
+        (self.cell_stride > 1).then(|| {
+            format!(
+                "Decimated for the browser: 1 cell in {} of {} is drawn, from cell 0 \
+                 ({drawn} points per frame), {frames} frames.",
+                self.cell_stride, self.ring_cells
+            )
+        })
     }
 }
 
@@ -240,6 +285,10 @@ pub(crate) fn to_html(anim: &Animation) -> Result<String, String> {
 
     let title = html_escape(&anim.title);
     let subtitle = html_escape(&anim.subtitle);
+    let note = anim
+        .decimation_note(cells, idx.len())
+        .map(|n| format!("\n<div class=\"sub\">{}</div>", html_escape(&n)))
+        .unwrap_or_default();
     let meta = format!(
         "{{\"title\":{},\"subtitle\":{},\"label\":{}}}",
         js_str(&anim.title),
@@ -249,6 +298,7 @@ pub(crate) fn to_html(anim: &Animation) -> Result<String, String> {
     let page = TEMPLATE
         .replace("@@TITLE@@", &title)
         .replace("@@SUBTITLE@@", &subtitle)
+        .replace("@@NOTE@@", &note)
         .replace("@@META@@", &meta)
         .replace("@@DATA@@", &data);
     Ok(page)
@@ -303,7 +353,7 @@ button { font-size: 13px; padding: 3px 12px; }
 </head>
 <body>
 <h1>@@TITLE@@</h1>
-<div class="sub">@@SUBTITLE@@</div>
+<div class="sub">@@SUBTITLE@@</div>@@NOTE@@
 <canvas id="cv" width="760" height="760"></canvas>
 <div class="ctl">
 <button id="play">Pause</button>
@@ -466,6 +516,50 @@ mod tests {
         assert_eq!(frames, 600);
         assert!(html.len() < 2_000_000, "size {}", html.len());
         std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_large_ring_is_decimated_and_the_page_says_so() {
+        let n = 100_000;
+        let mut a = Animation::new("Loopy: 100000 cells", "fast mode");
+        let th = vec![0.5; n];
+        for k in 0..1000 {
+            a.push(k as f64 * 0.05, &ring(n, k as f64 * 0.05), &th);
+        }
+        assert_eq!((a.ring_cells, a.cell_stride), (n, 50));
+        assert_eq!(a.max_frames, MAX_DRAWN_POINTS / MAX_DRAWN_CELLS);
+        assert!(a.frames.iter().all(|f| f.len() == MAX_DRAWN_CELLS));
+        assert!(a.values.iter().all(|v| v.len() == MAX_DRAWN_CELLS));
+        // Cell 0 is kept, then every 50th.
+        assert_eq!(a.frames[3][0], ring(n, a.times[3])[0]);
+        assert_eq!(a.frames[3][7], ring(n, a.times[3])[350]);
+        assert!(a.frames.len() < 2 * a.max_frames, "bounded memory");
+        let html = to_html(&a).unwrap();
+        assert!(html.contains(
+            "<div class=\"sub\">Decimated for the browser: 1 cell in 50 of 100000 is drawn, \
+             from cell 0 (2000 points per frame), 300 frames.</div>"
+        ));
+        assert!(html.contains("const D = {\"cells\":2000,"));
+        let p_start = html.find("\"p\":[").unwrap();
+        let p_end = html.find("],\"v\":[").unwrap();
+        assert_eq!(html[p_start..p_end].split("],[").count(), 300);
+        assert!(html.len() < 20_000_000, "size {}", html.len());
+    }
+
+    #[test]
+    fn a_ring_up_to_the_bound_is_drawn_whole() {
+        let mut a = Animation::new("x", "y");
+        for k in 0..10 {
+            a.push(k as f64, &ring(MAX_DRAWN_CELLS, 0.0), &[]);
+        }
+        assert_eq!((a.cell_stride, a.max_frames), (1, 300));
+        let mut b = Animation::new("x", "y");
+        b.push(0.0, &ring(253, 0.0), &[]);
+        b.push(1.0, &ring(253, 0.0), &[]);
+        assert_eq!((b.cell_stride, b.max_frames), (1, 600));
+        let html = to_html(&b).unwrap();
+        assert!(html.contains("<div class=\"sub\">y</div>\n<canvas"));
+        assert!(!html.contains("Decimated"));
     }
 
     #[test]

@@ -53,9 +53,10 @@ pub(crate) fn trace_row_bytes(cells: usize) -> u64 {
 /// Estimated bytes of `trace.parquet` for `cells` recorded cells: the
 /// fixed part, and one sample.
 pub(crate) fn parquet_trace_bytes(cells: usize) -> (u64, u64) {
+    let per_group = super::trace_parquet::samples_per_group(cells) as u64;
     (
         PARQUET_FILE_BYTES,
-        PARQUET_CELL_ROW_BYTES * cells as u64 + PARQUET_ROW_GROUP_BYTES.div_ceil(64),
+        PARQUET_CELL_ROW_BYTES * cells as u64 + PARQUET_ROW_GROUP_BYTES.div_ceil(per_group),
     )
 }
 

@@ -481,3 +481,7 @@ fn show_ids(ids: &[usize]) -> String {
     }
     s.join(", ")
 }
+
+#[cfg(test)]
+#[path = "trace_parquet_tests.rs"]
+mod tests;

@@ -1,11 +1,17 @@
 //! Angular velocities against time (the paper's main time-series figure).
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use plotters::prelude::*;
 
 use super::{colors, font, padded_range, render, same_len, with_caption, Chart, DrawResult, Rgb};
 use crate::output::error::OutputError;
+
+/// Most samples drawn; a longer run is drawn every K-th sample (the
+/// series are smoothed over 5 % of the run, far wider than K samples),
+/// and the caption says so.
+pub const MAX_DRAWN_SAMPLES: usize = 20_000;
 
 /// One angular velocity over time, with an optional ±σ band.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -94,24 +100,10 @@ impl Default for OmegaPlot {
 /// empty are left out; non-empty series must have one value per sample.
 pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputError> {
     let path = path.as_ref();
-    let named = [
-        (
-            "ω_mc (pattern along chain)",
-            &plot.omega_mc,
-            colors::OMEGA_MC,
-        ),
-        (
-            "ω_me (pattern in environment)",
-            &plot.omega_me,
-            colors::OMEGA_ME,
-        ),
-        (
-            "ω_ce (cells in environment)",
-            &plot.omega_ce,
-            colors::OMEGA_CE,
-        ),
-    ];
-    check(path, plot, &named)?;
+    check(path, plot, &named(plot))?;
+    let drawn = decimated(plot);
+    let plot = &*drawn;
+    let named = named(plot);
     let (t0, t1) = padded_range(plot.t.iter().copied(), 0.0);
     let (y0, y1) = y_range(plot, &named);
     let corner = legend_corner(plot, &named, (t0, t1), (y0, y1));
@@ -160,6 +152,69 @@ pub fn omega_png(path: impl AsRef<Path>, plot: &OmegaPlot) -> Result<(), OutputE
 
 /// A named series of the figure, with its colour.
 type Named<'a> = (&'static str, &'a OmegaSeries, Rgb);
+
+/// The three measured series of `plot`, named.
+fn named(plot: &OmegaPlot) -> [Named<'_>; 3] {
+    [
+        (
+            "ω_mc (pattern along chain)",
+            &plot.omega_mc,
+            colors::OMEGA_MC,
+        ),
+        (
+            "ω_me (pattern in environment)",
+            &plot.omega_me,
+            colors::OMEGA_ME,
+        ),
+        (
+            "ω_ce (cells in environment)",
+            &plot.omega_ce,
+            colors::OMEGA_CE,
+        ),
+    ]
+}
+
+/// `plot` with at most about [`MAX_DRAWN_SAMPLES`] samples: every K-th,
+/// the last, and every sample where a series has no value (a gap).
+fn decimated(plot: &OmegaPlot) -> Cow<'_, OmegaPlot> {
+    let n = plot.t.len();
+    if n <= MAX_DRAWN_SAMPLES {
+        return Cow::Borrowed(plot);
+    }
+    let k = n.div_ceil(MAX_DRAWN_SAMPLES);
+    let series = named(plot);
+    let gap = |i: usize| {
+        series
+            .iter()
+            .any(|(_, s, _)| s.values.get(i).is_some_and(|v| !v.is_finite()))
+    };
+    let keep: Vec<usize> = (0..n)
+        .filter(|&i| i % k == 0 || i == n - 1 || gap(i))
+        .collect();
+    let pick = |v: &[f64]| -> Vec<f64> {
+        if v.is_empty() {
+            Vec::new()
+        } else {
+            keep.iter().map(|&i| v[i]).collect()
+        }
+    };
+    let thin = |s: &OmegaSeries| OmegaSeries {
+        values: pick(&s.values),
+        sigma: s.sigma.as_deref().map(pick),
+    };
+    Cow::Owned(OmegaPlot {
+        caption: format!("{}; drawn from 1 sample in {k} of {n}", plot.caption),
+        t: pick(&plot.t),
+        omega_mc: thin(&plot.omega_mc),
+        omega_me: thin(&plot.omega_me),
+        omega_ce: thin(&plot.omega_ce),
+        omega_mc_analytic: pick(&plot.omega_mc_analytic),
+        title: plot.title.clone(),
+        analytic_label: plot.analytic_label.clone(),
+        steps: plot.steps.clone(),
+        size: plot.size,
+    })
+}
 
 /// Every series has one value per time sample.
 fn check(path: &Path, plot: &OmegaPlot, named: &[Named<'_>]) -> Result<(), OutputError> {
@@ -338,4 +393,50 @@ fn band_polygons(t: &[f64], v: &[f64], sig: &[f64]) -> Vec<Vec<(f64, f64)>> {
     }
     flush(&mut upper, &mut lower);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plot(n: usize) -> OmegaPlot {
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.05).collect();
+        let mut v: Vec<f64> = t.iter().map(|x| (x / 100.0).sin()).collect();
+        v[n / 3] = f64::NAN;
+        OmegaPlot {
+            caption: "fast mode".into(),
+            omega_mc: OmegaSeries::new(v.clone()),
+            omega_ce: OmegaSeries::with_sigma(v.clone(), vec![0.1; n]),
+            omega_mc_analytic: vec![-0.2; n],
+            t,
+            ..OmegaPlot::default()
+        }
+    }
+
+    #[test]
+    fn a_long_run_is_drawn_decimated_and_says_so() {
+        let p = plot(2_000_000);
+        let d = decimated(&p);
+        let n = d.t.len();
+        assert!(
+            (MAX_DRAWN_SAMPLES..MAX_DRAWN_SAMPLES + 10).contains(&n),
+            "{n}"
+        );
+        assert_eq!(d.omega_mc.values.len(), n);
+        assert_eq!(d.omega_ce.sigma.as_ref().map(Vec::len), Some(n));
+        assert!(d.omega_me.values.is_empty());
+        assert_eq!(d.t[n - 1], p.t[p.t.len() - 1]);
+        // The gap is kept, so the line still breaks there.
+        assert!(d.omega_mc.values.iter().any(|v| v.is_nan()));
+        assert_eq!(
+            d.caption,
+            "fast mode; drawn from 1 sample in 100 of 2000000"
+        );
+    }
+
+    #[test]
+    fn a_run_up_to_the_bound_is_drawn_whole() {
+        let p = plot(MAX_DRAWN_SAMPLES);
+        assert!(matches!(decimated(&p), Cow::Borrowed(_)));
+    }
 }
