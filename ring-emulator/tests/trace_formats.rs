@@ -54,7 +54,7 @@ fn a_parquet_trace_holds_the_numbers_of_the_csv_trace() {
     assert!(!b.join("trace.csv").exists());
     let csv = read_trace(a.join("trace.csv")).unwrap();
     let pq = read_parquet_trace(b.join("trace.parquet")).unwrap();
-    assert_eq!((pq.cells, pq.len()), (36, 81));
+    assert_eq!((pq.cells, pq.len()), (36, 201));
     assert_eq!(csv, pq);
     // The same run otherwise.
     let (sa, sb) = (
@@ -127,7 +127,7 @@ print(len(pq))
         .arg(parquet)
         .output()
         .unwrap());
-    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "2916");
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "7236");
 }
 
 #[test]

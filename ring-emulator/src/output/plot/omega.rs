@@ -8,10 +8,12 @@ use plotters::prelude::*;
 use super::{colors, font, padded_range, render, same_len, with_caption, Chart, DrawResult, Rgb};
 use crate::output::error::OutputError;
 
-/// Most samples drawn; a longer run is drawn every K-th sample (the
+/// Most samples drawn: 20,000 s at the 0.02 s sampling, so every shorter
+/// run draws as before. A longer run is drawn every K-th sample (the
 /// series are smoothed over 5 % of the run, far wider than K samples),
-/// and the caption says so.
-pub const MAX_DRAWN_SAMPLES: usize = 20_000;
+/// and the caption says so. The figure has a point per sample, not per
+/// cell: a large ring draws no more than a small one.
+pub const MAX_DRAWN_SAMPLES: usize = 1_000_000;
 
 /// One angular velocity over time, with an optional ±σ band.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -415,7 +417,7 @@ mod tests {
 
     #[test]
     fn a_long_run_is_drawn_decimated_and_says_so() {
-        let p = plot(2_000_000);
+        let p = plot(2_500_000);
         let d = decimated(&p);
         let n = d.t.len();
         assert!(
