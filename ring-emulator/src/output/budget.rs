@@ -10,9 +10,10 @@
 //! fault of a schedule, 190 to 330 bytes, estimated at its upper bound
 //! [`FAULT_ENTRY_BYTES`] = 384 (the rest of it is a few kB whatever the
 //! run). A `trace.parquet` row (one sample of one cell: t, cell, x, y,
-//! theta) takes 36 bytes plain, less once `t` and `cell` are
+//! theta) takes 36 bytes plain, about 28 once `t` and `cell` are
 //! dictionary-encoded, and Snappy adds at most a sixth to what it cannot
-//! compress: estimated at [`PARQUET_CELL_ROW_BYTES`] = 40, plus
+//! compress (runs write about 25): estimated at
+//! [`PARQUET_CELL_ROW_BYTES`] = 36, plus
 //! [`PARQUET_FILE_BYTES`] for the footer. Writers also stop at the limit itself
 //! ([`TraceWriter::with_limit`](super::TraceWriter::with_limit)), so an
 //! estimate that was too low cannot take a file past it. Each file checks
@@ -29,7 +30,7 @@ pub(crate) const MAX_OUTPUT_MB: f64 = 1e6;
 /// Estimated bytes per number in `trace.csv`, separator included.
 pub const TRACE_VALUE_BYTES: u64 = 24;
 /// Estimated bytes per cell and sample of `trace.parquet`, at most.
-pub const PARQUET_CELL_ROW_BYTES: u64 = 40;
+pub const PARQUET_CELL_ROW_BYTES: u64 = 36;
 /// Estimated bytes of `trace.parquet`'s magic, schema and footer.
 pub const PARQUET_FILE_BYTES: u64 = 4096;
 /// Estimated bytes of `trace.parquet`'s footer per row group.
