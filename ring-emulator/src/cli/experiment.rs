@@ -202,7 +202,8 @@ pub struct MorphospaceArgs {
 #[derive(Args, Debug)]
 #[command(after_help = JOB_STOP_HELP)]
 pub struct MergeArgs {
-    /// Shard results: morphospace.json files or the directories holding them.
+    /// Shard results: morphospace.json files or the directories holding
+    /// them, or sweep shard directories (holding sweep.json).
     #[arg(required = true)]
     shards: Vec<PathBuf>,
     #[command(flatten)]
@@ -275,6 +276,9 @@ pub fn cmd_merge(a: MergeArgs, stop: &Stop) -> Result<(), CliError> {
         .map(|p| Input::new("SHARDS", p.as_path()))
         .collect();
     check_outputs(&shards, &[Output::dir("--out", &a.output.out)])?;
+    if a.shards.iter().all(|p| crate::jobs::sweep::is_sweep_dir(p)) {
+        return super::sweep::merge(&a.shards, &a.output.out, stop);
+    }
     let parts = a
         .shards
         .iter()

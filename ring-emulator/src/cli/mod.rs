@@ -7,6 +7,7 @@
 //! | [`args`] | the shared groups (model, body, output), one value enum per concept |
 //! | [`run`] | `run`, `bench`, `dispersion`, `presets` |
 //! | [`experiment`] | `experiment`, `morphospace`, `merge` |
+//! | [`sweep`] | `sweep` (and `merge` of its shards) |
 //! | [`hardware`] | `serve-bus`, `drive` |
 //! | [`analyze`] | `analyze`, `replay`, `export` |
 //! | [`report`] | the figures of a summary, printed the same by every job |
@@ -19,6 +20,7 @@ pub mod hardware;
 pub mod report;
 pub mod run;
 pub mod signals;
+pub mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -60,8 +62,12 @@ enum Command {
     /// Map lobe count and amplitude over a beta x gamma_act grid (parallel,
     /// fast mode) beside the linear-theory prediction; `--shard K/N` splits it.
     Morphospace(experiment::MorphospaceArgs),
-    /// Join morphospace shard files into one result with its heatmaps.
+    /// Join morphospace shard files into one result with its heatmaps, or
+    /// sweep shard directories into one table.
     Merge(experiment::MergeArgs),
+    /// Run a sweep spec (TOML: a base run and axes) over all cores, or as
+    /// a Slurm job array; one table of results.
+    Sweep(sweep::SweepArgs),
     /// The paper's metrics and figures of a recorded motion (trace.csv,
     /// Vicon Nexus CSV, C3D): summary.json, omega.png, ring.html.
     Analyze(analyze::AnalyzeArgs),
@@ -102,6 +108,19 @@ pub enum CliError {
     /// An output path that would overwrite an input, or of the wrong kind.
     #[error(transparent)]
     Paths(#[from] crate::output::paths::OutputClash),
+    /// A sweep.
+    #[error(transparent)]
+    Sweep(crate::jobs::sweep::SweepError),
+}
+
+impl From<crate::jobs::sweep::SweepError> for CliError {
+    /// A stop stays a stop, for its exit code.
+    fn from(e: crate::jobs::sweep::SweepError) -> Self {
+        match e {
+            crate::jobs::sweep::SweepError::Job(j) => CliError::Job(j),
+            e => CliError::Sweep(e),
+        }
+    }
 }
 
 impl From<crate::sim::RingError> for CliError {
@@ -134,6 +153,7 @@ pub fn main() -> ExitCode {
             Command::Experiment(a) => experiment::cmd_experiment(a, &stop),
             Command::Morphospace(a) => experiment::cmd_morphospace(a, &stop),
             Command::Merge(a) => experiment::cmd_merge(a, &stop),
+            Command::Sweep(a) => sweep::cmd_sweep(a, &stop),
             Command::Analyze(a) => analyze::cmd_analyze(a, &stop),
             Command::Replay(a) => analyze::cmd_replay(a, &stop),
             Command::Export(a) => analyze::cmd_export(a),

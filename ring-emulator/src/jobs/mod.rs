@@ -8,6 +8,7 @@
 //! | [`bench`](mod@bench) | `loopy bench`: kernel throughput and real-time factors |
 //! | [`analyze`] | `loopy analyze`: the metrics and figures of a recorded motion |
 //! | [`replay`] | `loopy replay`: the body on a goal schedule |
+//! | [`sweep`] | `loopy sweep`: many runs from a spec, one table |
 //! | [`error`] | the jobs' one error type |
 //! | [`guard`] | what keeps a job safe to leave running: its longest time, its output limit |
 
@@ -18,6 +19,7 @@ pub mod experiment;
 pub mod guard;
 pub mod replay;
 pub mod run;
+pub mod sweep;
 
 pub use error::JobError;
 pub use guard::{Guard, Stop, MAX_SECONDS};

@@ -6,8 +6,8 @@
 //! whose index `i` has `i % N == K`, 0 <= K < N), e.g. one per task of a
 //! batch-scheduler array job; [`merge`] joins the shard files.
 //!
-//! Parallelism: rayon over the grid points (one thread per core by
-//! default). Each point is an independent
+//! Parallelism: the sweep engine (`jobs::sweep::parallel`, rayon) over
+//! the grid points (one thread per core by default). Each point is an independent
 //! run with the same seed, so results do not depend on the thread count.
 
 use std::path::Path;
@@ -15,12 +15,12 @@ use std::path::Path;
 use cell_firmware::dispersion::analyze;
 use cell_firmware::model::count_lobes;
 use cell_firmware::Params;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bounded::read_to_string_within;
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Stop};
+use crate::jobs::sweep::{grid, parallel};
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
 use crate::nullable;
 use crate::output::plot::{heatmap_png, Heatmap};
@@ -282,29 +282,16 @@ pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, JobError> {
                 .map_err(|error| JobError::Grid { flag, error })?;
         }
     }
-    let nb = spec.betas.len();
-    let todo: Vec<(usize, f64, f64)> = spec
-        .gamma_acts
-        .iter()
+    // A built-in grid on the sweep engine: gamma_act the slow axis, beta
+    // the fast one, so that a point's index is row-major.
+    let todo: Vec<(usize, f64, f64)> = grid(&[spec.gamma_acts.len(), spec.betas.len()])
         .enumerate()
-        .flat_map(|(r, &g)| {
-            spec.betas
-                .iter()
-                .enumerate()
-                .map(move |(c, &b)| (r * nb + c, b, g))
-        })
-        .filter(|&(i, _, _)| spec.shard.owns(i))
+        .filter(|&(i, _)| spec.shard.owns(i))
+        .map(|(i, at)| (i, spec.betas[at[1]], spec.gamma_acts[at[0]]))
         .collect();
-    // rayon's pool: `jobs` threads, or one per core for 0.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(spec.jobs)
-        .build()
-        .map_err(JobError::Threads)?;
-    let mut points: Vec<_> = pool.install(|| {
-        todo.par_iter()
-            .map(|&point| run_point(&spec.ring, spec.seconds, &spec.stop, point))
-            .collect()
-    });
+    let mut points = parallel(&todo, spec.jobs, |&point| {
+        run_point(&spec.ring, spec.seconds, &spec.stop, point)
+    })?;
     spec.stop.check()?;
     points.sort_by_key(|p| p.index);
     Ok(Morphospace {
