@@ -79,7 +79,7 @@ else
         --key-file="$t/munge/munge.key" \
         --log-file="$t/munge/munged.log" \
         --seed-file="$t/munge/munged.seed" \
-        --pid-file="$t/munge/munged.pid" &
+        --pid-file="$t/munge/munged.pid" >"$t/munged.log" 2>&1 &
     pids+=($!)
     wait_for 20 sh -c 'munge -n </dev/null 2>/dev/null | unmunge >/dev/null 2>&1'
 fi

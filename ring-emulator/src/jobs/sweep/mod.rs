@@ -227,6 +227,10 @@ fn run_dir(out: &Path, id: &str) -> PathBuf {
     out.join("runs").join(id)
 }
 
+fn staging_dir(out: &Path, id: &str) -> PathBuf {
+    out.join("runs").join(format!("{id}{PARTIAL_SUFFIX}"))
+}
+
 /// Whether `run` finished in `out` with the arguments it has now.
 pub fn finished(out: &Path, run: &SweepRun) -> bool {
     let dir = run_dir(out, &run.id);
@@ -244,10 +248,7 @@ pub fn finished(out: &Path, run: &SweepRun) -> bool {
 /// Runs one run into `runs/<id>.partial/` and renames it into place.
 fn run_one(out: &Path, r: &SweepRun, stop: &Stop) -> Result<(), SweepError> {
     let done = run_dir(out, &r.id);
-    let staging = out.join("runs").join(format!("{}{PARTIAL_SUFFIX}", r.id));
-    if staging.exists() {
-        fs::remove_dir_all(&staging).map_err(io("remove", &staging))?;
-    }
+    let staging = staging_dir(out, &r.id);
     let result = (|| {
         let spec = run_spec(&r.args, stop)?;
         run(&spec, Some(&staging))?;
@@ -280,6 +281,14 @@ pub fn run_sweep(spec: &SweepSpec, opt: &SweepOptions) -> Result<SweepReport, Sw
         .iter()
         .filter(|r| opt.shard.owns(r.index))
         .collect();
+    // What a killed run left behind (only this shard's: another shard may
+    // be writing its own into the same directory).
+    for r in &owned {
+        let staging = staging_dir(&opt.out, &r.id);
+        if staging.exists() {
+            fs::remove_dir_all(&staging).map_err(io("remove", &staging))?;
+        }
+    }
     let (kept, todo): (Vec<&SweepRun>, Vec<&SweepRun>) =
         owned.iter().partition(|r| finished(&opt.out, r));
     let bar = progress_bar(
