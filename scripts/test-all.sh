@@ -60,6 +60,13 @@ vt=$(mktemp -d)
 python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
 rm -rf "$vt"
 
+echo "== a sweep through a real one-node Slurm (scripts/slurm-test.sh)"
+if [ "$(id -u)" = 0 ]; then
+    scripts/slurm-test.sh target/debug/loopy
+else
+    sudo scripts/slurm-test.sh "$PWD/target/debug/loopy"
+fi
+
 # ---- board images (crates/*, each its own workspace) ----
 host=$(rustc -vV | sed -n 's/^host: //p')
 echo "== crates/cell-board: fmt, clippy, host tests"
