@@ -41,6 +41,7 @@ use serde::Serialize;
 use super::error::JobError;
 use super::guard::{check_seconds, Guard};
 use super::run::{dir_error, progress_bar};
+use super::sweep::parallel;
 use crate::body::{Friction, ServoModel};
 use crate::measure::recorder::{mean_or_nan, params_map, physics_info};
 use crate::measure::{mean_std, omega_mc_analytic};
@@ -459,26 +460,26 @@ pub fn run_experiment(
     );
 
     let started = Instant::now();
+    // The runs (failure: one per order) are independent, from the same
+    // start: the sweep engine runs them side by side, results in order.
+    let runs: Vec<(usize, Option<FailureOrder>)> = orders.iter().copied().enumerate().collect();
+    let parts = parallel(&runs, 0, |&(run_idx, order)| {
+        run_one(spec, &values, &bar, run_idx, order)
+    })?;
     let mut simulated = 0.0;
     let mut steps = Vec::new();
     let mut rows = Vec::new();
     let mut path = None;
     let mut failure_orders = Vec::new();
-    for (run_idx, order) in orders.iter().enumerate() {
-        let cells = order.map(|o| o.cells(n, spec.ring.seed));
-        if let (Some(o), Some(c)) = (order, &cells) {
-            failure_orders.push((o.name().to_string(), c.clone()));
+    for (part, &(_, order)) in parts.into_iter().zip(&runs) {
+        let mut part = part?;
+        if let (Some(o), Some(c)) = (order, part.cells) {
+            failure_orders.push((o.name().to_string(), c));
         }
-        let mut r = Runner::new(spec, run_idx, &bar)?;
-        r.advance(spec.warmup_seconds, "warmup", -1, f64::NAN, None)?;
-        for (i, &v) in values.iter().enumerate() {
-            steps.push(run_step(&mut r, spec, i, v, *order, cells.as_deref())?);
-        }
-        if spec.kind == Kind::WaveSpeed && spec.path_max_seconds > 0.0 {
-            path = Some(r.follow_cell(0, spec.path_max_seconds, values[values.len() - 1])?);
-        }
-        simulated += r.ring.time_s();
-        rows.append(&mut r.rows);
+        steps.append(&mut part.steps);
+        rows.append(&mut part.rows);
+        path = path.or(part.path);
+        simulated += part.simulated;
     }
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
@@ -536,6 +537,47 @@ pub fn run_experiment(
         dir.commit()?;
     }
     Ok(outcome)
+}
+
+/// What one continuous run of an experiment gives.
+struct RunPart {
+    /// failure: the order in which its cells failed.
+    cells: Option<Vec<u16>>,
+    steps: Vec<StepResult>,
+    rows: Vec<Row>,
+    path: Option<CellPath>,
+    /// Robot seconds it simulated.
+    simulated: f64,
+}
+
+/// Run `run_idx` of `spec` (failure: in `order`): the warm-up, the steps
+/// and, for wave-speed, the path.
+fn run_one(
+    spec: &ExperimentSpec,
+    values: &[f64],
+    bar: &indicatif::ProgressBar,
+    run_idx: usize,
+    order: Option<FailureOrder>,
+) -> Result<RunPart, JobError> {
+    let n = spec.ring.params.cells as usize;
+    let cells = order.map(|o| o.cells(n, spec.ring.seed));
+    let mut r = Runner::new(spec, run_idx, bar)?;
+    r.advance(spec.warmup_seconds, "warmup", -1, f64::NAN, None)?;
+    let mut steps = Vec::with_capacity(values.len());
+    for (i, &v) in values.iter().enumerate() {
+        steps.push(run_step(&mut r, spec, i, v, order, cells.as_deref())?);
+    }
+    let mut path = None;
+    if spec.kind == Kind::WaveSpeed && spec.path_max_seconds > 0.0 {
+        path = Some(r.follow_cell(0, spec.path_max_seconds, values[values.len() - 1])?);
+    }
+    Ok(RunPart {
+        cells,
+        steps,
+        rows: std::mem::take(&mut r.rows),
+        path,
+        simulated: r.ring.time_s(),
+    })
 }
 
 /// One step of a run: the change, the settled half measured.
