@@ -305,3 +305,18 @@ fn slurm_writes_an_array_of_shards_and_a_merge_and_says_when_sbatch_is_missing()
     assert!(e.contains("sbatch not found on PATH"), "{e}");
     let _ = fs::remove_dir_all(&d);
 }
+
+#[test]
+fn every_example_spec_reads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/examples");
+    let failures = ring_emulator::jobs::sweep::read_spec(&dir.join("failures.toml")).unwrap();
+    assert_eq!(failures.runs.len(), 9);
+    assert_eq!(failures.varied, ["fail", "seed"]);
+    assert_eq!(failures.runs[4].args.fail, [0]);
+    assert_eq!(failures.runs[4].args.seed, 2);
+    assert_eq!(failures.runs[4].args.servo, "torque-limited");
+    let grid = ring_emulator::jobs::sweep::read_spec(&dir.join("beta-v.toml")).unwrap();
+    assert_eq!(grid.runs.len(), 6);
+    assert_eq!(grid.slurm.shards, Some(3));
+    assert_eq!(grid.runs[5].args.params["v"], 1.0);
+}

@@ -49,7 +49,7 @@ pub struct SpecError {
 #[serde(deny_unknown_fields)]
 pub struct RunArgs {
     /// Cells in the ring.
-    pub cells: u16,
+    pub cells: u32,
     /// The preset's name.
     pub preset: String,
     /// Robot seconds.
@@ -63,7 +63,7 @@ pub struct RunArgs {
     /// Cell pacing.
     pub sync: String,
     /// Cells whose torque is off from the start.
-    pub fail: Vec<u16>,
+    pub fail: Vec<u32>,
     /// The fault schedule, one fault per entry as `--fault` writes it.
     pub faults: Vec<String>,
     /// Seed of the noise and the link faults.
@@ -408,7 +408,8 @@ fn resolve(
 /// What only the whole run can tell: the parameters together, the failed
 /// cells against the ring, faults against the mode.
 fn check_run(args: &RunArgs) -> Result<(), String> {
-    args.params()
+    let params = args
+        .params()
         .map_err(|e| crate::chain::Chain(&e).to_string())?;
     if let Some(&id) = args.fail.iter().find(|&&id| id >= args.cells) {
         return Err(format!(
@@ -417,7 +418,11 @@ fn check_run(args: &RunArgs) -> Result<(), String> {
             args.cells - 1
         ));
     }
-    if !args.faults.is_empty() && args.mode != Mode::Fidelity.name() {
+    let mode: Mode = args.mode.parse().map_err(|_| args.mode.clone())?;
+    crate::sim::RingConfig::new(params)
+        .check_bus(mode)
+        .map_err(|e| crate::chain::Chain(&e).to_string())?;
+    if !args.faults.is_empty() && mode != Mode::Fidelity {
         return Err("faults are injected in fidelity mode only (mode = \"fidelity\")".into());
     }
     Ok(())
@@ -524,7 +529,7 @@ fn apply(args: &mut RunArgs, key: &str, v: &Value, dir: &Path) -> Result<(), Str
         Bound::whole(b.min as i128, b.max as i128)
     };
     match key {
-        "cells" => args.cells = whole(key, v, cells)? as u16,
+        "cells" => args.cells = whole(key, v, cells)? as u32,
         "preset" => {
             let t = text(key, v)?;
             let p: Preset = t
@@ -545,7 +550,7 @@ fn apply(args: &mut RunArgs, key: &str, v: &Value, dir: &Path) -> Result<(), Str
             let ids = Bound::whole(0, i128::from(CELLS_MAX) - 1);
             let mut fail = Vec::new();
             for x in array(key, v)? {
-                let id = whole("fail: a cell ID", x, ids)? as u16;
+                let id = whole("fail: a cell ID", x, ids)? as u32;
                 if fail.contains(&id) {
                     return Err(format!("fail: cell ID {id} is listed twice"));
                 }
