@@ -9,6 +9,7 @@
 //! | [`bench_scale`] | `loopy bench --scale`: wall time, memory and solver iterations against N |
 //! | [`analyze`] | `loopy analyze`: the metrics and figures of a recorded motion |
 //! | [`replay`] | `loopy replay`: the body on a goal schedule |
+//! | [`sweep`] | `loopy sweep`: many runs from a spec, one table |
 //! | [`error`] | the jobs' one error type |
 //! | [`guard`] | what keeps a job safe to leave running: its longest time, its output limit |
 //! | [`memory`] | what a fast run needs per cell, and the refusal of a ring larger than memory |
@@ -22,6 +23,7 @@ pub mod guard;
 pub mod memory;
 pub mod replay;
 pub mod run;
+pub mod sweep;
 pub mod world_experiment;
 
 pub use error::JobError;
