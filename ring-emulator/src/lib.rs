@@ -17,9 +17,11 @@
 //! | [`cli`] | the `loopy` command line |
 //! | [`output`] | summary, trace, figures, animation, written atomically |
 //! | [`bounded`], [`limits`] | the bounded reader of input files, and the longest run: below `sim`, so every stage uses them |
+//! | [`api`] | the command line's jobs as a library, for the Python module |
 //! | [`chain`] | an error with its causes, as the command line prints it |
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+pub mod api;
 pub mod body;
 pub mod bounded;
 pub mod chain;

@@ -300,6 +300,14 @@ pub(crate) fn build_params(
     if let Some(k) = kind {
         k.prepare(&mut p);
     }
+    apply_overrides(p, overrides)
+}
+
+/// `p` with `overrides` applied in order, then validated.
+pub(crate) fn apply_overrides(
+    mut p: Params,
+    overrides: &[ParamOverride],
+) -> Result<Params, ArgError> {
     for o in overrides {
         p.set(&o.key, o.value).map_err(|error| ArgError::Param {
             key: o.key.clone(),

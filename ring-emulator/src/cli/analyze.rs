@@ -12,7 +12,7 @@ use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
 use crate::body::{BodyFile, Friction, ServoModel};
-use crate::jobs::analyze::{analyze, write, AnalyzeSpec};
+use crate::jobs::analyze::{analyze, write, Analysis, AnalyzeSpec};
 use crate::jobs::replay::{replay, split_file, ReplaySpec};
 use crate::jobs::run::TRACE_DT;
 use crate::jobs::{JobError, Stop};
@@ -20,7 +20,7 @@ use crate::measure::recorder::physics_info;
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::output::{OutputDir, MODEL_RECORDING};
 use crate::parse::{duration, parse_cells, parse_param, real, seconds, ArgError};
-use crate::recording::{read, Format, MaxGap, ReadOptions, SignedAxis};
+use crate::recording::{read, Format, MaxGap, ReadOptions, Recording, SignedAxis};
 use cell_firmware::Bound;
 
 /// Arguments of `loopy analyze`.
@@ -70,6 +70,13 @@ pub struct AnalyzeArgs {
     /// Read the file as this format instead of telling it from the content.
     #[arg(long, value_parser = choice::<Format>())]
     format: Option<Format>,
+}
+
+impl AnalyzeArgs {
+    /// `--out`, if given.
+    pub(crate) fn out_dir(&self) -> Option<PathBuf> {
+        self.out.clone()
+    }
 }
 
 /// A `--markers` list.
@@ -128,12 +135,13 @@ fn transport(s: &str) -> Result<(String, f64), ArgError> {
     Ok((o.key, f64::from(o.value)))
 }
 
-/// `loopy analyze`: nothing is written unless the whole analysis succeeds.
-pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
-    let out = match (&a.out, &a.json) {
-        (None, None) => Some(PathBuf::from("analysis")),
-        (o, _) => o.clone(),
-    };
+/// The analysis `a` asks for, written to `out` (a directory) and to
+/// `--json` when given; nothing is written unless it all succeeds.
+pub(crate) fn analysis(
+    a: &AnalyzeArgs,
+    out: Option<&std::path::Path>,
+    stop: &Stop,
+) -> Result<(Analysis, Recording), CliError> {
     let outputs = out.iter().map(|p| Output::dir("--out", p));
     let outputs: Vec<_> = outputs
         .chain(a.json.iter().map(|p| Output::file("--json", p)))
@@ -141,7 +149,7 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[Input::new("FILE", a.file.as_path())], &outputs)?;
     let opts = ReadOptions {
         format: a.format,
-        markers: a.markers.map(|m| m.0),
+        markers: a.markers.clone().map(|m| m.0),
         max_gap: MaxGap::Seconds(a.max_gap),
         vertical: a.vertical,
         ..ReadOptions::default()
@@ -150,11 +158,21 @@ pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
     let spec = AnalyzeSpec {
         from: a.from,
         to: a.to,
-        model: a.model,
-        params: a.params.into_iter().collect::<BTreeMap<_, _>>(),
+        model: a.model.clone(),
+        params: a.params.iter().cloned().collect::<BTreeMap<_, _>>(),
     };
     let analysis = analyze(&rec, &spec, stop)?;
-    write(&analysis, &rec, out.as_deref(), a.json.as_deref(), stop)?;
+    write(&analysis, &rec, out, a.json.as_deref(), stop)?;
+    Ok((analysis, rec))
+}
+
+/// `loopy analyze`: nothing is written unless the whole analysis succeeds.
+pub fn cmd_analyze(a: AnalyzeArgs, stop: &Stop) -> Result<(), CliError> {
+    let out = match (&a.out, &a.json) {
+        (None, None) => Some(PathBuf::from("analysis")),
+        (o, _) => o.clone(),
+    };
+    let (analysis, rec) = analysis(&a, out.as_deref(), stop)?;
     let s = &analysis.measured.summary;
     let src = &rec.source;
     println!(

@@ -137,6 +137,27 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     Ok(ring)
 }
 
+/// The run `a` asks for, every value checked; `stop` ends it early.
+pub(crate) fn run_spec(a: &RunArgs, stop: &Stop) -> Result<RunSpec, CliError> {
+    Ok(RunSpec {
+        ring: ring_config(a)?,
+        mode: a.mode,
+        preset: a.model.preset.name().to_string(),
+        seconds: a.seconds,
+        fail: a.fail.0.clone(),
+        progress: true,
+        trace_every: a.trace.trace_every.unwrap_or(TRACE_DT),
+        guard: a.trace.budget.guard(stop),
+        faults: fault_schedule(a)?,
+        goals: a.goals,
+    })
+}
+
+/// Where `loopy run` writes, `--out`.
+pub(crate) fn run_out(a: &RunArgs) -> &std::path::Path {
+    &a.output.out
+}
+
 /// `loopy run`; `stop` ends it early, leaving no file behind.
 pub(crate) fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
     let inputs = [
@@ -144,21 +165,7 @@ pub(crate) fn cmd_run(a: RunArgs, stop: &Stop) -> Result<(), CliError> {
         Input::new("--firmware", a.firmware.as_deref()),
     ];
     check_outputs(&inputs, &[Output::dir("--out", &a.output.out)])?;
-    let ring = ring_config(&a)?;
-    let mode = a.mode;
-    let faults = fault_schedule(&a)?;
-    let spec = RunSpec {
-        ring,
-        mode,
-        preset: a.model.preset.name().to_string(),
-        seconds: a.seconds,
-        fail: a.fail.0.clone(),
-        progress: true,
-        trace_every: a.trace.trace_every.unwrap_or(TRACE_DT),
-        guard: a.trace.budget.guard(stop),
-        faults,
-        goals: a.goals,
-    };
+    let spec = run_spec(&a, stop)?;
     let outcome = run(&spec, Some(&a.output.out))?;
     let s = &outcome.summary;
     println!(

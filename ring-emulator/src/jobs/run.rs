@@ -63,6 +63,57 @@ pub struct RunSpec {
     pub goals: bool,
 }
 
+/// Every trace row of a run, kept in memory: time, and per row one value
+/// per cell, rows one after another (row-major, `rows x cells`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TraceColumns {
+    /// Cells per row.
+    pub cells: usize,
+    /// Robot time of each row, s.
+    pub t: Vec<f64>,
+    /// World x of each cell, m.
+    pub x: Vec<f64>,
+    /// World y of each cell, m.
+    pub y: Vec<f64>,
+    /// Joint angle of each cell, rad.
+    pub theta: Vec<f64>,
+    /// The morphogens q_act, q_inh and q_pas of each cell, when asked for.
+    pub morphogens: Option<[Vec<f64>; 3]>,
+}
+
+impl TraceColumns {
+    /// Empty columns for `cells` cells, with the morphogens if `morphogens`.
+    pub fn new(cells: usize, morphogens: bool) -> Self {
+        TraceColumns {
+            cells,
+            morphogens: morphogens.then(Default::default),
+            ..TraceColumns::default()
+        }
+    }
+
+    /// Appends the ring's row now: what `trace.csv` gets, and the morphogens.
+    pub fn push(&mut self, ring: &Ring) {
+        let body = ring.body();
+        self.t.push(ring.time_s());
+        self.x.extend(body.positions().iter().map(|p| p.x));
+        self.y.extend(body.positions().iter().map(|p| p.y));
+        self.theta.extend_from_slice(body.joint_angles());
+        if let Some([act, inh, pas]) = &mut self.morphogens {
+            for i in 0..ring.len() {
+                let m = ring.morphogens(i);
+                act.push(f64::from(m.act));
+                inh.push(f64::from(m.inh));
+                pas.push(f64::from(m.pas));
+            }
+        }
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.t.len()
+    }
+}
+
 /// A finished run.
 #[derive(Debug)]
 pub struct RunOutcome {
@@ -95,7 +146,7 @@ pub(crate) fn as_arrays(pts: &[Point2<f64>], out: &mut Vec<[f64; 2]>) {
 }
 
 /// The ring of `spec`, its failed servos off.
-fn build_ring(spec: &RunSpec) -> Result<Ring, JobError> {
+pub fn build_ring(spec: &RunSpec) -> Result<Ring, JobError> {
     check_seconds("--seconds", spec.seconds, false)?;
     check_seconds("--trace-every", spec.trace_every, false)?;
     let mut ring = Ring::new(spec.ring.clone(), spec.mode)?;
@@ -115,7 +166,7 @@ fn build_ring(spec: &RunSpec) -> Result<Ring, JobError> {
 
 /// What the summary says besides the measurements; `trace_stopped` is
 /// the robot time `trace.csv` stopped at for its size limit.
-fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String> {
+pub(crate) fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String> {
     let mut notes = vec![
         "omega values are rad/s of robot time, counter-clockwise positive, means over the \
          settled second half of the run"
@@ -147,6 +198,16 @@ fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> Vec<String>
 
 /// Runs the ring and, if `out` is given, writes the results there.
 pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
+    run_into(spec, out, None)
+}
+
+/// [`run`], also keeping every trace row in `columns` (refused before the
+/// run, as `trace.csv` is, when estimated above the output limit).
+pub fn run_into(
+    spec: &RunSpec,
+    out: Option<&Path>,
+    mut columns: Option<&mut TraceColumns>,
+) -> Result<RunOutcome, JobError> {
     let mut ring = build_ring(spec)?;
     let mut injector = FaultInjector::new(spec.faults.clone(), &mut ring, spec.seconds)?;
     let mut recovery = (!spec.faults.is_empty()).then(|| Recovery::new(&ring));
@@ -157,10 +218,12 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
     let trace_every = ((spec.trace_every / dt).round() as u64).max(1);
     let physics_every = spec.ring.physics_every();
     let limit = spec.guard.max_output_bytes;
-    if out.is_some() {
+    if out.is_some() || columns.is_some() {
         let every = trace_every as f64 * dt;
         check_trace(n, every, 1 + total_ticks / trace_every, limit)
             .map_err(crate::output::OutputError::TooLarge)?;
+    }
+    if out.is_some() {
         check_summary(spec.faults.faults().len(), limit)
             .map_err(crate::output::OutputError::TooLarge)?;
         if spec.goals {
@@ -218,6 +281,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
         tr.push(0.0, &pts, body.joint_angles())
             .map_err(|e| dir_error("trace.csv", e))?;
     }
+    if let Some(c) = &mut columns {
+        c.push(&ring);
+    }
     for tick in 1..=total_ticks {
         for fault in injector.apply_due(&mut ring)? {
             if let Some(r) = &mut recovery {
@@ -248,6 +314,9 @@ pub fn run(spec: &RunSpec, out: Option<&Path>) -> Result<RunOutcome, JobError> {
                 as_arrays(ring.body().positions(), &mut pts);
                 tr.push(ring.time_s(), &pts, ring.body().joint_angles())
                     .map_err(|e| dir_error("trace.csv", e))?;
+            }
+            if let Some(c) = &mut columns {
+                c.push(&ring);
             }
         }
         if tick % 4096 == 0 {
