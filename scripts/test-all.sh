@@ -60,6 +60,29 @@ vt=$(mktemp -d)
 python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
 rm -rf "$vt"
 
+# ---- the Python module (python/, its own workspace) ----
+# Built in the dev profile, which is the root's, so it reuses the debug
+# build's dependencies; `pip install ./python` alone builds a release wheel.
+echo "== python/: fmt, clippy"
+(cd python && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
+if ! python3 -c 'import maturin, numpy, pytest, dask.distributed' >/dev/null 2>&1; then
+    echo "== installing maturin, numpy, pytest, dask[distributed]"
+    python3 -m pip install --quiet --disable-pip-version-check \
+        "maturin>=1.5,<2" numpy pytest "dask[distributed]"
+fi
+echo "== python/: pip install ./python (dev profile), pytest, the examples on a small grid"
+MATURIN_PEP517_ARGS="--profile dev" python3 -m pip install --quiet --disable-pip-version-check \
+    --no-build-isolation --force-reinstall --no-deps ./python
+python3 -m pytest -q -p no:cacheprovider python/tests
+root=$PWD
+ex=$(mktemp -d)
+grid=(--beta 200 300 --v 0.5 1 2 --cells 12 --seconds 10)
+(cd "$ex" && python3 "$root/python/examples/sweep_threads.py" "${grid[@]}" --out threads.csv)
+(cd "$ex" && python3 "$root/python/examples/sweep_dask.py" "${grid[@]}" --out dask.csv)
+cmp "$ex/threads.csv" "$ex/dask.csv"
+(cd "$ex" && python3 "$root/python/examples/lobe_count.py" --seconds 30)
+rm -rf "$ex"
+
 # ---- board images (crates/*, each its own workspace) ----
 host=$(rustc -vV | sed -n 's/^host: //p')
 echo "== crates/cell-board: fmt, clippy, host tests"
