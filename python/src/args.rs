@@ -53,7 +53,7 @@ fn str_text(flag: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
     if !v.is_instance_of::<PyString>() {
         return Err(type_error(flag, "a str", v));
     }
-    Ok(v.extract()?)
+    v.extract()
 }
 
 /// A path's text: a str or an `os.PathLike`.

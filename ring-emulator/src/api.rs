@@ -31,9 +31,15 @@ pub enum ApiError {
     /// An argument the command line refuses, in its words.
     #[error("{0}")]
     Usage(String),
-    /// The job refused to start or failed.
+    /// The job refused to start or failed (boxed: a `CliError` is large).
     #[error(transparent)]
-    Cli(#[from] CliError),
+    Cli(Box<CliError>),
+}
+
+impl From<CliError> for ApiError {
+    fn from(e: CliError) -> Self {
+        ApiError::Cli(Box::new(e))
+    }
 }
 
 /// What kind of failure an [`ApiError`] is (a binding's exception type).
@@ -57,11 +63,14 @@ impl ApiError {
             }
             cause = e.source();
         }
-        match self {
-            ApiError::Cli(CliError::NoFile(_)) => ErrorKind::Os,
-            ApiError::Cli(CliError::Job(
-                JobError::Metrics { .. } | JobError::Interrupted { .. },
-            )) => ErrorKind::Runtime,
+        let ApiError::Cli(e) = self else {
+            return ErrorKind::Value;
+        };
+        match **e {
+            CliError::NoFile(_) => ErrorKind::Os,
+            CliError::Job(JobError::Metrics { .. } | JobError::Interrupted { .. }) => {
+                ErrorKind::Runtime
+            }
             _ => ErrorKind::Value,
         }
     }
@@ -265,8 +274,7 @@ impl Stepper {
     pub fn step(&mut self, ticks: u64) -> Result<(), ApiError> {
         let dt = f64::from(self.spec.ring.params.dt);
         let after = (self.ring.ticks().saturating_add(ticks)) as f64 * dt;
-        check_seconds("the ring's time after step", after, false)
-            .map_err(|e| CliError::from(JobError::from(e)))?;
+        check_seconds("the ring's time after step", after, true).map_err(CliError::from)?;
         let started = std::time::Instant::now();
         for _ in 0..ticks {
             for injector in &mut self.injectors {
@@ -275,7 +283,7 @@ impl Stepper {
                     .map_err(|e| CliError::from(JobError::from(e)))?;
             }
             self.ring.tick().map_err(CliError::from)?;
-            if self.ring.ticks() % self.sample_every == 0 {
+            if self.ring.ticks().is_multiple_of(self.sample_every) {
                 self.kept.push(Kept::of(&self.ring));
             }
         }
@@ -336,7 +344,7 @@ impl Stepper {
         let window_from = ((ticks / 2) * self.spec.ring.tick_ns()) as f64 * 1e-9;
         let mut kept: Vec<&Kept> = self.kept.iter().collect();
         let last = Kept::of(&self.ring);
-        if ticks % self.sample_every != 0 {
+        if !ticks.is_multiple_of(self.sample_every) {
             kept.push(&last);
         }
         let mut recorder = Recorder::new(&RecorderConfig {
