@@ -145,7 +145,7 @@ pub fn run(
         let faults = Input::new("--faults", None);
         check_outputs(&[faults], &[Output::dir("--out", dir)]).map_err(CliError::from)?;
     }
-    let mut trace = TraceColumns::new(usize::from(spec.ring.params.cells), morphogens);
+    let mut trace = TraceColumns::new(spec.ring.params.cells as usize, morphogens);
     let outcome = run_into(spec, out, Some(&mut trace)).map_err(CliError::from)?;
     Ok(RunResult {
         summary_json: summary_json(&outcome.summary)?,
