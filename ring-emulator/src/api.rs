@@ -186,11 +186,11 @@ pub struct Dispersion {
     /// Growth rate of mode k = 0..=N/2, 1/s.
     pub growth: Vec<f64>,
     /// The lowest and highest unstable mode, if any.
-    pub band: Option<(u16, u16)>,
+    pub band: Option<(u32, u32)>,
     /// The predicted lobe count (`None`: the ring relaxes to a circle).
-    pub lobes: Option<u16>,
+    pub lobes: Option<u32>,
     /// The fastest growing mode k > 0 and its rate.
-    pub fastest: (u16, f64),
+    pub fastest: (u32, f64),
 }
 
 /// `loopy dispersion ARGS` (its flags, without `dispersion`).
@@ -308,7 +308,7 @@ impl Stepper {
     /// Turns cell `id`'s servo torque off (the paper's actuator failure).
     pub fn fail(&mut self, id: usize) -> Result<(), ApiError> {
         let cells = self.ring.len();
-        let id16 = u16::try_from(id).ok().filter(|&i| usize::from(i) < cells);
+        let id16 = u32::try_from(id).ok().filter(|&i| (i as usize) < cells);
         let Some(id16) = id16 else {
             return Err(CliError::from(crate::sim::RingError::NoSuchCell {
                 what: "fail",
