@@ -34,6 +34,7 @@ fn spec() -> RunSpec {
         fail: Vec::new(),
         progress: false,
         trace_every: TRACE_DT,
+        trace_layout: Default::default(),
         guard: Guard {
             max_output_bytes: u64::MAX,
             stop: Stop::default(),

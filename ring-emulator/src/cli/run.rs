@@ -7,9 +7,7 @@ use cell_firmware::params::DYNAMIXEL_IDS;
 use cell_firmware::{Preset, SyncMode};
 use clap::Args;
 
-use super::args::{
-    choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs, TraceLayoutArgs, WorldArgs,
-};
+use super::args::{choice, BodyArgs, ModelArgs, OutputArgs, TraceArgs, TraceLayoutArgs, WorldArgs};
 use super::report::Figures;
 use super::signals::JOB_STOP_HELP;
 use super::CliError;

@@ -192,6 +192,7 @@ pub fn run_world_experiment(
             fail: Vec::new(),
             progress: false,
             trace_every: TRACE_DT,
+            trace_layout: Default::default(),
             guard: spec.guard.clone(),
             faults: FaultSchedule::new(Vec::new()),
             goals: false,

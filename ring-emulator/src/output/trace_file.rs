@@ -11,8 +11,8 @@ use super::trace_parquet::ParquetTraceWriter;
 pub enum TraceFile {
     /// `trace.csv`.
     Csv(TraceWriter<BufWriter<File>>),
-    /// `trace.parquet`.
-    Parquet(ParquetTraceWriter<File>),
+    /// `trace.parquet` (boxed: its writer's state is much larger than CSV's).
+    Parquet(Box<ParquetTraceWriter<File>>),
 }
 
 impl TraceFile {
@@ -40,9 +40,9 @@ impl TraceFile {
             TraceFormat::Csv => {
                 TraceFile::Csv(TraceWriter::create_cells(path, cells)?.with_limit(limit))
             }
-            TraceFormat::Parquet => {
-                TraceFile::Parquet(ParquetTraceWriter::create(path, cells)?.with_limit(limit))
-            }
+            TraceFormat::Parquet => TraceFile::Parquet(Box::new(
+                ParquetTraceWriter::create(path, cells)?.with_limit(limit),
+            )),
         })
     }
 

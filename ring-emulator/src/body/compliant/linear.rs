@@ -183,7 +183,7 @@ impl Linear {
     pub(super) fn solve_more(&mut self, r: &mut [f64]) -> Result<(), BodyError> {
         let s = self.last.ok_or(BodyError::Singular)?;
         let (head, theta) = r.split_at_mut(2);
-        self.factor.solve(theta);
+        self.factor.solve_many([theta]);
         let (mut rx, mut ry) = (head[0], head[1]);
         for j in 0..theta.len() {
             rx -= self.bx[j] * theta[j];

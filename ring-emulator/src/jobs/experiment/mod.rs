@@ -555,7 +555,7 @@ pub fn run_experiment(
 /// What one continuous run of an experiment gives.
 struct RunPart {
     /// failure: the order in which its cells failed.
-    cells: Option<Vec<u16>>,
+    cells: Option<Vec<u32>>,
     steps: Vec<StepResult>,
     rows: Vec<Row>,
     path: Option<CellPath>,

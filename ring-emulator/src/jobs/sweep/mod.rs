@@ -214,6 +214,7 @@ pub fn run_spec(args: &RunArgs, stop: &Stop) -> Result<RunSpec, SweepError> {
         fail: args.fail.clone(),
         progress: false,
         trace_every: args.trace_every,
+        trace_layout: Default::default(),
         guard: Guard {
             stop: stop.clone(),
             ..Guard::default()
