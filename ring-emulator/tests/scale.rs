@@ -60,12 +60,21 @@ fn a_fast_ring_beyond_one_bus_runs() {
 
 #[test]
 fn a_bus_refuses_more_cells_than_dynamixel_ids() {
-    let bound = "Dynamixel IDs run 0..252, so a ring on a bus (fidelity and QEMU modes) has at most 253 cells";
-    refused(&["--mode", "fidelity", "--cells", "254"], bound);
-    refused(
-        &["--mode", "fidelity", "--cells", "300", "--qemu-cells", "0"],
-        bound,
-    );
+    // A fidelity ring spreads over buses; each bus holds at most 253 servos.
+    let bound = "--cells-per-bus must be a whole number from 1 to 253, got";
+    for per_bus in ["0", "300"] {
+        refused(
+            &[
+                "--mode",
+                "fidelity",
+                "--cells",
+                "36",
+                "--cells-per-bus",
+                per_bus,
+            ],
+            bound,
+        );
+    }
     let o = loopy()
         .args(["serve-bus", "--cells", "254"])
         .output()

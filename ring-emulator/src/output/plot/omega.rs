@@ -417,7 +417,7 @@ mod tests {
 
     #[test]
     fn a_long_run_is_drawn_decimated_and_says_so() {
-        let p = plot(2_500_000);
+        let p = plot(2 * MAX_DRAWN_SAMPLES);
         let d = decimated(&p);
         let n = d.t.len();
         assert!(
@@ -432,7 +432,10 @@ mod tests {
         assert!(d.omega_mc.values.iter().any(|v| v.is_nan()));
         assert_eq!(
             d.caption,
-            "fast mode; drawn from 1 sample in 100 of 2000000"
+            format!(
+                "fast mode; drawn from 1 sample in 2 of {}",
+                2 * MAX_DRAWN_SAMPLES
+            )
         );
     }
 
