@@ -164,7 +164,7 @@ def test_ring_inject_acts_as_the_fault_flag():
 
 ERRORS = [
     (dict(cells=2), ["--cells", "2"], ValueError),
-    (dict(cells=300), ["--cells", "300"], ValueError),
+    (dict(cells=16_777_216), ["--cells", "16777216"], ValueError),
     (dict(seconds=0), ["--seconds", "0"], ValueError),
     (dict(seconds=1e6), ["--seconds", "1000000"], ValueError),
     (dict(params={"beta": -1}), ["--param", "beta=-1"], ValueError),
