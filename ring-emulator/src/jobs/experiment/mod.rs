@@ -36,8 +36,8 @@ pub mod light;
 pub mod morphospace;
 mod plots;
 mod runner;
+mod timeseries;
 
-use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -46,7 +46,7 @@ use serde::Serialize;
 
 use super::error::JobError;
 use super::guard::{check_seconds, Guard};
-use super::run::{dir_error, progress_bar};
+use super::run::progress_bar;
 use super::sweep::parallel;
 use crate::body::{Friction, ServoModel};
 use crate::measure::recorder::{mean_or_nan, params_map, physics_info};
@@ -542,7 +542,7 @@ pub fn run_experiment(
         path,
     };
     if let Some(mut dir) = dir {
-        write_timeseries(&mut dir, &outcome.rows)?;
+        timeseries::write_timeseries(&mut dir, &outcome.rows)?;
         plots::write_figures(&mut dir, spec, &outcome)?;
         dir.write_json("steps.json", &outcome.steps)?;
         dir.write_json("experiment.json", &outcome.info)?;
@@ -662,40 +662,4 @@ fn run_step(
         turning_distance: mean_or_nan(&acc.turning),
         drift,
     })
-}
-
-fn write_timeseries(dir: &mut OutputDir, rows: &[Row]) -> Result<(), JobError> {
-    let mut f = dir.create_file("timeseries.csv")?;
-    let io = |e: std::io::Error| dir_error("timeseries.csv", e);
-    writeln!(
-        f,
-        "run,phase,step,t,value,failed,omega_mc,omega_me,omega_ce,omega_ce_std,lobes,amplitude,turning_distance"
-    )
-    .map_err(io)?;
-    for r in rows {
-        writeln!(
-            f,
-            "{},{},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.5},{:.5}",
-            r.run,
-            r.phase,
-            r.step,
-            r.t,
-            if r.value.is_finite() {
-                r.value.to_string()
-            } else {
-                String::new()
-            },
-            r.failed,
-            r.omega_mc,
-            r.omega_me,
-            r.omega_ce,
-            r.omega_ce_std,
-            r.lobes,
-            r.amplitude,
-            r.turning_distance
-        )
-        .map_err(io)?;
-    }
-    f.flush().map_err(io)?;
-    Ok(())
 }
