@@ -469,6 +469,7 @@ fn ctrl_c_stops_the_binary_safely_and_writes_the_results() {
     let hw: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("hardware.json")).unwrap()).unwrap();
     assert_eq!(hw["interrupted"], serde_json::json!(true));
+    assert!(hw.get("torque_off_unconfirmed").is_none(), "{hw}");
     assert!(hw["robot_s"].as_f64().unwrap() < 600.0);
     assert!(out.join("summary.json").exists());
     let partial = std::fs::read_dir(&out)

@@ -345,3 +345,33 @@ pub(super) fn sync_torque(ports: &mut [Port], on: impl Fn(u8) -> bool) -> Result
     }
     Ok(())
 }
+
+/// Torque off at the stop, confirmed: after the SYNC_WRITE each servo's
+/// Torque Enable is read back, and the write is sent again (at most three
+/// times in all) to whoever still reads on or did not answer. A servo
+/// processes its packets in order, so a read-back also proves the write
+/// arrived. Returns the IDs whose torque-off was never confirmed.
+pub(super) fn torque_off_confirmed(ports: &mut [Port]) -> Result<Vec<u8>, DriveError> {
+    const ATTEMPTS: usize = 3;
+    let mut unconfirmed = Vec::new();
+    for p in ports.iter_mut() {
+        let mut pending = p.ids.clone();
+        for _ in 0..ATTEMPTS {
+            if pending.is_empty() {
+                break;
+            }
+            let _ = p.bus.discard_input();
+            let rec: Vec<(u8, u8)> = pending.iter().map(|&id| (id, 0)).collect();
+            p.bus
+                .sync_write(regs::TORQUE_ENABLE, &rec)
+                .map_err(|error| DriveError::Port {
+                    port: p.name.clone(),
+                    what: "torque",
+                    error,
+                })?;
+            pending.retain(|&id| !matches!(p.bus.get(id, regs::TORQUE_ENABLE), Ok(0)));
+        }
+        unconfirmed.extend(pending);
+    }
+    Ok(unconfirmed)
+}

@@ -453,7 +453,13 @@ pub fn drive(cfg: &DriveConfig, stop: &Stop) -> Result<DriveOutcome, DriveError>
 
     // Safe stop.
     if cfg.on_stop == OnStop::TorqueOff {
-        bringup::sync_torque(&mut ports, |_| false)?;
+        stats.torque_off_unconfirmed = bringup::torque_off_confirmed(&mut ports)?;
+        if !stats.torque_off_unconfirmed.is_empty() {
+            eprintln!(
+                "warning: torque-off not confirmed by servos {:?}: switch their power off",
+                stats.torque_off_unconfirmed
+            );
+        }
     }
     stats.read_mode = if ports.iter().all(|p| p.reads.fast()) {
         "fast"

@@ -65,6 +65,10 @@ pub struct DriveStats {
     pub applied_steps: Vec<(f64, String)>,
     /// What was done at the stop: "hold" or "torque-off".
     pub on_stop: String,
+    /// Servos whose Torque Enable did not read back 0 after the
+    /// torque-off at the stop (three attempts). Omitted when empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub torque_off_unconfirmed: Vec<u8>,
     /// Return Delay Time the servos report, us (per port).
     pub return_delay_us: Vec<u32>,
     /// Hardware alerts per servo ID, apart from `errors` (an alert is no
