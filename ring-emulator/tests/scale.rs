@@ -125,3 +125,39 @@ fn a_fast_runs_memory_grows_by_a_bounded_amount_per_cell() {
         "{per_cell} bytes per cell measured, estimate {estimate}"
     );
 }
+
+/// `loopy run ARGS --out DIR` that must succeed; returns its trace.csv.
+fn trace_of(tag: &str, args: &[&str]) -> Vec<u8> {
+    let out = scratch(tag);
+    let o = loopy()
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let trace = std::fs::read(out.join("trace.csv")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    trace
+}
+
+#[test]
+fn a_two_bus_fidelity_ring_is_fast_mode_with_the_goals_a_tick_late() {
+    // 506 cells on two buses: the trace is the same bytes at 1 and 2
+    // threads, and the same as fast mode's with --goal-lag.
+    let ring = ["--cells", "506", "--seconds", "0.5"];
+    let fid1 = trace_of("fid1", &[&ring[..], &["--threads", "1"]].concat());
+    let fid2 = trace_of("fid2", &[&ring[..], &["--threads", "2"]].concat());
+    let lag = trace_of("lag", &[&ring[..], &["--mode", "fast", "--goal-lag"]].concat());
+    assert!(fid1 == fid2, "--threads 1 and 2 differ");
+    assert!(fid1 == lag, "fast --goal-lag differs from fidelity");
+    refused(
+        &["--cells", "36", "--goal-lag"],
+        "--goal-lag needs --mode fast",
+    );
+}

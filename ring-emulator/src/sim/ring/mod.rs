@@ -94,6 +94,10 @@ pub struct RingConfig {
     pub qemu: Option<QemuSetup>,
     /// The world around the ring (`--world`), if any.
     pub world: Option<std::sync::Arc<crate::world::World>>,
+    /// Fast mode: each body step takes the goals of the tick before, as
+    /// fidelity's servos hold them after a tick on the bus (`--goal-lag`).
+    /// The body then moves as in the fidelity run, bit for bit.
+    pub goal_lag: bool,
 }
 
 /// Which cells run in QEMU, and on what image.
@@ -134,6 +138,7 @@ impl RingConfig {
             overload_after_s: 1.0,
             qemu: None,
             world: None,
+            goal_lag: false,
         }
     }
 
@@ -479,9 +484,14 @@ impl Ring {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
             Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
-            Engine::Fast(r) => r
-                .step(&self.cfg.params, &self.light)
-                .map_err(RingError::Chemistry)?,
+            Engine::Fast(r) => {
+                if self.cfg.goal_lag && (self.tick + 1).is_multiple_of(self.physics_every) {
+                    // The goals before this tick's step: the tick before.
+                    r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
+                }
+                r.step(&self.cfg.params, &self.light)
+                    .map_err(RingError::Chemistry)?
+            }
         }
         self.tick += 1;
         if self.tick.is_multiple_of(self.physics_every) {
@@ -500,7 +510,9 @@ impl Ring {
                 }
             }
             Engine::Fast(r) => {
-                r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
+                if !self.cfg.goal_lag {
+                    r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
+                }
                 for i in 0..self.n {
                     self.goals[i] = ticks_to_rad_f64(self.goal_ticks[i] as i32);
                     self.enabled[i] = self.torque_on[i];

@@ -247,3 +247,32 @@ fn bad_settings_are_refused_with_a_reason() {
     let e = ring.set_params(Preset::Calibrated.params(12)).unwrap_err();
     assert!(e.to_string().contains("cannot become 12"), "{e}");
 }
+
+#[test]
+fn with_goal_lag_fast_mode_moves_the_body_as_fidelity_over_two_buses() {
+    // 506 cells on two buses of 253: the body input and the joint angles
+    // of every body step are the same bits in both engines.
+    let mut cfg = config(506);
+    cfg.goal_lag = true;
+    let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
+    let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
+    let every = fid.config().physics_every();
+    for t in 1..=300u64 {
+        fid.tick().unwrap();
+        fast.tick().unwrap();
+        if t % every != 0 {
+            continue;
+        }
+        let (fg, _) = fid.body_input();
+        let (sg, _) = fast.body_input();
+        assert!(
+            fg.iter().zip(sg).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "goals, tick {t}"
+        );
+        let (fa, sa) = (fid.body().joint_angles(), fast.body().joint_angles());
+        assert!(
+            fa.iter().zip(sa).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "angles, tick {t}"
+        );
+    }
+}
