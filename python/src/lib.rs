@@ -55,6 +55,7 @@ fn ring_argv(
     params: Option<&Bound<'_, PyAny>>,
     bit_flip_rate: Option<&Bound<'_, PyAny>>,
     drop_rate: Option<&Bound<'_, PyAny>>,
+    world: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Argv> {
     let mut a = Argv::default();
     a.int("--cells", cells)?;
@@ -71,6 +72,7 @@ fn ring_argv(
     a.params(params)?;
     a.real("--bit-flip-rate", bit_flip_rate)?;
     a.real("--drop-rate", drop_rate)?;
+    a.path("--world", world)?;
     Ok(a)
 }
 
@@ -143,8 +145,8 @@ fn run_result(py: Python<'_>, summary_json: String, tr: TraceColumns) -> PyResul
     cells=None, preset=None, seconds=None, mode=None, *,
     friction=None, servo=None, sync=None, fail=None, faults=None,
     faults_file=None, seed=None, params=None, bit_flip_rate=None,
-    drop_rate=None, trace_every=None, max_output_mb=None, morphogens=false,
-    out=None,
+    drop_rate=None, world=None, trace_every=None, max_output_mb=None,
+    morphogens=false, out=None,
 ))]
 #[allow(clippy::too_many_arguments)]
 fn run(
@@ -163,6 +165,7 @@ fn run(
     params: Option<&Bound<'_, PyAny>>,
     bit_flip_rate: Option<&Bound<'_, PyAny>>,
     drop_rate: Option<&Bound<'_, PyAny>>,
+    world: Option<&Bound<'_, PyAny>>,
     trace_every: Option<&Bound<'_, PyAny>>,
     max_output_mb: Option<&Bound<'_, PyAny>>,
     morphogens: bool,
@@ -182,6 +185,7 @@ fn run(
         params,
         bit_flip_rate,
         drop_rate,
+        world,
     )?;
     a.real("--seconds", seconds)?;
     a.real("--trace-every", trace_every)?;
@@ -196,9 +200,7 @@ fn run(
 }
 
 /// A ring you step yourself, built as `loopy run` builds it.
-// The fidelity ring shares its clocks through `Rc`, so a Ring stays on
-// its thread and steps with the GIL held; `run` releases it.
-#[pyclass(module = "loopy", unsendable)]
+#[pyclass(module = "loopy")]
 struct Ring {
     inner: Stepper,
 }
@@ -210,7 +212,7 @@ impl Ring {
         cells=None, preset=None, mode=None, *,
         friction=None, servo=None, sync=None, fail=None, faults=None,
         faults_file=None, seed=None, params=None, bit_flip_rate=None,
-        drop_rate=None,
+        drop_rate=None, world=None,
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -227,6 +229,7 @@ impl Ring {
         params: Option<&Bound<'_, PyAny>>,
         bit_flip_rate: Option<&Bound<'_, PyAny>>,
         drop_rate: Option<&Bound<'_, PyAny>>,
+        world: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Ring> {
         let a = ring_argv(
             cells,
@@ -242,6 +245,7 @@ impl Ring {
             params,
             bit_flip_rate,
             drop_rate,
+            world,
         )?;
         let (spec, _) = api::run_request(&a.0).map_err(py_err)?;
         Ok(Ring {
@@ -251,8 +255,9 @@ impl Ring {
 
     /// Advances `n` ticks.
     #[pyo3(signature = (n=1))]
-    fn step(&mut self, n: u64) -> PyResult<()> {
-        self.inner.step(n).map_err(py_err)
+    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(n)).map_err(py_err)
     }
 
     /// Number of cells.

@@ -234,6 +234,53 @@ def test_the_gil_is_released_while_a_ring_runs():
     assert done["result"].t.shape[0] > 0
 
 
+def test_the_gil_is_released_while_a_ring_steps():
+    ring = loopy.Ring(cells=36)
+    thread = threading.Thread(target=lambda: ring.step(300_000))
+    started = time.perf_counter()
+    thread.start()
+    count = 0
+    while thread.is_alive():
+        count += 1
+    thread.join()
+    elapsed = time.perf_counter() - started
+    assert elapsed > 0.05
+    assert count > 10_000, (count, elapsed)
+    assert ring.ticks == 300_000
+
+
+WALL = """
+[[obstacle]]
+shape = "box"
+center = [0.7, 0.0]
+size = [0.2, 1.0]
+"""
+
+
+def test_a_world_run_equals_the_cli_to_the_bit(cli, tmp_path):
+    world = tmp_path / "wall.toml"
+    world.write_text(WALL)
+    summary, trace = cli_run(
+        cli, tmp_path / "cli", "--seconds", "20", "--mode", "fast", "--world", str(world))
+    r = loopy.run(seconds=20, world=world)
+    same_summary(r.summary, summary)
+    same_trace(r, trace)
+    assert "world" in r.summary
+    ring = loopy.Ring(world=str(world))
+    ring.step(int(round(20 / ring.dt)))
+    assert np.array_equal(bits(ring.positions[:, 0]), bits(r.x[-1]))
+
+
+def test_a_bad_world_file_is_a_value_error_with_its_line(cli, tmp_path):
+    world = tmp_path / "bad.toml"
+    world.write_text(WALL.replace("size = [0.2, 1.0]", "size = [0.2, -1.0]"))
+    message = cli_error(cli, "run", "--mode", "fast", "--world", str(world), "--out", str(tmp_path / "o"))
+    with pytest.raises(ValueError) as e:
+        loopy.run(seconds=1, world=world)
+    assert str(e.value) == message
+    assert ":5:" in message
+
+
 def test_rings_in_threads_give_the_sequential_results():
     from concurrent.futures import ThreadPoolExecutor
 

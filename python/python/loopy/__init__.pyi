@@ -61,6 +61,7 @@ def run(
     params: Optional[Mapping[str, Number]] = None,
     bit_flip_rate: Optional[Number] = None,
     drop_rate: Optional[Number] = None,
+    world: Optional[PathLike] = None,
     trace_every: Optional[Number] = None,
     max_output_mb: Optional[Number] = None,
     morphogens: bool = False,
@@ -74,7 +75,7 @@ def run(
     the ring runs, so threads run rings in parallel.
 
     Args:
-        cells: ring size, 3 to 253 (``--cells``).
+        cells: ring size, 3 to 16777215 (``--cells``).
         preset: parameter preset, see :func:`presets` (``--preset``).
         seconds: robot seconds, > 0 and <= 100000 (``--seconds``).
         mode: ``"fast"`` (direct exchange) or ``"fidelity"`` (every byte over
@@ -92,6 +93,9 @@ def run(
             (``--param``), each within its bound.
         bit_flip_rate: probability a neighbour-link bit flips, 0 to 1.
         drop_rate: probability a neighbour-link byte is lost, 0 to 1.
+        world: a world file (``--world``; docs/environment.md): obstacles,
+            floor patches, a slope, a light. Bad files raise ``ValueError``
+            naming the line and the key.
         trace_every: robot seconds between trace rows (default 0.05).
         max_output_mb: refuse a run whose trace would pass this size
             (``--max-output-mb``; the arrays are held to it too).
@@ -99,8 +103,6 @@ def run(
             ``morphogen`` arrays at every trace row.
         out: also write the CLI's files (summary.json, trace.csv, omega.png,
             ring.html) into this directory.
-
-    The ``world=`` keyword of the issue is not there yet.
     """
 
 class Ring:
@@ -127,6 +129,7 @@ class Ring:
         params: Optional[Mapping[str, Number]] = None,
         bit_flip_rate: Optional[Number] = None,
         drop_rate: Optional[Number] = None,
+        world: Optional[PathLike] = None,
     ) -> None:
         """The keywords are those of :func:`run`; faults may be scheduled up
         to the longest run (100000 s)."""
