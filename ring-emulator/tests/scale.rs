@@ -153,7 +153,10 @@ fn a_two_bus_fidelity_ring_is_fast_mode_with_the_goals_a_tick_late() {
     let ring = ["--cells", "506", "--seconds", "0.5"];
     let fid1 = trace_of("fid1", &[&ring[..], &["--threads", "1"]].concat());
     let fid2 = trace_of("fid2", &[&ring[..], &["--threads", "2"]].concat());
-    let lag = trace_of("lag", &[&ring[..], &["--mode", "fast", "--goal-lag"]].concat());
+    let lag = trace_of(
+        "lag",
+        &[&ring[..], &["--mode", "fast", "--goal-lag"]].concat(),
+    );
     assert!(fid1 == fid2, "--threads 1 and 2 differ");
     assert!(fid1 == lag, "fast --goal-lag differs from fidelity");
     refused(

@@ -320,3 +320,79 @@ fn every_example_spec_reads() {
     assert_eq!(grid.slurm.shards, Some(3));
     assert_eq!(grid.runs[5].args.params["v"], 1.0);
 }
+
+const WALL: &str = "[[obstacle]]\nshape = \"box\"\ncenter = [0.7, 0.0]\nsize = [0.2, 1.0]\n";
+
+#[test]
+fn a_world_axis_runs_each_world_as_loopy_run_does() {
+    let d = tmp("world");
+    fs::write(d.join("wall.toml"), WALL).unwrap();
+    let spec = d.join("spec.toml");
+    fs::write(
+        &spec,
+        "[base]\ncells = 36\nseconds = 20\nmode = \"fast\"\ntrace_every = 1\n\n\
+         [[axis]]\nkey = \"world\"\nvalues = [\"\", \"wall.toml\"]\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    sweep(&spec, &out, &[]);
+    let (header, rows) = csv(&out.join("results.csv"));
+    assert_eq!(header[1], "world");
+    assert_eq!(
+        (rows[0][1].as_str(), rows[1][1].as_str()),
+        ("", "wall.toml")
+    );
+    let summary = |dir: &Path| -> serde_json::Value {
+        let mut s: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        s.as_object_mut().unwrap().remove("real_time_factor");
+        // The file as named: the spec's name, the command line's path.
+        if let Some(w) = s.get_mut("world") {
+            w.as_object_mut().unwrap().remove("file");
+        }
+        s
+    };
+    let walled = summary(&out.join("runs/0001"));
+    assert!(walled.get("world").is_some(), "{walled}");
+    let named = fs::read_to_string(out.join("runs/0001/summary.json")).unwrap();
+    assert!(named.contains("\"file\": \"wall.toml\""), "{named}");
+    assert!(summary(&out.join("runs/0000")).get("world").is_none());
+    // The same run from the command line gives the same summary.
+    let cli = d.join("cli");
+    let mut c = loopy();
+    c.args(["run", "--cells", "36", "--seconds", "20", "--mode", "fast"])
+        .args(["--trace-every", "1", "--world"])
+        .arg(d.join("wall.toml"))
+        .arg("--out")
+        .arg(&cli);
+    ok(c);
+    assert_eq!(walled, summary(&cli));
+    // A changed world file runs again the run it is in, and only that.
+    fs::write(d.join("wall.toml"), WALL.replace("0.7", "0.75")).unwrap();
+    assert!(sweep(&spec, &out, &[]).contains("ran 1, kept 1"));
+    let _ = fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_bad_world_file_is_refused_with_the_spec_line_and_its_own() {
+    let d = tmp("badworld");
+    fs::write(
+        d.join("wall.toml"),
+        WALL.replace("[0.2, 1.0]", "[0.2, -1.0]"),
+    )
+    .unwrap();
+    let spec = d.join("spec.toml");
+    fs::write(&spec, "[base]\nmode = \"fast\"\nworld = \"wall.toml\"\n").unwrap();
+    let o = loopy()
+        .arg("sweep")
+        .arg(&spec)
+        .arg("--out")
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("spec.toml:3: world: wall.toml:4:"), "{err}");
+    assert!(!d.join("out").exists());
+    let _ = fs::remove_dir_all(&d);
+}

@@ -26,7 +26,6 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::body::BodyConfig;
 use crate::chain::Chain;
 use crate::jobs::experiment::morphospace::Shard;
 use crate::jobs::guard::{Guard, Stop};
@@ -191,17 +190,8 @@ pub fn run_spec(args: &RunArgs, stop: &Stop) -> Result<RunSpec, SweepError> {
     let mut ring = RingConfig::new(params);
     ring.seed = args.seed;
     ring.sync = args.sync.parse().map_err(|_| spec_err(args.sync.clone()))?;
-    ring.body = BodyConfig {
-        friction: args
-            .friction
-            .parse()
-            .map_err(|_| spec_err(args.friction.clone()))?,
-        servo: args
-            .servo
-            .parse()
-            .map_err(|_| spec_err(args.servo.clone()))?,
-        ..BodyConfig::default()
-    };
+    ring.body = args.body().map_err(spec_err)?;
+    ring.world = args.world().map_err(spec_err)?;
     ring.neighbour_line.bit_flip_rate = args.bit_flip_rate;
     ring.neighbour_line.drop_rate = args.drop_rate;
     let faults = FaultSchedule::parse_lines(ARGS_FILE, &args.faults.join("\n"))

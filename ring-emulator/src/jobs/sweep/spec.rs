@@ -76,6 +76,20 @@ pub struct RunArgs {
     pub trace_every: f64,
     /// Parameter overrides by name (as `--param`).
     pub params: BTreeMap<String, f64>,
+    /// The world file (as `--world`), if any: held whole, so a changed
+    /// file runs again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldSource>,
+}
+
+/// A world file of a sweep: its name as the spec gives it, and its text.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSource {
+    /// The file, as the spec names it (relative to the spec).
+    pub file: String,
+    /// Its content.
+    pub text: String,
 }
 
 impl Default for RunArgs {
@@ -96,6 +110,7 @@ impl Default for RunArgs {
             drop_rate: 0.0,
             trace_every: crate::jobs::run::TRACE_DT,
             params: BTreeMap::new(),
+            world: None,
         }
     }
 }
@@ -143,7 +158,7 @@ pub struct SweepSpec {
 }
 
 /// The run keys besides the parameters (which are `Params::KEYS`).
-const RUN_KEYS: [&str; 14] = [
+const RUN_KEYS: [&str; 15] = [
     "cells",
     "preset",
     "seconds",
@@ -158,6 +173,7 @@ const RUN_KEYS: [&str; 14] = [
     "bit_flip_rate",
     "drop_rate",
     "trace_every",
+    "world",
 ];
 
 #[derive(Deserialize)]
@@ -191,6 +207,7 @@ struct Keys {
     bit_flip_rate: Option<Spanned<Value>>,
     drop_rate: Option<Spanned<Value>>,
     trace_every: Option<Spanned<Value>>,
+    world: Option<Spanned<Value>>,
     params: Option<Spanned<BTreeMap<String, Spanned<Value>>>>,
 }
 
@@ -212,6 +229,7 @@ impl Keys {
             &self.bit_flip_rate,
             &self.drop_rate,
             &self.trace_every,
+            &self.world,
         ];
         let mut out: Vec<(&str, &Spanned<Value>)> = RUN_KEYS
             .iter()
@@ -425,10 +443,37 @@ fn check_run(args: &RunArgs) -> Result<(), String> {
     if !args.faults.is_empty() && mode != Mode::Fidelity {
         return Err("faults are injected in fidelity mode only (mode = \"fidelity\")".into());
     }
+    args.world()?;
     Ok(())
 }
 
 impl RunArgs {
+    /// The world, checked against this run's ring and body (as `loopy run
+    /// --world` checks it), if there is one.
+    pub fn world(&self) -> Result<Option<std::sync::Arc<crate::world::World>>, String> {
+        let Some(source) = &self.world else {
+            return Ok(None);
+        };
+        let chain = |e: crate::world::WorldFileError| format!("world: {}", crate::chain::Chain(&e));
+        let world =
+            crate::world::World::parse(Path::new(&source.file), &source.text).map_err(chain)?;
+        let body = self.body()?;
+        let ring = crate::body::Body::circle(self.cells as usize, body.clone())
+            .map_err(|e| crate::chain::Chain(&e).to_string())?;
+        world.check_clear_of(ring.positions()).map_err(chain)?;
+        world.check_body(&body).map_err(chain)?;
+        Ok(Some(std::sync::Arc::new(world)))
+    }
+
+    /// The body model of this run.
+    pub fn body(&self) -> Result<crate::body::BodyConfig, String> {
+        Ok(crate::body::BodyConfig {
+            friction: self.friction.parse().map_err(|_| self.friction.clone())?,
+            servo: self.servo.parse().map_err(|_| self.servo.clone())?,
+            ..crate::body::BodyConfig::default()
+        })
+    }
+
     /// The parameters: the preset for the ring, then the overrides.
     pub fn params(&self) -> Result<Params, crate::parse::ArgError> {
         let preset: Preset = self
@@ -569,6 +614,23 @@ fn apply(args: &mut RunArgs, key: &str, v: &Value, dir: &Path) -> Result<(), Str
                 faults.push(f.to_string());
             }
             args.faults = faults;
+        }
+        "world" if text(key, v)?.is_empty() => args.world = None,
+        "world" => {
+            let name = text(key, v)?;
+            let file = dir.join(name);
+            let text = crate::bounded::read_to_string_within(
+                &file,
+                crate::world::MAX_WORLD_FILE_BYTES,
+                "world file",
+            )
+            .map_err(|e| format!("world: {}: {}", file.display(), crate::chain::Chain(&e)))?;
+            crate::world::World::parse(Path::new(name), &text)
+                .map_err(|e| format!("world: {}", crate::chain::Chain(&e)))?;
+            args.world = Some(WorldSource {
+                file: name.to_string(),
+                text,
+            });
         }
         "faults" => {
             let file = dir.join(text(key, v)?);
