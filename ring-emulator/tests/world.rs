@@ -124,6 +124,61 @@ fn an_empty_world_and_a_light_alone_give_the_no_world_trace_byte_for_byte() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+#[test]
+fn a_world_light_reaches_the_cells_through_k_light_in_both_modes() {
+    let d = tmp("lit");
+    let w = d.join("lamp.toml");
+    std::fs::write(
+        &w,
+        "[light]\nposition = [0.8, 0.0]\nintensity = 1.0\nfalloff = \"inverse-square\"\nscale = 0.5\n",
+    )
+    .unwrap();
+    let trace = |tag: &str, extra: &[&str]| {
+        let out = d.join(tag);
+        let o = loopy()
+            .args(["run", "--cells", "12", "--seconds", "3"])
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{tag}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read(out.join("trace.csv")).unwrap()
+    };
+    let lamp = w.to_str().unwrap();
+    let dark = trace("dark", &["--mode", "fast", "--param", "k_light=0.004"]);
+    let lit = trace(
+        "lit",
+        &["--mode", "fast", "--param", "k_light=0.004", "--world", lamp],
+    );
+    assert!(lit != dark, "the light changed nothing");
+    // Fidelity's cells read the same light: with the goals a tick late,
+    // fast mode gives fidelity's trace.
+    let lag = [
+        "--mode",
+        "fast",
+        "--goal-lag",
+        "--param",
+        "k_light=0.004",
+        "--world",
+        lamp,
+    ];
+    let fid = [
+        "--mode",
+        "fidelity",
+        "--param",
+        "k_light=0.004",
+        "--world",
+        lamp,
+    ];
+    assert!(trace("lag", &lag) == trace("fid", &fid), "fidelity differs");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 /// The wall, closer (x = 0.58) so that a short run reaches it.
 #[test]
 fn the_lobes_touch_a_wall_and_do_not_enter_it() {

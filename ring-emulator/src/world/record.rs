@@ -52,7 +52,8 @@ pub struct WorldSummary {
     pub patches: usize,
     /// The slope, degrees (0: flat).
     pub slope_deg: f64,
-    /// Whether a light is given (read by the cells only once wired).
+    /// Whether a light is given (every cell's sensor reads it; it acts
+    /// through `k_light`).
     pub light: bool,
     /// Body steps with at least one contact.
     pub contact_steps: u64,

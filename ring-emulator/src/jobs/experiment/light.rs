@@ -3,9 +3,9 @@
 //! Per step, over its settled half, the centroid's drift: does the ring
 //! translate, which way, how fast.
 //!
-//! The gradient is computed here from each cell's body position: the
-//! world file's light source is not wired in yet (when it is, read
-//! `LightSource::intensity_at` in [`set_readings`] instead).
+//! The gradient is computed here from each cell's body position, unless
+//! the world file (`--world`) has a `[light]` of its own: then the ring
+//! reads that one (`Ring`'s world light) and the gradient is not used.
 
 use serde::Serialize;
 

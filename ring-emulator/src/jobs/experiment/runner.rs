@@ -57,6 +57,11 @@ struct Block {
     ce_std: f64,
 }
 
+/// Whether the experiment's world has a light of its own.
+fn lit_world(spec: &ExperimentSpec) -> bool {
+    spec.ring.world.as_ref().is_some_and(|w| w.light.is_some())
+}
+
 impl<'a> Runner<'a> {
     pub(super) fn new(
         spec: &'a ExperimentSpec,
@@ -89,7 +94,8 @@ impl<'a> Runner<'a> {
             stop,
             ticks_done: 0,
             until_sample: sample_every,
-            readings: (spec.kind == Kind::Light).then(|| Vec::with_capacity(n)),
+            // A world's own light replaces the built-in gradient.
+            readings: (spec.kind == Kind::Light && !lit_world(spec)).then(|| Vec::with_capacity(n)),
         };
         r.sample()?;
         Ok(r)

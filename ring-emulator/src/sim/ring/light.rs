@@ -63,13 +63,58 @@ impl Ring {
         for (cell, &r) in readings.iter().enumerate() {
             cell_firmware::light::check(r).map_err(|error| LightError::Reading { cell, error })?;
         }
-        if let Engine::Fidelity(f) = &mut self.engine {
-            for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
-                node.set_light(r)
-                    .map_err(|error| LightError::Reading { cell, error })?;
+        // Fidelity's cells step a tick behind fast mode's kernel, so they
+        // take each new reading a tick later (`feed_fidelity_light`); the
+        // first set reaches them at once.
+        if self.fidelity_light.is_none() {
+            if let Engine::Fidelity(f) = &mut self.engine {
+                for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
+                    node.set_light(r)
+                        .map_err(|error| LightError::Reading { cell, error })?;
+                }
+                self.fidelity_light = Some(readings.to_vec());
             }
         }
         self.light.copy_from_slice(readings);
+        Ok(())
+    }
+
+    /// The world's light at each cell's position now, as its sensor reads
+    /// it: the intensity clamped to the sensor's full scale
+    /// (`cell_firmware::light::READING_MAX`), as a photodiode's ADC
+    /// saturates. Called at the start and after every body step, so a step
+    /// takes the readings of the last body step before it. No light, or no
+    /// world: nothing changes.
+    pub(super) fn read_world_light(&mut self) -> Result<(), RingError> {
+        let Some(source) = self.cfg.world.as_ref().and_then(|w| w.light) else {
+            return Ok(());
+        };
+        let max = f64::from(cell_firmware::light::READING_MAX);
+        let readings: Vec<f32> = self
+            .body
+            .positions()
+            .iter()
+            .map(|&p| source.intensity_at(p).clamp(0.0, max) as f32)
+            .collect();
+        self.set_light(&readings)
+    }
+
+    /// Before a fidelity tick: gives the cells the readings fast mode's
+    /// kernel took a tick before, so that fidelity's step k takes the same
+    /// readings as fast mode's step k. After it: the readings now.
+    pub(super) fn feed_fidelity_light(&mut self, after_tick: bool) -> Result<(), RingError> {
+        let (Some(lagged), Engine::Fidelity(f)) = (&mut self.fidelity_light, &mut self.engine)
+        else {
+            return Ok(());
+        };
+        if after_tick {
+            lagged.copy_from_slice(&self.light);
+            return Ok(());
+        }
+        for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(lagged.iter()).enumerate() {
+            node.set_light(r)
+                .map_err(|error| LightError::Reading { cell, error })?;
+        }
         Ok(())
     }
 
@@ -181,5 +226,35 @@ mod tests {
         for i in 0..12 {
             assert_eq!(bits(lit_ring.morphogens(i)), bits(dark.morphogens(i)));
         }
+    }
+
+    #[test]
+    fn a_world_light_is_read_at_each_cell_after_every_body_step() {
+        use crate::world::{Falloff, LightOrigin, LightSource, World};
+        use nalgebra::Point2;
+        let source = LightSource {
+            origin: LightOrigin::Point(Point2::new(0.5, 0.0)),
+            intensity: 5.0,
+            falloff: Falloff::InverseSquare,
+            scale: 0.2,
+        };
+        let world = World::new(vec![], vec![], None, Some(source), "light.toml".as_ref());
+        let mut cfg = lit(0.002);
+        cfg.world = Some(std::sync::Arc::new(world));
+        let mut ring = Ring::new(cfg, Mode::Fast).unwrap();
+        let want = |ring: &Ring| -> Vec<f32> {
+            ring.body()
+                .positions()
+                .iter()
+                .map(|&p| source.intensity_at(p).min(1.0) as f32)
+                .collect()
+        };
+        assert_eq!(ring.light(), &want(&ring)[..]);
+        // The cell nearest the source saturates at full scale.
+        assert!(ring.light().contains(&1.0), "{:?}", ring.light());
+        for _ in 0..300 {
+            ring.tick().unwrap();
+        }
+        assert_eq!(ring.light(), &want(&ring)[..]);
     }
 }

@@ -237,6 +237,8 @@ pub struct Ring {
     iterations: BodyIterations,
     /// Every cell's light reading ([`Ring::set_light`]).
     light: Vec<f32>,
+    /// Fidelity, once lit: the readings its cells take next tick.
+    fidelity_light: Option<Vec<f32>>,
 }
 
 /// Solver iterations of the body steps so far (projection or IRLS, the
@@ -324,7 +326,7 @@ impl Ring {
         if let Some(w) = &cfg.world {
             body.set_world(w.clone());
         }
-        Ok(Ring {
+        let mut ring = Ring {
             tick_ns: cfg.tick_ns(),
             physics_every: cfg.physics_every(),
             cfg,
@@ -339,7 +341,10 @@ impl Ring {
             enabled: vec![true; n],
             iterations: BodyIterations::default(),
             light: vec![0.0; n],
-        })
+            fidelity_light: None,
+        };
+        ring.read_world_light()?;
+        Ok(ring)
     }
 
     /// The configuration the ring was built with (parameters as now set).
@@ -483,7 +488,13 @@ impl Ring {
     pub fn tick(&mut self) -> Result<(), RingError> {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
-            Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
+            Engine::Fidelity(_) => {
+                self.feed_fidelity_light(false)?;
+                if let Engine::Fidelity(f) = &mut self.engine {
+                    f.tick(now, &self.torque_on).map_err(RingError::Qemu)?;
+                }
+                self.feed_fidelity_light(true)?;
+            }
             Engine::Fast(r) => {
                 if self.cfg.goal_lag && (self.tick + 1).is_multiple_of(self.physics_every) {
                     // The goals before this tick's step: the tick before.
@@ -535,7 +546,7 @@ impl Ring {
                 n.servo_mut().report(theta[i], vel[i], tau[i], sat[i], dt);
             }
         }
-        Ok(())
+        self.read_world_light()
     }
 
     /// Solver iterations of the body steps so far.
