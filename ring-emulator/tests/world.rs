@@ -153,7 +153,14 @@ fn a_world_light_reaches_the_cells_through_k_light_in_both_modes() {
     let dark = trace("dark", &["--mode", "fast", "--param", "k_light=0.004"]);
     let lit = trace(
         "lit",
-        &["--mode", "fast", "--param", "k_light=0.004", "--world", lamp],
+        &[
+            "--mode",
+            "fast",
+            "--param",
+            "k_light=0.004",
+            "--world",
+            lamp,
+        ],
     );
     assert!(lit != dark, "the light changed nothing");
     // Fidelity's cells read the same light: with the goals a tick late,

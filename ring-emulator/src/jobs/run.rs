@@ -292,10 +292,14 @@ pub fn run_into(
     // The animation is only written with an output directory.
     if dir.is_some() {
         let physics = crate::measure::recorder::physics_info(&spec.ring.body);
-        recorder = recorder.with_animation(Animation::new(
+        let mut anim = Animation::new(
             format!("Loopy: {} cells, preset {}", n, spec.preset),
             format!("{} mode, {}", spec.mode.name(), physics.describe()),
-        ));
+        );
+        if let Some(w) = ring.body().world() {
+            anim = anim.in_world(crate::world::draw::scene(w.world()));
+        }
+        recorder = recorder.with_animation(anim);
     }
     let bar = progress_bar(
         spec.progress,
@@ -323,8 +327,13 @@ pub fn run_into(
     let started = Instant::now();
     // The initial pose, as the first sample and the first trace row.
     let body = ring.body();
+    let scene_now = || {
+        body.world()
+            .map(crate::world::draw::scene_frame)
+            .unwrap_or_default()
+    };
     recorder
-        .sample(0.0, body.positions(), body.joint_angles())
+        .sample_in_world(0.0, body.positions(), body.joint_angles(), scene_now)
         .map_err(metrics_at(0.0))?;
     if let Some(tr) = &mut trace {
         as_arrays(body.positions(), &mut pts);
@@ -347,8 +356,13 @@ pub fn run_into(
         if tick % sample_every == 0 || tick == total_ticks {
             let t = ring.time_s();
             let body = ring.body();
+            let scene_now = || {
+                body.world()
+                    .map(crate::world::draw::scene_frame)
+                    .unwrap_or_default()
+            };
             recorder
-                .sample(t, body.positions(), body.joint_angles())
+                .sample_in_world(t, body.positions(), body.joint_angles(), scene_now)
                 .map_err(metrics_at(t))?;
             recorder.closure_offset(body.closure_offset());
         }

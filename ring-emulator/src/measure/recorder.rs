@@ -21,6 +21,7 @@ use super::tracker::{Sample, Tracker, TrackerConfig, WindowSummary};
 use super::MetricsError;
 use crate::body::BodyConfig;
 use crate::output::animation::Animation;
+use crate::output::scene::SceneFrame;
 use crate::output::summary::{PhysicsInfo, Summary, MODEL_EMULATOR, SCHEMA_VERSION};
 use crate::sim::link::LinkErrors;
 use crate::sim::servo::BusErrors;
@@ -130,6 +131,18 @@ impl Recorder {
         positions: &[Point2<f64>],
         angles: &[f64],
     ) -> Result<Option<Sample>, MetricsError> {
+        self.sample_in_world(t, positions, angles, SceneFrame::default)
+    }
+
+    /// [`Recorder::sample`], with the world at this sample for the
+    /// animation (`world` is called only for a frame it keeps).
+    pub fn sample_in_world(
+        &mut self,
+        t: f64,
+        positions: &[Point2<f64>],
+        angles: &[f64],
+        world: impl FnOnce() -> SceneFrame,
+    ) -> Result<Option<Sample>, MetricsError> {
         let s = self.tracker.push(t, positions)?;
         if t >= self.window_from {
             if !self.in_window {
@@ -143,7 +156,7 @@ impl Recorder {
         if let Some(anim) = &mut self.animation {
             self.frame.clear();
             self.frame.extend(positions.iter().map(|p| [p.x, p.y]));
-            anim.push(t, &self.frame, angles);
+            anim.push_in_world(t, &self.frame, angles, world);
         }
         Ok(s)
     }

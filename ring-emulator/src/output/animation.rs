@@ -18,6 +18,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::error::OutputError;
+use super::scene::{scene_json, Scene, SceneFrame};
 
 /// Most cells drawn per frame; a larger ring is drawn every K-th cell.
 pub const MAX_DRAWN_CELLS: usize = 2000;
@@ -54,6 +55,10 @@ pub struct Animation {
     /// Every this many cells are kept, from cell 0 (1 up to
     /// [`MAX_DRAWN_CELLS`] cells).
     pub cell_stride: usize,
+    /// The world around the ring, if any ([`Animation::in_world`]).
+    pub scene: Option<Scene>,
+    /// The world at each frame (with a scene: one per frame).
+    pub scene_frames: Vec<SceneFrame>,
     stride: usize,
     /// Samples still to skip before the next kept one.
     seen: usize,
@@ -72,14 +77,35 @@ impl Animation {
             max_frames: 600,
             ring_cells: 0,
             cell_stride: 1,
+            scene: None,
+            scene_frames: Vec::new(),
             stride: 1,
             seen: 0,
         }
     }
 
+    /// The same animation with the world drawn under the ring; every
+    /// frame then comes with its [`SceneFrame`] ([`Animation::push_in_world`]).
+    pub fn in_world(mut self, scene: Scene) -> Self {
+        self.scene = Some(scene);
+        self
+    }
+
     /// Offers one sample; keeps it if it falls on the current stride.
     /// `values` may be empty (then no colour values are kept at all).
     pub fn push(&mut self, t: f64, positions: &[[f64; 2]], values: &[f64]) {
+        self.push_in_world(t, positions, values, SceneFrame::default);
+    }
+
+    /// [`Animation::push`] with the world at this sample; `world` is only
+    /// called for a kept sample of an animation with a scene.
+    pub fn push_in_world(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        values: &[f64],
+        world: impl FnOnce() -> SceneFrame,
+    ) {
         // `seen` counts down the samples to skip before the next kept one.
         if self.seen > 0 {
             self.seen -= 1;
@@ -97,11 +123,15 @@ impl Animation {
             self.values
                 .push(values.iter().step_by(k).copied().collect());
         }
+        if self.scene.is_some() {
+            self.scene_frames.push(world());
+        }
         let cap = 2 * self.max_frames.max(2);
         if self.frames.len() >= cap {
             keep_even(&mut self.times);
             keep_even(&mut self.frames);
             keep_even(&mut self.values);
+            keep_even(&mut self.scene_frames);
             self.stride *= 2;
             // The frame just pushed sat at an odd index (cap is even) and
             // was dropped, so the next kept sample is half a new stride on.
@@ -281,7 +311,27 @@ pub(crate) fn to_html(anim: &Animation) -> Result<String, String> {
             data.push(']');
         }
     }
-    data.push_str("]}");
+    data.push(']');
+    if let Some(scene) = &anim.scene {
+        if anim.scene_frames.len() != n_frames {
+            return Err(format!(
+                "{} world frames for {n_frames} frames",
+                anim.scene_frames.len()
+            ));
+        }
+        let frames: Vec<&SceneFrame> = idx.iter().map(|&i| &anim.scene_frames[i]).collect();
+        let grid = |p: [f64; 2]| -> [i64; 2] {
+            let g = |v: f64, o: f64| {
+                let u = ((v - o) / q).round();
+                // Far outside the page's grid: pinned, the canvas clips it.
+                u.clamp(-1e12, 1e12) as i64
+            };
+            [g(p[0], x0), g(p[1], y0)]
+        };
+        data.push_str(",\"w\":");
+        data.push_str(&scene_json(scene, &frames, &grid, q));
+    }
+    data.push('}');
 
     let title = html_escape(&anim.title);
     let subtitle = html_escape(&anim.subtitle);
@@ -335,147 +385,8 @@ fn html_escape(s: &str) -> String {
     o
 }
 
-const TEMPLATE: &str = r##"<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>@@TITLE@@ (@@SUBTITLE@@)</title>
-<style>
-body { font-family: "DejaVu Sans", Verdana, sans-serif; margin: 16px; color: #222; background: #fff; }
-h1 { font-size: 18px; margin: 0 0 2px 0; }
-.sub { font-size: 13px; color: #555; margin-bottom: 8px; }
-canvas { border: 1px solid #ccc; max-width: 100%; background: #fff; }
-.ctl { margin: 8px 0; font-size: 13px; display: flex; gap: 12px; align-items: center; flex-wrap: wrap; }
-button { font-size: 13px; padding: 3px 12px; }
-#scrub { width: 360px; }
-</style>
-</head>
-<body>
-<h1>@@TITLE@@</h1>
-<div class="sub">@@SUBTITLE@@</div>@@NOTE@@
-<canvas id="cv" width="760" height="760"></canvas>
-<div class="ctl">
-<button id="play">Pause</button>
-<label>speed <input id="speed" type="range" min="-3" max="5" step="0.5" value="0"></label>
-<span id="speedlbl"></span>
-<label>time <input id="scrub" type="range" min="0" max="0" step="1" value="0"></label>
-</div>
-<script>
-"use strict";
-const META = @@META@@;
-const D = @@DATA@@;
-(function () {
-  const cv = document.getElementById("cv"), ctx = cv.getContext("2d");
-  const N = D.cells, F = D.t.length, q = D.q;
-  const X = (f, c) => D.p[f][2 * c], Y = (f, c) => D.p[f][2 * c + 1];
-  // Bounds over all frames, in grid units.
-  let xa = Infinity, xb = -Infinity, ya = Infinity, yb = -Infinity;
-  const cx = [], cy = [];
-  for (let f = 0; f < F; f++) {
-    let sx = 0, sy = 0, k = 0;
-    for (let c = 0; c < N; c++) {
-      const x = X(f, c), y = Y(f, c);
-      if (x === null || y === null) continue;
-      xa = Math.min(xa, x); xb = Math.max(xb, x); ya = Math.min(ya, y); yb = Math.max(yb, y);
-      sx += x; sy += y; k++;
-    }
-    cx.push(k ? sx / k : null); cy.push(k ? sy / k : null);
-  }
-  // Mean link length of the first frame sets the cell radius.
-  let L = 0;
-  for (let c = 0; c < N; c++) {
-    const d = (c + 1) % N;
-    L += Math.hypot(X(0, d) - X(0, c), Y(0, d) - Y(0, c)) / N;
-  }
-  const pad = Math.max(L, 1), W = cv.width, H = cv.height, legendH = 46;
-  const s = Math.min((W - 40) / (xb - xa + 2 * pad), (H - 40 - legendH) / (yb - ya + 2 * pad));
-  const ox = W / 2 - s * (xa + xb) / 2, oy = (H - legendH) / 2 + s * (ya + yb) / 2;
-  const px = x => ox + s * x, py = y => oy - s * y;
-  const r = Math.max(2.5, Math.min(0.3 * L * s, 14));
-  const STOPS = [[68,1,84],[71,44,122],[59,81,139],[44,113,142],[33,144,141],[39,173,129],[92,200,99],[170,220,50],[253,231,37]];
-  function vir(u) {
-    if (u < 0) return "rgb(190,190,190)";
-    const x = Math.min(Math.max(u / 255, 0), 1) * (STOPS.length - 1);
-    const i = Math.min(Math.floor(x), STOPS.length - 2), t = x - i, a = STOPS[i], b = STOPS[i + 1];
-    return "rgb(" + [0, 1, 2].map(j => Math.round(a[j] + (b[j] - a[j]) * t)).join(",") + ")";
-  }
-  const fmt = v => (v === null ? "n/a" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toPrecision(3));
-  function draw(f) {
-    ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, W, H);
-    // Scale bar: one link.
-    ctx.strokeStyle = "#444"; ctx.lineWidth = 2; ctx.beginPath();
-    ctx.moveTo(20, H - legendH - 12); ctx.lineTo(20 + L * s, H - legendH - 12); ctx.stroke();
-    ctx.fillStyle = "#444"; ctx.font = "12px sans-serif";
-    ctx.fillText((L * q).toPrecision(3) + " m", 24 + L * s, H - legendH - 8);
-    // Centroid trail.
-    ctx.strokeStyle = "#999"; ctx.lineWidth = 1.5; ctx.beginPath();
-    let started = false;
-    for (let k = 0; k <= f; k++) {
-      if (cx[k] === null) continue;
-      if (!started) { ctx.moveTo(px(cx[k]), py(cy[k])); started = true; } else ctx.lineTo(px(cx[k]), py(cy[k]));
-    }
-    ctx.stroke();
-    // Links.
-    ctx.strokeStyle = "#555"; ctx.lineWidth = 2; ctx.beginPath();
-    for (let c = 0; c < N; c++) {
-      const d = (c + 1) % N;
-      if (X(f, c) === null || X(f, d) === null) continue;
-      ctx.moveTo(px(X(f, c)), py(Y(f, c))); ctx.lineTo(px(X(f, d)), py(Y(f, d)));
-    }
-    ctx.stroke();
-    // Cells.
-    for (let c = N - 1; c >= 0; c--) {
-      if (X(f, c) === null) continue;
-      ctx.beginPath(); ctx.arc(px(X(f, c)), py(Y(f, c)), c === 0 ? r * 1.35 : r, 0, 2 * Math.PI);
-      ctx.fillStyle = D.v.length ? vir(D.v[f][c]) : "#3a7bd5"; ctx.fill();
-      ctx.lineWidth = c === 0 ? 3 : 1; ctx.strokeStyle = c === 0 ? "#d62728" : "#333"; ctx.stroke();
-    }
-    if (cx[f] !== null) { ctx.fillStyle = "#000"; ctx.fillRect(px(cx[f]) - 2, py(cy[f]) - 2, 4, 4); }
-    // Labels.
-    ctx.fillStyle = "#222"; ctx.font = "15px sans-serif";
-    ctx.fillText("t = " + D.t[f].toFixed(1) + " s", 14, 22);
-    ctx.font = "12px sans-serif"; ctx.fillStyle = "#555";
-    ctx.fillText("red ring: cell 0   grey: centroid path", 14, 40);
-    if (D.v.length) {
-      const x0 = 20, w = W - 240, y0 = H - 30;
-      for (let i = 0; i < w; i++) { ctx.fillStyle = vir(255 * i / (w - 1)); ctx.fillRect(x0 + i, y0, 1, 12); }
-      ctx.fillStyle = "#222"; ctx.font = "12px sans-serif";
-      ctx.fillText(fmt(D.v0), x0, y0 - 4);
-      const hi = fmt(D.v1); ctx.fillText(hi, x0 + w - ctx.measureText(hi).width, y0 - 4);
-      ctx.fillText(META.label, x0 + w + 10, y0 + 11);
-    }
-  }
-  const play = document.getElementById("play"), speed = document.getElementById("speed");
-  const speedlbl = document.getElementById("speedlbl"), scrub = document.getElementById("scrub");
-  scrub.max = String(F - 1);
-  const T0 = D.t[0], T1 = D.t[F - 1], base = Math.max((T1 - T0) / 30, 1e-9);
-  let playing = F > 1, tnow = T0, f = 0, last = null;
-  function rate() { return base * Math.pow(2, Number(speed.value)); }
-  function showRate() { speedlbl.textContent = rate().toPrecision(3) + " robot s per s"; }
-  function frameAt(t) {
-    let lo = 0, hi = F - 1;
-    while (lo < hi) { const m = (lo + hi + 1) >> 1; if (D.t[m] <= t) lo = m; else hi = m - 1; }
-    return lo;
-  }
-  function tick(ts) {
-    if (last !== null && playing) {
-      tnow += rate() * (ts - last) / 1000;
-      if (tnow > T1) tnow = T0;
-      f = frameAt(tnow); scrub.value = String(f); draw(f);
-    }
-    last = ts; requestAnimationFrame(tick);
-  }
-  play.onclick = () => { playing = !playing; play.textContent = playing ? "Pause" : "Play"; };
-  speed.oninput = showRate;
-  scrub.oninput = () => { f = Number(scrub.value); tnow = D.t[f]; draw(f); };
-  if (!playing) play.textContent = "Play";
-  showRate(); draw(0); requestAnimationFrame(tick);
-})();
-</script>
-</body>
-</html>
-"##;
+/// The page; `@@...@@` are filled in by [`to_html`].
+const TEMPLATE: &str = include_str!("animation.html");
 
 #[cfg(test)]
 mod tests {
@@ -488,6 +399,43 @@ mod tests {
                 [0.6 * a.cos() + 0.01 * t, 0.6 * a.sin()]
             })
             .collect()
+    }
+
+    #[test]
+    fn a_world_is_drawn_frame_by_frame_with_its_forces() {
+        use crate::output::scene::{Fill, Scene, SceneFrame, SceneLight, ScenePolygon};
+        let scene = Scene {
+            polygons: vec![ScenePolygon {
+                points: vec![[0.6, -0.5], [0.8, -0.5], [0.8, 0.5], [0.6, 0.5]],
+                fill: Fill::Obstacle,
+            }],
+            slope: Some((3.0, 0.0)),
+            light: Some((SceneLight::Distant([0.0, 1.0]), 1.0)),
+            force_scale: 0.05,
+        };
+        let mut a = Animation::new("world", "").in_world(scene);
+        for k in 0..3000 {
+            let t = k as f64 * 0.1;
+            // Frame k's one contact pushes with k newtons: which frames
+            // survive the decimation shows in the forces.
+            a.push_in_world(t, &ring(36, t), &[], || SceneFrame {
+                moved: vec![],
+                forces: vec![[0.6, 0.0, -(k as f64), 0.0]],
+            });
+        }
+        assert_eq!(a.scene_frames.len(), a.frames.len());
+        for (t, f) in a.times.iter().zip(&a.scene_frames) {
+            assert_eq!(f.forces[0][2], -(t * 10.0).round(), "frame at {t}");
+        }
+        let html = to_html(&a).unwrap();
+        assert!(
+            html.contains(",\"w\":{\"polys\":[{\"f\":1,\"p\":["),
+            "{}",
+            &html[..200]
+        );
+        assert!(html.contains("\"slope\":[3,0]"));
+        assert!(html.contains("\"light\":{\"kind\":\"distant\",\"at\":[0,1],\"i\":1}"));
+        assert!(html.contains("contact forces"));
     }
 
     #[test]

@@ -44,6 +44,7 @@ mod error;
 pub mod goals;
 pub mod paths;
 pub mod plot;
+pub mod scene;
 pub mod summary;
 pub mod trace;
 mod trace_file;

@@ -7,8 +7,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{LightOrigin, Shape, World};
-use crate::body::ContactForce;
+use crate::body::{BodyWorld, ContactForce};
 use crate::output::plot::{font, render, Area, DrawResult};
+use crate::output::scene::{Fill, Scene, SceneFrame, SceneLight, ScenePolygon};
 use crate::output::OutputError;
 
 /// Metres of arrow per newton of contact force.
@@ -231,4 +232,77 @@ pub fn world_png(
         }
         Ok(())
     })
+}
+
+/// The world as `ring.html` draws it (patches, obstacles where they
+/// start, the slope, the light).
+pub fn scene(world: &World) -> Scene {
+    let mut polygons: Vec<ScenePolygon> = world
+        .patches
+        .iter()
+        .map(|p| ScenePolygon {
+            points: p.points.iter().map(|q| [q.x, q.y]).collect(),
+            fill: Fill::Patch,
+        })
+        .collect();
+    let start = world.geometry().start_poses();
+    for (o, &s) in world.obstacles.iter().zip(&start) {
+        polygons.push(ScenePolygon {
+            points: outline(&o.shape, s, s)
+                .into_iter()
+                .map(|(x, y)| [x, y])
+                .collect(),
+            fill: if o.movable.is_some() {
+                Fill::Movable
+            } else {
+                Fill::Obstacle
+            },
+        });
+    }
+    Scene {
+        polygons,
+        slope: world
+            .slope
+            .filter(|s| s.angle != 0.0)
+            .map(|s| (s.angle.to_degrees(), s.direction)),
+        light: world.light.map(|l| {
+            let origin = match l.origin {
+                LightOrigin::Point(p) => SceneLight::Point([p.x, p.y]),
+                LightOrigin::Distant(d) => SceneLight::Distant([d.x, d.y]),
+            };
+            (origin, l.intensity)
+        }),
+        force_scale: FORCE_SCALE,
+    }
+}
+
+/// The world now: the movable obstacles' outlines and every contact's
+/// force (normal and tangential together).
+pub fn scene_frame(w: &BodyWorld) -> SceneFrame {
+    let world = w.world();
+    let start = world.geometry().start_poses();
+    let moved = world
+        .obstacles
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.movable.is_some())
+        .map(|(i, o)| {
+            let now = w.poses().get(i).copied().unwrap_or(start[i]);
+            outline(&o.shape, start[i], now)
+                .into_iter()
+                .map(|(x, y)| [x, y])
+                .collect()
+        })
+        .collect();
+    let forces = w
+        .contact_forces()
+        .iter()
+        .filter_map(|f| {
+            let c = f.at?;
+            let t = nalgebra::Vector2::new(-c.normal.y, c.normal.x);
+            let v = c.normal * f.normal + t * f.tangent;
+            Some([c.point.x, c.point.y, v.x, v.y])
+        })
+        .collect();
+    SceneFrame { moved, forces }
 }
