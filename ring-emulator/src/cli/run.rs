@@ -255,12 +255,23 @@ pub(crate) struct BenchArgs {
     /// The ring sizes of --scale, e.g. 36,1000,100000.
     #[arg(long, value_name = "N,...", value_delimiter = ',', default_value = "36,253,1000,2000,8000", value_parser = parse_cells)]
     cells: Vec<u32>,
+    /// With --scale: also draw the table as a log-log PNG here (wall time
+    /// per robot second against N, the fitted slope per body model).
+    #[arg(long, value_name = "FILE.png", requires = "scale")]
+    plot: Option<PathBuf>,
 }
 
 /// `loopy bench`.
 pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
     if a.scale {
+        if let Some(p) = &a.plot {
+            check_outputs(&[], &[Output::file("--plot", p)])?;
+        }
         let rows = crate::jobs::bench_scale::scale_table(&a.cells, a.seconds.unwrap_or(2.0))?;
+        if let Some(p) = &a.plot {
+            crate::jobs::bench_scale::scale_png(&rows, p)?;
+            eprintln!("wrote {}", p.display());
+        }
         if a.json {
             println!("{}", crate::jobs::bench_scale::scale_json(&rows));
         } else {

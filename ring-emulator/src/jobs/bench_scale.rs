@@ -12,6 +12,7 @@ use super::JobError;
 use crate::body::{Friction, ServoModel};
 use crate::measure::recorder::RecorderConfig;
 use crate::measure::{Recorder, SAMPLE_DT};
+use crate::output::plot::{colors, line_png, LinePlot, Series};
 use crate::sim::{Mode, Ring, RingConfig};
 
 /// One body model of the table.
@@ -225,6 +226,46 @@ pub fn scale_json(rows: &[ScaleRow]) -> String {
     serde_json::Value::from(rows).to_string()
 }
 
+/// The table as a log-log figure: log10 of the wall time per robot second
+/// against log10 N, one line per body model with its least-squares slope
+/// in the legend (an extra series, e.g. fidelity, may be added).
+pub fn scale_plot(rows: &[ScaleRow], extra: Vec<Series>) -> LinePlot {
+    let mut series: Vec<Series> = BodyModel::ALL
+        .iter()
+        .zip(colors::PALETTE)
+        .filter_map(|(&model, color)| {
+            let (xs, ys): (Vec<f64>, Vec<f64>) = rows
+                .iter()
+                .filter(|r| r.model == model && r.wall_per_robot_s > 0.0)
+                .map(|r| (f64::from(r.cells).log10(), r.wall_per_robot_s.log10()))
+                .unzip();
+            (!xs.is_empty()).then(|| Series {
+                fit: xs.len() >= 2,
+                ..Series::new(format!("fast, {}", model.label()), xs, ys, color)
+            })
+        })
+        .collect();
+    series.extend(extra);
+    LinePlot {
+        title: "Wall time per robot second against ring size".into(),
+        caption: "loopy bench --scale: fast mode, every body model (stiff: nearest closed \
+                  shape; torque-limited: compliant), calibrated-3-lobes chemistry, one core; \
+                  1 = real time"
+            .into(),
+        x_label: "log10 N (cells)".into(),
+        y_label: "log10 wall s per robot s".into(),
+        series,
+        zero_line: true,
+        ..LinePlot::default()
+    }
+}
+
+/// Writes [`scale_plot`] of `rows` to `path` (PNG).
+pub fn scale_png(rows: &[ScaleRow], path: &std::path::Path) -> Result<(), JobError> {
+    line_png(path, &scale_plot(rows, Vec::new()))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -243,5 +284,9 @@ mod tests {
         );
         let json: serde_json::Value = serde_json::from_str(&scale_json(&rows)).unwrap();
         assert_eq!(json.as_array().map(Vec::len), Some(rows.len()));
+        let plot = scale_plot(&rows, Vec::new());
+        assert_eq!(plot.series.len(), BodyModel::ALL.len());
+        assert!(plot.series.iter().all(|s| s.fit && s.xs.len() == 2));
+        assert!((plot.series[0].xs[1] - 400f64.log10()).abs() < 1e-12);
     }
 }
