@@ -23,7 +23,7 @@ use cell_firmware::Bound;
 /// The model: ring size, preset and parameter overrides.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Number of cells in the ring, 3 to 16777215 (the bound of `--param cells=`; fidelity and QEMU modes: at most 253, one Dynamixel bus).
+    /// Number of cells in the ring, 3 to 16777215 (the bound of `--param cells=`; in fidelity mode the servos spread over Dynamixel buses of at most 253 IDs).
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_cells)]
     pub cells: u32,
     /// Parameter preset (see `loopy presets`).
