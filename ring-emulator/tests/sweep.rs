@@ -330,16 +330,26 @@ fn a_world_axis_runs_each_world_as_loopy_run_does() {
     let spec = d.join("spec.toml");
     fs::write(
         &spec,
-        "[base]\ncells = 36\nseconds = 20\nmode = \"fast\"\ntrace_every = 1\n\n\
+        "[base]\ncells = 36\nmode = \"fast\"\ntrace_every = 1\n\n\
+         [[run]]\nseconds = 20\n\n\
          [[axis]]\nkey = \"world\"\nvalues = [\"\", \"wall.toml\"]\n",
     )
     .unwrap();
     let out = d.join("out");
     sweep(&spec, &out, &[]);
     let (header, rows) = csv(&out.join("results.csv"));
-    assert_eq!(header[1], "world");
+    // `seconds` varies (a list entry), so the summary's own is not repeated.
+    assert_eq!(header[1..3], ["seconds", "world"]);
+    let mut unique = header.clone();
+    unique.sort();
+    unique.dedup();
     assert_eq!(
-        (rows[0][1].as_str(), rows[1][1].as_str()),
+        unique.len(),
+        header.len(),
+        "a column name twice: {header:?}"
+    );
+    assert_eq!(
+        (rows[0][2].as_str(), rows[1][2].as_str()),
         ("", "wall.toml")
     );
     let summary = |dir: &Path| -> serde_json::Value {

@@ -1,7 +1,8 @@
 //! The results table of a sweep: one row per run, its varied values, its
 //! error if it failed, and every number and name of its `summary.json`
-//! (nested keys joined by `.`, e.g. `params.beta`; lists left out), in the
-//! same text as the JSON. `real_time_factor` is left out: it measures the
+//! (nested keys joined by `.`, e.g. `params.beta`; lists left out; a key
+//! that a varied column already names is not repeated), in the same text
+//! as the JSON. `real_time_factor` is left out: it measures the
 //! machine, not the run, and would make two sweeps of one spec differ.
 //!
 //! Written as `results.csv` (RFC 4180 quoting) and `results.parquet`
@@ -79,8 +80,11 @@ impl Table {
                 out
             })
             .collect();
+        // A summary key the fixed columns already name (`cells`, `seconds`,
+        // `mode`, `preset` when varied) holds the run's own value: not
+        // repeated, so that every column name is unique.
         for (k, _) in per_run.iter().flatten() {
-            if !columns[fixed..].contains(k) {
+            if !columns.contains(k) {
                 columns.push(k.clone());
             }
         }
