@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import wall
+
 try:
     import mujoco
 except ImportError:  # pragma: no cover - told to the user below
@@ -136,6 +138,13 @@ class ModelOptions:
     load_cv: float = 0.0
     load_redraw_s: float = 0.0
     load_seed: int = 1
+    # Obstacles (--world, wall.py): each link's capsule that meets them, of
+    # this radius (the obstacles are shrunk by it, so the link's axis meets
+    # the real shape as the emulator's segment does), and the contact's
+    # softness: stiff (timeconst 2 ms, MuJoCo raises it to 2 timesteps).
+    wall_capsule_radius: float = 0.005
+    wall_solref: tuple = (0.002, 1.0)
+    wall_solimp: tuple = (0.99, 0.999, 0.001, 0.5, 2.0)
 
 
 def _fmt(v) -> str:
@@ -154,7 +163,7 @@ def link_pieces_origin(n: int, l: float) -> tuple[float, float]:
     return 0.0, -apothem
 
 
-def build_mjcf(body: dict, opt: ModelOptions) -> str:
+def build_mjcf(body: dict, opt: ModelOptions, obstacles: tuple = ()) -> str:
     """The MJCF text of the ring.
 
     Bodies: link i (1 <= i < N) starts at joint i (its body origin, where
@@ -165,6 +174,8 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
     hinge with a position servo, and both sides of the weld carry real mass
     (a weld to a light stub is too soft in rotation: MuJoCo scales the
     constraint's regularisation by the bodies' inverse inertia).
+    `obstacles` (wall.Obstacle) become fixed geoms that meet a capsule
+    along each link and nothing else (wall.py).
     """
     n = int(body["cells"])
     l = float(body["link_length_m"])
@@ -216,6 +227,8 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
                 if a - 1e-12 <= f < b - 1e-12:
                     out.append(f'<geom type="sphere" pos="{(f - a) * l:.12g} 0 0" size="{r:g}" {gprops} '
                                f'rgba=".9 .4 .1 1" mass="0"/>')
+        if obstacles:
+            out.append(wall.link_capsule(ln, opt.wall_capsule_radius))
         return "".join(out)
 
     hinge = (f'type="hinge" axis="0 0 1" damping="{b_servo:g}" armature="0" '
@@ -278,6 +291,7 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
   <size memory="64M"/>
   <worldbody>
     {floor}
+    {wall.obstacle_geoms(list(obstacles), opt)}
     {bodies}
   </worldbody>
   <contact>{excl}</contact>
@@ -295,13 +309,13 @@ def build_mjcf(body: dict, opt: ModelOptions) -> str:
 class Ring:
     """The compiled model plus the per-step work (viscous floor, limp servos)."""
 
-    def __init__(self, body: dict, opt: ModelOptions):
+    def __init__(self, body: dict, opt: ModelOptions, obstacles: tuple = ()):
         if mujoco is None:
             raise SystemExit("the mujoco package is missing: pip install -r requirements.txt")
         self.body = body
         self.opt = opt
         self.n = n = int(body["cells"])
-        xml = build_mjcf(body, opt)
+        xml = build_mjcf(body, opt, obstacles)
         self.xml = xml
         self.m = mujoco.MjModel.from_xml_string(xml)
         self.d = mujoco.MjData(self.m)
@@ -351,6 +365,12 @@ class Ring:
         self.load_factor = np.ones(len(pb))
         self.next_redraw = 0.0
         self._redraw()
+        # The contacts with the obstacles, recorded after every substep.
+        self.wall = None
+        if obstacles:
+            link_of_body = {int(b): i for i, b in enumerate(self.link_ids)}
+            link_of_body[int(self.root_id)] = 0
+            self.wall = wall.WallRecorder(m, n, link_of_body, list(obstacles))
 
     def _redraw(self):
         cv = self.opt.load_cv
@@ -402,10 +422,13 @@ class Ring:
         n = self.n
         self.d.ctrl[:n] = np.clip(goals, -self.lim, self.lim)
         k = max(1, int(round(dt / self.m.opt.timestep)))
-        if self.explicit:
+        if self.explicit or self.wall:
             for _ in range(k):
-                self._floor_forces()
+                if self.explicit:
+                    self._floor_forces()
                 mujoco.mj_step(self.m, self.d)
+                if self.wall:
+                    self.wall.after_substep(self.d)
         else:
             mujoco.mj_step(self.m, self.d, nstep=k)
         return k
@@ -501,7 +524,12 @@ def write_json_atomic(path: str, obj):
 
 
 def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
-           trace_dt: float = 0.05, progress: bool = False, until: float | None = None) -> dict:
+           trace_dt: float = 0.05, progress: bool = False, until: float | None = None,
+           obstacles: tuple = (), world_csv: str | None = None) -> dict:
+    """Replays goals_path through the ring and writes trace_path. With
+    `obstacles` (wall.read_world) the ring meets them: the summary gets a
+    `world` block, and `world_csv` (if given) the emulator's world.csv rows
+    at the trace's instants."""
     t_rows, goals, on = read_goals(goals_path)
     n = goals.shape[1]
     if n != int(body["cells"]):
@@ -509,8 +537,9 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
     if until is not None:
         keep = t_rows <= until + 1e-9
         t_rows, goals, on = t_rows[keep], goals[keep], on[keep]
-    ring = Ring(body, opt)
+    ring = Ring(body, opt, obstacles)
     w = AtomicWriter(trace_path)
+    ww = AtomicWriter(world_csv) if (world_csv and ring.wall) else None
     started = time.time()
     # Diagnostics over the second half of the schedule (README, "Replay summary").
     stats = {"closure_gap_max_m": 0.0, "closure_angle_max_rad": 0.0, "closure_angle_mean_rad": 0.0,
@@ -523,6 +552,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
     kp = ring.kp
     try:
         w.write(trace_header(n) + "\n")
+        if ww:
+            ww.write(wall.world_csv_header(len(obstacles)) + "\n")
 
         def emit(t):
             p = ring.positions()
@@ -540,8 +571,12 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
             ring.set_enabled(on[k])
             substeps += ring.advance(goals[k], t_rows[k] - prev_t)
             prev_t = t_rows[k]
+            if ring.wall:
+                ring.wall.end_step(ring.d, float(t_rows[k]))
             if t_rows[k] >= next_trace - 1e-9:
                 emit(t_rows[k])
+                if ww:
+                    ww.write(ring.wall.csv_row(float(t_rows[k])))
                 next_trace += trace_dt
             if k >= half:
                 th = ring.thetas()
@@ -568,8 +603,12 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
             if not np.all(np.isfinite(ring.d.qpos)):
                 raise SystemExit(f"simulation diverged at t = {t_rows[k]:.3f} s")
         w.commit()
+        if ww:
+            ww.commit()
     except BaseException:
         w.abort()
+        if ww:
+            ww.abort()
         raise
     c = max(acc["cnt"], 1)
     stats["saturated_fraction"] = acc["sat"] / c
@@ -592,6 +631,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
         "options": dataclasses.asdict(opt),
         "friction_coefficient_mu": float(body["coulomb_force_n"]) / (float(body["mass_per_cell_kg"]) * float(body["gravity_m_s2"])),
     })
+    if ring.wall:
+        stats["world"] = ring.wall.summary()
     return stats
 
 
@@ -633,21 +674,26 @@ def main(argv=None):
     r.add_argument("--trace-dt", type=float, default=0.05, help="seconds between trace rows (default 0.05)")
     r.add_argument("--until", type=float, help="stop after this robot time (s)")
     r.add_argument("--progress", action="store_true")
+    r.add_argument("--world", help="world.toml: its fixed boxes and circles become MuJoCo geoms (wall.py)")
+    r.add_argument("--world-csv", help="with --world: world.csv to write (the emulator's format)")
     add_option_args(r)
     x = sub.add_parser("mjcf", help="print the MJCF model of body.json")
     x.add_argument("--body", required=True)
+    x.add_argument("--world", help="world.toml: its fixed boxes and circles")
     add_option_args(x)
     a = ap.parse_args(argv)
     body = load_body(a.body)
     opt = options_from_args(a)
+    obstacles = tuple(wall.read_world(a.world)) if a.world else ()
     if a.cmd == "mjcf":
-        print(Ring(body, opt).xml if mujoco else build_mjcf(body, opt))
+        print(Ring(body, opt, obstacles).xml if mujoco else build_mjcf(body, opt, obstacles))
         return
-    s = replay(a.goals, body, opt, a.out, a.trace_dt, a.progress, a.until)
+    s = replay(a.goals, body, opt, a.out, a.trace_dt, a.progress, a.until, obstacles, a.world_csv)
     if a.summary:
         write_json_atomic(a.summary, s)
     print(json.dumps({k: s[k] for k in ("wall_s", "robot_s", "closure_gap_max_m", "closure_angle_max_rad", "saturated_fraction",
-                                          "tracking_rms_rad", "closure_offset_rad", "max_penetration_m", "cell_load_cv") if k in s}))
+                                          "tracking_rms_rad", "closure_offset_rad", "max_penetration_m", "cell_load_cv",
+                                          "world") if k in s}))
 
 
 if __name__ == "__main__":
