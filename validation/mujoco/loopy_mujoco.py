@@ -370,7 +370,7 @@ class Ring:
         if obstacles:
             link_of_body = {int(b): i for i, b in enumerate(self.link_ids)}
             link_of_body[int(self.root_id)] = 0
-            self.wall = wall.WallRecorder(m, n, link_of_body, list(obstacles))
+            self.wall = wall.WallRecorder(m, n, link_of_body, list(obstacles), int(self.link_ids[0]))
 
     def _redraw(self):
         cv = self.opt.load_cv

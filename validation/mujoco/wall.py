@@ -175,10 +175,12 @@ class WallRecorder:
     the emulator has one contact per link and obstacle, so forces are
     summed per link and obstacle: its normal and tangential parts (normal
     from the obstacle towards the link, tangent = the normal turned by +90
-    degrees, as the emulator's) and its size.
+    degrees, as the emulator's) and its size. `link_of_body` maps each
+    body to its link; `mid_link_body` is the body whose capsule ends
+    mid-link (link 0's first half).
     """
 
-    def __init__(self, m, cells: int, link_of_body: dict, obstacles: list[Obstacle]):
+    def __init__(self, m, cells: int, link_of_body: dict, obstacles: list[Obstacle], mid_link_body: int):
         self.m = m
         self.k = len(obstacles)
         self.obstacles = obstacles
@@ -186,8 +188,15 @@ class WallRecorder:
                               for i in range(self.k)}
         self.link_of_body = link_of_body
         self.cells = cells
-        self.capsules = [(g, link_of_body[int(m.geom_bodyid[g])]) for g in range(m.ngeom)
-                         if m.geom_contype[g] == WALL_BIT]
+        # Each link capsule: its geom, link, body, and whether its far end
+        # is the link's (not for link 0's first half, which ends mid-link).
+        self.capsules = []
+        for g in range(m.ngeom):
+            if m.geom_contype[g] != WALL_BIT:
+                continue
+            b = int(m.geom_bodyid[g])
+            self.capsules.append((g, link_of_body[b], b, 2.0 * float(m.geom_size[g][1]), b != mid_link_body))
+        self.fromto = np.zeros(6)
         self.f6 = np.zeros(6)
         # The links within CONTACT_MARGIN of an obstacle after the last body
         # step, and the last substep's forces per (link, obstacle).
@@ -242,9 +251,20 @@ class WallRecorder:
         """After a body step ending at t (the emulator's WorldRecorder::observe)."""
         self.near.clear()
         for g_obs, o in self.geom_obstacle.items():
-            for g, link in self.capsules:
-                if mujoco.mj_geomDistance(self.m, d, g, g_obs, CONTACT_MARGIN, None) < CONTACT_MARGIN:
-                    self.near.add((link, o))
+            for g, link, b, length, ends_link in self.capsules:
+                if mujoco.mj_geomDistance(self.m, d, g, g_obs, CONTACT_MARGIN, self.fromto) >= CONTACT_MARGIN:
+                    continue
+                # As the emulator: a contact at a link's far end is the next
+                # link's, at its start (unless the link lies parallel to
+                # the face, when its far end is only one of its nearest
+                # points).
+                axis = d.xmat[b].reshape(3, 3)[:, 0]
+                along = (self.fromto[:3] - d.xpos[b]) @ axis
+                gap = self.fromto[3:] - self.fromto[:3]
+                tilt = abs(gap @ axis) / max(float(np.linalg.norm(gap)), 1e-300)
+                if ends_link and along >= length * (1.0 - 1e-6) and tilt > 1e-6:
+                    continue
+                self.near.add((link, o))
         self.near.update(self.normal)
         if self.near:
             self.contact_steps += 1
