@@ -69,7 +69,19 @@ TOLERANCE = {
     "peak_total_force_n": ("rel", 0.25),   # the largest total normal force
     "omega_ce": ("rel", 0.05),
     "clearance_change_m": ("abs", 0.01),   # how much further the centroid ends from the wall
+    # Set after the first full run, to tell the wall's part from the bare
+    # floor's (docs/validation.md, "The wall"): the clearance change over
+    # each engine's own bare-floor run (a peg 100 m away), at the window's
+    # start and at the end, and the impulse the wall gave to each.
+    "push_mid_m": ("abs", 0.01),
+    "push_m": ("abs", 0.01),
+    "normal_impulse_mid_n_s": ("rel", 0.25),
+    "normal_impulse_n_s": ("rel", 0.25),
 }
+SET_AFTER_THE_FIRST_RUN = {"push_mid_m", "push_m", "normal_impulse_mid_n_s", "normal_impulse_n_s"}
+# The bare floor of the baseline: the compliant model needs a world, so a
+# peg far away.
+BASELINE_TOML = '[[obstacle]]\nshape = "circle"\ncenter = [100.0, 0.0]\nradius = 0.1\n'
 MAX_PENETRATION_M = 1e-3
 
 
@@ -79,43 +91,53 @@ def wall_toml(x_left: float) -> str:
             f'size = [{WALL_WIDTH:g}, {WALL_HEIGHT:g}]\n')
 
 
-def centroid_figures(trace: str, center: tuple) -> dict:
-    """The cells' centroid at the first and last row of a trace.csv, and
-    its distance to the wall's centre (the emulator's clearance)."""
+def centroids(trace: str, times: list[float]) -> list:
+    """The cells' centroid in a trace.csv at the first row at or after
+    each of `times` (ascending; the last row for a time past the end)."""
+    out, want, last = [], list(times), None
     with open(trace) as f:
         f.readline()
-        first = f.readline()
-    last = None
-    with open(trace, "rb") as f:
-        f.seek(max(0, os.path.getsize(trace) - 200_000))
-        last = f.read().decode().strip().splitlines()[-1]
+        for line in f:
+            last = line
+            if want and float(line[:line.index(",")]) >= want[0] - 1e-9:
+                c = np.array([float(x) for x in line.split(",")])[1:].reshape(-1, 3)[:, :2].mean(axis=0)
+                while want and float(line[:line.index(",")]) >= want[0] - 1e-9:
+                    out.append(c)
+                    want.pop(0)
+    if want and last is not None:
+        c = np.array([float(x) for x in last.split(",")])[1:].reshape(-1, 3)[:, :2].mean(axis=0)
+        out += [c] * len(want)
+    return out
 
-    def centroid(line):
-        v = np.array([float(x) for x in line.split(",")])
-        xy = v[1:].reshape(-1, 3)[:, :2]
-        return xy.mean(axis=0)
 
-    c0, c1 = centroid(first), centroid(last)
+def centroid_figures(trace: str, center: tuple, mid: float | None = None) -> dict:
+    """The cells' centroid at the start, at `mid` and at the end of a
+    trace.csv, and how its distance to the wall's centre (the emulator's
+    clearance) changes from the start to each."""
+    c0, cm, c1 = centroids(trace, [0.0, mid if mid is not None else math.inf, math.inf])
     cc = np.array(center)
-    d0, d1 = float(np.linalg.norm(c0 - cc)), float(np.linalg.norm(c1 - cc))
+    d0, dm, d1 = (float(np.linalg.norm(c - cc)) for c in (c0, cm, c1))
     return {"centroid_start": c0.tolist(), "centroid_end": c1.tolist(),
             "displacement_m": float(np.linalg.norm(c1 - c0)),
-            "clearance_start_m": d0, "clearance_end_m": d1, "clearance_change_m": d1 - d0}
+            "clearance_start_m": d0, "clearance_end_m": d1, "clearance_change_m": d1 - d0,
+            "clearance_change_mid_m": dm - d0}
 
 
 def compare(emu: dict, mj: dict) -> list[dict]:
     """One row per figure: both values, the difference, the tolerance, met or not."""
     rows = []
     for key, (kind, tol) in TOLERANCE.items():
+        if key not in emu and key not in mj:
+            continue
         a, b = emu.get(key), mj.get(key)
-        row = {"figure": key, "emulator": a, "mujoco": b,
+        row = {"figure": key + (" *" if key in SET_AFTER_THE_FIRST_RUN else ""), "emulator": a, "mujoco": b,
                "tolerance": fmt(tol, key).lstrip("+") if kind == "abs" else f"{100 * tol:g} %"}
         if a is None or b is None:
             row.update({"difference": None, "met": a is None and b is None})
         elif kind == "abs":
             row.update({"difference": b - a, "met": abs(b - a) <= tol})
         else:
-            rel = (b - a) / abs(a) if a != 0 else math.inf
+            rel = (b - a) / abs(a) if a != 0 else (0.0 if b == 0 else math.inf)
             row.update({"difference": rel, "met": abs(rel) <= tol})
         row["kind"] = kind
         rows.append(row)
@@ -127,10 +149,18 @@ def compare(emu: dict, mj: dict) -> list[dict]:
     return rows
 
 
-def figures(trace: str, world_csv: str, analysis: str, center: tuple) -> dict:
+def figures(trace: str, world_csv: str, analysis: str, center: tuple, mid: float,
+            baseline_trace: str | None) -> dict:
     out = wall.summarize_world_csv(world_csv)
-    out.update(centroid_figures(trace, center))
+    out["normal_impulse_mid_n_s"] = wall.summarize_world_csv(world_csv, until=mid)["normal_impulse_n_s"]
+    out.update(centroid_figures(trace, center, mid))
     out.update(rt.analysis_fields(analysis))
+    if baseline_trace:
+        b = centroid_figures(baseline_trace, center, mid)
+        out.update({"baseline_clearance_change_mid_m": b["clearance_change_mid_m"],
+                    "baseline_clearance_change_m": b["clearance_change_m"],
+                    "push_mid_m": out["clearance_change_mid_m"] - b["clearance_change_mid_m"],
+                    "push_m": out["clearance_change_m"] - b["clearance_change_m"]})
     return out
 
 
@@ -139,6 +169,8 @@ def fmt(x, key: str) -> str:
         return "none"
     if isinstance(x, bool):
         return "yes" if x else "no"
+    if key.endswith("_n_s"):
+        return f"{x:.3f} N s"
     if key.endswith("_s"):
         return f"{x:.2f} s"
     if key.endswith("_n"):
@@ -173,6 +205,21 @@ def write_tables(out: str, result: dict) -> str:
               f"{e['substep_peak_force_n']:.3f} N and {m['substep_peak_force_n']:.3f} N, "
               f"deepest penetration {e['substep_max_penetration_m'] * 1e3:.3f} mm and "
               f"{m['substep_max_penetration_m'] * 1e3:.3f} mm."]
+    if result["baseline"]:
+        lines += ["", f"Bare floor (a peg 100 m away), clearance change to the window's start and to the end: "
+                  f"emulator {e['baseline_clearance_change_mid_m'] * 1e3:+.1f} and "
+                  f"{e['baseline_clearance_change_m'] * 1e3:+.1f} mm, MuJoCo "
+                  f"{m['baseline_clearance_change_mid_m'] * 1e3:+.1f} and {m['baseline_clearance_change_m'] * 1e3:+.1f} mm. "
+                  "push = the wall run's clearance change minus the bare floor's."]
+    if any(r["figure"].endswith("*") for r in result["comparison"]):
+        lines += ["", "\\* figures and tolerances set after the first full run (run_wall.py, SET_AFTER_THE_FIRST_RUN)."]
+    lines += ["", "Contact spells (a link within 5 mm of the wall):", "",
+              "| engine | from (s) | to (s) | rows with force | peak total force (N) | impulse (N s) |",
+              "|---|---|---|---|---|---|"]
+    for name in ("emulator", "mujoco"):
+        for ep in result["episodes"][name]:
+            lines.append(f"| {name} | {ep['start_s']:.2f} | {ep['end_s']:.2f} | {ep['pressed_rows']} | "
+                         f"{ep['peak_total_force_n']:.3f} | {ep['normal_impulse_n_s']:.3f} |")
     text = "\n".join(lines) + "\n"
     w = lm.AtomicWriter(os.path.join(out, "wall.md"))
     w.write(text)
@@ -192,12 +239,17 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--timestep", type=float, help="MuJoCo step (default 1 ms; --ci: 2 ms)")
     ap.add_argument("--resume", action="store_true", help="keep the runs and replays already written")
+    ap.add_argument("--baseline", type=lambda s: s.lower() in ("1", "true", "yes"),
+                    help="also run both engines on the bare floor (a peg 100 m away), to tell the wall's push "
+                         "from the floor's drift: true/false (default true; --ci: false)")
     a = ap.parse_args(argv)
     if lm.mujoco is None:
         raise SystemExit("the mujoco package is missing: pip install -r validation/mujoco/requirements.txt")
     a.seconds = a.seconds or (160.0 if a.ci else 600.0)
     a.wall_x = a.wall_x if a.wall_x is not None else (0.58 if a.ci else 0.6)
     a.timestep = a.timestep or (0.002 if a.ci else 0.001)
+    if a.baseline is None:
+        a.baseline = not a.ci
     started = time.time()
     os.makedirs(a.out, exist_ok=True)
     log = os.path.join(a.out, "commands.log")
@@ -224,6 +276,25 @@ def main(argv=None):
         lm.write_json_atomic(replay_json, s)
     with open(replay_json) as f:
         replay_summary = json.load(f)
+    baselines = {"emulator": None, "mujoco": None}
+    if a.baseline:
+        peg = os.path.join(a.out, "baseline.toml")
+        with open(peg, "w") as f:
+            f.write(BASELINE_TOML)
+        base_dir = os.path.join(a.out, "baseline-emulator")
+        if not (a.resume and os.path.exists(os.path.join(base_dir, "trace.csv"))):
+            rt.sh(rt.fill(LOOPY_CLI["run"], loopy=a.loopy, world=peg, seconds=f"{a.seconds:g}", seed=a.seed,
+                          friction=FRICTION, servo=SERVO, trace_dt=f"{TRACE_DT:g}", out=base_dir), log)
+        baselines["emulator"] = os.path.join(base_dir, "trace.csv")
+        # The goals do not depend on the body (fast mode, no light), so
+        # the wall run's goals are the bare floor's: MuJoCo replays them
+        # without an obstacle.
+        base_mj = os.path.join(a.out, "baseline-mujoco")
+        os.makedirs(base_mj, exist_ok=True)
+        baselines["mujoco"] = os.path.join(base_mj, "trace.csv")
+        if not (a.resume and os.path.exists(os.path.join(base_mj, "replay.json"))):
+            s = lm.replay(os.path.join(emu_dir, "goals.csv"), body, opt, baselines["mujoco"], trace_dt=TRACE_DT)
+            lm.write_json_atomic(os.path.join(base_mj, "replay.json"), s)
     window = (a.seconds * a.window_from, a.seconds)
     models = {"emulator": "emulator-viscous-stiff-wall", "mujoco": "mujoco-viscous-wall"}
     traces = {"emulator": os.path.join(emu_dir, "trace.csv"), "mujoco": mj_trace}
@@ -233,7 +304,7 @@ def main(argv=None):
         js = os.path.join(os.path.dirname(traces[name]), "analysis.json")
         rt.sh(rt.fill(LOOPY_CLI["analyze"], loopy=a.loopy, trace=traces[name], json=js, model=models[name],
                       **{"from": f"{window[0]:g}", "to": f"{window[1]:g}"}), log)
-        figs[name] = figures(traces[name], worlds[name], js, center)
+        figs[name] = figures(traces[name], worlds[name], js, center, window[0], baselines[name])
     with open(os.path.join(emu_dir, "summary.json")) as f:
         emu_world = json.load(f)["world"]
     # The figures over every substep, as each engine's own summary gives them.
@@ -244,10 +315,11 @@ def main(argv=None):
     figs["mujoco"].update({"links": mw["links"], "substep_peak_force_n": mw["peak_force_n"],
                            "substep_max_penetration_m": mw["max_penetration_m"]})
     result = {"wall_x": a.wall_x, "wall": {"center": list(center), "size": [WALL_WIDTH, WALL_HEIGHT]},
-              "seconds": a.seconds, "window": list(window), "seed": a.seed, "timestep": a.timestep,
+              "seconds": a.seconds, "window": list(window), "baseline": a.baseline, "seed": a.seed, "timestep": a.timestep,
               "mujoco": "mujoco " + lm.mujoco.__version__, "emulator_model": models["emulator"],
               "mujoco_model": models["mujoco"], "emulator": figs["emulator"], "mujoco_figures": figs["mujoco"],
               "comparison": compare(figs["emulator"], figs["mujoco"]),
+              "episodes": {name: wall.contact_episodes(worlds[name]) for name in ("emulator", "mujoco")},
               "replay_wall_s": replay_summary["wall_s"], "wall_s": time.time() - started}
     print(write_tables(a.out, result))
     failed = [r["figure"] for r in result["comparison"] if not r["met"]]

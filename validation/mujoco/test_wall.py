@@ -137,6 +137,9 @@ def test_the_comparison_applies_each_tolerance():
     assert rows["omega_ce"]["met"] and rows["peak_total_force_n"]["met"]
     assert not rows["clearance_change_m"]["met"] and not rows["first_force_s"]["met"]
     assert rows["max_penetration_m (emulator)"]["met"] and not rows["max_penetration_m (mujoco)"]["met"]
+    # Both zero is agreement; the baseline's figures only when it ran.
+    zero = {r["figure"]: r for r in run_wall.compare(dict(emu, normal_impulse_n_s=0.0), dict(mj, normal_impulse_n_s=0.0))}
+    assert zero["normal_impulse_n_s *"]["met"] and "push_m *" not in zero
 
 
 def test_centroid_figures_of_a_trace(tmp_path):
@@ -148,3 +151,13 @@ def test_centroid_figures_of_a_trace(tmp_path):
     assert c["centroid_start"] == pytest.approx([1 / 3, 1 / 3])
     assert c["displacement_m"] == pytest.approx(0.1)
     assert c["clearance_change_m"] == pytest.approx(math.hypot(2 - 7 / 30, 1 / 3) - math.hypot(2 - 1 / 3, 1 / 3))
+    assert run_wall.centroid_figures(str(p), (2.0, 0.0), mid=0.01)["clearance_change_mid_m"] == c["clearance_change_m"]
+
+
+def test_contact_episodes(tmp_path):
+    p = tmp_path / "world.csv"
+    p.write_text(wall.world_csv_header(0) + "\n"
+                 "0.02,0,0,0,0,0\n0.04,1,0,0,0,0\n0.06,1,2,0,2,0\n0.08,0,0,0,0,0\n0.10,1,1,0,1,0\n")
+    ep = wall.contact_episodes(str(p))
+    assert [(e["start_s"], e["end_s"], e["pressed_rows"]) for e in ep] == [(0.04, 0.06, 1), (0.10, 0.10, 1)]
+    assert ep[0]["normal_impulse_n_s"] == pytest.approx(0.04) and ep[1]["peak_total_force_n"] == 1.0

@@ -309,18 +309,22 @@ class WallRecorder:
         }
 
 
-def summarize_world_csv(path: str) -> dict:
+def summarize_world_csv(path: str, until: float | None = None) -> dict:
     """The contact figures of a world.csv, the emulator's or the replay's
-    (one definition for both): the first row with a link within the contact
-    margin, the first with a normal force above FORCE_THRESHOLD_N, rows in
-    contact, the largest force at one contact (one link), the largest total
-    normal force, the deepest penetration."""
+    (one definition for both), over its rows up to `until`: the first row
+    with a link within the contact margin, the first with a normal force
+    above FORCE_THRESHOLD_N, rows in contact, the largest force at one
+    contact (one link), the largest total normal force, the deepest
+    penetration, and the normal impulse (the integral of the total normal
+    force over time, rows as steps: what pushes the ring away)."""
     with open(path) as f:
         header = f.readline().strip().split(",")
     want = world_csv_header(0).split(",")
     if header[:len(want)] != want:
         raise SystemExit(f"{path}: not a world.csv header ({','.join(want)},...)")
     a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if until is not None:
+        a = a[a[:, 0] <= until + 1e-9]
     t, contacts, normal, peak, pen = a[:, 0], a[:, 1], a[:, 2], a[:, 4], a[:, 5]
     first = lambda mask: float(t[np.argmax(mask)]) if mask.any() else None
     return {
@@ -333,4 +337,24 @@ def summarize_world_csv(path: str) -> dict:
         "peak_total_force_n": float(normal.max()) if len(t) else 0.0,
         "max_penetration_m": float(pen.max()) if len(t) else 0.0,
         "mean_total_force_n": float(normal[normal > FORCE_THRESHOLD_N].mean()) if (normal > FORCE_THRESHOLD_N).any() else 0.0,
+        "normal_impulse_n_s": float(np.sum(normal * np.diff(t, prepend=0.0))),
     }
+
+
+def contact_episodes(path: str) -> list[dict]:
+    """The spells of a world.csv with a link within the contact margin:
+    start and end (s), rows with a force, the peak total normal force (N)
+    and the normal impulse (N s) of each."""
+    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if not len(a):
+        return []
+    t, near, normal = a[:, 0], a[:, 1] > 0, a[:, 2]
+    dt = np.diff(t, prepend=0.0)
+    idx = np.nonzero(near)[0]
+    out = []
+    for run in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1) if len(idx) else []:
+        out.append({"start_s": float(t[run[0]]), "end_s": float(t[run[-1]]),
+                    "pressed_rows": int(np.sum(normal[run] > FORCE_THRESHOLD_N)),
+                    "peak_total_force_n": float(normal[run].max()),
+                    "normal_impulse_n_s": float(np.sum(normal[run] * dt[run]))})
+    return out
