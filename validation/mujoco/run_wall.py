@@ -328,7 +328,7 @@ def main(argv=None):
         errs = ci_checks(figs)
         for e in errs:
             print("FAIL:", e)
-        print(f"{8 - len(errs)} passed, {len(errs)} failed")
+        print(f"{9 - len(errs)} passed, {len(errs)} failed")
         if errs:
             sys.exit(1)
     elif failed:
@@ -337,8 +337,9 @@ def main(argv=None):
 
 def ci_checks(figs: dict) -> list[str]:
     """What --ci asserts: both engines see a link touch the wall and press
-    on it, neither lets it in by more than 1 mm, the peak forces and the
-    first contact agree within TOLERANCE, omega_ce is finite."""
+    on it, neither lets it in by more than 1 mm, the first contact and the
+    peak forces (at one link, and in total) agree within TOLERANCE,
+    omega_ce is finite."""
     errs = []
     e, m = figs["emulator"], figs["mujoco"]
     for name, f in (("emulator", e), ("mujoco", m)):
@@ -349,7 +350,7 @@ def ci_checks(figs: dict) -> list[str]:
         if not math.isfinite(f["omega_ce"]):
             errs.append(f"{name}: omega_ce = {f['omega_ce']!r}")
     for r in compare(e, m):
-        if r["figure"] in ("first_contact_s", "peak_force_n") and not r["met"]:
+        if r["figure"] in ("first_contact_s", "peak_force_n", "peak_total_force_n") and not r["met"]:
             errs.append(f"{r['figure']}: emulator {r['emulator']}, MuJoCo {r['mujoco']}, tolerance {r['tolerance']}")
     return errs
 

@@ -54,6 +54,7 @@ def test_obstacles_are_shrunk_by_the_link_capsules_radius():
     assert 'size="0.095 0.495 0.1"' in xml and 'pos="0.7 0 0"' in xml
     assert 'type="cylinder"' in xml and 'size="0.095 0.1"' in xml
     assert f'conaffinity="{wall.WALL_BIT}"' in xml and 'friction="0.3 0 0"' in xml
+    assert 'friction="0 0 0"' in wall.link_capsule(0.1, 0.005)
     with pytest.raises(SystemExit, match="thinner"):
         wall.obstacle_geoms([wall.Obstacle(shape="box", center=(1, 0), size=(0.008, 1.0))], opt)
 
@@ -85,6 +86,7 @@ def test_a_wall_pushes_a_link_it_overlaps_out_along_its_normal(tmp_path):
     w = r.wall.summary()
     assert 9 in w["links"] and w["links_pressed"] and set(w["links_pressed"]) <= {8, 9, 10}
     assert w["peak_force_n"] > 0 and w["max_penetration_m"] == pytest.approx(0.001, abs=1e-4)
+    assert r.d.ncon > 0 and all(r.d.contact[c].friction[0] == pytest.approx(0.3) for c in range(r.d.ncon))
     for _ in range(30):
         r.advance(np.full(N, 2 * math.pi / N), 0.01)
     assert r.positions()[:, 0].mean() < x0 - 1e-4

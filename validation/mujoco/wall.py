@@ -130,9 +130,11 @@ def read_world(path: str) -> list[Obstacle]:
 
 def link_capsule(length: float, radius: float) -> str:
     """The MJCF geom of a link's part from its body origin to `length` that
-    meets the obstacles (massless; the link's inertia is set apart)."""
+    meets the obstacles (massless; the link's inertia is set apart). Its
+    friction is 0: MuJoCo takes the larger of the two geoms', so the
+    obstacle's contact_friction holds (MuJoCo's default 1 would win)."""
     return (f'<geom type="capsule" fromto="0 0 0 {length:.12g} 0 0" size="{radius:g}" contype="{WALL_BIT}" '
-            f'conaffinity="0" condim="3" group="3" rgba=".2 .8 .2 .3" mass="0"/>')
+            f'conaffinity="0" condim="3" friction="0 0 0" group="3" rgba=".2 .8 .2 .3" mass="0"/>')
 
 
 def obstacle_geoms(obstacles: list[Obstacle], opt) -> str:
