@@ -163,3 +163,21 @@ def test_contact_episodes(tmp_path):
     ep = wall.contact_episodes(str(p))
     assert [(e["start_s"], e["end_s"], e["pressed_rows"]) for e in ep] == [(0.04, 0.06, 1), (0.10, 0.10, 1)]
     assert ep[0]["normal_impulse_n_s"] == pytest.approx(0.04) and ep[1]["peak_total_force_n"] == 1.0
+
+
+def test_a_force_at_a_joint_is_the_link_that_starts_there(tmp_path):
+    # A face square to joint 9's radius, 0.5 mm inside it: links 8 and 9
+    # both touch at their shared joint, and the force is link 9's alone
+    # (the emulator's one contact per point, a link's far end being the
+    # next link's).
+    r = lm.Ring(viscous_stiff(tmp_path), lm.ModelOptions(), ())
+    p9 = r.positions()[9]
+    u = p9 / np.linalg.norm(p9)
+    c = u * (np.linalg.norm(p9) - 0.0005 + 0.1)
+    face = wall.Obstacle(shape="box", center=tuple(c), size=(0.2, 1.0), angle_deg=math.degrees(math.atan2(u[1], u[0])))
+    r = lm.Ring(viscous_stiff(tmp_path), lm.ModelOptions(), (face,))
+    r.advance(np.full(N, 2 * math.pi / N), 0.01)
+    capsule_links = {r.wall.capsule_of_geom[int(g)][1] for con in (r.d.contact[i] for i in range(r.d.ncon))
+                     for g in con.geom if int(g) in r.wall.capsule_of_geom}
+    assert capsule_links == {8, 9}
+    assert set(r.wall.normal) == {(9, 0)} and r.wall.normal[(9, 0)] > 0

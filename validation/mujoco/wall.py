@@ -174,7 +174,8 @@ class WallRecorder:
     """The contacts between the links and the obstacles after each substep.
 
     A link may touch a box at two points (MuJoCo's capsule-box contact);
-    the emulator has one contact per link and obstacle, so forces are
+    the emulator has one contact per link and obstacle, a contact at a
+    link's far end being the next link's, so forces are assigned so and
     summed per link and obstacle: its normal and tangential parts (normal
     from the obstacle towards the link, tangent = the normal turned by +90
     degrees, as the emulator's) and its size. `link_of_body` maps each
@@ -198,6 +199,7 @@ class WallRecorder:
                 continue
             b = int(m.geom_bodyid[g])
             self.capsules.append((g, link_of_body[b], b, 2.0 * float(m.geom_size[g][1]), b != mid_link_body))
+        self.capsule_of_geom = {c[0]: c for c in self.capsules}
         self.fromto = np.zeros(6)
         self.f6 = np.zeros(6)
         # The links within CONTACT_MARGIN of an obstacle after the last body
@@ -232,7 +234,13 @@ class WallRecorder:
                 o, g, sign = self.geom_obstacle[g2], g1, -1.0
             else:
                 continue
-            link = self.link_of_body[int(self.m.geom_bodyid[g])]
+            _, link, b, length, ends_link = self.capsule_of_geom[g]
+            # A contact at a link's far end (the joint it shares with the
+            # next link: a lobe's tip pressing on the wall) is the next
+            # link's, as the emulator counts it; both capsules touch there
+            # and MuJoCo splits the force between them.
+            if ends_link and (np.asarray(con.pos) - d.xpos[b]) @ d.xmat[b].reshape(3, 3)[:, 0] >= length * (1.0 - 1e-6):
+                link = (link + 1) % self.cells
             key = (link, o)
             self.depth = max(self.depth, -float(con.dist))
             mujoco.mj_contactForce(self.m, d, c, self.f6)
