@@ -85,10 +85,11 @@ BASELINE_TOML = '[[obstacle]]\nshape = "circle"\ncenter = [100.0, 0.0]\nradius =
 MAX_PENETRATION_M = 1e-3
 
 
-def wall_toml(x_left: float) -> str:
+def wall_toml(x_left: float, contact_friction: float | None = None) -> str:
     cx = x_left + WALL_WIDTH / 2
+    mu = "" if contact_friction is None else f"contact_friction = {contact_friction:g}\n"
     return (f'[[obstacle]]\nshape = "box"\ncenter = [{cx:.6g}, 0.0]\n'
-            f'size = [{WALL_WIDTH:g}, {WALL_HEIGHT:g}]\n')
+            f'size = [{WALL_WIDTH:g}, {WALL_HEIGHT:g}]\n{mu}')
 
 
 def centroids(trace: str, times: list[float]) -> list:
@@ -238,6 +239,8 @@ def main(argv=None):
     ap.add_argument("--window-from", type=float, default=0.5, help="omega_ce from this fraction of the run")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--timestep", type=float, help="MuJoCo step (default 1 ms; --ci: 2 ms)")
+    ap.add_argument("--contact-friction", type=float,
+                    help="the wall's Coulomb coefficient against a link (default: the world file's 0.3)")
     ap.add_argument("--resume", action="store_true", help="keep the runs and replays already written")
     ap.add_argument("--baseline", type=lambda s: s.lower() in ("1", "true", "yes"),
                     help="also run both engines on the bare floor (a peg 100 m away), to tell the wall's push "
@@ -255,7 +258,7 @@ def main(argv=None):
     log = os.path.join(a.out, "commands.log")
     world = os.path.join(a.out, "wall.toml")
     with open(world, "w") as f:
-        f.write(wall_toml(a.wall_x))
+        f.write(wall_toml(a.wall_x, a.contact_friction))
     obstacles = tuple(wall.read_world(world))
     center = obstacles[0].center
     emu_dir = os.path.join(a.out, "emulator")
