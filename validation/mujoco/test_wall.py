@@ -181,3 +181,14 @@ def test_a_force_at_a_joint_is_the_link_that_starts_there(tmp_path):
                      for g in con.geom if int(g) in r.wall.capsule_of_geom}
     assert capsule_links == {8, 9}
     assert set(r.wall.normal) == {(9, 0)} and r.wall.normal[(9, 0)] > 0
+
+
+def test_a_circle_pushes_too(tmp_path):
+    # A disc 1 mm into link 9's middle from outside the ring.
+    peg = wall.Obstacle(shape="circle", center=(APOTHEM + 0.1 - 0.001, 0.0), radius=0.1)
+    r = lm.Ring(viscous_stiff(tmp_path), lm.ModelOptions(), (peg,))
+    r.advance(np.full(N, 2 * math.pi / N), 0.01)
+    r.wall.end_step(r.d, 0.01)
+    w = r.wall.summary()
+    assert w["links_pressed"] == [9] and w["peak_force_n"] > 0
+    assert w["max_penetration_m"] == pytest.approx(0.001, abs=2e-4)
