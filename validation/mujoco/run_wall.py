@@ -16,7 +16,7 @@
   5. wall.json and wall.md in --out: both engines, their differences, the
      tolerance of each figure and whether it is met.
 
-  python3 run_wall.py --loopy target/release/loopy --out runs/wall          # 600 s, about 5 min
+  python3 run_wall.py --loopy target/release/loopy --out runs/wall          # 600 s, about 8 min
   python3 run_wall.py --loopy target/debug/loopy --ci --out /tmp/wall-ci    # the CI check
 
 --ci moves the wall to x = 0.58 (as ring-emulator/tests/world.rs does, so
@@ -144,9 +144,10 @@ def compare(emu: dict, mj: dict) -> list[dict]:
         rows.append(row)
     for name, fig in (("emulator", emu), ("mujoco", mj)):
         p = fig["max_penetration_m"]
-        rows.append({"figure": f"max_penetration_m ({name})", "emulator": emu["max_penetration_m"] if name == "emulator" else None,
-                     "mujoco": mj["max_penetration_m"] if name == "mujoco" else None, "difference": None,
-                     "tolerance": f"<= {MAX_PENETRATION_M * 1e3:g} mm", "kind": "bound", "met": p <= MAX_PENETRATION_M})
+        rows.append({"figure": f"max_penetration_m ({name})",
+                     "emulator": p if name == "emulator" else None, "mujoco": p if name == "mujoco" else None,
+                     "difference": None, "tolerance": f"<= {MAX_PENETRATION_M * 1e3:g} mm", "kind": "bound",
+                     "met": p <= MAX_PENETRATION_M})
     return rows
 
 

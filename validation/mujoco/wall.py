@@ -336,17 +336,18 @@ def summarize_world_csv(path: str, until: float | None = None) -> dict:
     if until is not None:
         a = a[a[:, 0] <= until + 1e-9]
     t, contacts, normal, peak, pen = a[:, 0], a[:, 1], a[:, 2], a[:, 4], a[:, 5]
+    pressed = normal > FORCE_THRESHOLD_N
     first = lambda mask: float(t[np.argmax(mask)]) if mask.any() else None
     return {
         "rows": int(len(t)),
         "first_contact_s": first(contacts > 0),
         "first_force_s": first(normal > FORCE_THRESHOLD_N),
         "contact_rows": int(np.sum(contacts > 0)),
-        "pressed_rows": int(np.sum(normal > FORCE_THRESHOLD_N)),
+        "pressed_rows": int(np.sum(pressed)),
         "peak_force_n": float(peak.max()) if len(t) else 0.0,
         "peak_total_force_n": float(normal.max()) if len(t) else 0.0,
         "max_penetration_m": float(pen.max()) if len(t) else 0.0,
-        "mean_total_force_n": float(normal[normal > FORCE_THRESHOLD_N].mean()) if (normal > FORCE_THRESHOLD_N).any() else 0.0,
+        "mean_total_force_n": float(normal[pressed].mean()) if pressed.any() else 0.0,
         "normal_impulse_n_s": float(np.sum(normal * np.diff(t, prepend=0.0))),
     }
 
