@@ -60,6 +60,10 @@ cargo build --locked -q -p ring-emulator --bin loopy
 vt=$(mktemp -d)
 python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
 rm -rf "$vt"
+echo "== validation/mujoco: the wall case against MuJoCo, short (run_wall.py --ci)"
+vw=$(mktemp -d)
+python3 validation/mujoco/run_wall.py --loopy target/debug/loopy --ci --out "$vw"
+rm -rf "$vw"
 
 echo "== a sweep through a real one-node Slurm (scripts/slurm-test.sh)"
 if [ "$(id -u)" = 0 ]; then
