@@ -248,9 +248,8 @@ pub fn scale_plot(rows: &[ScaleRow], extra: Vec<Series>) -> LinePlot {
     series.extend(extra);
     LinePlot {
         title: "Wall time per robot second against ring size".into(),
-        caption: "loopy bench --scale: fast mode, every body model (stiff: nearest closed \
-                  shape; torque-limited: compliant), calibrated-3-lobes chemistry, one core; \
-                  1 = real time"
+        caption: "loopy bench --scale, fast mode, one core; stiff: nearest closed shape, \
+                  torque-limited: compliant; 0 = real time"
             .into(),
         x_label: "log10 N (cells)".into(),
         y_label: "log10 wall s per robot s".into(),
