@@ -271,18 +271,17 @@ impl Rotation {
     }
 }
 
-/// The most common of the lobe counts `lobes` (ties: fewer lobes; counts
-/// above 63 are taken as 63; 0 when there are none).
+/// The most common of the lobe counts `lobes` (ties: fewer lobes; 0 when
+/// there are none). Any count: a ring of N cells has up to N / 2 lobes.
 pub fn most_common_lobes(lobes: impl IntoIterator<Item = usize>) -> usize {
-    let mut counts = [0usize; 64];
+    let mut counts = std::collections::BTreeMap::<usize, usize>::new();
     for l in lobes {
-        counts[l.min(63)] += 1;
+        *counts.entry(l).or_default() += 1;
     }
     counts
         .iter()
-        .enumerate()
-        .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
-        .map_or(0, |(k, _)| k)
+        .max_by_key(|&(&k, &c)| (c, std::cmp::Reverse(k)))
+        .map_or(0, |(&k, _)| k)
 }
 
 /// The mean of `x`, NaN when empty (an unmeasured value, not zero).
@@ -317,5 +316,17 @@ pub fn physics_info(body: &BodyConfig) -> PhysicsInfo {
         link_length_m: body.link_length,
         model: MODEL_EMULATOR.to_string(),
         world: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::most_common_lobes;
+
+    #[test]
+    fn the_most_common_lobe_count_has_no_cap_and_ties_take_fewer() {
+        assert_eq!(most_common_lobes([800, 800, 799, 3]), 800);
+        assert_eq!(most_common_lobes([5, 4, 4, 5]), 4);
+        assert_eq!(most_common_lobes([]), 0);
     }
 }
