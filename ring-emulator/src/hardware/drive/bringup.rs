@@ -332,18 +332,25 @@ pub(super) fn set_torque(ports: &mut [Port], ids: &[u16], on: bool, stats: &mut 
 /// Torque of every servo on every port: on where `on(id)`.
 pub(super) fn sync_torque(ports: &mut [Port], on: impl Fn(u8) -> bool) -> Result<(), DriveError> {
     for p in ports.iter_mut() {
-        let rec: Vec<(u8, u8)> = p.ids.iter().map(|&id| (id, u8::from(on(id)))).collect();
-        if !rec.is_empty() {
-            p.bus
-                .sync_write(regs::TORQUE_ENABLE, &rec)
-                .map_err(|error| DriveError::Port {
-                    port: p.name.clone(),
-                    what: "torque",
-                    error,
-                })?;
-        }
+        let ids = p.ids.clone();
+        write_torque(p, &ids, &on)?;
     }
     Ok(())
+}
+
+/// One SYNC_WRITE of Torque Enable to `ids` on `p`: on where `on(id)`.
+fn write_torque(p: &mut Port, ids: &[u8], on: impl Fn(u8) -> bool) -> Result<(), DriveError> {
+    if ids.is_empty() {
+        return Ok(());
+    }
+    let rec: Vec<(u8, u8)> = ids.iter().map(|&id| (id, u8::from(on(id)))).collect();
+    p.bus
+        .sync_write(regs::TORQUE_ENABLE, &rec)
+        .map_err(|error| DriveError::Port {
+            port: p.name.clone(),
+            what: "torque",
+            error,
+        })
 }
 
 /// Torque off at the stop, confirmed: after the SYNC_WRITE each servo's
@@ -361,14 +368,7 @@ pub(super) fn torque_off_confirmed(ports: &mut [Port]) -> Result<Vec<u8>, DriveE
                 break;
             }
             let _ = p.bus.discard_input();
-            let rec: Vec<(u8, u8)> = pending.iter().map(|&id| (id, 0)).collect();
-            p.bus
-                .sync_write(regs::TORQUE_ENABLE, &rec)
-                .map_err(|error| DriveError::Port {
-                    port: p.name.clone(),
-                    what: "torque",
-                    error,
-                })?;
+            write_torque(p, &pending, |_| false)?;
             pending.retain(|&id| !matches!(p.bus.get(id, regs::TORQUE_ENABLE), Ok(0)));
         }
         unconfirmed.extend(pending);
