@@ -15,6 +15,7 @@
 //! again what it changed. A run is written to `runs/<id>.partial/` and
 //! renamed into place whole.
 
+mod args;
 pub mod slurm;
 pub mod spec;
 pub mod table;
