@@ -111,6 +111,24 @@ pub enum ArgError {
     Shard(#[from] ShardError),
 }
 
+impl ArgError {
+    /// An out-of-range error with the reason of its bound (`why`); any
+    /// other error as it is.
+    pub(crate) fn because(self, why: &'static str) -> ArgError {
+        match self {
+            ArgError::OutOfRange {
+                flag, text, range, ..
+            } => ArgError::OutOfRange {
+                flag,
+                text,
+                range,
+                why: Some(why),
+            },
+            e => e,
+        }
+    }
+}
+
 /// The names of `all`, joined with ", ".
 fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
     all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
@@ -221,34 +239,14 @@ pub(crate) fn parse_cells(s: &str) -> Result<u32, ArgError> {
     let limit = &CELLS_LIMIT;
     let b = limit.bound;
     let bound = Bound::whole(b.min as i128, b.max as i128);
-    parse_whole("--cells", bound, s).map_err(|e| match e {
-        ArgError::OutOfRange {
-            flag, text, range, ..
-        } => ArgError::OutOfRange {
-            flag,
-            text,
-            range,
-            why: Some(limit.why()),
-        },
-        e => e,
-    })
+    parse_whole("--cells", bound, s).map_err(|e| e.because(limit.why()))
 }
 
 /// Parses the `--cells` of a command that drives one Dynamixel bus:
 /// 3 to [`DYNAMIXEL_IDS`] servos.
 pub(crate) fn parse_bus_cells(s: &str) -> Result<u16, ArgError> {
     let bound = Bound::whole(i128::from(CELLS_MIN), i128::from(DYNAMIXEL_IDS));
-    parse_whole("--cells", bound, s).map_err(|e| match e {
-        ArgError::OutOfRange {
-            flag, text, range, ..
-        } => ArgError::OutOfRange {
-            flag,
-            text,
-            range,
-            why: Some("a Dynamixel bus has IDs 0..=252"),
-        },
-        e => e,
-    })
+    parse_whole("--cells", bound, s).map_err(|e| e.because("a Dynamixel bus has IDs 0..=252"))
 }
 
 /// One `--param key=value` override.

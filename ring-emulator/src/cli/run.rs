@@ -107,17 +107,8 @@ pub(crate) struct RunArgs {
 
 /// Parses `--cells-per-bus`, naming the Dynamixel bound.
 fn parse_cells_per_bus(s: &str) -> Result<u16, ArgError> {
-    parse_whole("--cells-per-bus", CELLS_PER_BUS, s).map_err(|e| match e {
-        ArgError::OutOfRange {
-            flag, text, range, ..
-        } => ArgError::OutOfRange {
-            flag,
-            text,
-            range,
-            why: Some("a Dynamixel bus has the servo IDs 0..252"),
-        },
-        e => e,
-    })
+    parse_whole("--cells-per-bus", CELLS_PER_BUS, s)
+        .map_err(|e| e.because("a Dynamixel bus has the servo IDs 0..252"))
 }
 
 /// All cores the machine offers (1 if it does not say).
