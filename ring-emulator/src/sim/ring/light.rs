@@ -4,7 +4,7 @@
 
 use cell_firmware::ReadingError;
 
-use super::{Engine, Ring, RingError};
+use super::{Engine, Fidelity, Ring, RingError};
 
 /// Why the ring refused a light input.
 #[derive(Debug, thiserror::Error)]
@@ -64,14 +64,11 @@ impl Ring {
             cell_firmware::light::check(r).map_err(|error| LightError::Reading { cell, error })?;
         }
         // Fidelity's cells step a tick behind fast mode's kernel, so they
-        // take each new reading a tick later (`feed_fidelity_light`); the
+        // take each new reading a tick later (`Ring::tick`); the
         // first set reaches them at once.
         if self.fidelity_light.is_none() {
             if let Engine::Fidelity(f) = &mut self.engine {
-                for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
-                    node.set_light(r)
-                        .map_err(|error| LightError::Reading { cell, error })?;
-                }
+                give_light(f, readings)?;
                 self.fidelity_light = Some(readings.to_vec());
             }
         }
@@ -99,29 +96,19 @@ impl Ring {
         self.set_light(&readings)
     }
 
-    /// Before a fidelity tick: gives the cells the readings fast mode's
-    /// kernel took a tick before, so that fidelity's step k takes the same
-    /// readings as fast mode's step k. After it: the readings now.
-    pub(super) fn feed_fidelity_light(&mut self, after_tick: bool) -> Result<(), RingError> {
-        let (Some(lagged), Engine::Fidelity(f)) = (&mut self.fidelity_light, &mut self.engine)
-        else {
-            return Ok(());
-        };
-        if after_tick {
-            lagged.copy_from_slice(&self.light);
-            return Ok(());
-        }
-        for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(lagged.iter()).enumerate() {
-            node.set_light(r)
-                .map_err(|error| LightError::Reading { cell, error })?;
-        }
-        Ok(())
-    }
-
     /// Every cell's light reading as last set (0 until then).
     pub fn light(&self) -> &[f32] {
         &self.light
     }
+}
+
+/// Gives each fidelity cell its reading, cell i `readings[i]`.
+pub(super) fn give_light(f: &mut Fidelity, readings: &[f32]) -> Result<(), RingError> {
+    for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
+        node.set_light(r)
+            .map_err(|error| LightError::Reading { cell, error })?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

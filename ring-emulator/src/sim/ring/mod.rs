@@ -488,12 +488,17 @@ impl Ring {
     pub fn tick(&mut self) -> Result<(), RingError> {
         let now = self.tick * self.tick_ns;
         match &mut self.engine {
-            Engine::Fidelity(_) => {
-                self.feed_fidelity_light(false)?;
-                if let Engine::Fidelity(f) = &mut self.engine {
-                    f.tick(now, &self.torque_on).map_err(RingError::Qemu)?;
+            Engine::Fidelity(f) => {
+                // Lit, the cells take the readings fast mode's kernel took a
+                // tick before (they step a tick behind it), so that step k
+                // reads the same light in both modes.
+                if let Some(lagged) = &mut self.fidelity_light {
+                    light::give_light(f, lagged)?;
                 }
-                self.feed_fidelity_light(true)?;
+                f.tick(now, &self.torque_on).map_err(RingError::Qemu)?;
+                if let Some(lagged) = &mut self.fidelity_light {
+                    lagged.copy_from_slice(&self.light);
+                }
             }
             Engine::Fast(r) => {
                 if self.cfg.goal_lag && (self.tick + 1).is_multiple_of(self.physics_every) {
