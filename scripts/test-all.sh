@@ -3,6 +3,18 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Each section prints the seconds the one before it took, and the end the total.
+started=$(date +%s)
+section_started=$started
+section() {
+    local now
+    now=$(date +%s)
+    [ "$section_started" = "$started" ] || echo "   ($((now - section_started)) s)"
+    section_started=$now
+    echo "== $*"
+}
+trap 'echo "   ($(($(date +%s) - section_started)) s; $(($(date +%s) - started)) s in all)"' EXIT
+
 need_apt=()
 command -v qemu-system-arm >/dev/null 2>&1 || need_apt+=(qemu-system-arm)
 pkg-config --exists libudev 2>/dev/null || need_apt+=(libudev-dev pkg-config)
@@ -34,38 +46,39 @@ fi
 rustup component list --installed | grep -q '^rustfmt' || rustup component add rustfmt
 rustup component list --installed | grep -q '^clippy' || rustup component add clippy
 
-echo "== cargo fmt --check"
+section "cargo fmt --check"
 cargo fmt --all --check
 
-echo "== cargo clippy"
+section "cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-echo "== no_std crates for thumbv6m, thumbv7m, thumbv7em (no default features)"
+section "no_std crates for thumbv6m, thumbv7m, thumbv7em (no default features)"
 for t in thumbv6m-none-eabi thumbv7m-none-eabi thumbv7em-none-eabihf; do
     cargo build --locked --target "$t" --no-default-features -p cell-firmware -p hal-dynamixel
 done
 
-echo "== tests"
+section "tests"
 if cargo nextest --version >/dev/null 2>&1; then
     cargo nextest run --workspace --locked --no-fail-fast
 else
     cargo test --workspace --locked --no-fail-fast --lib --bins --tests
 fi
+section "doc tests"
 cargo test --workspace --locked --doc
 
 # The full table is its own command (hours): docs/validation.md.
-echo "== validation/mujoco: pytest, and the pipeline on 30 s of robot time (run_table.py --ci)"
+section "validation/mujoco: pytest, and the pipeline on 30 s of robot time (run_table.py --ci)"
 python3 -m pytest -q -p no:cacheprovider validation/mujoco
 cargo build --locked -q -p ring-emulator --bin loopy
 vt=$(mktemp -d)
 python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
 rm -rf "$vt"
-echo "== validation/mujoco: the wall case against MuJoCo, short (run_wall.py --ci)"
+section "validation/mujoco: the wall case against MuJoCo, short (run_wall.py --ci)"
 vw=$(mktemp -d)
 python3 validation/mujoco/run_wall.py --loopy target/debug/loopy --ci --out "$vw"
 rm -rf "$vw"
 
-echo "== a sweep through a real one-node Slurm (scripts/slurm-test.sh)"
+section "a sweep through a real one-node Slurm (scripts/slurm-test.sh)"
 if [ "$(id -u)" = 0 ]; then
     scripts/slurm-test.sh target/debug/loopy
 else
@@ -75,14 +88,14 @@ fi
 # ---- the Python module (python/, its own workspace) ----
 # Built in the dev profile, which is the root's, so it reuses the debug
 # build's dependencies; `pip install ./python` alone builds a release wheel.
-echo "== python/: fmt, clippy"
+section "python/: fmt, clippy"
 (cd python && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
 if ! python3 -c 'import maturin, numpy, pytest, dask.distributed' >/dev/null 2>&1; then
     echo "== installing maturin, numpy, pytest, dask[distributed]"
     python3 -m pip install --quiet --disable-pip-version-check \
         "maturin>=1.5,<2" numpy pytest "dask[distributed]"
 fi
-echo "== python/: pip install ./python (dev profile), pytest, the examples on a small grid"
+section "python/: pip install ./python (dev profile), pytest, the examples on a small grid"
 MATURIN_PEP517_ARGS="--profile dev" python3 -m pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python
 python3 -m pytest -q -p no:cacheprovider python/tests
@@ -97,7 +110,7 @@ rm -rf "$ex"
 
 # ---- board images (crates/*, each its own workspace) ----
 host=$(rustc -vV | sed -n 's/^host: //p')
-echo "== crates/cell-board: fmt, clippy, host tests"
+section "crates/cell-board: fmt, clippy, host tests"
 (
     cd crates/cell-board
     cargo fmt --check
@@ -118,7 +131,7 @@ size() {
     fi
 }
 
-echo "== crates/cell-m4f: fmt, clippy, release image, size budget, QEMU smoke"
+section "crates/cell-m4f: fmt, clippy, release image, size budget, QEMU smoke"
 (
     cd crates/cell-m4f
     cargo fmt --check
@@ -130,7 +143,7 @@ echo "== crates/cell-m4f: fmt, clippy, release image, size budget, QEMU smoke"
 size crates/cell-m4f/target/thumbv7em-none-eabihf/release/cell-m4f 48 8
 (cd crates/cell-m4f && cargo run --locked -q --example smoke --target "$host" -- target/thumbv7em-none-eabihf/release/cell-m4f)
 
-echo "== crates/cell-stm32f4: fmt, clippy, F405, F411 and QEMU images, size budgets, netduinoplus2 smoke"
+section "crates/cell-stm32f4: fmt, clippy, F405, F411 and QEMU images, size budgets, netduinoplus2 smoke"
 (
     cd crates/cell-stm32f4
     cargo fmt --check
@@ -151,7 +164,7 @@ size crates/cell-stm32f4/target/images/cell-stm32f4-f405 48 16
 size crates/cell-stm32f4/target/thumbv7em-none-eabihf/release/cell-stm32f4 48 16
 (cd crates/cell-stm32f4 && cargo run --locked -q --example smoke --target "$host" -- target/thumbv7em-none-eabihf/release/cell-stm32f4)
 
-echo "== crates/cell-openrb150: fmt, clippy, release image (SAMD21, Cortex-M0+), size budget"
+section "crates/cell-openrb150: fmt, clippy, release image (SAMD21, Cortex-M0+), size budget"
 (
     cd crates/cell-openrb150
     cargo fmt --check
@@ -161,7 +174,7 @@ echo "== crates/cell-openrb150: fmt, clippy, release image (SAMD21, Cortex-M0+),
 )
 size crates/cell-openrb150/target/thumbv6m-none-eabi/release/cell-openrb150 64 16
 
-echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the host in QEMU microbit"
+section "crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the host in QEMU microbit"
 (
     cd crates/cell-m0
     cargo fmt --check
@@ -181,10 +194,10 @@ echo "== crates/cell-m0: fmt, clippy, Cortex-M0 image, bit-identity with the hos
 # With nightly: every target built with cargo-fuzz (installed when
 # missing, about 40 s) and its seeds run once; FUZZ_SECONDS=N fuzzes each
 # target N s instead. The long run is scripts/fuzz.sh.
-echo "== crates/fuzz-seeds (their seed writer): fmt, clippy"
+section "crates/fuzz-seeds (their seed writer): fmt, clippy"
 (cd crates/fuzz-seeds && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
 for c in fuzz-cell fuzz-dynamixel fuzz-recording; do
-    echo "== crates/$c: fmt, clippy, seeds"
+    section "crates/$c: fmt, clippy, seeds"
     (
         cd "crates/$c"
         cargo fmt --check
@@ -193,6 +206,7 @@ for c in fuzz-cell fuzz-dynamixel fuzz-recording; do
     )
 done
 if cargo +nightly --version >/dev/null 2>&1; then
+    section "the fuzz targets built with cargo-fuzz (scripts/fuzz.sh)"
     scripts/fuzz.sh "${FUZZ_SECONDS:-0}"
 else
     echo "== no nightly toolchain: the fuzz targets are checked on stable, not built with cargo-fuzz"
