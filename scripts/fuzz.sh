@@ -51,7 +51,11 @@ if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
 fi
 
 # One target directory for every crate: libFuzzer and the shared
-# dependencies build once.
+# dependencies build once. Running the seeds once needs no optimised build:
+# the dev profile (with overflow checks) builds all eleven targets in about
+# 3 minutes on 2 cores, where the release build took about 9.
+profile=""
+if [ "$secs" = 0 ]; then profile=--dev; fi
 target_dir=$PWD/target/fuzz
 summary=()
 for r in "${runs[@]}"; do
@@ -68,7 +72,7 @@ for r in "${runs[@]}"; do
     (
         cd "crates/$crate"
         mkdir -p "$corpus"
-        cargo +nightly fuzz run --fuzz-dir . --sanitizer none --target-dir "$target_dir" \
+        cargo +nightly fuzz run --fuzz-dir . --sanitizer none --target-dir "$target_dir" $profile \
             "$target" "$corpus" "seeds/$target" -- "$limit"
     ) 2>&1 | tee "$log" | grep --line-buffered -E '^#[0-9]+.*(pulse|DONE)|^(Done|==|SUMMARY|thread)|panicked' || true
     if ! grep -q '^Done ' "$log"; then

@@ -69,7 +69,9 @@ cargo test --workspace --locked --doc
 # The full table is its own command (hours): docs/validation.md.
 section "validation/mujoco: pytest, and the pipeline on 30 s of robot time (run_table.py --ci)"
 python3 -m pytest -q -p no:cacheprovider validation/mujoco
-cargo build --locked -q -p ring-emulator --bin loopy
+# The tests built it; with the workspace's features this is a no-op
+# (`-p ring-emulator` alone would resolve others and rebuild Arrow).
+cargo build --workspace --locked -q --bins
 vt=$(mktemp -d)
 python3 validation/mujoco/run_table.py --loopy target/debug/loopy --ci --out "$vt"
 rm -rf "$vt"
@@ -85,11 +87,10 @@ else
     sudo scripts/slurm-test.sh "$PWD/target/debug/loopy"
 fi
 
-# ---- the Python module (python/, its own workspace) ----
-# Built in the dev profile, which is the root's, so it reuses the debug
-# build's dependencies; `pip install ./python` alone builds a release wheel.
-section "python/: fmt, clippy"
-(cd python && cargo fmt --check && cargo clippy --locked --all-targets -- -D warnings)
+# ---- the Python module (python/, a member of the workspace) ----
+# fmt and clippy above covered it. Built in the dev profile, it resolves the
+# workspace's features and so reuses the test build's dependencies; `pip
+# install ./python` alone builds a release wheel.
 if ! python3 -c 'import maturin, numpy, pytest, dask.distributed' >/dev/null 2>&1; then
     echo "== installing maturin, numpy, pytest, dask[distributed]"
     python3 -m pip install --quiet --disable-pip-version-check \

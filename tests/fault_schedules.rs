@@ -101,10 +101,11 @@ fn run(faults: Vec<Fault>, bit_flip_rate: f64) -> Result<Run, TestCaseError> {
 }
 
 proptest! {
-    // A fixed seed: the same schedules on every run (PROPTEST_CASES and
-    // PROPTEST_RNG_SEED explore more).
+    // A fixed seed: the same schedules on every run. Three cases keep CI
+    // short (each is 600 s of a 12-cell fidelity ring); PROPTEST_CASES=30
+    // and PROPTEST_RNG_SEED explore more.
     #![proptest_config(ProptestConfig {
-        cases: 6,
+        cases: 3,
         rng_seed: proptest::test_runner::RngSeed::Fixed(13),
         // A test without a lib.rs beside it: name the file.
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(

@@ -139,7 +139,7 @@ fn a_row_holds_its_runs_parameters_and_the_numbers_of_its_summary() {
     let col = batches[0]
         .column(omega)
         .as_any()
-        .downcast_ref::<arrow::array::Float64Array>()
+        .downcast_ref::<arrow_array::Float64Array>()
         .unwrap();
     assert_eq!(col.value(0).to_string(), {
         let x: f64 = rows[0][omega].parse().unwrap();

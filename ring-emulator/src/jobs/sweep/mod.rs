@@ -79,7 +79,7 @@ pub enum SweepError {
     Parquet(#[source] parquet::errors::ParquetError),
     /// Building the Arrow table.
     #[error("results table")]
-    Arrow(#[source] arrow::error::ArrowError),
+    Arrow(#[source] arrow_schema::ArrowError),
     /// A Slurm step.
     #[error(transparent)]
     Slurm(#[from] slurm::SlurmError),
