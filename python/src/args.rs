@@ -178,6 +178,92 @@ impl Argv {
     }
 }
 
+/// How a keyword's Python value becomes its flag's text.
+#[derive(Clone, Copy)]
+pub enum Kind {
+    Int,
+    Real,
+    Text,
+    Path,
+    /// A list of ints, one flag `ID,ID,...`.
+    Ids,
+    /// A list of str, the flag once per item.
+    Each,
+    /// A dict of str to numbers, `--param KEY=VALUE` per entry.
+    Params,
+}
+
+/// A keyword argument and the flag it stands for: each is declared here
+/// once, and the stubs (`loopy/__init__.pyi`) document it.
+pub struct Keyword {
+    pub name: &'static str,
+    pub flag: &'static str,
+    pub kind: Kind,
+}
+
+const fn kw(name: &'static str, flag: &'static str, kind: Kind) -> Keyword {
+    Keyword { name, flag, kind }
+}
+
+/// The keywords of `loopy.run` and `loopy.Ring`: how the ring is built.
+pub const RING_KEYWORDS: &[Keyword] = &[
+    kw("friction", "--friction", Kind::Text),
+    kw("servo", "--servo", Kind::Text),
+    kw("sync", "--sync", Kind::Text),
+    kw("fail", "--fail", Kind::Ids),
+    kw("faults", "--fault", Kind::Each),
+    kw("faults_file", "--faults", Kind::Path),
+    kw("seed", "--seed", Kind::Int),
+    kw("params", "--param", Kind::Params),
+    kw("bit_flip_rate", "--bit-flip-rate", Kind::Real),
+    kw("drop_rate", "--drop-rate", Kind::Real),
+    kw("world", "--world", Kind::Path),
+];
+
+/// The keywords of `loopy.run` alone: its outputs.
+pub const RUN_KEYWORDS: &[Keyword] = &[
+    kw("trace_every", "--trace-every", Kind::Real),
+    kw("max_output_mb", "--max-output-mb", Kind::Real),
+    kw("out", "--out", Kind::Path),
+];
+
+impl Argv {
+    /// The flags of the keywords in `given`, in the tables' order; a key in
+    /// none of `tables` is Python's own `TypeError` for `func`.
+    pub fn keywords(
+        &mut self,
+        func: &str,
+        given: Option<&Bound<'_, PyDict>>,
+        tables: &[&[Keyword]],
+    ) -> PyResult<()> {
+        let Some(given) = given else {
+            return Ok(());
+        };
+        for key in given.keys() {
+            let key = key.str()?.to_string();
+            if !tables.iter().flat_map(|t| t.iter()).any(|k| k.name == key) {
+                return Err(PyTypeError::new_err(format!(
+                    "{func}() got an unexpected keyword argument '{key}'"
+                )));
+            }
+        }
+        for k in tables.iter().flat_map(|t| t.iter()) {
+            let value = given.get_item(k.name)?;
+            let v = value.as_ref();
+            match k.kind {
+                Kind::Int => self.int(k.flag, v)?,
+                Kind::Real => self.real(k.flag, v)?,
+                Kind::Text => self.text(k.flag, v)?,
+                Kind::Path => self.path(k.flag, v)?,
+                Kind::Ids => self.ids(k.flag, v)?,
+                Kind::Each => self.each(k.flag, v)?,
+                Kind::Params => self.params(v)?,
+            }
+        }
+        Ok(())
+    }
+}
+
 /// `KEY=VALUE` per entry of a dict of str to numbers (`None`: none).
 pub fn overrides(v: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     let Some(v) = v.filter(|v| !v.is_none()) else {

@@ -13,8 +13,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use ring_emulator::api::{self, ApiError, ErrorKind, Stepper};
 use ring_emulator::jobs::run::TraceColumns;
+use ring_emulator::jobs::Stop;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
 
-use args::{overrides, Argv};
+use args::{overrides, Argv, Keyword, RING_KEYWORDS, RUN_KEYWORDS};
 
 /// The Python exception of `e`, with the command line's message.
 fn py_err(e: ApiError) -> PyErr {
@@ -39,42 +42,70 @@ fn matrix(py: Python<'_>, data: Vec<f64>, cells: usize) -> PyResult<Py<PyAny>> {
     Ok(PyArray2::from_owned_array(py, a).into_any().unbind())
 }
 
-/// The flags `loopy run` and `loopy.Ring` share.
-#[allow(clippy::too_many_arguments)]
+/// The flags of the positional arguments `loopy.run` and `loopy.Ring`
+/// share, and of the keywords in `options` (`func` names the caller in a
+/// `TypeError`).
 fn ring_argv(
+    func: &str,
     cells: Option<&Bound<'_, PyAny>>,
     preset: Option<&Bound<'_, PyAny>>,
     mode: Option<&Bound<'_, PyAny>>,
-    friction: Option<&Bound<'_, PyAny>>,
-    servo: Option<&Bound<'_, PyAny>>,
-    sync: Option<&Bound<'_, PyAny>>,
-    fail: Option<&Bound<'_, PyAny>>,
-    faults: Option<&Bound<'_, PyAny>>,
-    faults_file: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    bit_flip_rate: Option<&Bound<'_, PyAny>>,
-    drop_rate: Option<&Bound<'_, PyAny>>,
-    world: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyDict>>,
+    tables: &[&[Keyword]],
 ) -> PyResult<Argv> {
     let mut a = Argv::default();
     a.int("--cells", cells)?;
     a.text("--preset", preset)?;
     // The default is fast (the CLI's is fidelity): what scripts want.
     a.text_or("--mode", mode, "fast")?;
-    a.text("--friction", friction)?;
-    a.text("--servo", servo)?;
-    a.text("--sync", sync)?;
-    a.ids("--fail", fail)?;
-    a.each("--fault", faults)?;
-    a.path("--faults", faults_file)?;
-    a.int("--seed", seed)?;
-    a.params(params)?;
-    a.real("--bit-flip-rate", bit_flip_rate)?;
-    a.real("--drop-rate", drop_rate)?;
-    a.path("--world", world)?;
+    a.keywords(func, options, tables)?;
     Ok(a)
 }
+
+/// `work()` on its own thread while this one waits with the GIL released,
+/// waking every [`SIGNAL_POLL`] to let Python handle its signals: Ctrl-C
+/// asks `stop` to end the work, waits for it to give up and raises
+/// `KeyboardInterrupt`.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    stop: &Stop,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    std::thread::scope(|s| {
+        let (tx, mut rx) = mpsc::channel();
+        s.spawn(move || tx.send(work()));
+        loop {
+            // The receiver is Send, not Sync: it goes into the wait and back.
+            let (back, got) = py.detach(move || {
+                let got = rx.recv_timeout(SIGNAL_POLL);
+                (rx, got)
+            });
+            rx = back;
+            match got {
+                Ok(done) => return Ok(done),
+                Err(RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        stop.request(SIGINT);
+                        // The job polls `stop` each tick; its result is moot.
+                        let _ = py.detach(move || rx.recv().is_ok());
+                        return Err(e);
+                    }
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(PyRuntimeError::new_err(
+                        "the ring's thread ended without a result",
+                    ))
+                }
+            }
+        }
+    })
+}
+
+/// How often a waiting call lets Python handle Ctrl-C.
+const SIGNAL_POLL: Duration = Duration::from_millis(100);
+
+/// The number a stop by Ctrl-C carries (SIGINT).
+const SIGINT: u8 = 2;
 
 /// The result of [`run`]: the summary and the trace as arrays.
 #[pyclass(module = "loopy", frozen)]
@@ -140,62 +171,29 @@ fn run_result(py: Python<'_>, summary_json: String, tr: TraceColumns) -> PyResul
 }
 
 /// Runs the ring as `loopy run` does (see the stub file for each keyword).
+/// Ctrl-C stops it: `KeyboardInterrupt`, and no file under `out`.
 #[pyfunction]
-#[pyo3(signature = (
-    cells=None, preset=None, seconds=None, mode=None, *,
-    friction=None, servo=None, sync=None, fail=None, faults=None,
-    faults_file=None, seed=None, params=None, bit_flip_rate=None,
-    drop_rate=None, world=None, trace_every=None, max_output_mb=None,
-    morphogens=false, out=None,
-))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (cells=None, preset=None, seconds=None, mode=None, *, morphogens=false, **options))]
 fn run(
     py: Python<'_>,
     cells: Option<&Bound<'_, PyAny>>,
     preset: Option<&Bound<'_, PyAny>>,
     seconds: Option<&Bound<'_, PyAny>>,
     mode: Option<&Bound<'_, PyAny>>,
-    friction: Option<&Bound<'_, PyAny>>,
-    servo: Option<&Bound<'_, PyAny>>,
-    sync: Option<&Bound<'_, PyAny>>,
-    fail: Option<&Bound<'_, PyAny>>,
-    faults: Option<&Bound<'_, PyAny>>,
-    faults_file: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    bit_flip_rate: Option<&Bound<'_, PyAny>>,
-    drop_rate: Option<&Bound<'_, PyAny>>,
-    world: Option<&Bound<'_, PyAny>>,
-    trace_every: Option<&Bound<'_, PyAny>>,
-    max_output_mb: Option<&Bound<'_, PyAny>>,
     morphogens: bool,
-    out: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<RunResult> {
-    let mut a = ring_argv(
-        cells,
-        preset,
-        mode,
-        friction,
-        servo,
-        sync,
-        fail,
-        faults,
-        faults_file,
-        seed,
-        params,
-        bit_flip_rate,
-        drop_rate,
-        world,
-    )?;
+    let tables = [RING_KEYWORDS, RUN_KEYWORDS];
+    let mut a = ring_argv("run", cells, preset, mode, options, &tables)?;
     a.real("--seconds", seconds)?;
-    a.real("--trace-every", trace_every)?;
-    a.real("--max-output-mb", max_output_mb)?;
-    a.path("--out", out)?;
-    let write = out.is_some_and(|o| !o.is_none());
+    let write = options
+        .map(|o| o.get_item("out").map(|v| v.is_some_and(|v| !v.is_none())))
+        .transpose()?
+        .unwrap_or(false);
     let (spec, dir) = api::run_request(&a.0).map_err(py_err)?;
-    let result = py
-        .detach(|| api::run(&spec, write.then_some(dir.as_path()), morphogens))
-        .map_err(py_err)?;
+    let stop = spec.guard.stop.clone();
+    let out = write.then_some(dir.as_path());
+    let result = interruptible(py, &stop, || api::run(&spec, out, morphogens))?.map_err(py_err)?;
     run_result(py, result.summary_json, result.trace)
 }
 
@@ -208,56 +206,36 @@ struct Ring {
 #[pymethods]
 impl Ring {
     #[new]
-    #[pyo3(signature = (
-        cells=None, preset=None, mode=None, *,
-        friction=None, servo=None, sync=None, fail=None, faults=None,
-        faults_file=None, seed=None, params=None, bit_flip_rate=None,
-        drop_rate=None, world=None,
-    ))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (cells=None, preset=None, mode=None, **options))]
     fn new(
         cells: Option<&Bound<'_, PyAny>>,
         preset: Option<&Bound<'_, PyAny>>,
         mode: Option<&Bound<'_, PyAny>>,
-        friction: Option<&Bound<'_, PyAny>>,
-        servo: Option<&Bound<'_, PyAny>>,
-        sync: Option<&Bound<'_, PyAny>>,
-        fail: Option<&Bound<'_, PyAny>>,
-        faults: Option<&Bound<'_, PyAny>>,
-        faults_file: Option<&Bound<'_, PyAny>>,
-        seed: Option<&Bound<'_, PyAny>>,
-        params: Option<&Bound<'_, PyAny>>,
-        bit_flip_rate: Option<&Bound<'_, PyAny>>,
-        drop_rate: Option<&Bound<'_, PyAny>>,
-        world: Option<&Bound<'_, PyAny>>,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Ring> {
-        let a = ring_argv(
-            cells,
-            preset,
-            mode,
-            friction,
-            servo,
-            sync,
-            fail,
-            faults,
-            faults_file,
-            seed,
-            params,
-            bit_flip_rate,
-            drop_rate,
-            world,
-        )?;
+        let a = ring_argv("Ring", cells, preset, mode, options, &[RING_KEYWORDS])?;
         let (spec, _) = api::run_request(&a.0).map_err(py_err)?;
         Ok(Ring {
             inner: Stepper::new(spec).map_err(py_err)?,
         })
     }
 
-    /// Advances `n` ticks.
+    /// Advances `n` ticks; Ctrl-C stops between ticks (`KeyboardInterrupt`,
+    /// the ring left at the tick it reached).
     #[pyo3(signature = (n=1))]
     fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(n)).map_err(py_err)
+        self.inner.check_step(n).map_err(py_err)?;
+        let mut left = n;
+        while left > 0 {
+            let inner = &mut self.inner;
+            left -= py
+                .detach(|| inner.step_for(left, SIGNAL_POLL))
+                .map_err(py_err)?;
+            if left > 0 {
+                py.check_signals()?;
+            }
+        }
+        Ok(())
     }
 
     /// Number of cells.

@@ -3,6 +3,7 @@ bit, the same error messages, the GIL released while a ring runs."""
 
 import json
 import os
+import signal
 import subprocess
 import threading
 import time
@@ -249,12 +250,66 @@ def test_the_gil_is_released_while_a_ring_steps():
     assert ring.ticks == 300_000
 
 
+def _ctrl_c_in(seconds):
+    """Sends this process SIGINT, as Ctrl-C does, after `seconds`."""
+    timer = threading.Timer(seconds, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    return timer
+
+
+def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
+    timer = _ctrl_c_in(0.5)
+    started = time.perf_counter()
+    # 100000 s of robot time: minutes of work, unless stopped.
+    with pytest.raises(KeyboardInterrupt):
+        loopy.run(seconds=100_000, trace_every=100, out=tmp_path / "out")
+    timer.join()
+    assert time.perf_counter() - started < 60
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_stops_a_long_step_and_the_ring_steps_on():
+    ring = loopy.Ring(cells=36)
+    ticks = 9_000_000
+    timer = _ctrl_c_in(0.5)
+    with pytest.raises(KeyboardInterrupt):
+        ring.step(ticks)
+    timer.join()
+    reached = ring.ticks
+    assert 0 < reached < ticks
+    ring.step(3)
+    assert ring.ticks == reached + 3
+
+
+def test_an_unknown_keyword_is_a_type_error():
+    with pytest.raises(TypeError, match=r"run\(\) got an unexpected keyword argument 'cell'"):
+        loopy.run(cell=12)
+    with pytest.raises(TypeError, match=r"Ring\(\) got an unexpected keyword argument 'out'"):
+        loopy.Ring(out="x")
+
+
 WALL = """
 [[obstacle]]
 shape = "box"
 center = [0.7, 0.0]
 size = [0.2, 1.0]
 """
+
+
+@pytest.mark.parametrize("block", ["faults", "world"])
+def test_ring_summary_has_the_runs_fault_and_world_blocks(tmp_path, block):
+    if block == "faults":
+        kwargs = dict(cells=12, mode="fidelity", faults=["reboot:3@0.5", "silent:5@1+0.5"])
+    else:
+        world = tmp_path / "wall.toml"
+        world.write_text(WALL)
+        kwargs = dict(cells=36, world=world)
+    seconds = 3.0
+    r = loopy.run(seconds=seconds, **kwargs)
+    ring = loopy.Ring(**kwargs)
+    ring.step(int(round(seconds / ring.dt)))
+    assert r.summary[block]
+    same_summary(ring.summary(), r.summary)
 
 
 def test_a_world_run_equals_the_cli_to_the_bit(cli, tmp_path):

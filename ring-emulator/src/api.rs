@@ -19,11 +19,13 @@ use crate::jobs::guard::check_seconds;
 use crate::jobs::run::{build_ring, notes, run_into, RunSpec, TraceColumns};
 use crate::jobs::{JobError, Stop};
 use crate::measure::recorder::{params_map, physics_info, transport, RecorderConfig, RunAbout};
+use crate::measure::recovery::Recovery;
 use crate::measure::{Recorder, SAMPLE_DT};
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::parse::{apply_overrides, parse_param, ParamOverride};
 use crate::sim::faults::{Fault, FaultInjector, FaultSchedule};
-use crate::sim::Ring;
+use crate::sim::{Mode, Ring};
+use crate::world::WorldRecorder;
 
 /// Why a call failed, and which kind of error a binding raises for it.
 #[derive(Debug, thiserror::Error)]
@@ -240,6 +242,11 @@ pub struct Stepper {
     spec: RunSpec,
     ring: Ring,
     injectors: Vec<FaultInjector>,
+    /// The clean twin that measures each fault's recovery (fidelity mode,
+    /// where faults can be injected).
+    recovery: Option<Recovery>,
+    /// The world block's measurements, in a world.
+    world: Option<WorldRecorder>,
     sample_every: u64,
     kept: Vec<Kept>,
     wall_s: f64,
@@ -255,11 +262,15 @@ impl Stepper {
             .map_err(|e| CliError::from(JobError::from(e)))?;
         let dt = f64::from(spec.ring.params.dt);
         let kept = vec![Kept::of(&ring)];
+        let recovery = (spec.mode == Mode::Fidelity).then(|| Recovery::new(&ring));
+        let world = ring.body().world().map(|_| WorldRecorder::new(ring.body()));
         Ok(Stepper {
             sample_every: ((SAMPLE_DT / dt).round() as u64).max(1),
             spec,
             ring,
             injectors: vec![injector],
+            recovery,
+            world,
             kept,
             wall_s: 0.0,
         })
@@ -272,23 +283,59 @@ impl Stepper {
 
     /// Advances `ticks` ticks, as `loopy run` does, up to the longest run.
     pub fn step(&mut self, ticks: u64) -> Result<(), ApiError> {
+        self.check_step(ticks)?;
+        self.step_for(ticks, std::time::Duration::MAX).map(|_| ())
+    }
+
+    /// `Ok` when `ticks` more ticks stay within the longest run.
+    pub fn check_step(&self, ticks: u64) -> Result<(), ApiError> {
         let dt = f64::from(self.spec.ring.params.dt);
         let after = (self.ring.ticks().saturating_add(ticks)) as f64 * dt;
         check_seconds("the ring's time after step", after, true).map_err(CliError::from)?;
+        Ok(())
+    }
+
+    /// Advances up to `ticks` ticks, as [`Stepper::step`] does, stopping
+    /// after the tick that used up `budget` of wall time; returns the ticks
+    /// done (at least one unless `ticks` is 0). A caller that waits for
+    /// Ctrl-C steps in such slices.
+    pub fn step_for(&mut self, ticks: u64, budget: std::time::Duration) -> Result<u64, ApiError> {
+        self.check_step(ticks)?;
         let started = std::time::Instant::now();
-        for _ in 0..ticks {
+        let mut done = 0;
+        let physics_every = self.spec.ring.physics_every();
+        let dt = f64::from(self.spec.ring.params.dt);
+        while done < ticks {
             for injector in &mut self.injectors {
-                injector
+                let started = injector
                     .apply_due(&mut self.ring)
                     .map_err(|e| CliError::from(JobError::from(e)))?;
+                if let Some(r) = &mut self.recovery {
+                    for fault in started {
+                        r.started(fault, &self.ring);
+                    }
+                }
             }
             self.ring.tick().map_err(CliError::from)?;
+            if let Some(r) = &mut self.recovery {
+                r.observe(&self.ring);
+            }
+            if let Some(w) = &mut self.world {
+                if self.ring.ticks().is_multiple_of(physics_every) {
+                    let t = self.ring.time_s();
+                    w.observe(t, physics_every as f64 * dt, self.ring.body());
+                }
+            }
             if self.ring.ticks().is_multiple_of(self.sample_every) {
                 self.kept.push(Kept::of(&self.ring));
             }
+            done += 1;
+            if started.elapsed() >= budget {
+                break;
+            }
         }
         self.wall_s += started.elapsed().as_secs_f64();
-        Ok(())
+        Ok(done)
     }
 
     /// Changes parameters from the next tick on: `key=value` overrides of
@@ -338,7 +385,7 @@ impl Stepper {
     }
 
     /// The summary of the run so far, as `loopy run` for this long writes
-    /// it (without the fault recovery entries).
+    /// it, with the recovery of every fault and the world block.
     pub fn summary_json(&self) -> Result<String, ApiError> {
         let ticks = self.ring.ticks();
         let window_from = ((ticks / 2) * self.spec.ring.tick_ns()) as f64 * 1e-9;
@@ -375,6 +422,14 @@ impl Stepper {
             notes: notes(&self.spec, &self.ring, None),
         });
         measured.summary.chemistry = Some(self.ring.chemistry());
+        if let Some(w) = &self.world {
+            let omega_ce = measured.summary.omega_ce;
+            measured.summary.world = w.finish(self.ring.body(), omega_ce);
+            measured.summary.physics.world = Some(crate::world::WORLD_MODEL.to_string());
+        }
+        if let Some(r) = &self.recovery {
+            measured.summary.faults = r.finish(&self.ring);
+        }
         summary_json(&measured.summary)
     }
 }

@@ -72,7 +72,9 @@ def run(
     The result equals the CLI's ``summary.json`` and ``trace.csv`` for the
     same arguments, to the bit (``wall_s`` and ``real_time_factor`` are
     wall-clock figures and differ run to run). The GIL is released while
-    the ring runs, so threads run rings in parallel.
+    the ring runs, so threads run rings in parallel. Ctrl-C stops the run
+    within a tick or so and raises ``KeyboardInterrupt``; nothing is
+    written under ``out``. A keyword not listed below is a ``TypeError``.
 
     Args:
         cells: ring size, 3 to 16777215 (``--cells``).
@@ -136,7 +138,9 @@ class Ring:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` ticks, applying due faults first each tick as
         ``loopy run`` does. The GIL is released meanwhile. The ring's time
-        may not pass the longest run (100000 s): ``ValueError``."""
+        may not pass the longest run (100000 s): ``ValueError``. Ctrl-C
+        stops it between two ticks and raises ``KeyboardInterrupt``; the
+        ring stays at the tick it reached (``ticks``) and may step on."""
     @property
     def cells(self) -> int:
         """Number of cells."""
@@ -169,7 +173,8 @@ class Ring:
         already past acts before the next tick."""
     def summary(self) -> Dict[str, object]:
         """The summary of the run so far, as ``loopy run`` for this long
-        writes it (without the per-fault recovery entries)."""
+        writes it, with each fault's recovery (fidelity mode) and the world
+        block (with ``world``)."""
 
 def analyze(
     path: PathLike,

@@ -190,7 +190,7 @@ impl Recovery {
     }
 
     /// The outcome of every fault, in start order.
-    pub fn finish(self, ring: &Ring) -> Vec<FaultOutcome> {
+    pub fn finish(&self, ring: &Ring) -> Vec<FaultOutcome> {
         let end_tick = ring.ticks();
         self.tracks
             .iter()
