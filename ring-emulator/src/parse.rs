@@ -109,6 +109,14 @@ pub enum ArgError {
     /// A bad `--shard`.
     #[error(transparent)]
     Shard(#[from] ShardError),
+    /// A flag that an input file makes one too many.
+    #[error("{flag}: {why}")]
+    Conflict {
+        /// The flag.
+        flag: &'static str,
+        /// Which input gives it already.
+        why: &'static str,
+    },
 }
 
 impl ArgError {

@@ -276,12 +276,17 @@ fn a_body_file_that_is_not_one_whole_object_of_every_key_is_refused() {
         "body.json: unknown field `mass`",
     );
     refused(good, "{\"cells\": 3, \"mass\": 1}", "unknown field `mass`");
-    let padded = format!("{}{body3}", " ".repeat(1 << 20));
-    refused(good, &padded, "body.json: more than 1048576 bytes");
+    let bound = ring_emulator::body::file::MAX_BODY_FILE_BYTES;
+    let padded = format!("{}{body3}", " ".repeat(bound as usize));
+    refused(
+        good,
+        &padded,
+        &format!("body.json: more than {bound} bytes"),
+    );
     #[cfg(unix)]
     refused_body(
         good,
         Path::new("/dev/zero"),
-        "/dev/zero: more than 1048576 bytes",
+        &format!("/dev/zero: more than {bound} bytes"),
     );
 }

@@ -262,3 +262,133 @@ fn each_world_experiment_writes_its_figure() {
         let _ = std::fs::remove_dir_all(&d);
     }
 }
+
+/// `loopy export body --world` carries the world in body.json: `replay
+/// --body` then runs in it, byte for byte as `replay --world` does; both
+/// at once, or a bad carried world, exit 2 naming the file.
+#[test]
+fn a_body_file_carries_its_world_to_replay() {
+    let d = tmp("body-world");
+    let w = d.join("wall.toml");
+    std::fs::write(
+        &w,
+        "[[obstacle]]\nshape = \"box\"\ncenter = [0.68, 0.0]\nsize = [0.2, 1.0]\n",
+    )
+    .unwrap();
+    let out = d.join("run");
+    let mut c = loopy();
+    c.args([
+        "run",
+        "--mode",
+        "fast",
+        "--seconds",
+        "20",
+        "--goals",
+        "--out",
+    ])
+    .arg(&out)
+    .arg("--world")
+    .arg(&w);
+    assert!(c.output().unwrap().status.success());
+    let body = d.join("body.json");
+    let o = loopy()
+        .args(["export", "body", "--world"])
+        .arg(&w)
+        .arg("--out")
+        .arg(&body)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&body).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        json["world"].as_str(),
+        Some(std::fs::read_to_string(&w).unwrap().as_str())
+    );
+    let replay = |extra: &[&std::ffi::OsStr], trace: &Path| {
+        let mut c = loopy();
+        c.arg("replay")
+            .arg("--goals")
+            .arg(out.join("goals.csv"))
+            .args(extra)
+            .arg("--out")
+            .arg(trace);
+        c.output().unwrap()
+    };
+    let by_body = d.join("by-body.csv");
+    let o = replay(&["--body".as_ref(), body.as_os_str()], &by_body);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let by_flag = d.join("by-flag.csv");
+    let o = replay(&["--world".as_ref(), w.as_os_str()], &by_flag);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(&by_body).unwrap(),
+        std::fs::read(&by_flag).unwrap()
+    );
+    // Without the world the trace differs: the wall was met.
+    let bare = d.join("bare.csv");
+    assert!(replay(&[], &bare).status.success());
+    assert_ne!(
+        std::fs::read(&bare).unwrap(),
+        std::fs::read(&by_body).unwrap()
+    );
+
+    let both = d.join("both.csv");
+    let o = replay(
+        &[
+            "--body".as_ref(),
+            body.as_os_str(),
+            "--world".as_ref(),
+            w.as_os_str(),
+        ],
+        &both,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--world: the --body file carries a world"),
+        "{err}"
+    );
+    assert!(!both.exists());
+
+    // A carried world that overlaps the ring, and one that does not parse.
+    for (tag, world, want) in [
+        (
+            "overlap",
+            "[[obstacle]]\nshape = \"circle\"\ncenter = [0.57, 0.0]\nradius = 0.1\n",
+            "body.json[world]:1: `obstacle[0]`: overlaps the ring",
+        ),
+        ("parse", "[[obstacle]]\nshape = \n", "body.json[world]:2:"),
+    ] {
+        let mut v = json.clone();
+        v["world"] = serde_json::Value::String(world.into());
+        let bad = d.join(tag).join("body.json");
+        std::fs::create_dir_all(bad.parent().unwrap()).unwrap();
+        std::fs::write(&bad, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        let t = d.join(tag).join("trace.csv");
+        let o = replay(&["--body".as_ref(), bad.as_os_str()], &t);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{tag}: {err}");
+        assert!(err.contains(want), "{tag}: {err}");
+        assert!(!t.exists(), "{tag}");
+    }
+    // export refuses the same world before writing.
+    let over = d.join("overlap.toml");
+    std::fs::write(
+        &over,
+        "[[obstacle]]\nshape = \"circle\"\ncenter = [0.57, 0.0]\nradius = 0.1\n",
+    )
+    .unwrap();
+    let none = d.join("none.json");
+    let o = loopy()
+        .args(["export", "body", "--world"])
+        .arg(&over)
+        .arg("--out")
+        .arg(&none)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("overlap.toml:"));
+    assert!(!none.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

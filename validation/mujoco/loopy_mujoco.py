@@ -65,6 +65,8 @@ def load_body(path: str) -> dict:
     unknown = set(b) - set(BODY_DEFAULTS) - {
         # Emulator-only numerics that MuJoCo does not use.
         "coulomb_eps_speed_m_s", "coulomb_iterations", "max_substep_s", "max_goal_step_rad",
+        # The world's TOML text (`loopy export body --world`): body_world().
+        "world",
     }
     if unknown:
         raise SystemExit(f"body.json: unknown fields {sorted(unknown)}")
@@ -80,7 +82,23 @@ def load_body(path: str) -> dict:
             raise SystemExit(f"body.json: {k} must be a positive number, got {out[k]!r}")
     if not (0 < out["joint_limit_rad"] < math.pi):
         raise SystemExit("body.json: joint_limit_rad must be in (0, pi)")
+    if not isinstance(out.get("world", ""), str):
+        raise SystemExit("body.json: world must be the world file's text")
     return out
+
+
+def body_world(body: dict, world_path: str | None) -> tuple:
+    """The obstacles of the world body.json carries, or of the file
+    `world_path`: one of the two, as `loopy replay` takes them."""
+    carried = body.get("world")
+    if carried is not None and world_path:
+        raise SystemExit("--world: body.json carries a world already (loopy export body --world); give one of the two")
+    if carried is not None:
+        try:
+            return tuple(wall.parse_world(carried))
+        except SystemExit as e:
+            raise SystemExit(f"body.json[world]: {e}".replace("body.json[world]: world: ", "body.json[world]: "))
+    return tuple(wall.read_world(world_path)) if world_path else ()
 
 
 @dataclass
@@ -674,7 +692,8 @@ def main(argv=None):
     r.add_argument("--trace-dt", type=float, default=0.05, help="seconds between trace rows (default 0.05)")
     r.add_argument("--until", type=float, help="stop after this robot time (s)")
     r.add_argument("--progress", action="store_true")
-    r.add_argument("--world", help="world.toml: its fixed boxes and circles become MuJoCo geoms (wall.py)")
+    r.add_argument("--world", help="world.toml: its fixed boxes and circles become MuJoCo geoms (wall.py); "
+                   "or the world body.json carries")
     r.add_argument("--world-csv", help="with --world: world.csv to write (the emulator's format)")
     add_option_args(r)
     x = sub.add_parser("mjcf", help="print the MJCF model of body.json")
@@ -684,7 +703,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     body = load_body(a.body)
     opt = options_from_args(a)
-    obstacles = tuple(wall.read_world(a.world)) if a.world else ()
+    obstacles = body_world(body, a.world)
     if a.cmd == "mjcf":
         print(Ring(body, opt, obstacles).xml if mujoco else build_mjcf(body, opt, obstacles))
         return

@@ -44,7 +44,8 @@ LOOPY_CLI = {
     "run": ["{loopy}", "run", "--mode", "fast", "--world", "{world}", "--seconds", "{seconds}",
             "--seed", "{seed}", "--friction", "{friction}", "--servo", "{servo}",
             "--trace-every", "{trace_dt}", "--goals", "--out", "{out}"],
-    "export_body": rt.LOOPY_CLI["export_body"],
+    # The body and the wall in one file: MuJoCo builds both from body.json.
+    "export_body": rt.LOOPY_CLI["export_body"][:-2] + ["--world", "{world}", "--out", "{json}"],
     "analyze": rt.LOOPY_CLI["analyze"],
 }
 FRICTION, SERVO = "viscous", "stiff"
@@ -267,8 +268,11 @@ def main(argv=None):
         rt.sh(rt.fill(LOOPY_CLI["run"], loopy=a.loopy, world=world, seconds=f"{a.seconds:g}", seed=a.seed,
                       friction=FRICTION, servo=SERVO, trace_dt=f"{TRACE_DT:g}", out=emu_dir), log)
     body_json = os.path.join(a.out, "body.json")
-    rt.sh(rt.fill(LOOPY_CLI["export_body"], loopy=a.loopy, friction=FRICTION, servo=SERVO, json=body_json), log)
+    rt.sh(rt.fill(LOOPY_CLI["export_body"], loopy=a.loopy, friction=FRICTION, servo=SERVO, world=world,
+                  json=body_json), log)
     body = lm.load_body(body_json)
+    if lm.body_world(body, None) != obstacles:
+        raise SystemExit(f"{body_json}: its world is not {world}'s")
     opt = lm.ModelOptions(timestep=a.timestep)
     mj_dir = os.path.join(a.out, "mujoco")
     os.makedirs(mj_dir, exist_ok=True)

@@ -48,6 +48,25 @@ def test_what_the_replay_cannot_model_is_refused_by_name(text, match):
         wall.parse_world(text)
 
 
+def test_the_world_body_json_carries_is_the_replays_and_one_world_only(tmp_path):
+    text = run_wall.wall_toml(0.6)
+    p = tmp_path / "body.json"
+    p.write_text(json.dumps({"friction": "viscous", "servo": "stiff", "world": text}))
+    body = lm.load_body(str(p))
+    assert lm.body_world(body, None) == tuple(wall.parse_world(text))
+    w = tmp_path / "wall.toml"
+    w.write_text(text)
+    with pytest.raises(SystemExit, match="carries a world already"):
+        lm.body_world(body, str(w))
+    assert lm.body_world(viscous_stiff(tmp_path), str(w)) == tuple(wall.parse_world(text))
+    p.write_text(json.dumps({"world": '[[obstacle]]\nshape = "polygon"\n'}))
+    with pytest.raises(SystemExit, match=r"body.json\[world\]"):
+        lm.body_world(lm.load_body(str(p)), None)
+    p.write_text(json.dumps({"world": 3}))
+    with pytest.raises(SystemExit, match="world must be"):
+        lm.load_body(str(p))
+
+
 def test_obstacles_are_shrunk_by_the_link_capsules_radius():
     opt = lm.ModelOptions(wall_capsule_radius=0.005)
     xml = wall.obstacle_geoms([box(0.6), wall.Obstacle(shape="circle", center=(0, 1), radius=0.1)], opt)

@@ -6,7 +6,9 @@
 //! `config.rs`), SI units in the names, e.g. `link_length_m`, `friction`
 //! (`"viscous"` or `"coulomb"`), `servo` (`"stiff"` or `"torque-limited"`).
 //! `mass_per_cell_kg` and `gravity_m_s2` are for engines with inertia; the
-//! quasi-static body has no mass.
+//! quasi-static body has no mass. Last, and only when the file carries one
+//! (`loopy export body --world`), `world`: the world file's TOML text as it
+//! was written, read as `--world` reads a file.
 //!
 //! Reading: the file must be one JSON object of at most
 //! [`MAX_BODY_FILE_BYTES`] holding every key above and no other; each value
@@ -24,10 +26,21 @@ use strum::VariantArray as _;
 
 use super::config::body_fields;
 use super::{BodyConfig, BodyError, FieldValue, Friction, ServoModel};
+#[cfg(doc)]
+use crate::world::MAX_WORLD_FILE_BYTES;
+use crate::world::{World, WorldFileError};
 
-/// The largest body file read, bytes: one is a few hundred bytes, so a
-/// larger one is no body file (and `/dev/zero` is refused unread).
-pub const MAX_BODY_FILE_BYTES: u64 = 1 << 20;
+/// The largest world text a body file carries, bytes (a world of a
+/// thousand obstacles is about 100 KiB; a world file may be larger, up to
+/// [`MAX_WORLD_FILE_BYTES`], and is then given as `--world`).
+pub const MAX_CARRIED_WORLD_BYTES: u64 = 3 << 20;
+
+/// The largest body file read, bytes: a body is a few hundred bytes, and a
+/// carried world's TOML text, escaped as a JSON string, at most twice
+/// [`MAX_CARRIED_WORLD_BYTES`] (TOML allows no control character but tab,
+/// LF and CR). A larger file is no body file (and `/dev/zero` is refused
+/// unread).
+pub const MAX_BODY_FILE_BYTES: u64 = 2 * MAX_CARRIED_WORLD_BYTES + (1 << 20);
 
 /// The bound of `cells`.
 pub const CELLS: Bound<u64> = Bound::whole(CELLS_MIN as u64, CELLS_MAX as u64);
@@ -48,6 +61,9 @@ macro_rules! body_file {
                 #[doc = concat!("[`BodyConfig::", stringify!($field), "`].")]
                 pub $key: <$ty as FieldValue>::Json,
             )*
+            /// A world file's text (`loopy export body --world`).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub world: Option<String>,
         }
 
         impl BodyFile {
@@ -56,6 +72,7 @@ macro_rules! body_file {
                 BodyFile {
                     cells: cells as u64,
                     $( $key: FieldValue::to_json(cfg.$field), )*
+                    world: None,
                 }
             }
 
@@ -116,6 +133,11 @@ pub enum BodyFileError {
         /// The file.
         path: PathBuf,
     },
+    /// The world it carries does not parse, is out of range, does not
+    /// suit the body or overlaps the ring at t = 0 (the message names
+    /// `FILE[world]` and the line within the world's text).
+    #[error(transparent)]
+    World(Box<WorldFileError>),
     /// A value outside its bound.
     #[error("{}:{line}: {key} = {value}: must be {bound}", path.display())]
     Value {
@@ -141,8 +163,19 @@ impl BodyFile {
         s
     }
 
-    /// Reads and checks `path`: the ring size and the body.
+    /// Reads and checks `path`: the ring size and the body (and the world
+    /// it may carry, checked but left out: see [`BodyFile::read_with_world`]).
     pub fn read(path: &Path) -> Result<(usize, BodyConfig), BodyFileError> {
+        let (cells, cfg, _) = BodyFile::read_with_world(path)?;
+        Ok((cells, cfg))
+    }
+
+    /// Reads and checks `path`: the ring size, the body, and the world it
+    /// carries if any, parsed as `--world` parses a file and checked
+    /// against the body and the ring at t = 0.
+    pub fn read_with_world(
+        path: &Path,
+    ) -> Result<(usize, BodyConfig, Option<World>), BodyFileError> {
         let text = read_bounded(path)?;
         let json = |source| BodyFileError::Json {
             path: path.to_path_buf(),
@@ -156,7 +189,25 @@ impl BodyFile {
             });
         }
         let file: BodyFile = serde_json::from_str(&text).map_err(json)?;
-        file.check(path, &text)
+        let (cells, cfg) = file.check(path, &text)?;
+        let world = match &file.world {
+            Some(w) => Some(checked_world(&world_label(path), w, cells, &cfg)?),
+            None => None,
+        };
+        Ok((cells, cfg, world))
+    }
+
+    /// This file with the world file `path`, whose text is `text`, checked
+    /// as [`BodyFile::read_with_world`] will check it.
+    pub fn with_world(
+        mut self,
+        path: &Path,
+        text: String,
+        cfg: &BodyConfig,
+    ) -> Result<BodyFile, BodyFileError> {
+        checked_world(path, &text, self.cells as usize, cfg)?;
+        self.world = Some(text);
+        Ok(self)
     }
 
     /// The ring size and body of this file, every value checked; `text` is
@@ -189,6 +240,39 @@ impl BodyFile {
             Err(e) => Err(err("body", String::new(), e.to_string())),
         }
     }
+}
+
+/// How a world error inside body file `path` names its file.
+fn world_label(path: &Path) -> PathBuf {
+    PathBuf::from(format!("{}[world]", path.display()))
+}
+
+/// The world of `text` (named `path`), refused when it does not suit
+/// `cfg` or overlaps the circle of `cells` cells it starts as.
+fn checked_world(
+    path: &Path,
+    text: &str,
+    cells: usize,
+    cfg: &BodyConfig,
+) -> Result<World, BodyFileError> {
+    let world_err = |e| BodyFileError::World(Box::new(e));
+    if text.len() as u64 > MAX_CARRIED_WORLD_BYTES {
+        return Err(world_err(WorldFileError::Value {
+            path: path.to_path_buf(),
+            line: 0,
+            key: "world".into(),
+            problem: format!(
+                "{} bytes; body.json carries at most {MAX_CARRIED_WORLD_BYTES} (give a larger world as --world)",
+                text.len()
+            ),
+        }));
+    }
+    let world = World::parse(path, text).map_err(world_err)?;
+    world.check_body(cfg).map_err(world_err)?;
+    if let Ok(ring) = super::Body::circle(cells, cfg.clone()) {
+        world.check_clear_of(ring.positions()).map_err(world_err)?;
+    }
+    Ok(world)
 }
 
 /// The content of `path`, refused unread past [`MAX_BODY_FILE_BYTES`].
@@ -377,7 +461,10 @@ mod tests {
         let big = format!("{}{}", " ".repeat(MAX_BODY_FILE_BYTES as usize), whole());
         let p = tmp("large", &big);
         let msg = BodyFile::read(&p).unwrap_err().to_string();
-        assert!(msg.contains("more than 1048576 bytes"), "{msg}");
+        assert!(
+            msg.contains(&format!("more than {MAX_BODY_FILE_BYTES} bytes")),
+            "{msg}"
+        );
         let _ = std::fs::remove_file(p);
         // A device has no length: reading stops at the bound.
         #[cfg(unix)]

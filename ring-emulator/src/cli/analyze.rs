@@ -238,12 +238,28 @@ pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
         Input::new("--world", a.world.world.as_deref()),
     ];
     check_outputs(&inputs, &[Output::file("--out", &a.out)])?;
-    let (cells, body) = match &a.body {
+    let (cells, body, carried) = match &a.body {
         Some(p) => {
-            let (c, b) = BodyFile::read(p).map_err(JobError::from)?;
-            (Some(c), b)
+            let (c, b, w) = BodyFile::read_with_world(p).map_err(JobError::from)?;
+            (Some(c), b, w)
         }
-        None => (None, a.models.body((Friction::Viscous, ServoModel::Stiff))),
+        None => (
+            None,
+            a.models.body((Friction::Viscous, ServoModel::Stiff)),
+            None,
+        ),
+    };
+    let world = match (carried, &a.world.world) {
+        (Some(_), Some(_)) => {
+            return Err(ArgError::Conflict {
+                flag: "--world",
+                why: "the --body file carries a world already (loopy export body --world); give one of the two",
+            }
+            .into())
+        }
+        (Some(w), None) => Some(std::sync::Arc::new(w)),
+        (None, Some(p)) => Some(std::sync::Arc::new(crate::world::World::read(p)?)),
+        (None, None) => None,
     };
     let spec = ReplaySpec {
         goals: a.goals,
@@ -252,10 +268,7 @@ pub fn cmd_replay(a: ReplayArgs, stop: &Stop) -> Result<(), CliError> {
         out: a.out,
         trace_every: a.trace_every,
         guard: a.budget.guard(stop),
-        world: match &a.world.world {
-            Some(p) => Some(std::sync::Arc::new(crate::world::World::read(p)?)),
-            None => None,
-        },
+        world,
     };
     let o = replay(&spec)?;
     println!(
@@ -300,6 +313,11 @@ pub struct ExportBodyArgs {
     /// use it) [default: 0.12, an estimate].
     #[arg(long, value_name = "KG", allow_negative_numbers = true, value_parser = real("--mass-per-cell", Bound::<f64>::positive_to(100.0)))]
     mass_per_cell: Option<f64>,
+    /// A world file (docs/environment.md) to carry in body.json under
+    /// `world`, checked against the body and the ring at t = 0; `loopy
+    /// replay --body` and validation/mujoco then run in that world.
+    #[arg(long, value_name = "FILE")]
+    world: Option<PathBuf>,
     /// Where to write it.
     #[arg(long, value_name = "FILE", default_value = "body.json")]
     out: PathBuf,
@@ -309,11 +327,24 @@ pub struct ExportBodyArgs {
 pub fn cmd_export(a: ExportArgs) -> Result<(), CliError> {
     match a.what {
         ExportWhat::Body(b) => {
-            check_outputs(&[], &[Output::file("--out", &b.out)])?;
-            let cfg = b.models.body((Friction::Viscous, ServoModel::Stiff));
-            let mut file = BodyFile::new(b.cells as usize, &cfg);
+            let world = Input::new("--world", b.world.as_deref());
+            check_outputs(&[world], &[Output::file("--out", &b.out)])?;
+            let mut cfg = b.models.body((Friction::Viscous, ServoModel::Stiff));
             if let Some(m) = b.mass_per_cell {
-                file.mass_per_cell_kg = m;
+                cfg.mass_per_cell = m;
+            }
+            let mut file = BodyFile::new(b.cells as usize, &cfg);
+            if let Some(path) = &b.world {
+                let text = crate::bounded::read_to_string_within(
+                    path,
+                    crate::world::MAX_WORLD_FILE_BYTES,
+                    "world file",
+                )
+                .map_err(|source| crate::world::WorldFileError::Io {
+                    path: path.clone(),
+                    source,
+                })?;
+                file = file.with_world(path, text, &cfg).map_err(JobError::from)?;
             }
             let (dir, name) = split_file(&b.out)?;
             let mut d = OutputDir::create(&dir).map_err(JobError::from)?;
