@@ -385,13 +385,14 @@ impl super::compliant::Compliant {
     }
 }
 
-#[cfg(test)]
 impl BodyWorld {
-    /// The last contact problem: its rows, the Delassus matrix (row-major,
-    /// fixed obstacles),
-    /// the free velocities plus the gap bias of each row, and the impulses
-    /// PGS found.
-    pub(crate) fn last_problem(&self, h: f64) -> (usize, Vec<f64>, Vec<f64>, Vec<f64>) {
+    /// The last contact problem, as data for another solver to check the
+    /// solve against (the tests, and `benches/contact.rs`, use clarabel):
+    /// its rows (normal and tangent per contact), the Delassus matrix
+    /// (row-major, the ring's part: fixed obstacles), the free velocities
+    /// plus the gap bias of each row, and the impulses PGS found. Forms D
+    /// in O(rows^2 N), which the solve itself never does.
+    pub fn last_problem(&self, h: f64) -> (usize, Vec<f64>, Vec<f64>, Vec<f64>) {
         // Fixed obstacles only: the ring's part of D.
         let rows = 2 * self.contacts.len();
         let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
