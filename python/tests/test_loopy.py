@@ -257,6 +257,16 @@ def _ctrl_c_in(seconds):
     return timer
 
 
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's own SIGINT handler for the test: a shell starts a
+    background job with SIGINT ignored, and Python then installs none."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+@pytest.mark.usefixtures("ctrl_c_raises")
 def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
     timer = _ctrl_c_in(0.5)
     started = time.perf_counter()
@@ -268,6 +278,7 @@ def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.usefixtures("ctrl_c_raises")
 def test_ctrl_c_stops_a_long_step_and_the_ring_steps_on():
     ring = loopy.Ring(cells=36)
     ticks = 9_000_000
