@@ -12,6 +12,7 @@ use serde::Serialize;
 
 use super::guard::Guard;
 use super::run::{run, RunSpec, TRACE_DT};
+use super::sweep::parallel;
 use super::JobError;
 use crate::body::{Body, BodyConfig, Friction};
 use crate::sim::faults::FaultSchedule;
@@ -150,87 +151,107 @@ pub struct CaseResult {
     pub world: Option<WorldSummary>,
 }
 
-/// Runs every case of `spec` into `out` (a directory per case).
+/// A case that ran: its figures, its world, and the ring at the start and
+/// at the end.
+type CaseRun = (CaseResult, std::sync::Arc<World>, (Body, Body));
+
+/// One case of `spec`, the `i`-th, run into its directory under `out`.
+fn run_case(
+    spec: &WorldExperimentSpec,
+    out: &Path,
+    i: usize,
+    case: &Case,
+) -> Result<CaseRun, JobError> {
+    let cells = spec.ring.params.cells as usize;
+    let slug: String = case
+        .label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    let dir: PathBuf = out.join(format!("case-{i}-{slug}"));
+    let world_file = out.join(format!("case-{i}.toml"));
+    std::fs::write(&world_file, &case.world).map_err(|e| super::run::dir_error("world.toml", e))?;
+    let world = World::parse(&world_file, &case.world)?;
+    let mut ring = spec.ring.clone();
+    ring.body = BodyConfig {
+        friction: case.friction,
+        ..ring.body
+    };
+    world.check_body(&ring.body)?;
+    world.check_clear_of(
+        Body::circle(cells, ring.body.clone())
+            .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?
+            .positions(),
+    )?;
+    let world = std::sync::Arc::new(world);
+    ring.world = Some(world.clone());
+    let run_spec = RunSpec {
+        ring: ring.clone(),
+        mode: spec.mode,
+        preset: spec.preset.clone(),
+        seconds: spec.seconds,
+        fail: Vec::new(),
+        progress: false,
+        trace_every: TRACE_DT,
+        trace_layout: Default::default(),
+        guard: spec.guard.clone(),
+        faults: FaultSchedule::new(Vec::new()),
+        goals: false,
+    };
+    let o = run(&run_spec, Some(&dir))?;
+    let s = &o.summary;
+    let start = Body::circle(cells, ring.body.clone())
+        .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?;
+    let centroid = |b: &Body| {
+        b.positions()
+            .iter()
+            .fold(Vector2::zeros(), |a, p| a + p.coords)
+            / cells as f64
+    };
+    let v = (centroid(&o.body) - centroid(&start)) / spec.seconds;
+    let closed_form_drift = match (world.slope, case.friction) {
+        (Some(sl), Friction::Viscous) => Some(
+            ring.body.mass_per_cell * ring.body.gravity * sl.angle.sin()
+                / (ring.body.viscous_coeff * ring.body.link_length),
+        ),
+        _ => None,
+    };
+    let result = CaseResult {
+        label: case.label.to_string(),
+        dir: dir
+            .file_name()
+            .map(|d| d.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        friction: <&str>::from(case.friction).to_string(),
+        omega_ce: s.omega_ce,
+        omega_mc: s.omega_mc,
+        lobes: s.lobes,
+        centroid_velocity: [v.x, v.y],
+        closed_form_drift,
+        world: s.world.clone(),
+    };
+    Ok((result, world, (start, o.body)))
+}
+
+/// Runs every case of `spec` into `out` (a directory per case), the cases
+/// in parallel on every core (the sweep engine's [`parallel`]; each case is
+/// its own run, so the results do not depend on the thread count).
 pub fn run_world_experiment(
     spec: &WorldExperimentSpec,
     out: &Path,
 ) -> Result<Vec<CaseResult>, JobError> {
     std::fs::create_dir_all(out).map_err(|e| super::run::dir_error("world experiment", e))?;
+    let cases: Vec<(usize, Case)> = spec.kind.cases().into_iter().enumerate().collect();
+    let done = parallel(&cases, 0, |(i, case)| run_case(spec, out, *i, case))?;
     let mut results = Vec::new();
     let mut worlds = Vec::new();
     let mut bodies = Vec::new();
     let cells = spec.ring.params.cells as usize;
-    for (i, case) in spec.kind.cases().into_iter().enumerate() {
-        let slug: String = case
-            .label
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-            .collect();
-        let dir: PathBuf = out.join(format!("case-{i}-{slug}"));
-        let world_file = out.join(format!("case-{i}.toml"));
-        std::fs::write(&world_file, &case.world)
-            .map_err(|e| super::run::dir_error("world.toml", e))?;
-        let world = World::parse(&world_file, &case.world)?;
-        let mut ring = spec.ring.clone();
-        ring.body = BodyConfig {
-            friction: case.friction,
-            ..ring.body
-        };
-        world.check_body(&ring.body)?;
-        world.check_clear_of(
-            Body::circle(cells, ring.body.clone())
-                .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?
-                .positions(),
-        )?;
-        let world = std::sync::Arc::new(world);
-        ring.world = Some(world.clone());
-        let run_spec = RunSpec {
-            ring: ring.clone(),
-            mode: spec.mode,
-            preset: spec.preset.clone(),
-            seconds: spec.seconds,
-            fail: Vec::new(),
-            progress: false,
-            trace_every: TRACE_DT,
-            trace_layout: Default::default(),
-            guard: spec.guard.clone(),
-            faults: FaultSchedule::new(Vec::new()),
-            goals: false,
-        };
-        let o = run(&run_spec, Some(&dir))?;
-        let s = &o.summary;
-        let start = Body::circle(cells, ring.body.clone())
-            .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?;
-        let centroid = |b: &Body| {
-            b.positions()
-                .iter()
-                .fold(Vector2::zeros(), |a, p| a + p.coords)
-                / cells as f64
-        };
-        let v = (centroid(&o.body) - centroid(&start)) / spec.seconds;
-        let closed_form_drift = match (world.slope, case.friction) {
-            (Some(sl), Friction::Viscous) => Some(
-                ring.body.mass_per_cell * ring.body.gravity * sl.angle.sin()
-                    / (ring.body.viscous_coeff * ring.body.link_length),
-            ),
-            _ => None,
-        };
-        results.push(CaseResult {
-            label: case.label.to_string(),
-            dir: dir
-                .file_name()
-                .map(|d| d.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            friction: <&str>::from(case.friction).to_string(),
-            omega_ce: s.omega_ce,
-            omega_mc: s.omega_mc,
-            lobes: s.lobes,
-            centroid_velocity: [v.x, v.y],
-            closed_form_drift,
-            world: s.world.clone(),
-        });
+    for d in done {
+        let (result, world, start_end) = d?;
+        results.push(result);
         worlds.push(world);
-        bodies.push((start, o.body));
+        bodies.push(start_end);
     }
     let json = serde_json::to_string_pretty(&results).unwrap_or_default();
     std::fs::write(out.join("world-experiment.json"), json + "\n")
