@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT};
 use criterion::{criterion_group, criterion_main, Criterion};
-use ring_emulator::body::{Body, BodyConfig};
+use ring_emulator::body::{Body, BodyConfig, BodyWorld};
 use ring_emulator::world::World;
 
 const CELLS: usize = 36;
@@ -48,15 +48,7 @@ fn steps(steps: usize) -> Vec<Problem> {
         if rows == 0 {
             continue;
         }
-        let k = rows / 2;
-        let p: Vec<Vec<f64>> = (0..k)
-            .map(|i| {
-                (0..k)
-                    .map(|j| if j >= i { d[2 * i * rows + 2 * j] } else { 0.0 })
-                    .collect()
-            })
-            .collect();
-        let qn = (0..k).map(|i| q[2 * i]).collect();
+        let (k, p, qn) = BodyWorld::normal_qp(rows, &d, &q);
         out.push((took, k, p, qn));
     }
     out

@@ -283,7 +283,6 @@ impl Stepper {
 
     /// Advances `ticks` ticks, as `loopy run` does, up to the longest run.
     pub fn step(&mut self, ticks: u64) -> Result<(), ApiError> {
-        self.check_step(ticks)?;
         self.step_for(ticks, std::time::Duration::MAX).map(|_| ())
     }
 

@@ -411,6 +411,25 @@ impl BodyWorld {
 }
 
 impl BodyWorld {
+    /// The normal rows of a [`BodyWorld::last_problem`] (`rows`, `d`, `q`)
+    /// as the QP `min 1/2 l^T P l + q^T l, l >= 0` it is without friction
+    /// between link and obstacle: the contacts `k`, the upper triangle of P
+    /// (row by row) and q, for another solver to check the solve against.
+    pub fn normal_qp(rows: usize, d: &[f64], q: &[f64]) -> (usize, Vec<Vec<f64>>, Vec<f64>) {
+        let k = rows / 2;
+        let p = (0..k)
+            .map(|i| {
+                (0..k)
+                    .map(|j| if j >= i { d[2 * i * rows + 2 * j] } else { 0.0 })
+                    .collect()
+            })
+            .collect();
+        let qn = (0..k).map(|i| q[2 * i]).collect();
+        (k, p, qn)
+    }
+}
+
+impl BodyWorld {
     /// Moves the movable obstacles by their last velocities over `h`.
     pub(super) fn end_substep(&mut self, h: f64) {
         for (o, (p, u)) in self.poses.iter_mut().zip(&self.velocity).enumerate() {

@@ -316,16 +316,8 @@ fn the_contact_solve_is_clarabels_qp_solution() {
             continue;
         }
         // The normal rows (the tangential ones are held at 0 by mu = 0).
-        let k = rows / 2;
-        let p: Vec<Vec<f64>> = (0..k)
-            .map(|i| {
-                (0..k)
-                    .map(|j| if j >= i { d[2 * i * rows + 2 * j] } else { 0.0 })
-                    .collect()
-            })
-            .collect();
+        let (k, p, qn) = crate::body::BodyWorld::normal_qp(rows, &d, &q);
         let p = CscMatrix::from(&p);
-        let qn: Vec<f64> = (0..k).map(|i| q[2 * i]).collect();
         let a = CscMatrix::from(
             &(0..k)
                 .map(|i| {
