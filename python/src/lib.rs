@@ -137,6 +137,11 @@ struct RunResult {
     /// q_pas per row and cell, or None unless `morphogens=True`.
     #[pyo3(get)]
     morphogen: Py<PyAny>,
+    /// A world's trace columns after the cells, by name (contacts, forces,
+    /// penetration, obstacle poses), one value per row; empty without
+    /// obstacles.
+    #[pyo3(get)]
+    contacts: Py<PyAny>,
 }
 
 #[pymethods]
@@ -157,7 +162,20 @@ fn run_result(py: Python<'_>, summary_json: String, tr: TraceColumns) -> PyResul
         ],
         None => [py.None(), py.None(), py.None()],
     };
+    let contacts = PyDict::new(py);
+    let width = tr.sample_columns.len();
+    for (k, name) in tr.sample_columns.iter().enumerate() {
+        let column: Vec<f64> = tr
+            .sample_values
+            .iter()
+            .skip(k)
+            .step_by(width)
+            .copied()
+            .collect();
+        contacts.set_item(name, PyArray1::from_vec(py, column))?;
+    }
     Ok(RunResult {
+        contacts: contacts.into_any().unbind(),
         summary: parse_json(py, &summary_json)?.unbind(),
         summary_json,
         t: PyArray1::from_vec(py, tr.t).into_any().unbind(),

@@ -3,6 +3,7 @@ bit, the same error messages, the GIL released while a ring runs."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -29,11 +30,14 @@ def cli() -> Path:
 
 
 def cli_run(cli: Path, out: Path, *args: str) -> tuple:
-    """`loopy run ARGS --out OUT`: its summary.json and trace.csv."""
+    """`loopy run ARGS --out OUT`: its summary.json and trace.csv (a dict
+    of the header's names to columns)."""
     subprocess.run([str(cli), "run", *args, "--out", str(out)], check=True, capture_output=True)
     summary = json.loads((out / "summary.json").read_text())
-    trace = np.loadtxt(out / "trace.csv", delimiter=",", skiprows=1, ndmin=2)
-    return summary, trace
+    path = out / "trace.csv"
+    names = path.read_text().split("\n", 1)[0].split(",")
+    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return summary, dict(zip(names, values.T))
 
 
 def cli_error(cli: Path, *args: str) -> str:
@@ -55,12 +59,18 @@ def same_summary(a: dict, b: dict) -> None:
     assert differ <= WALL_CLOCK, {k: (a[k], b[k]) for k in differ - WALL_CLOCK}
 
 
-def same_trace(result: "loopy.RunResult", trace: np.ndarray) -> None:
-    assert result.x.shape == (trace.shape[0], (trace.shape[1] - 1) // 3)
-    assert np.array_equal(bits(result.t), bits(trace[:, 0]))
-    assert np.array_equal(bits(result.x), bits(trace[:, 1::3]))
-    assert np.array_equal(bits(result.y), bits(trace[:, 2::3]))
-    assert np.array_equal(bits(result.theta), bits(trace[:, 3::3]))
+def same_trace(result: "loopy.RunResult", trace: dict) -> None:
+    cells = sum(1 for name in trace if re.fullmatch(r"x\d+", name))
+    assert result.x.shape == (len(trace["t"]), cells)
+    assert np.array_equal(bits(result.t), bits(trace["t"]))
+    for q in ("x", "y", "theta"):
+        column = np.stack([trace[f"{q}{i}"] for i in range(cells)], axis=1)
+        assert np.array_equal(bits(getattr(result, q)), bits(column)), q
+    # A world's columns after the cells, by name.
+    after = list(trace)[1 + 3 * cells:]
+    assert list(result.contacts) == after
+    for name in after:
+        assert np.array_equal(bits(result.contacts[name]), bits(trace[name])), name
 
 
 RUNS = [
@@ -332,6 +342,9 @@ def test_a_world_run_equals_the_cli_to_the_bit(cli, tmp_path):
     same_summary(r.summary, summary)
     same_trace(r, trace)
     assert "world" in r.summary
+    assert list(r.contacts)[:5] == ["contacts", "normal_force_n", "tangent_force_n", "peak_force_n",
+                                    "penetration_m"]
+    assert r.contacts["obstacle0_x"].shape == r.t.shape and r.contacts["penetration_m"].max() <= 1e-3
     ring = loopy.Ring(world=str(world))
     ring.step(int(round(20 / ring.dt)))
     assert np.array_equal(bits(ring.positions[:, 0]), bits(r.x[-1]))

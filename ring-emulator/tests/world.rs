@@ -120,6 +120,8 @@ fn an_empty_world_and_a_light_alone_give_the_no_world_trace_byte_for_byte() {
             "{tag}: trace differs"
         );
         assert!(!out.join("world.csv").exists());
+        let trace = ring_emulator::output::read_trace(out.join("trace.csv")).unwrap();
+        assert!(trace.sample_columns.is_empty(), "{tag}");
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -218,8 +220,36 @@ fn the_lobes_touch_a_wall_and_do_not_enter_it() {
         "{world}"
     );
     assert!(s["physics"]["world"].is_string());
-    let csv = std::fs::read_to_string(out.join("world.csv")).unwrap();
-    assert!(csv.starts_with("t,contacts,normal_force_n,"));
+    // The contacts are in the trace, after the cells, at every row.
+    let trace = ring_emulator::output::read_trace(out.join("trace.csv")).unwrap();
+    let columns = [
+        "contacts",
+        "normal_force_n",
+        "tangent_force_n",
+        "peak_force_n",
+        "penetration_m",
+        "obstacle0_x",
+        "obstacle0_y",
+        "obstacle0_turn",
+    ];
+    assert_eq!(trace.sample_columns, columns);
+    assert_eq!(trace.sample_values.len(), trace.len());
+    let touched = trace.sample_values.iter().filter(|v| v[0] > 0.0).count();
+    assert!(touched > 0, "no row with a contact");
+    let peak = trace.sample_values.iter().map(|v| v[3]).fold(0.0, f64::max);
+    assert!(peak > 0.0 && peak <= world["peak_force_n"].as_f64().unwrap() * (1.0 + 1e-12));
+    assert!(trace
+        .sample_values
+        .iter()
+        .all(|v| v[4] <= 1e-3 && v[5] == 0.68));
+    assert!(!out.join("world.csv").exists());
+    // `loopy analyze` reads it as any trace.
+    let a = loopy()
+        .arg("analyze")
+        .arg(out.join("trace.csv"))
+        .output()
+        .unwrap();
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -390,5 +420,43 @@ fn a_body_file_carries_its_world_to_replay() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("overlap.toml:"));
     assert!(!none.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A world's trace columns are the same numbers in `trace.parquet` as in
+/// `trace.csv`.
+#[test]
+fn parquet_carries_the_world_columns_of_the_csv() {
+    let d = tmp("pq");
+    let w = d.join("wall.toml");
+    std::fs::write(
+        &w,
+        "[[obstacle]]\nshape = \"box\"\ncenter = [0.7, 0.0]\nsize = [0.2, 1.0]\n",
+    )
+    .unwrap();
+    let csv = d.join("csv");
+    assert!(run(Some(&w), &csv, "2").status.success());
+    let pq = d.join("pq");
+    let o = loopy()
+        .args([
+            "run",
+            "--mode",
+            "fast",
+            "--seconds",
+            "2",
+            "--trace-format",
+            "parquet",
+        ])
+        .arg("--world")
+        .arg(&w)
+        .arg("--out")
+        .arg(&pq)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = ring_emulator::output::read_trace(csv.join("trace.csv")).unwrap();
+    let b = ring_emulator::output::read_parquet_trace(pq.join("trace.parquet")).unwrap();
+    assert_eq!(a.sample_columns.len(), 8);
+    assert_eq!(a, b);
     let _ = std::fs::remove_dir_all(&d);
 }

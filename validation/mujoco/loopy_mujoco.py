@@ -543,11 +543,11 @@ def write_json_atomic(path: str, obj):
 
 def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
            trace_dt: float = 0.05, progress: bool = False, until: float | None = None,
-           obstacles: tuple = (), world_csv: str | None = None) -> dict:
+           obstacles: tuple = ()) -> dict:
     """Replays goals_path through the ring and writes trace_path. With
     `obstacles` (wall.read_world) the ring meets them: the summary gets a
-    `world` block, and `world_csv` (if given) the emulator's world.csv rows
-    at the trace's instants."""
+    `world` block, and the trace the emulator's contact columns after the
+    cells (wall.sample_columns)."""
     t_rows, goals, on = read_goals(goals_path)
     n = goals.shape[1]
     if n != int(body["cells"]):
@@ -557,7 +557,6 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
         t_rows, goals, on = t_rows[keep], goals[keep], on[keep]
     ring = Ring(body, opt, obstacles)
     w = AtomicWriter(trace_path)
-    ww = AtomicWriter(world_csv) if (world_csv and ring.wall) else None
     started = time.time()
     # Diagnostics over the second half of the schedule (README, "Replay summary").
     stats = {"closure_gap_max_m": 0.0, "closure_angle_max_rad": 0.0, "closure_angle_mean_rad": 0.0,
@@ -569,9 +568,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
     tl = float(body["torque_limit_nm"])
     kp = ring.kp
     try:
-        w.write(trace_header(n) + "\n")
-        if ww:
-            ww.write(wall.world_csv_header(len(obstacles)) + "\n")
+        extra = "".join("," + c for c in wall.sample_columns(len(obstacles))) if ring.wall else ""
+        w.write(trace_header(n) + extra + "\n")
 
         def emit(t):
             p = ring.positions()
@@ -579,7 +577,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
             row = np.empty((n, 3))
             row[:, :2] = p
             row[:, 2] = th
-            w.write(f"{t:.6f}," + ",".join(f"{v:.7f}" for v in row.ravel()) + "\n")
+            contacts = ring.wall.sample_values() if ring.wall else ""
+            w.write(f"{t:.6f}," + ",".join(f"{v:.7f}" for v in row.ravel()) + contacts + "\n")
 
         emit(0.0)
         next_trace = trace_dt
@@ -593,8 +592,6 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
                 ring.wall.end_step(ring.d, float(t_rows[k]))
             if t_rows[k] >= next_trace - 1e-9:
                 emit(t_rows[k])
-                if ww:
-                    ww.write(ring.wall.csv_row(float(t_rows[k])))
                 next_trace += trace_dt
             if k >= half:
                 th = ring.thetas()
@@ -621,12 +618,8 @@ def replay(goals_path: str, body: dict, opt: ModelOptions, trace_path: str,
             if not np.all(np.isfinite(ring.d.qpos)):
                 raise SystemExit(f"simulation diverged at t = {t_rows[k]:.3f} s")
         w.commit()
-        if ww:
-            ww.commit()
     except BaseException:
         w.abort()
-        if ww:
-            ww.abort()
         raise
     c = max(acc["cnt"], 1)
     stats["saturated_fraction"] = acc["sat"] / c
@@ -694,7 +687,6 @@ def main(argv=None):
     r.add_argument("--progress", action="store_true")
     r.add_argument("--world", help="world.toml: its fixed boxes and circles become MuJoCo geoms (wall.py); "
                    "or the world body.json carries")
-    r.add_argument("--world-csv", help="with --world: world.csv to write (the emulator's format)")
     add_option_args(r)
     x = sub.add_parser("mjcf", help="print the MJCF model of body.json")
     x.add_argument("--body", required=True)
@@ -707,7 +699,7 @@ def main(argv=None):
     if a.cmd == "mjcf":
         print(Ring(body, opt, obstacles).xml if mujoco else build_mjcf(body, opt, obstacles))
         return
-    s = replay(a.goals, body, opt, a.out, a.trace_dt, a.progress, a.until, obstacles, a.world_csv)
+    s = replay(a.goals, body, opt, a.out, a.trace_dt, a.progress, a.until, obstacles)
     if a.summary:
         write_json_atomic(a.summary, s)
     print(json.dumps({k: s[k] for k in ("wall_s", "robot_s", "closure_gap_max_m", "closure_angle_max_rad", "saturated_fraction",

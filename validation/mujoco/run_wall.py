@@ -11,7 +11,7 @@
      with the box as a fixed MuJoCo geom (wall.py), contact forces by
      mj_contactForce;
   4. the same measurements on both: `loopy analyze` on each trace.csv
-     (omega_ce), wall.summarize_world_csv on each world.csv (first contact,
+     (omega_ce), wall.summarize_contacts on each trace's contact columns (first contact,
      peak forces, penetration), the centroid from each trace;
   5. wall.json and wall.md in --out: both engines, their differences, the
      tolerance of each figure and whether it is met.
@@ -29,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import time
 
@@ -49,7 +50,7 @@ LOOPY_CLI = {
     "analyze": rt.LOOPY_CLI["analyze"],
 }
 FRICTION, SERVO = "viscous", "stiff"
-# Both traces (and so both world.csv) every 20 ms, the instants at which
+# Both traces (and so their contact columns) every 20 ms, the instants at which
 # `loopy run` samples its metrics.
 TRACE_DT = 0.02
 WALL_WIDTH, WALL_HEIGHT = 0.2, 1.0
@@ -98,17 +99,20 @@ def centroids(trace: str, times: list[float]) -> list:
     each of `times` (ascending; the last row for a time past the end)."""
     out, want, last = [], list(times), None
     with open(trace) as f:
-        f.readline()
+        # The cells' columns, before any contact columns (wall.sample_columns).
+        n = sum(1 for c in f.readline().strip().split(",") if re.fullmatch(r"x\d+", c))
+
+        def centroid(line):
+            return np.array([float(x) for x in line.split(",")])[1:1 + 3 * n].reshape(-1, 3)[:, :2].mean(axis=0)
         for line in f:
             last = line
             if want and float(line[:line.index(",")]) >= want[0] - 1e-9:
-                c = np.array([float(x) for x in line.split(",")])[1:].reshape(-1, 3)[:, :2].mean(axis=0)
+                c = centroid(line)
                 while want and float(line[:line.index(",")]) >= want[0] - 1e-9:
                     out.append(c)
                     want.pop(0)
     if want and last is not None:
-        c = np.array([float(x) for x in last.split(",")])[1:].reshape(-1, 3)[:, :2].mean(axis=0)
-        out += [c] * len(want)
+        out += [centroid(last)] * len(want)
     return out
 
 
@@ -152,10 +156,9 @@ def compare(emu: dict, mj: dict) -> list[dict]:
     return rows
 
 
-def figures(trace: str, world_csv: str, analysis: str, center: tuple, mid: float,
-            baseline_trace: str | None) -> dict:
-    out = wall.summarize_world_csv(world_csv)
-    out["normal_impulse_mid_n_s"] = wall.summarize_world_csv(world_csv, until=mid)["normal_impulse_n_s"]
+def figures(trace: str, analysis: str, center: tuple, mid: float, baseline_trace: str | None) -> dict:
+    out = wall.summarize_contacts(trace)
+    out["normal_impulse_mid_n_s"] = wall.summarize_contacts(trace, until=mid)["normal_impulse_n_s"]
     out.update(centroid_figures(trace, center, mid))
     out.update(rt.analysis_fields(analysis))
     if baseline_trace:
@@ -264,7 +267,7 @@ def main(argv=None):
     obstacles = tuple(wall.read_world(world))
     center = obstacles[0].center
     emu_dir = os.path.join(a.out, "emulator")
-    if not (a.resume and os.path.exists(os.path.join(emu_dir, "world.csv"))):
+    if not (a.resume and os.path.exists(os.path.join(emu_dir, "summary.json"))):
         rt.sh(rt.fill(LOOPY_CLI["run"], loopy=a.loopy, world=world, seconds=f"{a.seconds:g}", seed=a.seed,
                       friction=FRICTION, servo=SERVO, trace_dt=f"{TRACE_DT:g}", out=emu_dir), log)
     body_json = os.path.join(a.out, "body.json")
@@ -276,11 +279,11 @@ def main(argv=None):
     opt = lm.ModelOptions(timestep=a.timestep)
     mj_dir = os.path.join(a.out, "mujoco")
     os.makedirs(mj_dir, exist_ok=True)
-    mj_trace, mj_world = os.path.join(mj_dir, "trace.csv"), os.path.join(mj_dir, "world.csv")
+    mj_trace = os.path.join(mj_dir, "trace.csv")
     replay_json = os.path.join(mj_dir, "replay.json")
     if not (a.resume and os.path.exists(replay_json)):
         s = lm.replay(os.path.join(emu_dir, "goals.csv"), body, opt, mj_trace, trace_dt=TRACE_DT,
-                      obstacles=obstacles, world_csv=mj_world)
+                      obstacles=obstacles)
         lm.write_json_atomic(replay_json, s)
     with open(replay_json) as f:
         replay_summary = json.load(f)
@@ -306,13 +309,12 @@ def main(argv=None):
     window = (a.seconds * a.window_from, a.seconds)
     models = {"emulator": "emulator-viscous-stiff-wall", "mujoco": "mujoco-viscous-wall"}
     traces = {"emulator": os.path.join(emu_dir, "trace.csv"), "mujoco": mj_trace}
-    worlds = {"emulator": os.path.join(emu_dir, "world.csv"), "mujoco": mj_world}
     figs = {}
     for name in ("emulator", "mujoco"):
         js = os.path.join(os.path.dirname(traces[name]), "analysis.json")
         rt.sh(rt.fill(LOOPY_CLI["analyze"], loopy=a.loopy, trace=traces[name], json=js, model=models[name],
                       **{"from": f"{window[0]:g}", "to": f"{window[1]:g}"}), log)
-        figs[name] = figures(traces[name], worlds[name], js, center, window[0], baselines[name])
+        figs[name] = figures(traces[name], js, center, window[0], baselines[name])
     with open(os.path.join(emu_dir, "summary.json")) as f:
         emu_world = json.load(f)["world"]
     # The figures over every substep, as each engine's own summary gives them.
@@ -327,7 +329,7 @@ def main(argv=None):
               "mujoco": "mujoco " + lm.mujoco.__version__, "emulator_model": models["emulator"],
               "mujoco_model": models["mujoco"], "emulator": figs["emulator"], "mujoco_figures": figs["mujoco"],
               "comparison": compare(figs["emulator"], figs["mujoco"]),
-              "episodes": {name: wall.contact_episodes(worlds[name]) for name in ("emulator", "mujoco")},
+              "episodes": {name: wall.contact_episodes(traces[name]) for name in ("emulator", "mujoco")},
               "replay_wall_s": replay_summary["wall_s"], "wall_s": time.time() - started}
     print(write_tables(a.out, result))
     failed = [r["figure"] for r in result["comparison"] if not r["met"]]

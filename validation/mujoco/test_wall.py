@@ -114,37 +114,37 @@ def test_a_wall_pushes_a_link_it_overlaps_out_along_its_normal(tmp_path):
     assert all(v >= 0 for v in r.wall.normal.values())
 
 
-def test_replay_writes_the_emulators_world_csv(tmp_path):
+def test_replay_writes_the_emulators_contact_columns(tmp_path):
     from test_loopy_mujoco import write_goals
     g = tmp_path / "goals.csv"
     write_goals(g, 100)
-    out, wc = tmp_path / "trace.csv", tmp_path / "world.csv"
+    out = tmp_path / "trace.csv"
     s = lm.replay(str(g), viscous_stiff(tmp_path), lm.ModelOptions(), str(out), trace_dt=0.05,
-                  obstacles=(box(APOTHEM + 0.003),), world_csv=str(wc))
-    lines = wc.read_text().splitlines()
-    assert lines[0] == ("t,contacts,normal_force_n,tangent_force_n,peak_force_n,penetration_m,"
-                        "obstacle0_x,obstacle0_y,obstacle0_turn")
-    assert len(lines) == 1 + 20 and len(out.read_text().splitlines()) == 2 + 20
+                  obstacles=(box(APOTHEM + 0.003),))
+    lines = out.read_text().splitlines()
+    assert lines[0] == (lm.trace_header(N) + ",contacts,normal_force_n,tangent_force_n,peak_force_n,"
+                        "penetration_m,obstacle0_x,obstacle0_y,obstacle0_turn")
+    assert len(lines) == 2 + 20 and all(len(r.split(",")) == 1 + 3 * N + 8 for r in lines)
     assert s["world"]["contact_steps"] > 0 and s["world"]["obstacles"] == 1
-    f = wall.summarize_world_csv(str(wc))
-    assert f["rows"] == 20 and f["first_contact_s"] == pytest.approx(0.05)
+    f = wall.summarize_contacts(str(out))
+    assert f["rows"] == 21 and f["first_contact_s"] == pytest.approx(0.05)
 
 
-def test_world_csv_figures(tmp_path):
-    p = tmp_path / "world.csv"
-    p.write_text(wall.world_csv_header(1) + "\n"
-                 "0.02,0,0,0,0,0,0.7,0,0\n"
-                 "0.04,1,0,0,0,0,0.7,0,0\n"
-                 "0.06,2,1.5,0.2,1.2,0.0001,0.7,0,0\n"
-                 "0.08,1,0.5,0,0.5,0.0002,0.7,0,0\n")
-    f = wall.summarize_world_csv(str(p))
+def test_contact_figures(tmp_path):
+    p = tmp_path / "trace.csv"
+    p.write_text("t,x0,y0,theta0," + ",".join(wall.sample_columns(1)) + "\n"
+                 "0.02,0,0,0,0,0,0,0,0,0.7,0,0\n"
+                 "0.04,0,0,0,1,0,0,0,0,0.7,0,0\n"
+                 "0.06,0,0,0,2,1.5,0.2,1.2,0.0001,0.7,0,0\n"
+                 "0.08,0,0,0,1,0.5,0,0.5,0.0002,0.7,0,0\n")
+    f = wall.summarize_contacts(str(p))
     assert f["first_contact_s"] == 0.04 and f["first_force_s"] == 0.06
     assert f["contact_rows"] == 3 and f["pressed_rows"] == 2
     assert f["peak_force_n"] == 1.2 and f["peak_total_force_n"] == 1.5 and f["max_penetration_m"] == 0.0002
     assert f["mean_total_force_n"] == pytest.approx(1.0)
-    p.write_text("t,x0\n")
-    with pytest.raises(SystemExit, match="world.csv"):
-        wall.summarize_world_csv(str(p))
+    p.write_text("t,x0,y0,theta0\n")
+    with pytest.raises(SystemExit, match="no contact columns"):
+        wall.summarize_contacts(str(p))
 
 
 def test_the_comparison_applies_each_tolerance():
@@ -176,9 +176,10 @@ def test_centroid_figures_of_a_trace(tmp_path):
 
 
 def test_contact_episodes(tmp_path):
-    p = tmp_path / "world.csv"
-    p.write_text(wall.world_csv_header(0) + "\n"
-                 "0.02,0,0,0,0,0\n0.04,1,0,0,0,0\n0.06,1,2,0,2,0\n0.08,0,0,0,0,0\n0.10,1,1,0,1,0\n")
+    p = tmp_path / "trace.csv"
+    p.write_text("t,x0,y0,theta0," + ",".join(wall.sample_columns(0)) + "\n"
+                 "0.02,0,0,0,0,0,0,0,0\n0.04,0,0,0,1,0,0,0,0\n0.06,0,0,0,1,2,0,2,0\n"
+                 "0.08,0,0,0,0,0,0,0,0\n0.10,0,0,0,1,1,0,1,0\n")
     ep = wall.contact_episodes(str(p))
     assert [(e["start_s"], e["end_s"], e["pressed_rows"]) for e in ep] == [(0.04, 0.06, 1), (0.10, 0.10, 1)]
     assert ep[0]["normal_impulse_n_s"] == pytest.approx(0.04) and ep[1]["peak_total_force_n"] == 1.0

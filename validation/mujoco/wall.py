@@ -20,8 +20,8 @@ Forces come from mj_contactForce after every substep.
   read_world(path)          world.toml -> [Obstacle] (boxes and circles)
   obstacle_geoms(obs, opt)  the MJCF of the obstacles
   WallRecorder              per substep: forces per link, penetration;
-                            world.csv rows in the emulator's format
-  summarize_world_csv(path) the contact figures of a world.csv (either engine)
+                            contact columns of the emulator's trace
+  summarize_contacts(path) the contact figures of a trace in a world (either engine)
 """
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ DEFAULT_CONTACT_FRICTION = 0.3
 # The contype/conaffinity bit of the link capsules and the obstacles (1 and
 # 2 are the floor's, loopy_mujoco.py).
 WALL_BIT = 4
-# A row of world.csv with a total normal force above this has a link
+# A trace row with a total normal force above this has a link
 # pressing on an obstacle, N.
 FORCE_THRESHOLD_N = 1e-3
 
@@ -164,10 +164,25 @@ def obstacle_geoms(obstacles: list[Obstacle], opt) -> str:
     return "\n    ".join(out)
 
 
-def world_csv_header(k: int) -> str:
-    """The emulator's world.csv header (ring-emulator/src/world/record.rs)."""
-    h = "t,contacts,normal_force_n,tangent_force_n,peak_force_n,penetration_m"
-    return h + "".join(f",obstacle{i}_x,obstacle{i}_y,obstacle{i}_turn" for i in range(k))
+# The trace's first sample columns in a world, after the cells
+# (ring-emulator/src/world/record.rs, SAMPLE_COLUMNS).
+SAMPLE_COLUMNS = ["contacts", "normal_force_n", "tangent_force_n", "peak_force_n", "penetration_m"]
+
+
+def sample_columns(k: int) -> list[str]:
+    """The columns a trace carries after its cells in a world of k obstacles."""
+    return SAMPLE_COLUMNS + [f"obstacle{i}_{q}" for i in range(k) for q in ("x", "y", "turn")]
+
+
+def read_contacts(path: str) -> np.ndarray:
+    """The rows of a trace.csv's contact columns (either engine): t, then
+    SAMPLE_COLUMNS, by name."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    want = ["t"] + SAMPLE_COLUMNS
+    if not set(want) <= set(header):
+        raise SystemExit(f"{path}: no contact columns in its trace header ({','.join(SAMPLE_COLUMNS)})")
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, usecols=[header.index(c) for c in want])
 
 
 class WallRecorder:
@@ -294,14 +309,15 @@ class WallRecorder:
         self.peak_total_force_n = max(self.peak_total_force_n, sum(self.normal.values()))
         self.max_penetration_m = max(self.max_penetration_m, self.depth)
 
-    def csv_row(self, t: float) -> str:
-        """One world.csv row, from the last substep's contacts."""
+    def sample_values(self) -> str:
+        """The trace row's sample columns (sample_columns), from the last
+        substep's contacts, with a leading comma."""
         peak = max((math.hypot(self.normal[k], self.tangent[k]) for k in self.normal), default=0.0)
-        row = [f"{t:.6f}", str(len(self.near)), f"{sum(self.normal.values()):.9g}",
+        row = [str(len(self.near)), f"{sum(self.normal.values()):.9g}",
                f"{sum(self.tangent.values()):.9g}", f"{peak:.9g}", f"{self.depth:.9g}"]
         for o in self.obstacles:
             row += [f"{o.center[0]:g}", f"{o.center[1]:g}", f"{math.radians(o.angle_deg):g}"]
-        return ",".join(row) + "\n"
+        return "," + ",".join(row)
 
     def summary(self) -> dict:
         """The replay's `world` block, in the emulator's names where they exist."""
@@ -319,20 +335,15 @@ class WallRecorder:
         }
 
 
-def summarize_world_csv(path: str, until: float | None = None) -> dict:
-    """The contact figures of a world.csv, the emulator's or the replay's
+def summarize_contacts(path: str, until: float | None = None) -> dict:
+    """The contact figures of a trace.csv in a world, the emulator's or the replay's
     (one definition for both), over its rows up to `until`: the first row
     with a link within the contact margin, the first with a normal force
     above FORCE_THRESHOLD_N, rows in contact, the largest force at one
     contact (one link), the largest total normal force, the deepest
     penetration, and the normal impulse (the integral of the total normal
     force over time, rows as steps: what pushes the ring away)."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    want = world_csv_header(0).split(",")
-    if header[:len(want)] != want:
-        raise SystemExit(f"{path}: not a world.csv header ({','.join(want)},...)")
-    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    a = read_contacts(path)
     if until is not None:
         a = a[a[:, 0] <= until + 1e-9]
     t, contacts, normal, peak, pen = a[:, 0], a[:, 1], a[:, 2], a[:, 4], a[:, 5]
@@ -353,10 +364,10 @@ def summarize_world_csv(path: str, until: float | None = None) -> dict:
 
 
 def contact_episodes(path: str) -> list[dict]:
-    """The spells of a world.csv with a link within the contact margin:
-    start and end (s), rows with a force, the peak total normal force (N)
-    and the normal impulse (N s) of each."""
-    a = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    """The spells of a trace.csv in a world with a link within the contact
+    margin: start and end (s), rows with a force, the peak total normal
+    force (N) and the normal impulse (N s) of each."""
+    a = read_contacts(path)
     if not len(a):
         return []
     t, near, normal = a[:, 0], a[:, 1] > 0, a[:, 2]

@@ -44,6 +44,12 @@ class RunResult:
     """q_inh per row and cell; None unless ``morphogens=True``."""
     morphogen: Optional[FloatArray]
     """q_pas (the passive morphogen) per row and cell; None unless ``morphogens=True``."""
+    contacts: Dict[str, FloatArray]
+    """A world's columns of ``trace.csv`` after the cells, by name, each of
+    shape ``(rows,)``: ``contacts``, ``normal_force_n``, ``tangent_force_n``,
+    ``peak_force_n``, ``penetration_m``, then ``obstacleI_x``,
+    ``obstacleI_y``, ``obstacleI_turn`` per obstacle. Empty without
+    obstacles."""
 
 def run(
     cells: int = 36,

@@ -31,13 +31,11 @@ use crate::output::{OutputDir, Summary, TraceLayout};
 use crate::sim::faults::ticks::run_ticks;
 use crate::sim::faults::{FaultInjector, FaultSchedule};
 use crate::sim::{Mode, Ring, RingConfig, RingError};
+use crate::world::WorldRecorder;
 
 /// Robot seconds between rows of `trace.csv` by default: the metric
 /// sampling, so the trace holds every sample the summary was made from.
 pub const TRACE_DT: f64 = SAMPLE_DT;
-
-/// The contacts, forces and obstacle poses of a run in a world.
-pub(crate) const WORLD_FILE: &str = "world.csv";
 
 /// The file of [`RunSpec::goals`].
 pub(crate) const GOALS_FILE: &str = "goals.csv";
@@ -87,6 +85,11 @@ pub struct TraceColumns {
     pub theta: Vec<f64>,
     /// The morphogens q_act, q_inh and q_pas of each cell, when asked for.
     pub morphogens: Option<[Vec<f64>; 3]>,
+    /// The trace's sample columns after the cells (a world's contacts and
+    /// obstacle poses; none without obstacles).
+    pub sample_columns: Vec<String>,
+    /// Their values, row by row (`rows x sample_columns.len()`).
+    pub sample_values: Vec<f64>,
 }
 
 impl TraceColumns {
@@ -106,6 +109,7 @@ impl TraceColumns {
         self.x.extend(body.positions().iter().map(|p| p.x));
         self.y.extend(body.positions().iter().map(|p| p.y));
         self.theta.extend_from_slice(body.joint_angles());
+        WorldRecorder::push_sample_values(body, &mut self.sample_values);
         if let Some([act, inh, pas]) = &mut self.morphogens {
             for i in 0..ring.len() {
                 let m = ring.morphogens(i);
@@ -250,11 +254,13 @@ pub fn run_into(
     let physics_every = spec.ring.physics_every();
     let limit = spec.guard.max_output_bytes;
     let trace_name = spec.trace_layout.format.file_name();
+    let sample_columns = WorldRecorder::sample_columns(ring.body());
     if out.is_some() || columns.is_some() {
         let every = trace_every as f64 * dt;
         let cells = spec.trace_layout.cells(n)?;
         let rows = 1 + total_ticks / trace_every;
-        check_trace_file(spec.trace_layout.format, cells, every, rows, limit)
+        let format = spec.trace_layout.format;
+        check_trace_file(format, cells, &sample_columns, every, rows, limit)
             .map_err(crate::output::OutputError::TooLarge)?;
     }
     if out.is_some() {
@@ -270,7 +276,7 @@ pub fn run_into(
         None => None,
     };
     let mut trace = match &mut dir {
-        Some(d) => Some(d.trace_file(&spec.trace_layout, n, limit)?),
+        Some(d) => Some(d.trace_file(&spec.trace_layout, n, &sample_columns, limit)?),
         None => None,
     };
     let mut goals = match &mut dir {
@@ -307,23 +313,12 @@ pub fn run_into(
         "{spinner} robot time {msg} [{bar:30}] {percent}% eta {eta}",
     );
 
-    let mut world = ring
-        .body()
-        .world()
-        .map(|_| crate::world::WorldRecorder::new(ring.body()));
-    let mut world_csv = match (&mut dir, &world) {
-        (Some(d), Some(_)) => {
-            let mut f = d.create_file(WORLD_FILE)?;
-            std::io::Write::write_all(
-                &mut f,
-                crate::world::WorldRecorder::csv_header(ring.body()).as_bytes(),
-            )
-            .map_err(|e| dir_error(WORLD_FILE, e))?;
-            Some(f)
-        }
-        _ => None,
-    };
+    let mut world = ring.body().world().map(|_| WorldRecorder::new(ring.body()));
+    if let Some(c) = &mut columns {
+        c.sample_columns.clone_from(&sample_columns);
+    }
     let mut pts = Vec::with_capacity(n);
+    let mut values = Vec::with_capacity(sample_columns.len());
     let started = Instant::now();
     // The initial pose, as the first sample and the first trace row.
     let body = ring.body();
@@ -337,7 +332,9 @@ pub fn run_into(
         .map_err(metrics_at(0.0))?;
     if let Some(tr) = &mut trace {
         as_arrays(body.positions(), &mut pts);
-        tr.push(0.0, &pts, body.joint_angles())
+        values.clear();
+        WorldRecorder::push_sample_values(body, &mut values);
+        tr.push(0.0, &pts, body.joint_angles(), &values)
             .map_err(|e| dir_error(trace_name, e))?;
     }
     if let Some(c) = &mut columns {
@@ -378,14 +375,12 @@ pub fn run_into(
         }
         if tick % trace_every == 0 {
             if let Some(tr) = &mut trace {
-                as_arrays(ring.body().positions(), &mut pts);
-                tr.push(ring.time_s(), &pts, ring.body().joint_angles())
+                let body = ring.body();
+                as_arrays(body.positions(), &mut pts);
+                values.clear();
+                WorldRecorder::push_sample_values(body, &mut values);
+                tr.push(ring.time_s(), &pts, body.joint_angles(), &values)
                     .map_err(|e| dir_error(trace_name, e))?;
-            }
-            if let Some(f) = &mut world_csv {
-                let row = crate::world::WorldRecorder::csv_row(ring.time_s(), ring.body());
-                std::io::Write::write_all(f, row.as_bytes())
-                    .map_err(|e| dir_error(WORLD_FILE, e))?;
             }
             if let Some(c) = &mut columns {
                 c.push(&ring);
@@ -426,9 +421,6 @@ pub fn run_into(
         }
         if let Some(g) = goals {
             g.finish().map_err(|e| dir_error(GOALS_FILE, e))?;
-        }
-        if let Some(f) = world_csv {
-            std::io::Write::flush(&mut { f }).map_err(|e| dir_error(WORLD_FILE, e))?;
         }
         let title = format!(
             "Loopy, {} cells, preset {}, v = {}",

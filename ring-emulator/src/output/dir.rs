@@ -168,11 +168,12 @@ impl OutputDir {
         &mut self,
         layout: &TraceLayout,
         ring: usize,
+        sample_columns: &[String],
         limit: u64,
     ) -> Result<TraceFile, OutputError> {
         let cells = layout.cells(ring)?;
         let p = self.partial_path(layout.format.file_name())?;
-        TraceFile::create(&p, layout.format, cells, limit)
+        TraceFile::create(&p, layout.format, cells, sample_columns, limit)
             .map_err(|e| OutputError::io("create", &p, e))
     }
 

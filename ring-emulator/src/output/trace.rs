@@ -6,7 +6,9 @@
 //! index: `t,x0,y0,theta0,xK,yK,thetaK,...`. `t` is robot time in seconds; `xi`, `yi` are the world
 //! position of cell i in metres (x right, y up); `thetai` is the joint
 //! (exterior turning) angle of cell i in radians, counter-clockwise
-//! positive. Numbers use `.` as the decimal point, no thousands separator;
+//! positive. A run in a world with obstacles appends its per-sample columns
+//! after the cells (`contacts,normal_force_n,...`, docs/environment.md);
+//! other traces have none. Numbers use `.` as the decimal point, no thousands separator;
 //! by default each is printed in the shortest form that reads back to the
 //! same `f64` (so a trace round-trips exactly). Non-finite values are
 //! written as `NaN`, `inf`, `-inf`. Lines end with `\n`.
@@ -18,6 +20,7 @@ use std::path::Path;
 
 use super::budget::{
     check_rows, parquet_trace_bytes, trace_row_bytes, Remedy, TooLarge, TwoDigits,
+    TRACE_VALUE_BYTES,
 };
 use super::error::OutputError;
 
@@ -142,6 +145,7 @@ impl TraceCells {
 pub struct TraceWriter<W: Write = BufWriter<File>> {
     out: W,
     cells: TraceCells,
+    sample_columns: usize,
     rows: u64,
     decimals: Option<usize>,
     line: String,
@@ -158,8 +162,18 @@ impl TraceWriter<BufWriter<File>> {
 
     /// As [`create`](Self::create), recording only `cells`.
     pub fn create_cells(path: impl AsRef<Path>, cells: TraceCells) -> io::Result<Self> {
+        Self::create_with_columns(path, cells, &[])
+    }
+
+    /// As [`create_cells`](Self::create_cells), with `sample_columns`
+    /// after the cells.
+    pub fn create_with_columns(
+        path: impl AsRef<Path>,
+        cells: TraceCells,
+        sample_columns: &[String],
+    ) -> io::Result<Self> {
         let f = File::create(path)?;
-        TraceWriter::with_cells(BufWriter::with_capacity(1 << 16, f), cells)
+        TraceWriter::with_columns(BufWriter::with_capacity(1 << 16, f), cells, sample_columns)
     }
 }
 
@@ -170,12 +184,24 @@ impl<W: Write> TraceWriter<W> {
     }
 
     /// Wraps `out` and writes the header of the recorded `cells`.
-    pub fn with_cells(mut out: W, cells: TraceCells) -> io::Result<Self> {
-        let head = header_of(cells);
+    pub fn with_cells(out: W, cells: TraceCells) -> io::Result<Self> {
+        Self::with_columns(out, cells, &[])
+    }
+
+    /// Wraps `out` and writes the header of the recorded `cells`, then
+    /// `sample_columns`: one number each per sample, after the cells
+    /// (see [`push_with`](Self::push_with)).
+    pub fn with_columns(
+        mut out: W,
+        cells: TraceCells,
+        sample_columns: &[String],
+    ) -> io::Result<Self> {
+        let head = header_with(cells, sample_columns);
         out.write_all(head.as_bytes())?;
         Ok(TraceWriter {
             out,
             cells,
+            sample_columns: sample_columns.len(),
             rows: 0,
             decimals: None,
             line: String::with_capacity(64 * cells.recorded() + 32),
@@ -228,7 +254,20 @@ impl<W: Write> TraceWriter<W> {
     /// written. Past the limit (see [`with_limit`](Self::with_limit)) the
     /// row is left out.
     pub fn push(&mut self, t: f64, positions: &[[f64; 2]], thetas: &[f64]) -> io::Result<()> {
+        self.push_with(t, positions, thetas, &[])
+    }
+
+    /// [`push`](Self::push) with the sample's `values`, one per sample
+    /// column, else `InvalidInput` and nothing is written.
+    pub fn push_with(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        thetas: &[f64],
+        values: &[f64],
+    ) -> io::Result<()> {
         check_sample(self.cells.ring(), positions, thetas)?;
+        check_values(self.sample_columns, values)?;
         self.line.clear();
         let d = self.decimals;
         num(&mut self.line, t, d);
@@ -240,6 +279,10 @@ impl<W: Write> TraceWriter<W> {
             num(&mut self.line, p[1], d);
             self.line.push(',');
             num(&mut self.line, th, d);
+        }
+        for &v in values {
+            self.line.push(',');
+            num(&mut self.line, v, d);
         }
         self.line.push('\n');
         let len = self.line.len() as u64;
@@ -276,6 +319,20 @@ pub(super) fn check_sample(ring: usize, positions: &[[f64; 2]], thetas: &[f64]) 
     ))
 }
 
+/// `InvalidInput` unless a sample has one value per sample column.
+pub(super) fn check_values(columns: usize, values: &[f64]) -> io::Result<()> {
+    if values.len() == columns {
+        return Ok(());
+    }
+    Err(io::Error::new(
+        io::ErrorKind::InvalidInput,
+        format!(
+            "trace sample has {} column values, expected {columns}",
+            values.len()
+        ),
+    ))
+}
+
 fn num(s: &mut String, v: f64, decimals: Option<usize>) {
     // Writing to a String cannot fail.
     let _ = match decimals {
@@ -294,6 +351,18 @@ pub fn header_of(cells: TraceCells) -> String {
     header_ids(cells.ids())
 }
 
+/// The header line (with `\n`) of the recorded `cells`, then `sample_columns`.
+pub fn header_with(cells: TraceCells, sample_columns: &[String]) -> String {
+    let mut h = header_ids(cells.ids());
+    h.pop();
+    for c in sample_columns {
+        h.push(',');
+        h.push_str(c);
+    }
+    h.push('\n');
+    h
+}
+
 fn header_ids(ids: impl Iterator<Item = usize>) -> String {
     let mut h = String::from("t");
     for i in ids {
@@ -301,6 +370,14 @@ fn header_ids(ids: impl Iterator<Item = usize>) -> String {
     }
     h.push('\n');
     h
+}
+
+/// A cell column's name: `x`, `y` or `theta` then the cell's index.
+fn is_cell_column(name: &str) -> bool {
+    ["theta", "x", "y"].iter().any(|p| {
+        name.strip_prefix(p)
+            .is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()))
+    })
 }
 
 /// A trace read back into memory, row by row.
@@ -317,6 +394,11 @@ pub struct Trace {
     pub positions: Vec<Vec<[f64; 2]>>,
     /// `thetas[row][cell]` = joint angle in radians, CCW positive.
     pub thetas: Vec<Vec<f64>>,
+    /// The columns after the cells (a world's contacts and obstacle
+    /// poses), empty for a run without obstacles.
+    pub sample_columns: Vec<String>,
+    /// `sample_values[row][k]` = the value of `sample_columns[k]`.
+    pub sample_values: Vec<Vec<f64>>,
 }
 
 impl Trace {
@@ -345,8 +427,9 @@ pub fn strip_bom(text: &str) -> &str {
     text.strip_prefix('\u{feff}').unwrap_or(text)
 }
 
-/// Reads a `trace.csv` written by [`TraceWriter`]. The header must match
-/// exactly; every row must have `1 + 3 * cells` numbers.
+/// Reads a `trace.csv` written by [`TraceWriter`]. The cells' header must
+/// match exactly, then any sample columns (named, each once); every row
+/// must have a number per column.
 pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
     let path = path.as_ref();
     let f = File::open(path).map_err(|e| OutputError::io("open", path, e))?;
@@ -362,10 +445,30 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
     };
     let head = strip_bom(&head);
     let cols: Vec<&str> = head.trim_end().split(',').collect();
-    if cols.is_empty() || cols[0] != "t" || cols.len() % 3 != 1 {
+    // The cells' columns come first, then any sample columns.
+    let cell_cols = cols
+        .iter()
+        .skip(1)
+        .take_while(|c| is_cell_column(c))
+        .count();
+    if cols.is_empty() || cols[0] != "t" || cell_cols % 3 != 0 {
         return Err(fmt(1, format!("not a trace header: {head:.60}")));
     }
-    let cells = (cols.len() - 1) / 3;
+    let cells = cell_cols / 3;
+    let sample_columns: Vec<String> = cols[1 + cell_cols..]
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    if let Some(c) = sample_columns
+        .iter()
+        .enumerate()
+        .find(|(k, c)| c.is_empty() || sample_columns[..*k].contains(c))
+    {
+        return Err(fmt(
+            1,
+            format!("column {:?} after the cells is empty or repeated", c.1),
+        ));
+    }
     // The stride is the second cell's index; 1 for a single cell.
     let stride = cols
         .get(4)
@@ -374,7 +477,8 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         .unwrap_or(1)
         .max(1);
     let cell_ids: Vec<usize> = (0..cells).map(|k| k * stride).collect();
-    if head.trim_end() != header_ids(cell_ids.iter().copied()).trim_end() {
+    let cell_head = cols[..1 + cell_cols].join(",");
+    if cell_head != header_ids(cell_ids.iter().copied()).trim_end() {
         return Err(fmt(
             1,
             "header columns must be t,x0,y0,theta0,x1,... (or every K-th cell: \
@@ -382,9 +486,11 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
                 .into(),
         ));
     }
+    let width = 1 + 3 * cells + sample_columns.len();
     let mut tr = Trace {
         cells,
         cell_ids,
+        sample_columns,
         ..Trace::default()
     };
     for (i, line) in lines.enumerate() {
@@ -394,7 +500,7 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
         if line.is_empty() {
             continue;
         }
-        let mut vals = Vec::with_capacity(1 + 3 * cells);
+        let mut vals = Vec::with_capacity(width);
         for field in line.split(',') {
             let v: f64 = field
                 .trim()
@@ -402,16 +508,20 @@ pub fn read_trace(path: impl AsRef<Path>) -> Result<Trace, OutputError> {
                 .map_err(|_| fmt(lineno, format!("not a number: {field:?}")))?;
             vals.push(v);
         }
-        if vals.len() != 1 + 3 * cells {
+        if vals.len() != width {
             return Err(fmt(
                 lineno,
-                format!("{} fields, expected {}", vals.len(), 1 + 3 * cells),
+                format!("{} fields, expected {width}", vals.len()),
             ));
         }
         tr.t.push(vals[0]);
         let mut pos = Vec::with_capacity(cells);
         let mut th = Vec::with_capacity(cells);
-        for c in vals[1..].chunks_exact(3) {
+        let (cell_vals, sample_vals) = vals[1..].split_at(3 * cells);
+        if !tr.sample_columns.is_empty() {
+            tr.sample_values.push(sample_vals.to_vec());
+        }
+        for c in cell_vals.chunks_exact(3) {
             pos.push([c[0], c[1]]);
             th.push(c[2]);
         }
@@ -430,23 +540,36 @@ pub(crate) fn check_trace(
     rows: u64,
     limit: u64,
 ) -> Result<u64, TooLarge> {
-    check_trace_file(TraceFormat::Csv, TraceCells::all(cells), every, rows, limit)
+    check_trace_file(
+        TraceFormat::Csv,
+        TraceCells::all(cells),
+        &[],
+        every,
+        rows,
+        limit,
+    )
 }
 
-/// [`check_trace`] for a trace of `format` recording `cells`.
+/// [`check_trace`] for a trace of `format` recording `cells`, then
+/// `sample_columns`.
 pub(crate) fn check_trace_file(
     format: TraceFormat,
     cells: TraceCells,
+    sample_columns: &[String],
     every: f64,
     rows: u64,
     limit: u64,
 ) -> Result<u64, TooLarge> {
+    let values = TRACE_VALUE_BYTES * sample_columns.len() as u64;
     let (header, row) = match format {
         TraceFormat::Csv => (
-            header_of(cells).len() as u64,
-            trace_row_bytes(cells.recorded()),
+            header_with(cells, sample_columns).len() as u64,
+            trace_row_bytes(cells.recorded()) + values,
         ),
-        TraceFormat::Parquet => parquet_trace_bytes(cells.recorded()),
+        TraceFormat::Parquet => {
+            let (file, sample) = parquet_trace_bytes(cells.recorded());
+            (file, sample + values)
+        }
     };
     let fit = limit.saturating_sub(header) / row;
     let remedy = if fit == 0 {

@@ -29,28 +29,38 @@ impl TraceFile {
         }
     }
 
-    /// Creates `path` for `format`, recording `cells`, held to `limit` bytes.
+    /// Creates `path` for `format`, recording `cells` and then
+    /// `sample_columns`, held to `limit` bytes.
     pub(crate) fn create(
         path: &std::path::Path,
         format: TraceFormat,
         cells: TraceCells,
+        sample_columns: &[String],
         limit: u64,
     ) -> io::Result<Self> {
         Ok(match format {
-            TraceFormat::Csv => {
-                TraceFile::Csv(TraceWriter::create_cells(path, cells)?.with_limit(limit))
-            }
+            TraceFormat::Csv => TraceFile::Csv(
+                TraceWriter::create_with_columns(path, cells, sample_columns)?.with_limit(limit),
+            ),
             TraceFormat::Parquet => TraceFile::Parquet(Box::new(
-                ParquetTraceWriter::create(path, cells)?.with_limit(limit),
+                ParquetTraceWriter::create_with_columns(path, cells, sample_columns)?
+                    .with_limit(limit),
             )),
         })
     }
 
-    /// Appends one sample of the whole ring; see [`TraceWriter::push`].
-    pub fn push(&mut self, t: f64, positions: &[[f64; 2]], thetas: &[f64]) -> io::Result<()> {
+    /// Appends one sample of the whole ring and its sample columns'
+    /// `values`; see [`TraceWriter::push_with`].
+    pub fn push(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        thetas: &[f64],
+        values: &[f64],
+    ) -> io::Result<()> {
         match self {
-            TraceFile::Csv(w) => w.push(t, positions, thetas),
-            TraceFile::Parquet(w) => w.push(t, positions, thetas),
+            TraceFile::Csv(w) => w.push_with(t, positions, thetas, values),
+            TraceFile::Parquet(w) => w.push_with(t, positions, thetas, values),
         }
     }
 

@@ -13,6 +13,10 @@
 //! | `y`     | double | m    | world position, y up                   |
 //! | `theta` | double | rad  | joint angle, counter-clockwise positive|
 //!
+//! A run in a world with obstacles adds its sample columns after these
+//! (`contacts`, `normal_force_n`, ..., docs/environment.md), doubles set on
+//! each sample's cell-0 row and null on the others.
+//!
 //! Rows come sample by sample, cells in increasing order; the values are
 //! the `f64`s `trace.csv` prints, bit for bit. Row groups hold whole
 //! samples, about [`ROW_GROUP_ROWS`] rows each, compressed with Snappy;
@@ -38,7 +42,7 @@ use parquet::file::properties::WriterProperties;
 
 use super::budget::{PARQUET_CELL_ROW_BYTES, PARQUET_FILE_BYTES, PARQUET_ROW_GROUP_BYTES};
 use super::error::OutputError;
-use super::trace::{check_sample, Trace, TraceCells};
+use super::trace::{check_sample, check_values, Trace, TraceCells};
 
 /// The first and last four bytes of every Parquet file.
 pub const PARQUET_MAGIC: &[u8; 4] = b"PAR1";
@@ -61,15 +65,21 @@ pub(crate) fn samples_per_group(recorded: usize) -> usize {
     (ROW_GROUP_ROWS / recorded.max(1)).max(1)
 }
 
-fn schema() -> SchemaRef {
+fn schema(sample_columns: &[String]) -> SchemaRef {
     let f = |name: &str, ty: DataType| Field::new(name, ty, false);
-    Arc::new(Schema::new(vec![
+    let mut fields = vec![
         f(COLUMNS[0], DataType::Float64),
         f(COLUMNS[1], DataType::UInt32),
         f(COLUMNS[2], DataType::Float64),
         f(COLUMNS[3], DataType::Float64),
         f(COLUMNS[4], DataType::Float64),
-    ]))
+    ];
+    fields.extend(
+        sample_columns
+            .iter()
+            .map(|c| Field::new(c, DataType::Float64, true)),
+    );
+    Arc::new(Schema::new(fields))
 }
 
 /// One row group being filled.
@@ -80,16 +90,21 @@ struct Columns {
     x: Vec<f64>,
     y: Vec<f64>,
     theta: Vec<f64>,
+    /// One column per sample column, a value on each sample's first row.
+    samples: Vec<Vec<Option<f64>>>,
 }
 
 impl Columns {
-    fn with_capacity(rows: usize) -> Self {
+    fn with_capacity(rows: usize, sample_columns: usize) -> Self {
         Columns {
             t: Vec::with_capacity(rows),
             cell: Vec::with_capacity(rows),
             x: Vec::with_capacity(rows),
             y: Vec::with_capacity(rows),
             theta: Vec::with_capacity(rows),
+            samples: (0..sample_columns)
+                .map(|_| Vec::with_capacity(rows))
+                .collect(),
         }
     }
 }
@@ -113,7 +128,16 @@ pub struct ParquetTraceWriter<W: Write + Send = File> {
 impl ParquetTraceWriter<File> {
     /// Creates (truncates) `path` for a trace of `cells`.
     pub fn create(path: impl AsRef<Path>, cells: TraceCells) -> io::Result<Self> {
-        ParquetTraceWriter::new(File::create(path)?, cells)
+        Self::create_with_columns(path, cells, &[])
+    }
+
+    /// As [`create`](Self::create), with `sample_columns` after the cells.
+    pub fn create_with_columns(
+        path: impl AsRef<Path>,
+        cells: TraceCells,
+        sample_columns: &[String],
+    ) -> io::Result<Self> {
+        ParquetTraceWriter::with_columns(File::create(path)?, cells, sample_columns)
     }
 }
 
@@ -121,6 +145,12 @@ impl<W: Write + Send> ParquetTraceWriter<W> {
     /// Wraps `out` for a trace of `cells`; nothing is written before the
     /// first row group but the magic.
     pub fn new(out: W, cells: TraceCells) -> io::Result<Self> {
+        Self::with_columns(out, cells, &[])
+    }
+
+    /// As [`new`](Self::new), with `sample_columns` after the cells: one
+    /// double each per sample (see [`push_with`](Self::push_with)).
+    pub fn with_columns(out: W, cells: TraceCells, sample_columns: &[String]) -> io::Result<Self> {
         let ids = cells
             .ids()
             .map(|i| u32::try_from(i).map_err(|_| io::Error::other("cell index above 2^32")))
@@ -135,13 +165,13 @@ impl<W: Write + Send> ParquetTraceWriter<W> {
                 meta("loopy.cell_stride", cells.stride()),
             ]))
             .build();
-        let schema = schema();
+        let schema = schema(sample_columns);
         let writer = ArrowWriter::try_new(out, schema.clone(), Some(props)).map_err(io_error)?;
         Ok(ParquetTraceWriter {
             writer,
             schema,
             cells,
-            group: Columns::with_capacity(per_group * ids.len()),
+            group: Columns::with_capacity(per_group * ids.len(), sample_columns.len()),
             ids,
             buffered: 0,
             per_group,
@@ -185,7 +215,20 @@ impl<W: Write + Send> ParquetTraceWriter<W> {
     /// Appends one sample, as [`TraceWriter::push`](super::TraceWriter::push):
     /// both slices have the ring's cells, of which the recorded ones are kept.
     pub fn push(&mut self, t: f64, positions: &[[f64; 2]], thetas: &[f64]) -> io::Result<()> {
+        self.push_with(t, positions, thetas, &[])
+    }
+
+    /// [`push`](Self::push) with the sample's `values`, one per sample
+    /// column, else `InvalidInput` and nothing is written.
+    pub fn push_with(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        thetas: &[f64],
+        values: &[f64],
+    ) -> io::Result<()> {
         check_sample(self.cells.ring(), positions, thetas)?;
+        check_values(self.group.samples.len(), values)?;
         if self.stopped_at.is_some() || self.limit.is_some_and(|l| self.projected_bytes() > l) {
             self.stopped_at.get_or_insert(t);
             return Ok(());
@@ -196,6 +239,10 @@ impl<W: Write + Send> ParquetTraceWriter<W> {
             self.group.x.push(positions[i][0]);
             self.group.y.push(positions[i][1]);
             self.group.theta.push(thetas[i]);
+            let first = id == self.ids[0];
+            for (col, &v) in self.group.samples.iter_mut().zip(values) {
+                col.push(first.then_some(v));
+            }
         }
         self.buffered += 1;
         self.rows += 1;
@@ -211,18 +258,21 @@ impl<W: Write + Send> ParquetTraceWriter<W> {
             return Ok(());
         }
         let rows = self.buffered * self.ids.len();
-        let g = std::mem::replace(&mut self.group, Columns::with_capacity(rows));
-        let batch = RecordBatch::try_new(
-            self.schema.clone(),
-            vec![
-                Arc::new(Float64Array::from(g.t)),
-                Arc::new(UInt32Array::from(g.cell)),
-                Arc::new(Float64Array::from(g.x)),
-                Arc::new(Float64Array::from(g.y)),
-                Arc::new(Float64Array::from(g.theta)),
-            ],
-        )
-        .map_err(io::Error::other)?;
+        let open = Columns::with_capacity(rows, self.group.samples.len());
+        let g = std::mem::replace(&mut self.group, open);
+        let mut columns: Vec<Arc<dyn Array>> = vec![
+            Arc::new(Float64Array::from(g.t)),
+            Arc::new(UInt32Array::from(g.cell)),
+            Arc::new(Float64Array::from(g.x)),
+            Arc::new(Float64Array::from(g.y)),
+            Arc::new(Float64Array::from(g.theta)),
+        ];
+        columns.extend(
+            g.samples
+                .into_iter()
+                .map(|c| Arc::new(Float64Array::from(c)) as Arc<dyn Array>),
+        );
+        let batch = RecordBatch::try_new(self.schema.clone(), columns).map_err(io::Error::other)?;
         self.writer.write(&batch).map_err(io_error)?;
         self.writer.flush().map_err(io_error)?;
         self.buffered = 0;
@@ -303,9 +353,10 @@ fn decode(f: File) -> Result<Trace, Decode> {
              (thin it with --trace-every or --trace-cells)"
         )));
     }
-    check_schema(builder.schema())?;
+    let sample_columns = check_schema(builder.schema())?;
     let reader = builder.with_batch_size(READ_BATCH_ROWS).build()?;
     let mut acc = Samples::default();
+    acc.trace.sample_columns = sample_columns;
     for batch in reader {
         acc.add(&batch.map_err(|e| Decode::Parquet(e.into()))?)?;
         if acc.row > declared {
@@ -317,15 +368,16 @@ fn decode(f: File) -> Result<Trace, Decode> {
     acc.finish()
 }
 
-/// Five columns of the names and types [`ParquetTraceWriter`] writes.
-fn check_schema(schema: &Schema) -> Result<(), Decode> {
+/// The five columns of the names and types [`ParquetTraceWriter`] writes,
+/// then any sample columns (doubles, each name once): their names.
+fn check_schema(schema: &Schema) -> Result<Vec<String>, Decode> {
     let want = schema_types();
     let got: Vec<(String, DataType)> = schema
         .fields()
         .iter()
         .map(|f| (f.name().clone(), f.data_type().clone()))
         .collect();
-    if got.len() != want.len() || got.iter().zip(&want).any(|(g, w)| g.0 != w.0 || g.1 != w.1) {
+    if got.len() < want.len() || got.iter().zip(&want).any(|(g, w)| g.0 != w.0 || g.1 != w.1) {
         let show = |c: &[(String, DataType)]| {
             c.iter()
                 .map(|(n, t)| format!("{n}: {t}"))
@@ -342,11 +394,22 @@ fn check_schema(schema: &Schema) -> Result<(), Decode> {
             show(&want)
         )));
     }
-    Ok(())
+    let extra = &got[want.len()..];
+    for (k, (name, ty)) in extra.iter().enumerate() {
+        if *ty != DataType::Float64 || COLUMNS.contains(&name.as_str()) {
+            return Err(Decode::Layout(format!(
+                "sample column {name}: {ty}, expected a double of a name of its own"
+            )));
+        }
+        if extra[..k].iter().any(|(n, _)| n == name) {
+            return Err(Decode::Layout(format!("sample column {name} is repeated")));
+        }
+    }
+    Ok(extra.iter().map(|(n, _)| n.clone()).collect())
 }
 
 fn schema_types() -> Vec<(&'static str, DataType)> {
-    schema()
+    schema(&[])
         .fields()
         .iter()
         .zip(COLUMNS)
@@ -380,7 +443,7 @@ impl Samples {
             .as_any()
             .downcast_ref::<UInt32Array>()
             .ok_or_else(|| Decode::Layout("column cell is not uint32".into()))?;
-        for (i, c) in batch.columns().iter().enumerate() {
+        for (i, c) in batch.columns().iter().enumerate().take(COLUMNS.len()) {
             if c.null_count() > 0 {
                 return Err(Decode::Layout(format!(
                     "column {} has {} missing values",
@@ -389,14 +452,34 @@ impl Samples {
                 )));
             }
         }
+        let samples = (COLUMNS.len()..batch.num_columns())
+            .map(|i| {
+                col(i)
+                    .as_any()
+                    .downcast_ref::<Float64Array>()
+                    .ok_or_else(|| {
+                        Decode::Layout(format!(
+                            "column {} is not double",
+                            batch.schema().field(i).name()
+                        ))
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         for r in 0..batch.num_rows() {
             self.row += 1;
-            self.push(
-                t.value(r),
-                cell.value(r) as usize,
-                [x.value(r), y.value(r)],
-                theta.value(r),
-            )?;
+            let c = cell.value(r) as usize;
+            self.push(t.value(r), c, [x.value(r), y.value(r)], theta.value(r))?;
+            if c == 0 && !samples.is_empty() {
+                let mut values = Vec::with_capacity(samples.len());
+                for (k, s) in samples.iter().enumerate() {
+                    if s.is_null(r) {
+                        let name = &self.trace.sample_columns[k];
+                        return Err(self.bad(format!("{name} is missing at cell 0")));
+                    }
+                    values.push(s.value(r));
+                }
+                self.trace.sample_values.push(values);
+            }
         }
         Ok(())
     }

@@ -46,6 +46,74 @@ fn parquet_holds_the_numbers_of_the_csv_to_the_bit() {
 }
 
 #[test]
+fn sample_columns_follow_the_cells_in_both_formats() {
+    let dir = tmpdir("pq-columns");
+    let cells = TraceCells::every(36, 5).unwrap();
+    let names: Vec<String> = ["contacts", "normal_force_n", "obstacle0_x"]
+        .map(String::from)
+        .to_vec();
+    let (csv, pq) = (dir.join("trace.csv"), dir.join("trace.parquet"));
+    let mut a = TraceWriter::create_with_columns(&csv, cells, &names).unwrap();
+    let mut b = ParquetTraceWriter::create_with_columns(&pq, cells, &names).unwrap();
+    for k in 0..20 {
+        let (t, p, th) = sample(36, k);
+        let v = [(k % 3) as f64, 0.1 * k as f64 + 1e-13, 0.7];
+        a.push_with(t, &p, &th, &v).unwrap();
+        b.push_with(t, &p, &th, &v).unwrap();
+    }
+    let (t, p, th) = sample(36, 20);
+    let short = a.push_with(t, &p, &th, &[1.0]).unwrap_err();
+    assert_eq!(short.kind(), io::ErrorKind::InvalidInput);
+    assert!(b.push(t, &p, &th).is_err(), "a sample without its values");
+    a.finish().unwrap();
+    b.finish().unwrap();
+    let head = std::fs::read_to_string(&csv).unwrap();
+    assert!(head.starts_with("t,x0,y0,theta0,x5,"));
+    assert!(head
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",theta35,contacts,normal_force_n,obstacle0_x"));
+    let (c, q) = (read_trace(&csv).unwrap(), read_parquet_trace(&pq).unwrap());
+    assert_eq!(c.cell_ids, [0, 5, 10, 15, 20, 25, 30, 35]);
+    assert_eq!(c.sample_columns, names);
+    assert_eq!(c.sample_values.len(), 20);
+    assert_eq!(c.sample_values[7], [1.0, 0.1 * 7.0 + 1e-13, 0.7]);
+    assert_eq!(c, q);
+    // Values sit on each sample's cell-0 row, null on the others.
+    let rows = ParquetRecordBatchReaderBuilder::try_new(File::open(&pq).unwrap())
+        .unwrap()
+        .build()
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    assert_eq!(rows.num_columns(), 8);
+    assert_eq!(rows.column(5).null_count(), 20 * 7);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_header_with_a_broken_cell_or_a_repeated_column_is_refused() {
+    let dir = tmpdir("csv-columns");
+    for (tag, head) in [
+        ("half", "t,x0,y0,theta0,x1,y1\n"),
+        ("twice", "t,x0,y0,theta0,contacts,contacts\n"),
+        ("empty", "t,x0,y0,theta0,,contacts\n"),
+    ] {
+        let p = dir.join(format!("{tag}.csv"));
+        std::fs::write(&p, head).unwrap();
+        let e = read_trace(&p).unwrap_err().to_string();
+        assert!(e.contains(":1"), "{tag}: {e}");
+    }
+    let p = dir.join("short.csv");
+    std::fs::write(&p, "t,x0,y0,theta0,contacts\n0,1,2,3\n").unwrap();
+    let e = read_trace(&p).unwrap_err().to_string();
+    assert!(e.contains("4 fields, expected 5"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn a_cell_stride_keeps_every_kth_cell_in_both_formats() {
     let dir = tmpdir("pq-stride");
     let cells = TraceCells::every(36, 5).unwrap();

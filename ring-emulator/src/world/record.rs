@@ -1,9 +1,8 @@
-//! What a run in a world records: `summary.json`'s `world` block, and
-//! `world.csv`, one row per trace row: the contacts, their forces, the
-//! deepest penetration and every obstacle's pose.
+//! What a run in a world records: `summary.json`'s `world` block, and the
+//! trace's sample columns: the contacts, their forces, the deepest
+//! penetration and every obstacle's pose, at every trace row.
 
 use std::collections::BTreeSet;
-use std::fmt::Write as _;
 
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
@@ -14,6 +13,17 @@ use crate::body::Body;
 pub const WORLD_MODEL: &str = "contacts, patches and slope in the compliant model \
     (stiff servos: the compliant model without a torque limit); contact impulses by \
     projected Gauss-Seidel on the contacts' Delassus matrix";
+
+/// The trace's first sample columns in a world: contacts (a count),
+/// normal and tangential force summed over the contacts (N), the peak
+/// force at one contact (N), the deepest penetration (m).
+pub const SAMPLE_COLUMNS: [&str; 5] = [
+    "contacts",
+    "normal_force_n",
+    "tangent_force_n",
+    "peak_force_n",
+    "penetration_m",
+];
 
 /// |omega_ce| above this is a ring that still turns, rad/s.
 pub const TURNING: f64 = 1e-3;
@@ -135,22 +145,25 @@ impl WorldRecorder {
         }
     }
 
-    /// The header of `world.csv` for `body`'s world.
-    pub fn csv_header(body: &Body) -> String {
-        let mut h =
-            String::from("t,contacts,normal_force_n,tangent_force_n,peak_force_n,penetration_m");
-        let k = body.world().map_or(0, |w| w.poses().len());
-        for i in 0..k {
-            let _ = write!(h, ",obstacle{i}_x,obstacle{i}_y,obstacle{i}_turn");
+    /// The trace's sample columns for `body`'s world (none without one):
+    /// the contacts, their summed normal and tangential forces, the peak
+    /// force at one contact, the deepest penetration, then each obstacle's
+    /// pose.
+    pub fn sample_columns(body: &Body) -> Vec<String> {
+        let Some(w) = body.world() else {
+            return Vec::new();
+        };
+        let mut c: Vec<String> = SAMPLE_COLUMNS.iter().map(|c| c.to_string()).collect();
+        for i in 0..w.poses().len() {
+            c.extend(["x", "y", "turn"].map(|q| format!("obstacle{i}_{q}")));
         }
-        h.push('\n');
-        h
+        c
     }
 
-    /// One `world.csv` row at `t`.
-    pub fn csv_row(t: f64, body: &Body) -> String {
-        let mut r = String::new();
-        let Some(w) = body.world() else { return r };
+    /// Appends the values of [`sample_columns`](Self::sample_columns) now
+    /// to `out`.
+    pub fn push_sample_values(body: &Body, out: &mut Vec<f64>) {
+        let Some(w) = body.world() else { return };
         let f = w.contact_forces();
         let (mut n, mut tg, mut peak, mut pen) = (0.0, 0.0, 0.0f64, 0.0f64);
         for c in f {
@@ -159,12 +172,10 @@ impl WorldRecorder {
             peak = peak.max((c.normal * c.normal + c.tangent * c.tangent).sqrt());
             pen = pen.max(c.at.map_or(0.0, |a| -a.gap));
         }
-        let _ = write!(r, "{t},{},{n},{tg},{peak},{pen}", f.len());
+        out.extend([f.len() as f64, n, tg, peak, pen]);
         for p in w.poses() {
-            let _ = write!(r, ",{},{},{}", p[0], p[1], p[2]);
+            out.extend(p);
         }
-        r.push('\n');
-        r
     }
 
     /// The `world` block at the end of the run; `omega_ce` the summary's.
