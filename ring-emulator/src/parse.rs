@@ -17,6 +17,7 @@ use cell_firmware::{ParamError, Params, Preset};
 use crate::jobs::experiment::morphospace::{Shard, ShardError};
 use crate::jobs::experiment::Kind;
 use crate::jobs::MAX_SECONDS;
+use crate::sim::bus::{CELLS_PER_BUS, HARDWARE_CELLS_MAX, MAX_HARDWARE_BUSES};
 use crate::sim::qemu::QemuBoard;
 
 /// A command-line value that does not parse, and why.
@@ -67,9 +68,9 @@ pub enum ArgError {
     /// Not a cell ID.
     #[error("{0:?} is not a cell ID (a whole number from 0 to {max})", max = CELLS_MAX - 1)]
     NotAnId(String),
-    /// Not a servo ID on a Dynamixel bus.
-    #[error("{0} is not a servo ID on a Dynamixel bus (a whole number from 0 to {max})", max = DYNAMIXEL_IDS - 1)]
-    NotABusId(u32),
+    /// Not a servo of a hardware ring.
+    #[error("{0} is not a servo of a hardware ring (a whole number from 0 to {max}: {buses} buses of {DYNAMIXEL_IDS})", max = HARDWARE_CELLS_MAX - 1, buses = MAX_HARDWARE_BUSES)]
+    NotAServo(u32),
     /// An empty entry in an ID list, e.g. `,` or `1,,2`.
     #[error("{0:?} has an empty entry; list cell IDs like 0,5,9, or give \"\" for none")]
     EmptyId(String),
@@ -250,11 +251,14 @@ pub(crate) fn parse_cells(s: &str) -> Result<u32, ArgError> {
     parse_whole("--cells", bound, s).map_err(|e| e.because(limit.why()))
 }
 
-/// Parses the `--cells` of a command that drives one Dynamixel bus:
-/// 3 to [`DYNAMIXEL_IDS`] servos.
+/// Parses the `--cells` of a command that drives servos (`serve-bus`):
+/// 3 to [`HARDWARE_CELLS_MAX`]; above [`DYNAMIXEL_IDS`] only over several
+/// buses (`--cells-per-bus`, checked with it).
 pub(crate) fn parse_bus_cells(s: &str) -> Result<u16, ArgError> {
-    let bound = Bound::whole(i128::from(CELLS_MIN), i128::from(DYNAMIXEL_IDS));
-    parse_whole("--cells", bound, s).map_err(|e| e.because("a Dynamixel bus has IDs 0..=252"))
+    let bound = Bound::whole(i128::from(CELLS_MIN), i128::from(HARDWARE_CELLS_MAX));
+    parse_whole("--cells", bound, s).map_err(|e| {
+        e.because("at most 16 Dynamixel buses of IDs 0..=252; above 253 give --cells-per-bus")
+    })
 }
 
 /// One `--param key=value` override.
@@ -372,16 +376,22 @@ pub(crate) fn parse_ids(s: &str) -> Result<Vec<u32>, ArgError> {
     Ok(ids)
 }
 
-/// Parses a list of servo IDs on one Dynamixel bus, as [`parse_ids`] but
-/// each below [`DYNAMIXEL_IDS`].
+/// Parses `--cells-per-bus`, naming the Dynamixel bound.
+pub(crate) fn parse_cells_per_bus(s: &str) -> Result<u16, ArgError> {
+    parse_whole("--cells-per-bus", CELLS_PER_BUS, s)
+        .map_err(|e| e.because("a Dynamixel bus has the servo IDs 0..252"))
+}
+
+/// Parses a list of the servos of a hardware ring (their cell indices, the
+/// IDs on one bus), as [`parse_ids`] but each below [`HARDWARE_CELLS_MAX`].
 pub(crate) fn parse_bus_ids(s: &str) -> Result<Vec<u16>, ArgError> {
     parse_ids(s)?
         .into_iter()
         .map(|id| {
             u16::try_from(id)
                 .ok()
-                .filter(|&i| u32::from(i) < DYNAMIXEL_IDS)
-                .ok_or(ArgError::NotABusId(id))
+                .filter(|&i| u32::from(i) < HARDWARE_CELLS_MAX)
+                .ok_or(ArgError::NotAServo(id))
         })
         .collect()
 }
@@ -521,10 +531,10 @@ mod tests {
         assert_eq!(parse_cells("1000000").unwrap(), 1_000_000);
         assert_eq!(parse_cells("16777215").unwrap(), 16_777_215);
         assert!(parse_cells("16777216").is_err());
-        assert!(parse_bus_cells("253").is_ok());
-        let bus = parse_bus_cells("254").unwrap_err().to_string();
+        assert!(parse_bus_cells("4048").is_ok());
+        let bus = parse_bus_cells("4049").unwrap_err().to_string();
         assert!(
-            bus.contains("from 3 to 253") && bus.contains("Dynamixel"),
+            bus.contains("from 3 to 4048") && bus.contains("--cells-per-bus"),
             "{bus}"
         );
         let p = build_params(

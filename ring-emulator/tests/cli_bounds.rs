@@ -212,8 +212,21 @@ fn serve_bus_and_drive_refuse_bad_values_before_touching_a_port() {
     let serve: &[(&[&str], &str)] = &[
         (
             &["--cells", "-5"],
-            "--cells must be a whole number from 3 to 253, got -5 (a Dynamixel bus has IDs 0..=252)",
+            "--cells must be a whole number from 3 to 4048, got -5 (at most 16 Dynamixel buses of IDs 0..=252; above 253 give --cells-per-bus)",
         ),
+        (
+            &["--cells", "254"],
+            "--cells must be 3 to 253 servos on one ID space (Dynamixel IDs 0..252); more over several buses with --cells-per-bus, got 254",
+        ),
+        (
+            &["--cells", "300", "--cells-per-bus", "0"],
+            "--cells-per-bus must be a whole number from 1 to 253, got 0",
+        ),
+        (
+            &["--cells", "300", "--cells-per-bus", "10"],
+            "--cells must be on at most 16 buses of --cells-per-bus servos, got 300",
+        ),
+        (&["--split", "--cells-per-bus", "18"], "cannot be used with"),
         (
             &["--return-delay-us", "600"],
             "--return-delay-us must be a whole number from 0 to 508, got 600",
@@ -235,7 +248,15 @@ fn serve_bus_and_drive_refuse_bad_values_before_touching_a_port() {
             "--baud must be a whole number from 9600 to 10500000, got -1",
         ),
         (&["--cells", "-5"], CELLS),
-        (&["--cells", "254"], "254 cells: Dynamixel IDs run 0..252"),
+        (
+            &["--cells", "254"],
+            "254 cells: one ID space holds 253 servos (Dynamixel IDs 0..252); --cells-per-bus spreads up to 4048 over 16 buses, a --port each",
+        ),
+        (
+            &["--cells", "300", "--cells-per-bus", "150"],
+            "300 cells at --cells-per-bus 150 make 2 buses: give a --port for each (got 1; at most 16 buses)",
+        ),
+        (&["--cells-per-bus", "300"], "--cells-per-bus must be a whole number from 1 to 253, got 300"),
         (&["--seconds", "-1"], "--seconds must be"),
         (&["--prerun", "-1"], "--prerun must be"),
         (

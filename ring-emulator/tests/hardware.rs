@@ -134,7 +134,7 @@ fn split_robot_works_over_two_ports() {
     let moved = (0..36u8)
         .filter(|&id| {
             server
-                .with_device(id, |d| {
+                .with_device(usize::from(id), |d| {
                     assert!(d.torque_enabled(), "servo {id}");
                     d.present_position() != circle
                 })
@@ -142,6 +142,45 @@ fn split_robot_works_over_two_ports() {
         })
         .count();
     assert!(moved >= 30, "{moved}");
+    server.stop().unwrap();
+}
+
+/// A ring larger than one bus's IDs: 300 servos on two buses of 150, each
+/// with the IDs 0..149, served on two pseudo-terminals and driven over both.
+#[test]
+fn a_ring_of_300_servos_runs_over_two_buses_each_with_its_own_ids() {
+    let n = 300;
+    let mut c = ServeConfig::new(n);
+    c.cells_per_bus = Some(150);
+    c.time_scale = SCALE;
+    let server = ServeBus::start(c).expect("serve-bus starts");
+    let ports = server.paths().to_vec();
+    assert_eq!(ports.len(), 2);
+    let mut cfg = drive_cfg(&ports, 5.0, None);
+    cfg.params = Preset::Calibrated3Lobes.params(u32::from(n));
+    cfg.cells_per_bus = Some(150);
+    cfg.fail = vec![7, 160];
+    let o = drive(&cfg, &Stop::default()).expect("drive runs");
+    let h = &o.stats;
+    let ids: Vec<u8> = (0..150).collect();
+    assert_eq!(h.ids_per_port, vec![ids.clone(), ids]);
+    assert_eq!(h.first_cell_per_port, vec![0, 150]);
+    assert!(h.cycles_with_missing * 5 <= h.cycles, "{h:?}");
+    assert_eq!(o.summary.cells, u32::from(n));
+    // Cell 160 is ID 10 on the second bus: its torque is off; ID 10 on
+    // the first bus (cell 10) is driven. Both buses' goals arrived.
+    let torque = |cell: usize| server.with_device(cell, |d| d.torque_enabled()).unwrap();
+    assert!(!torque(7) && !torque(160));
+    assert!(torque(10) && torque(150) && torque(299));
+    let circle = power_on_ticks(n);
+    let moved = (0..usize::from(n))
+        .filter(|&cell| {
+            server
+                .with_device(cell, |d| d.present_position() != circle)
+                .unwrap()
+        })
+        .count();
+    assert!(moved >= 280, "{moved}");
     server.stop().unwrap();
 }
 
@@ -367,7 +406,7 @@ fn scheduled_steps_change_parameters_and_fail_servos_live() {
     assert!((h.applied_steps[0].0 - 4.0).abs() < 0.01, "{h:?}");
     assert_eq!(h.failed_servos, vec![3, 4]);
     assert_eq!(o.summary.params["v"], 2.0);
-    for id in 0..36u8 {
+    for id in 0..36usize {
         let on = server.with_device(id, |d| d.torque_enabled()).unwrap();
         assert_eq!(on, !(3..=4).contains(&id), "servo {id}");
     }
@@ -477,7 +516,7 @@ fn ctrl_c_stops_the_binary_safely_and_writes_the_results() {
         .filter_map(|e| e.ok())
         .any(|e| e.file_name().to_string_lossy().ends_with(".partial"));
     assert!(!partial, "a .partial file was left");
-    for id in 0..36u8 {
+    for id in 0..36usize {
         assert!(
             !server.with_device(id, |d| d.torque_enabled()).unwrap(),
             "{id}"

@@ -126,13 +126,13 @@ fn every_subcommand_keeps_its_flags() {
         ("presets", "--help"),
         (
             "serve-bus",
-            "--cells --split --return-delay-us --time-scale --wall-seconds --unplug-at \
+            "--cells --split --cells-per-bus --return-delay-us --time-scale --wall-seconds --unplug-at \
              --unplug-for --servo --friction --no-fast-read --out --trace-every --max-output-mb \
              --help",
         ),
         (
             "drive",
-            "--port --baud --cells --preset --param --seconds --prerun --noise --seed --fail \
+            "--port --cells-per-bus --baud --cells --preset --param --seconds --prerun --noise --seed --fail \
              --step --experiment --step-seconds --warmup --ramp --cycle-ms --profile-velocity \
              --joint-limit --on-stop --read --margin-us --retries --time-scale --out --trace-every \
              --max-output-mb --help",

@@ -30,9 +30,10 @@ use crate::output::paths::{check_outputs, Output};
 use crate::output::trace::check_trace;
 use crate::output::OutputError;
 use crate::parse::{
-    duration, parse_bus_cells, parse_bus_id_list, parse_kind, real, real32, seconds, whole,
-    BusIdList, PROBABILITY, SEED,
+    duration, parse_bus_cells, parse_bus_id_list, parse_cells_per_bus, parse_kind, real, real32,
+    seconds, whole, BusIdList, PROBABILITY, SEED,
 };
+use crate::sim::bus::HARDWARE_CELLS_MAX;
 use cell_firmware::Bound;
 
 /// Robot seconds per wall second, for `serve-bus` and `drive` alike.
@@ -42,12 +43,16 @@ const TIME_SCALE: Bound<f64> = Bound::<f64>::positive_to(MAX_TIME_SCALE);
 #[derive(Args, Debug)]
 #[command(after_help = HARDWARE_STOP_HELP)]
 pub(crate) struct ServeBusArgs {
-    /// Number of servos (IDs 0..N-1), 3 to 253.
+    /// Number of servos, 3 to 253 on one ID space (IDs 0..N-1), up to 4048 with --cells-per-bus.
     #[arg(long, default_value_t = 36, allow_negative_numbers = true, value_parser = parse_bus_cells)]
     pub cells: u16,
     /// Two pseudo-terminals, IDs 0..N/2-1 and N/2..N-1 (0-17 and 18-35), as on the lab robot.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "cells_per_bus")]
     pub split: bool,
+    /// Servos per bus, 1 to 253: one pseudo-terminal per bus (at most 16),
+    /// cell i the ID i % K on the bus i / K, as `run --cells-per-bus`.
+    #[arg(long, value_name = "K", allow_negative_numbers = true, value_parser = parse_cells_per_bus)]
+    pub cells_per_bus: Option<u16>,
     /// Return Delay Time of every servo at power-on, us, 0 to 508 (factory: 500).
     #[arg(long, value_name = "US", allow_negative_numbers = true, value_parser = whole::<u32>("--return-delay-us", Bound::whole(0, MAX_RETURN_DELAY_US.into())))]
     pub return_delay_us: Option<u32>,
@@ -86,6 +91,11 @@ pub(crate) struct DriveArgs {
     /// Serial port of the servos (repeat for a second adapter).
     #[arg(long = "port", value_name = "DEV", required = true)]
     pub ports: Vec<String>,
+    /// Servos per bus, 1 to 253, for rings over several buses: a --port per
+    /// bus in order, cell i the ID i % K on the port i / K (without it: one
+    /// ID space of at most 253 servos, cell i the ID i, on any port).
+    #[arg(long, value_name = "K", allow_negative_numbers = true, value_parser = parse_cells_per_bus)]
+    pub cells_per_bus: Option<u16>,
     /// Baud rate the servos are set to, 9600 to 10500000.
     #[arg(long, default_value_t = 4_000_000, allow_negative_numbers = true, value_parser = whole::<u32>("--baud", Bound::whole(BAUD_MIN.into(), BAUD_MAX.into())))]
     pub baud: u32,
@@ -169,6 +179,7 @@ pub(crate) fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError
     check_outputs(&[], out.as_slice())?;
     let mut cfg = ServeConfig::new(a.cells);
     cfg.split = a.split;
+    cfg.cells_per_bus = a.cells_per_bus;
     cfg.return_delay_us = a.return_delay_us;
     cfg.time_scale = a.time_scale;
     cfg.out = a.out.clone();
@@ -190,10 +201,13 @@ pub(crate) fn cmd_serve_bus(a: ServeBusArgs, stop: &Stop) -> Result<(), CliError
         let _ = writeln!(out, "{}", server.paths().join(" "));
         let _ = out.flush();
     }
+    let ids = match a.cells_per_bus {
+        Some(k) => format!("IDs 0..{} on each bus", k.min(a.cells) - 1),
+        None => format!("IDs 0..{}", a.cells - 1),
+    };
     eprintln!(
-        "serving {} XM430-W210 servos (IDs 0..{}) on {}; torque off, ring a circle; Ctrl-C stops",
+        "serving {} XM430-W210 servos ({ids}) on {}; torque off, ring a circle; Ctrl-C stops",
         a.cells,
-        a.cells - 1,
         server.paths().join(" and ")
     );
     let t0 = Instant::now();
@@ -264,13 +278,15 @@ fn rx_summary(rx: &RxStats) -> String {
 pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
     let p = a.model.params(a.experiment)?;
+    let one_id_space = a.cells_per_bus.is_none() && p.cells > DYNAMIXEL_IDS;
     let Some(bus_cells) = u16::try_from(p.cells)
         .ok()
-        .filter(|&n| u32::from(n) <= DYNAMIXEL_IDS)
+        .filter(|&n| u32::from(n) <= HARDWARE_CELLS_MAX && !one_id_space)
     else {
         return Err(DriveError::from(ConfigError::TooManyCells(p.cells)).into());
     };
     let mut cfg = DriveConfig::new(a.ports.clone(), p, a.model.preset.name());
+    cfg.cells_per_bus = a.cells_per_bus;
     cfg.baud = a.baud;
     cfg.seed = a.seed;
     cfg.noise = a.noise;

@@ -17,10 +17,9 @@ use crate::jobs::run::{run, RunSpec, TRACE_DT};
 use crate::jobs::{JobError, Stop};
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::parse::{
-    check_ids, parse_board, parse_cells, parse_id_list, parse_whole, rate, seconds, whole,
-    ArgError, IdList, SEED,
+    check_ids, parse_board, parse_cells, parse_cells_per_bus, parse_id_list, rate, seconds, whole,
+    IdList, SEED,
 };
-use crate::sim::bus::CELLS_PER_BUS;
 use crate::sim::faults::{Fault, FaultError, FaultSchedule};
 use crate::sim::qemu::{build_firmware, qemu_version, QemuBoard};
 use crate::sim::ring::THREADS;
@@ -103,12 +102,6 @@ pub(crate) struct RunArgs {
     /// then moves as in the fidelity run, bit for bit (docs/scaling.md).
     #[arg(long)]
     goal_lag: bool,
-}
-
-/// Parses `--cells-per-bus`, naming the Dynamixel bound.
-fn parse_cells_per_bus(s: &str) -> Result<u16, ArgError> {
-    parse_whole("--cells-per-bus", CELLS_PER_BUS, s)
-        .map_err(|e| e.because("a Dynamixel bus has the servo IDs 0..252"))
 }
 
 /// All cores the machine offers (1 if it does not say).

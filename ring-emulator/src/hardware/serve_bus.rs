@@ -1,5 +1,7 @@
 //! `loopy serve-bus`: the robot's hardware (servos and body mechanics, no
-//! cells) as a Dynamixel Protocol 2.0 bus on one or two pseudo-terminals.
+//! cells) as Dynamixel Protocol 2.0 buses, one pseudo-terminal each: one
+//! bus, two (`split`, the lab robot's two adapters) or as many as
+//! `cells_per_bus` asks for (`sim::bus`).
 //!
 //! Every servo is a `hal_dynamixel::Device` with the XM430-W210 control
 //! table, so whatever the device side implements (PING, READ, WRITE,
@@ -46,6 +48,7 @@ use crate::body::{Body, BodyConfig, BodyError};
 use crate::jobs::guard::{seconds_in_bound, Guard};
 use crate::output::trace::TraceWriter;
 use crate::output::{OutputDir, OutputError};
+use crate::sim::bus::{BusLayout, MAX_HARDWARE_BUSES};
 use crate::sim::servo::{rad_to_ticks_f64, ticks_to_rad_f64, write_present};
 
 /// Most servos on one emulated bus (Dynamixel IDs 0..=252): the ring's
@@ -61,11 +64,15 @@ pub use crate::sim::servo::VELOCITY_UNIT_RAD_S;
 /// How the emulated hardware is set up.
 #[derive(Clone, Debug)]
 pub struct ServeConfig {
-    /// Number of servos (IDs 0..cells-1).
+    /// Number of servos: the ring's cells, in order.
     pub cells: u16,
     /// Two pseudo-terminals: IDs `0..ceil(cells/2)` on the first, the rest
     /// on the second (0-17 and 18-35 for 36 servos, as on the lab robot).
     pub split: bool,
+    /// Servos per bus (`--cells-per-bus`): cell i is ID `i % K` on the
+    /// pseudo-terminal `i / K` (`sim::bus::BusLayout`), up to
+    /// `MAX_HARDWARE_BUSES`. `None`: one ID space, cell i the ID i.
+    pub cells_per_bus: Option<u16>,
     /// Return Delay Time written into every servo at power-on, us (rounded
     /// down to the item's 2 us unit; `None` keeps the factory 500 us).
     pub return_delay_us: Option<u32>,
@@ -97,6 +104,7 @@ impl ServeConfig {
         ServeConfig {
             cells,
             split: false,
+            cells_per_bus: None,
             return_delay_us: None,
             physics_dt: 0.01,
             time_scale: 1.0,
@@ -119,15 +127,52 @@ impl ServeConfig {
         self.trace_steps() as f64 * self.physics_dt
     }
 
+    /// The buses, and each cell's bus and ID.
+    fn layout(&self) -> Result<(usize, Vec<(usize, u8)>), ServeError> {
+        let bad = |what, value: f64, bound| ServeError::OutOfRange { what, value, bound };
+        let n = usize::from(self.cells);
+        let cells = f64::from(self.cells);
+        if n < CELLS_MIN as usize {
+            return Err(bad("--cells", cells, "at least 3 servos (a ring)"));
+        }
+        let Some(per_bus) = self.cells_per_bus else {
+            if n > DYNAMIXEL_IDS as usize {
+                return Err(bad(
+                    "--cells",
+                    cells,
+                    "3 to 253 servos on one ID space (Dynamixel IDs 0..252); \
+                     more over several buses with --cells-per-bus",
+                ));
+            }
+            let first = n.div_ceil(2);
+            let bus = |i: usize| usize::from(self.split && i >= first);
+            // n <= 253, so the index fits an ID.
+            let place = (0..n).map(|i| (bus(i), i as u8)).collect();
+            return Ok((if self.split { 2 } else { 1 }, place));
+        };
+        if self.split {
+            return Err(ServeError::SplitAndCellsPerBus);
+        }
+        let layout = BusLayout::new(n, per_bus).map_err(|_| {
+            bad(
+                "--cells-per-bus",
+                f64::from(per_bus),
+                "1 to 253 servos (the IDs 0..252 of one bus)",
+            )
+        })?;
+        if layout.buses() > MAX_HARDWARE_BUSES {
+            return Err(bad(
+                "--cells",
+                cells,
+                "on at most 16 buses of --cells-per-bus servos",
+            ));
+        }
+        Ok((layout.buses(), (0..n).map(|i| layout.place(i)).collect()))
+    }
+
     fn validate(&self) -> Result<(), ServeError> {
         let bad = |what, value: f64, bound| Err(ServeError::OutOfRange { what, value, bound });
-        if !(CELLS_MIN..=DYNAMIXEL_IDS).contains(&u32::from(self.cells)) {
-            return bad(
-                "--cells",
-                f64::from(self.cells),
-                "3 to 253 servos (Dynamixel IDs 0..252)",
-            );
-        }
+        self.layout()?;
         if let Some(d) = self.return_delay_us {
             if d > u32::from(MAX_RETURN_DELAY_US) {
                 return bad(
@@ -172,6 +217,9 @@ pub enum ServeError {
         /// What it must be.
         bound: &'static str,
     },
+    /// Two layouts of the buses at once.
+    #[error("--split and --cells-per-bus each set the buses: give one")]
+    SplitAndCellsPerBus,
     /// Bad body settings.
     #[error("body")]
     Body(#[source] BodyError),
@@ -289,20 +337,17 @@ impl ServeBus {
     pub fn start(cfg: ServeConfig) -> Result<ServeBus, ServeError> {
         cfg.validate()?;
         let n = usize::from(cfg.cells);
-        let nbus = if cfg.split { 2 } else { 1 };
-        let first = n.div_ceil(2);
+        let (nbus, place) = cfg.layout()?;
         let body = Body::circle(n, cfg.body.clone()).map_err(ServeError::Body)?;
         let mut buses: Vec<Box<DeviceBus<MAX_SERVOS>>> =
             (0..nbus).map(|_| Box::new(DeviceBus::new())).collect();
         let mut joints = Vec::with_capacity(n);
         let ticks = power_on_ticks(cfg.cells);
-        for i in 0..n {
-            let id = i as u8;
-            let b = if cfg.split && i >= first { 1 } else { 0 };
+        for (i, &(b, id)) in place.iter().enumerate() {
             let mut d = Device::new(id, &XM430_W210);
             power_on(&mut d, ticks, cfg.return_delay_us);
             let slot = buses[b].len();
-            // validate() bounds the servos to what one bus holds.
+            // layout() puts at most 253 servos on a bus.
             let _ = buses[b].push(d);
             joints.push(Joint {
                 bus: b,
@@ -383,7 +428,7 @@ impl ServeBus {
         })
     }
 
-    /// Device paths of the pseudo-terminals (one, or two with `split`).
+    /// Device paths of the pseudo-terminals, one per bus in bus order.
     pub fn paths(&self) -> &[String] {
         &self.paths
     }
@@ -425,13 +470,16 @@ impl ServeBus {
         self.shared.lock().rx_stats()
     }
 
-    /// Fault injection: servo `id` detects `errors` (e.g.
+    /// Fault injection: the servo of `cell` detects `errors` (e.g.
     /// [`HardwareErrors::OVERLOAD`]): set in its Hardware Error Status, the
     /// alert bit on every status, torque off if a bit is in Shutdown, until
     /// a client REBOOTs it. False if there is no such servo.
-    pub fn raise_alert(&self, id: u8, errors: HardwareErrors) -> bool {
+    pub fn raise_alert(&self, cell: usize, errors: HardwareErrors) -> bool {
         let mut st = self.shared.lock();
-        match st.buses.iter_mut().find_map(|b| b.device_mut(id)) {
+        let Some(&Joint { bus, slot, .. }) = st.joints.get(cell) else {
+            return false;
+        };
+        match st.buses[bus].devices_mut().get_mut(slot) {
             Some(d) => {
                 d.raise_hardware_error(errors);
                 true
@@ -440,10 +488,12 @@ impl ServeBus {
         }
     }
 
-    /// Read access to servo `id`'s device (e.g. its control table).
-    pub fn with_device<R>(&self, id: u8, f: impl FnOnce(&Device) -> R) -> Option<R> {
+    /// Read access to the device of `cell`'s servo (e.g. its control table;
+    /// on one bus the cell is the ID).
+    pub fn with_device<R>(&self, cell: usize, f: impl FnOnce(&Device) -> R) -> Option<R> {
         let st = self.shared.lock();
-        st.buses.iter().find_map(|b| b.device(id)).map(f)
+        let j = st.joints.get(cell)?;
+        st.buses[j.bus].devices().get(j.slot).map(f)
     }
 
     /// Stops the threads and writes `trace.csv` if asked to.

@@ -133,11 +133,11 @@ pub struct Summary {
     /// all are zero.
     #[serde(default, skip_serializing_if = "BusErrors::is_zero")]
     pub servo_bus: BusErrors,
-    /// Hardware alerts per servo ID (its Hardware Error Status went
-    /// nonzero), apart from `servo_bus`: an alert is no bus error. Omitted
+    /// Hardware alerts per servo by its cell (on one bus, its ID; its
+    /// Hardware Error Status went nonzero), apart from `servo_bus`: an alert is no bus error. Omitted
     /// when no servo raised one.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub servo_alerts: BTreeMap<u8, ServoAlerts>,
+    pub servo_alerts: BTreeMap<u16, ServoAlerts>,
     /// How the cells' chemistry kept its pace (emulated rings only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chemistry: Option<Chemistry>,

@@ -8,13 +8,14 @@
 //! own packet stream: every servo keeps its own line time at the servo
 //! baud, and [`crate::sim::Ring::bus_traffic`] counts each bus's bytes.
 //!
-//! `loopy drive` and `loopy serve-bus` take rings of one bus's IDs (at most
-//! `DYNAMIXEL_IDS` cells): cell i is the servo with ID i, the layout above
-//! at the default `--cells-per-bus`. That one ID space may be wired over
-//! several adapters: `drive` takes a `--port` per adapter and finds each ID
-//! on whichever port answers it (an ID on two ports is refused), and
-//! `serve-bus --split` serves IDs `0..ceil(N/2)` on its first PTY and the
-//! rest on the second.
+//! `loopy drive` and `loopy serve-bus` take the same layout with
+//! `--cells-per-bus K`: one port (an adapter, a pseudo-terminal) per bus,
+//! up to [`MAX_HARDWARE_BUSES`], bus b's IDs `0..K` being cells `b K ..`.
+//! Without it they take one ID space of at most `DYNAMIXEL_IDS` cells, cell
+//! i the servo with ID i, which may be wired over several adapters: `drive`
+//! takes a `--port` per adapter and finds each ID on whichever port answers
+//! it (an ID on two ports is refused), and `serve-bus --split` serves IDs
+//! `0..ceil(N/2)` on its first PTY and the rest on the second.
 
 use std::ops::Range;
 
@@ -23,6 +24,13 @@ use cell_firmware::Bound;
 
 /// The bound of `--cells-per-bus`: 1 to the `DYNAMIXEL_IDS` of a bus.
 pub const CELLS_PER_BUS: Bound<i128> = Bound::whole(1, DYNAMIXEL_IDS as i128);
+
+/// Most buses `serve-bus` and `drive` open: each is a pseudo-terminal or a
+/// USB adapter, and a thread.
+pub const MAX_HARDWARE_BUSES: usize = 16;
+
+/// Most servos of a hardware ring: [`MAX_HARDWARE_BUSES`] full buses.
+pub const HARDWARE_CELLS_MAX: u32 = MAX_HARDWARE_BUSES as u32 * DYNAMIXEL_IDS;
 
 /// Why the cells do not fit on buses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]

@@ -16,19 +16,28 @@ use super::stats::{note_events, DriveStats};
 use crate::jobs::Stop;
 use crate::sim::servo::rad_to_ticks_f64;
 
-/// Scans all ports; every ID 0..N-1 must answer exactly once as an
-/// XM430-W210. Fills in each port's IDs.
-pub(super) fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(), DriveError> {
+/// Scans all ports; every cell 0..N-1 must answer exactly once as an
+/// XM430-W210: on one ID space the ID is the cell, on any port; with
+/// `--cells-per-bus` port k holds bus k, its IDs `0..` the cells from its
+/// `base` on (`cfg.port_cells`). Fills in each port's IDs.
+pub(super) fn scan(
+    ports: &mut [Port],
+    cfg: &DriveConfig,
+    log: &dyn Fn(&str),
+) -> Result<(), DriveError> {
+    let n = cfg.params.cells as usize;
     let mut owner: Vec<Option<usize>> = vec![None; n];
+    let spans = cfg.port_cells();
     for pi in 0..ports.len() {
         let p = &mut ports[pi];
+        let count = spans[pi].len();
         let mut found = [PingInfo::default(); 253];
         let k = p.bus.scan(&mut found).unwrap_or(0);
         let mut infos: Vec<PingInfo> = found[..k].to_vec();
         // Single PINGs for whoever the broadcast missed (collisions on a
-        // real bus, a slow adapter).
-        for id in 0..n as u8 {
-            if !infos.iter().any(|i| i.id == id) && owner[usize::from(id)].is_none() {
+        // real bus, a slow adapter). `count` <= 253: the IDs fit a u8.
+        for id in (0..count).map(|i| i as u8) {
+            if !infos.iter().any(|i| i.id == id) && owner[p.cell(id)].is_none() {
                 if let Ok(i) = p.bus.ping(id) {
                     infos.push(i);
                 }
@@ -36,13 +45,12 @@ pub(super) fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(
         }
         let _ = p.bus.discard_input();
         for i in infos {
-            let id = usize::from(i.id);
-            if id >= n {
+            if usize::from(i.id) >= count {
                 log(&format!(
                     "{}: ignoring servo ID {} (outside 0..{})",
                     p.name,
                     i.id,
-                    n - 1
+                    count - 1
                 ));
                 continue;
             }
@@ -53,7 +61,8 @@ pub(super) fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(
                     model: i.model_number,
                 });
             }
-            match owner[id] {
+            let cell = p.cell(i.id);
+            match owner[cell] {
                 Some(o) if o != pi => {
                     return Err(DriveError::SharedId {
                         id: i.id,
@@ -62,7 +71,7 @@ pub(super) fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(
                     })
                 }
                 Some(_) => {}
-                None => owner[id] = Some(pi),
+                None => owner[cell] = Some(pi),
             }
         }
     }
@@ -77,9 +86,11 @@ pub(super) fn scan(ports: &mut [Port], n: usize, log: &dyn Fn(&str)) -> Result<(
                 .join(", "),
         });
     }
-    for (i, o) in owner.iter().enumerate() {
+    for (cell, o) in owner.iter().enumerate() {
         if let Some(pi) = o {
-            ports[*pi].ids.push(i as u8);
+            let id = cell - ports[*pi].base;
+            // The cells of a port are its base plus an ID below `count`.
+            ports[*pi].ids.push(id as u8);
         }
     }
     Ok(())
@@ -159,7 +170,7 @@ pub(super) fn setup(
             .ids
             .iter()
             .copied()
-            .filter(|id| !cfg.fail.contains(&u16::from(*id)))
+            .filter(|&id| !cfg.fail.contains(&p.cell_u16(id)))
             .collect();
     }
     Ok(())
@@ -179,7 +190,7 @@ pub(super) fn read_start(
                 .ids
                 .iter()
                 .copied()
-                .filter(|&id| present[usize::from(id)].is_none())
+                .filter(|&id| present[port.cell(id)].is_none())
                 .collect();
             if port.first_read(&ids, &mut present) {
                 stats.fast_read_fallback = true;
@@ -217,15 +228,15 @@ pub(super) fn take_over(
             .iter()
             .map(|&id| {
                 let mut k = ServoSupervisor::new(id, keeping);
-                let goal = start[usize::from(id)].clamp(lo, hi);
-                k.assume_up(now, Some(goal), !cfg.fail.contains(&u16::from(id)));
+                let goal = start[port.cell(id)].clamp(lo, hi);
+                k.assume_up(now, Some(goal), !cfg.fail.contains(&port.cell_u16(id)));
                 k
             })
             .collect();
         let rec: Vec<(u8, i32)> = port
             .driven
             .iter()
-            .map(|&id| (id, start[usize::from(id)].clamp(lo, hi)))
+            .map(|&id| (id, start[port.cell(id)].clamp(lo, hi)))
             .collect();
         if !rec.is_empty() {
             port.bus
@@ -237,7 +248,7 @@ pub(super) fn take_over(
                 })?;
         }
     }
-    sync_torque(ports, |id| !cfg.fail.contains(&u16::from(id)))
+    sync_torque(ports, |cell| !cfg.fail.contains(&cell))
 }
 
 /// How drive's supervisors keep a servo: the settings of [`setup`] (position
@@ -292,15 +303,15 @@ pub(super) fn ramp(
     }
 }
 
-/// Torque on or off for some servos during the run (and their goals
-/// written or not from then on).
-pub(super) fn set_torque(ports: &mut [Port], ids: &[u16], on: bool, stats: &mut DriveStats) {
+/// Torque on or off for the servos of some `cells` during the run (and
+/// their goals written or not from then on).
+pub(super) fn set_torque(ports: &mut [Port], cells: &[u16], on: bool, stats: &mut DriveStats) {
     for port in ports.iter_mut() {
         let here: Vec<u8> = port
             .ids
             .iter()
             .copied()
-            .filter(|id| ids.contains(&u16::from(*id)))
+            .filter(|&id| cells.contains(&port.cell_u16(id)))
             .collect();
         if here.is_empty() {
             continue;
@@ -320,17 +331,17 @@ pub(super) fn set_torque(ports: &mut [Port], ids: &[u16], on: bool, stats: &mut 
             port.driven.retain(|id| !here.contains(id));
         }
     }
-    for &id in ids {
+    for &cell in cells {
         if on {
-            stats.failed_servos.retain(|&x| x != id);
-        } else if !stats.failed_servos.contains(&id) {
-            stats.failed_servos.push(id);
+            stats.failed_servos.retain(|&x| x != cell);
+        } else if !stats.failed_servos.contains(&cell) {
+            stats.failed_servos.push(cell);
         }
     }
 }
 
-/// Torque of every servo on every port: on where `on(id)`.
-pub(super) fn sync_torque(ports: &mut [Port], on: impl Fn(u8) -> bool) -> Result<(), DriveError> {
+/// Torque of every servo on every port: on where `on(cell)`.
+pub(super) fn sync_torque(ports: &mut [Port], on: impl Fn(u16) -> bool) -> Result<(), DriveError> {
     for p in ports.iter_mut() {
         let ids = p.ids.clone();
         write_torque(p, &ids, &on)?;
@@ -338,12 +349,15 @@ pub(super) fn sync_torque(ports: &mut [Port], on: impl Fn(u8) -> bool) -> Result
     Ok(())
 }
 
-/// One SYNC_WRITE of Torque Enable to `ids` on `p`: on where `on(id)`.
-fn write_torque(p: &mut Port, ids: &[u8], on: impl Fn(u8) -> bool) -> Result<(), DriveError> {
+/// One SYNC_WRITE of Torque Enable to `ids` on `p`: on where `on(cell)`.
+fn write_torque(p: &mut Port, ids: &[u8], on: impl Fn(u16) -> bool) -> Result<(), DriveError> {
     if ids.is_empty() {
         return Ok(());
     }
-    let rec: Vec<(u8, u8)> = ids.iter().map(|&id| (id, u8::from(on(id)))).collect();
+    let rec: Vec<(u8, u8)> = ids
+        .iter()
+        .map(|&id| (id, u8::from(on(p.cell_u16(id)))))
+        .collect();
     p.bus
         .sync_write(regs::TORQUE_ENABLE, &rec)
         .map_err(|error| DriveError::Port {
@@ -357,8 +371,8 @@ fn write_torque(p: &mut Port, ids: &[u8], on: impl Fn(u8) -> bool) -> Result<(),
 /// Torque Enable is read back, and the write is sent again (at most three
 /// times in all) to whoever still reads on or did not answer. A servo
 /// processes its packets in order, so a read-back also proves the write
-/// arrived. Returns the IDs whose torque-off was never confirmed.
-pub(super) fn torque_off_confirmed(ports: &mut [Port]) -> Result<Vec<u8>, DriveError> {
+/// arrived. Returns the cells whose torque-off was never confirmed.
+pub(super) fn torque_off_confirmed(ports: &mut [Port]) -> Result<Vec<u16>, DriveError> {
     const ATTEMPTS: usize = 3;
     let mut unconfirmed = Vec::new();
     for p in ports.iter_mut() {
@@ -371,7 +385,7 @@ pub(super) fn torque_off_confirmed(ports: &mut [Port]) -> Result<Vec<u8>, DriveE
             write_torque(p, &pending, |_| false)?;
             pending.retain(|&id| !matches!(p.bus.get(id, regs::TORQUE_ENABLE), Ok(0)));
         }
-        unconfirmed.extend(pending);
+        unconfirmed.extend(pending.iter().map(|&id| p.cell_u16(id)));
     }
     Ok(unconfirmed)
 }

@@ -1,5 +1,6 @@
 //! What `loopy drive` needs, with its defaults and its checks.
 
+use std::ops::Range;
 use std::path::PathBuf;
 
 use cell_firmware::{CellConfig, JointLimits, Params};
@@ -10,6 +11,7 @@ use crate::hardware::serve_bus::MAX_TIME_SCALE;
 use crate::jobs::guard::{seconds_in_bound, Guard};
 use crate::jobs::run::TRACE_DT;
 use crate::output::trace::check_trace;
+use crate::sim::bus::{BusLayout, MAX_HARDWARE_BUSES};
 
 /// Slowest baud rate: the Dynamixel X series' lowest setting.
 pub const BAUD_MIN: u32 = 9_600;
@@ -83,8 +85,13 @@ impl OnStop {
 /// Everything `drive` needs.
 #[derive(Clone, Debug)]
 pub struct DriveConfig {
-    /// Serial ports (e.g. `/dev/ttyUSB0`); every ID may be on any of them.
+    /// Serial ports (e.g. `/dev/ttyUSB0`): on one ID space every ID may be
+    /// on any of them; with `cells_per_bus`, port k is bus k.
     pub ports: Vec<String>,
+    /// Servos per bus (`--cells-per-bus`): cell i is ID `i % K` on port
+    /// `i / K` (`sim::bus::BusLayout`), a port per bus. `None`: one ID
+    /// space of at most 253 servos, cell i the ID i.
+    pub cells_per_bus: Option<u16>,
     /// Baud rate the servos are set to.
     pub baud: u32,
     /// Model parameters (`params.cells` servos, IDs 0..N-1).
@@ -141,6 +148,7 @@ impl DriveConfig {
     pub fn new(ports: Vec<String>, params: Params, preset: &str) -> Self {
         DriveConfig {
             ports,
+            cells_per_bus: None,
             baud: 4_000_000,
             params,
             preset: preset.to_string(),
@@ -176,14 +184,43 @@ impl DriveConfig {
         c
     }
 
+    /// The cells each port holds, in port order: all of them on each port
+    /// on one ID space (every ID may be on any port), else its bus's.
+    pub(crate) fn port_cells(&self) -> Vec<Range<usize>> {
+        let n = self.params.cells as usize;
+        match self.cells_per_bus.and_then(|k| BusLayout::new(n, k).ok()) {
+            Some(layout) => (0..self.ports.len()).map(|b| layout.cells_on(b)).collect(),
+            None => vec![0..n; self.ports.len()],
+        }
+    }
+
     /// Checks every setting; the error says what to change.
     pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         let n = self.params.cells;
         if self.ports.is_empty() {
             return Err(ConfigError::NoPorts);
         }
-        if n > cell_firmware::params::DYNAMIXEL_IDS {
-            return Err(ConfigError::TooManyCells(n));
+        match self.cells_per_bus {
+            None if n > cell_firmware::params::DYNAMIXEL_IDS => {
+                return Err(ConfigError::TooManyCells(n));
+            }
+            None => {}
+            Some(k) => {
+                let layout =
+                    BusLayout::new(n as usize, k).map_err(|_| ConfigError::OutOfRange {
+                        what: "--cells-per-bus",
+                        value: f64::from(k),
+                        bound: "1 to 253 servos (the IDs 0..252 of one bus)",
+                    })?;
+                if layout.buses() != self.ports.len() || layout.buses() > MAX_HARDWARE_BUSES {
+                    return Err(ConfigError::PortsForBuses {
+                        cells: n,
+                        per_bus: k,
+                        buses: layout.buses(),
+                        ports: self.ports.len(),
+                    });
+                }
+            }
         }
         self.params.validate().map_err(ConfigError::Params)?;
         let durations = [

@@ -14,9 +14,27 @@ pub enum ConfigError {
     /// No `--port`.
     #[error("give at least one --port")]
     NoPorts,
-    /// More servos than Dynamixel IDs.
-    #[error("{0} cells: Dynamixel IDs run 0..252")]
+    /// More servos than one ID space, or than 16 buses, hold.
+    #[error(
+        "{0} cells: one ID space holds 253 servos (Dynamixel IDs 0..252); --cells-per-bus \
+         spreads up to 4048 over 16 buses, a --port each"
+    )]
     TooManyCells(u32),
+    /// `--cells-per-bus` and the ports do not match.
+    #[error(
+        "{cells} cells at --cells-per-bus {per_bus} make {buses} buses: give a --port for each \
+         (got {ports}; at most 16 buses)"
+    )]
+    PortsForBuses {
+        /// Servos in the ring.
+        cells: u32,
+        /// Servos per bus.
+        per_bus: u16,
+        /// The buses they make.
+        buses: usize,
+        /// The ports given.
+        ports: usize,
+    },
     /// Bad model parameters.
     #[error("parameters")]
     Params(#[source] ParamError),
@@ -133,7 +151,7 @@ pub enum DriveError {
          rate (docs/hardware.md)"
     )]
     Missing {
-        /// Their IDs.
+        /// Their cells (the IDs on one ID space).
         ids: Vec<usize>,
         /// The ports tried.
         ports: String,

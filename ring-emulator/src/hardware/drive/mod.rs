@@ -159,9 +159,9 @@ fn count_cycle(stats: &mut DriveStats, res: &[PortCycle]) -> usize {
         stats.fast_read_fallback |= r.fell_back;
         stats.fallbacks += u64::from(r.fell_back);
         stats.back_to_fast += u64::from(r.back_to_fast);
-        missing += r.failed_ids.len();
-        for &id in &r.failed_ids {
-            *stats.errors_per_id.entry(id).or_default() += 1;
+        missing += r.failed_cells.len();
+        for &cell in &r.failed_cells {
+            *stats.errors_per_id.entry(cell).or_default() += 1;
         }
     }
     missing
@@ -376,18 +376,33 @@ pub fn drive(cfg: &DriveConfig, stop: &Stop) -> Result<DriveOutcome, DriveError>
     let mut ports = cfg
         .ports
         .iter()
-        .map(|p| Port::open(p, cfg))
+        .zip(cfg.port_cells())
+        .map(|(p, cells)| {
+            let base = if cfg.cells_per_bus.is_some() {
+                cells.start
+            } else {
+                0
+            };
+            Port::open(p, base, cfg)
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    bringup::scan(&mut ports, n, &log)?;
+    bringup::scan(&mut ports, cfg, &log)?;
     let mut stats = DriveStats {
         ports: cfg.ports.clone(),
         ids_per_port: ports.iter().map(|p| p.ids.clone()).collect(),
+        first_cell_per_port: match cfg.cells_per_bus {
+            Some(_) => ports.iter().map(|p| p.base).collect(),
+            None => Vec::new(),
+        },
         failed_servos: cfg.fail.clone(),
         on_stop: cfg.on_stop.name().into(),
         ..DriveStats::default()
     };
     for p in &ports {
-        log(&format!("{}: servos {:?}", p.name, p.ids));
+        log(&format!(
+            "{}: servos {:?} (cells from {})",
+            p.name, p.ids, p.base
+        ));
     }
     bringup::setup(&mut ports, cfg, &mut stats)?;
     let start = bringup::read_start(&mut ports, n, &mut stats, &log)?;

@@ -19,7 +19,10 @@ type PortBus = Bus<SerialTransport, StdClock>;
 pub(super) struct Port {
     pub(super) name: String,
     pub(super) bus: PortBus,
-    /// The servo IDs on this port (the ID is the ring position).
+    /// The ring position of ID 0 on this port: 0 on one ID space, the
+    /// bus's first cell with `--cells-per-bus` (see [`cell`](Self::cell)).
+    pub(super) base: usize,
+    /// The servo IDs on this port.
     pub(super) ids: Vec<u8>,
     /// The IDs whose goals are written (not failed).
     pub(super) driven: Vec<u8>,
@@ -34,18 +37,30 @@ pub(super) struct Port {
 #[derive(Default)]
 pub(super) struct PortCycle {
     pub(super) errors: BusErrors,
-    pub(super) failed_ids: Vec<u8>,
+    /// The cells whose reading failed.
+    pub(super) failed_cells: Vec<u16>,
     pub(super) retries: u64,
     pub(super) retry_ok: u64,
     pub(super) write_error: bool,
     pub(super) fell_back: bool,
     pub(super) back_to_fast: bool,
-    /// What the supervisors reported, by servo ID.
-    pub(super) events: Vec<(u8, Event)>,
+    /// What the supervisors reported, by cell.
+    pub(super) events: Vec<(u16, Event)>,
 }
 
 impl Port {
-    pub(super) fn open(name: &str, cfg: &DriveConfig) -> Result<Port, DriveError> {
+    /// The ring position of servo `id` on this port.
+    pub(super) fn cell(&self, id: u8) -> usize {
+        self.base + usize::from(id)
+    }
+
+    /// [`cell`](Self::cell) as the `u16` that lists of servos hold (a
+    /// hardware ring has at most `HARDWARE_CELLS_MAX` cells).
+    pub(super) fn cell_u16(&self, id: u8) -> u16 {
+        u16::try_from(self.cell(id)).unwrap_or(u16::MAX)
+    }
+
+    pub(super) fn open(name: &str, base: usize, cfg: &DriveConfig) -> Result<Port, DriveError> {
         let t = SerialTransport::open(name, cfg.baud).map_err(|error| DriveError::Open {
             port: name.to_string(),
             error,
@@ -57,6 +72,7 @@ impl Port {
         Ok(Port {
             name: name.to_string(),
             bus: Bus::new(t, StdClock::new(), bc),
+            base,
             ids: Vec::new(),
             driven: Vec::new(),
             reads: ReadFallback::new(cfg.read),
@@ -64,7 +80,7 @@ impl Port {
         })
     }
 
-    /// Reads present positions of `ids` into `present` (indexed by ID);
+    /// Reads present positions of `ids` into `present` (indexed by cell);
     /// returns how many answered, and each failure in `errors`.
     pub(super) fn read_present(
         &mut self,
@@ -96,7 +112,7 @@ impl Port {
         for (&id, o) in ids.iter().zip(out) {
             match o {
                 Ok(v) => {
-                    present[usize::from(id)] = Some(v);
+                    present[self.cell(id)] = Some(v);
                     ok += 1;
                 }
                 Err(e) => errors.push((id, e)),
@@ -198,7 +214,7 @@ impl Port {
         }
         for (id, e) in errors {
             pc.errors.count(&e);
-            pc.failed_ids.push(id);
+            pc.failed_cells.push(self.cell_u16(id));
         }
         self.keep(goals, &mut pc);
         pc
@@ -213,7 +229,10 @@ impl Port {
             let goal = goals.iter().find(|g| g.0 == id).map(|g| g.1);
             let torque = self.driven.contains(&id);
             if let Some(e) = k.tick(&mut self.bus, goal, torque, &mut |_| {}) {
-                pc.events.push((id, e));
+                pc.events.push((
+                    u16::try_from(self.base + usize::from(id)).unwrap_or(u16::MAX),
+                    e,
+                ));
             }
         }
     }
@@ -230,7 +249,7 @@ pub(super) fn bus_cycle(
     let records = |p: &Port| -> Vec<(u8, i32)> {
         p.driven
             .iter()
-            .map(|&id| (id, goals[usize::from(id)] as i32))
+            .map(|&id| (id, goals[p.cell(id)] as i32))
             .collect()
     };
     let results: Vec<PortCycle> = if ports.len() == 1 {
@@ -252,12 +271,12 @@ pub(super) fn bus_cycle(
             .into_iter()
             .zip(ports.iter())
             .zip(parts.iter_mut())
-            .map(|((r, p), part)| r.unwrap_or_else(|| panicked_cycle(&p.ids, part)))
+            .map(|((r, p), part)| r.unwrap_or_else(|| panicked_cycle(p, part)))
             .collect()
     };
     for (p, part) in ports.iter().zip(parts) {
         for &id in &p.ids {
-            present[usize::from(id)] = part[usize::from(id)];
+            present[p.cell(id)] = part[p.cell(id)];
         }
     }
     results
@@ -266,12 +285,19 @@ pub(super) fn bus_cycle(
 /// The cycle of a port whose thread panicked: none of its servos counts as
 /// read (whatever the thread wrote is dropped), each a failed reading of
 /// kind "other", so the cycle shows up as one with missing readings.
-fn panicked_cycle(ids: &[u8], part: &mut [Option<i32>]) -> PortCycle {
+fn panicked_cycle(p: &Port, part: &mut [Option<i32>]) -> PortCycle {
+    cycle_of_lost(p.base, &p.ids, part)
+}
+
+/// [`panicked_cycle`] of the servos `ids` from cell `base` on.
+fn cycle_of_lost(base: usize, ids: &[u8], part: &mut [Option<i32>]) -> PortCycle {
     let mut pc = PortCycle::default();
     for &id in ids {
-        part[usize::from(id)] = None;
+        let cell = base + usize::from(id);
+        part[cell] = None;
         pc.errors.other += 1;
-        pc.failed_ids.push(id);
+        pc.failed_cells
+            .push(u16::try_from(cell).unwrap_or(u16::MAX));
     }
     pc
 }
@@ -283,9 +309,14 @@ mod tests {
     #[test]
     fn a_panicked_port_counts_its_servos_as_missing() {
         let mut part = vec![Some(1), Some(2), Some(3), Some(4)];
-        let pc = panicked_cycle(&[2, 3], &mut part);
+        let pc = cycle_of_lost(0, &[2, 3], &mut part);
         assert_eq!(part, vec![Some(1), Some(2), None, None]);
-        assert_eq!(pc.failed_ids, vec![2, 3]);
+        assert_eq!(pc.failed_cells, vec![2, 3]);
+        // On the second bus of two, ID 0 is the first cell after the first bus.
+        let mut part = vec![Some(1); 6];
+        let pc = cycle_of_lost(3, &[0, 2], &mut part);
+        assert_eq!(part, [Some(1), Some(1), Some(1), None, Some(1), None]);
+        assert_eq!(pc.failed_cells, vec![3, 5]);
         assert_eq!(pc.errors.other, 2);
         assert_eq!(pc.errors.total(), 2);
     }

@@ -16,6 +16,11 @@ pub struct DriveStats {
     pub ports: Vec<String>,
     /// Servo IDs found on each port.
     pub ids_per_port: Vec<Vec<u8>>,
+    /// With `--cells-per-bus`: the cell of ID 0 on each port (bus k's
+    /// IDs 0.. are the cells from its entry on). Omitted on one ID space,
+    /// where the ID is the cell.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub first_cell_per_port: Vec<usize>,
     /// Control cycles run (after the ramp).
     pub cycles: u64,
     /// Wall time of the bus part of a cycle (writes and reads), ms.
@@ -32,8 +37,8 @@ pub struct DriveStats {
     pub robot_s: f64,
     /// Present-position readings that failed, by kind.
     pub errors: BusErrors,
-    /// Readings that failed, per servo ID.
-    pub errors_per_id: BTreeMap<u8, u64>,
+    /// Readings that failed, per servo by its cell (on one ID space, its ID).
+    pub errors_per_id: BTreeMap<u16, u64>,
     /// Repeated reads of servos that did not answer.
     pub retries: u64,
     /// Readings that succeeded on a retry.
@@ -68,13 +73,14 @@ pub struct DriveStats {
     /// Servos whose Torque Enable did not read back 0 after the
     /// torque-off at the stop (three attempts). Omitted when empty.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub torque_off_unconfirmed: Vec<u8>,
+    pub torque_off_unconfirmed: Vec<u16>,
     /// Return Delay Time the servos report, us (per port).
     pub return_delay_us: Vec<u32>,
-    /// Hardware alerts per servo ID, apart from `errors` (an alert is no
-    /// bus error). Omitted when no servo raised one.
+    /// Hardware alerts per servo by its cell (on one ID space, its ID),
+    /// apart from `errors` (an alert is no bus error). Omitted when no servo
+    /// raised one.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
-    pub servo_alerts: BTreeMap<u8, ServoAlerts>,
+    pub servo_alerts: BTreeMap<u16, ServoAlerts>,
 }
 
 /// Counts and shows (on stderr, always: an alert is worth seeing) what the
@@ -90,8 +96,9 @@ pub(super) fn note_events(stats: &mut DriveStats, cycle: &[PortCycle]) {
 }
 
 /// One line on a supervisor's event, e.g. `servo 7: hardware alert:
-/// overload (Hardware Error Status 0x20): rebooting it`.
-pub fn describe(id: u8, e: &Event) -> Option<String> {
+/// overload (Hardware Error Status 0x20): rebooting it`; the servo by its
+/// cell (on one ID space, its ID).
+pub fn describe(id: u16, e: &Event) -> Option<String> {
     Some(match e {
         Event::Alert(bits) => format!(
             "servo {id}: hardware alert: {bits} (Hardware Error Status {:#04x}): rebooting it",
