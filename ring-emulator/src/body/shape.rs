@@ -110,7 +110,10 @@ impl Projector {
     ///
     /// `inv_w[i] = 1 / w_i` (all ones for equal servos). The fixed point is an
     /// exact KKT point. Stops when the step and the residual are below `tol`
-    /// (radians / link lengths). Returns `(iterations, |g|_inf)`.
+    /// (radians / link lengths), or below the rounding of the chain's end
+    /// point if that is larger (from about 40 links: a long chain cannot
+    /// reach an absolute 1e-13).
+    /// Returns `(iterations, |g|_inf)`.
     pub fn project(
         &mut self,
         theta: &mut [f64],
@@ -123,6 +126,7 @@ impl Projector {
         let n = theta.len();
         let mut iters = 0;
         let mut res;
+        let mut tol_here;
         loop {
             forward(theta, 1.0, 0.0, 0.0, 0.0, &mut self.pts);
             res = residual(theta, &self.pts);
@@ -130,8 +134,10 @@ impl Projector {
             let end = self.pts[n];
             self.jx[0] = 0.0;
             self.jy[0] = 0.0;
+            let mut spread = 0.0;
             for j in 1..n {
                 let p = self.pts[j];
+                spread += p[0].hypot(p[1]);
                 // R90 (end - p) = (-(end_y - p_y), end_x - p_x)
                 self.jx[j] = -(end[1] - p[1]);
                 self.jy[j] = end[0] - p[0];
@@ -156,6 +162,11 @@ impl Projector {
             a[1][0] = a[0][1];
             a[2][0] = a[0][2];
             a[2][1] = a[1][2];
+            // The rounding of the end point, a sum of N unit links whose
+            // headings are running sums: about eps times the joints'
+            // summed distances from joint 0 (measured: 1.4x it at 8,000
+            // links, 0.6x at 1,000).
+            tol_here = tol.max(f64::EPSILON * spread);
             let b = [res[0] - jr[0], res[1] - jr[1], res[2] - jr[2]];
             let lam = match solve3(&a, b) {
                 Some(x) => x,
@@ -169,7 +180,7 @@ impl Projector {
             }
             iters += 1;
             let gmax = res.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if (step < tol && gmax < tol) || iters >= max_iter {
+            if (step < tol_here && gmax < tol_here) || iters >= max_iter {
                 break;
             }
         }

@@ -636,3 +636,29 @@ fn models_keep_their_names() {
     assert!("Coulomb".parse::<Friction>().is_err());
     assert_eq!(Friction::Viscous.get_message(), Some("Isotropic viscous."));
 }
+
+/// A long chain's closure cannot reach an absolute 1e-13 (its end point
+/// sums N unit links): the projection stops at its rounding instead of
+/// running to the cap, in a few iterations at every N.
+#[test]
+fn the_projection_of_a_long_chain_stops_at_its_rounding() {
+    for n in [1000usize, 8000] {
+        let mut proj = shape::Projector::new(n);
+        let inv_w = vec![1.0; n];
+        let mut goal = vec![0.0; n];
+        wave_goals(n, 0.4, (n / 12) as f64, 0.3, &mut goal);
+        for g in goal.iter_mut() {
+            *g += 0.1;
+        }
+        let mut th = vec![TAU / n as f64; n];
+        let (first, _) = proj.project(&mut th, &goal, &inv_w, 0.1, 1e-13, 30);
+        assert!(first < 30, "{n}: {first} iterations from the circle");
+        // A body step's small change of the goals, from the warm shape.
+        for (i, g) in goal.iter_mut().enumerate() {
+            *g += 1e-3 * (i as f64 * 0.37).sin();
+        }
+        let (it, res) = proj.project(&mut th, &goal, &inv_w, 0.1, 1e-13, 30);
+        assert!(it <= 12, "{n}: {it} iterations");
+        assert!(res < 1e-9, "{n}: closure residual {res}");
+    }
+}
