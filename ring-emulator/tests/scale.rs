@@ -75,13 +75,15 @@ fn a_bus_refuses_more_cells_than_dynamixel_ids() {
             bound,
         );
     }
+    // serve-bus: one ID space holds 253; more need a bus layout.
     let o = loopy()
         .args(["serve-bus", "--cells", "254"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("--cells must be a whole number from 3 to 253, got 254 (a Dynamixel bus has IDs 0..=252)"),
+        err.contains("--cells must be 3 to 253 servos on one ID space (Dynamixel IDs 0..252); more over several buses with --cells-per-bus, got 254"),
         "{err}"
     );
 }

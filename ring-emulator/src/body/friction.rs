@@ -113,7 +113,7 @@ impl Law for Coulomb {
         x: &[Point2<f64>],
         start: &mut IrlsStart,
     ) -> (Isometry2<f64>, usize) {
-        let motion = coulomb_irls(s, x, None, self.irls, &mut start.weights, start.warm);
+        let motion = coulomb_newton(s, x, None, self.irls, &mut start.weights, start.warm);
         start.warm = true;
         motion
     }
@@ -195,7 +195,9 @@ pub(crate) struct IrlsParams {
 /// than `tol` (in length units, rotation measured at the ring's radius) or
 /// `max_iter` is reached. `wbuf` (length N) receives the final weights; with
 /// `warm` it must hold the weights of a previous call, used as the start.
-/// Returns the motion and the number of iterations.
+/// Returns the motion and the number of iterations. The stiff step uses
+/// [`coulomb_newton`]; this is its test oracle.
+#[cfg(test)]
 pub(crate) fn coulomb_irls(
     s: &[Point2<f64>],
     x: &[Point2<f64>],
@@ -233,6 +235,143 @@ pub(crate) fn coulomb_irls(
             .max((t.y - t0.y).abs())
             .max((next.rotation.angle() - rig.rotation.angle()).abs() * rad);
         rig = next;
+        if change < tol {
+            break;
+        }
+    }
+    (rig, it)
+}
+
+/// The smoothed friction work of [`coulomb_newton`]: `f h(r)` with `h(r) =
+/// r` from `eps` up and `r^2 / (2 eps) + eps / 2` below (Huber), the
+/// objective whose minimiser [`coulomb_irls`] converges to.
+fn huber(r: f64, eps: f64) -> f64 {
+    if r >= eps {
+        r
+    } else {
+        r * r / (2.0 * eps) + eps / 2.0
+    }
+}
+
+/// `sum_i f_i h(|R(angle) s_i + t - x_i|)`.
+fn friction_work(
+    s: &[Point2<f64>],
+    x: &[Point2<f64>],
+    f: Option<&[f64]>,
+    eps: f64,
+    m: &Isometry2<f64>,
+) -> f64 {
+    s.iter()
+        .zip(x)
+        .enumerate()
+        .map(|(i, (a, b))| f.map_or(1.0, |f| f[i]) * huber((m * a - b).norm(), eps))
+        .sum()
+}
+
+/// Coulomb step as [`coulomb_irls`] states it, by Newton's method on the
+/// three unknowns (angle, translation) of the smoothed friction work, with
+/// a backtracking line search: quadratic near the minimum, so its
+/// iterations stay at a few at every ring size where IRLS, linear, needs
+/// more the larger the ring (rotation is measured at its radius). A step
+/// whose Hessian is not positive definite, or that finds no descent, is an
+/// IRLS step instead. Same arguments, `wbuf` and return as [`coulomb_irls`].
+pub(crate) fn coulomb_newton(
+    s: &[Point2<f64>],
+    x: &[Point2<f64>],
+    f: Option<&[f64]>,
+    p: IrlsParams,
+    wbuf: &mut [f64],
+    warm: bool,
+) -> (Isometry2<f64>, usize) {
+    let n = s.len();
+    let mut rig = if warm {
+        procrustes(s, x, Some(wbuf))
+    } else {
+        procrustes(s, x, f)
+    };
+    let mut rad: f64 = 0.0;
+    for q in s {
+        rad = rad.max(q.x.abs() + q.y.abs());
+    }
+    let IrlsParams { eps, tol, max_iter } = p;
+    let mut work = friction_work(s, x, f, eps, &rig);
+    let mut it = 0;
+    while it < max_iter {
+        it += 1;
+        // Gradient and Hessian in (angle, tx, ty); y = R s + t, dy/dangle =
+        // a = R90 (R s), d2y/dangle2 = -R s.
+        let mut g = [0.0; 3];
+        let mut h = [[0.0; 3]; 3];
+        for i in 0..n {
+            let fi = f.map_or(1.0, |f| f[i]);
+            let rs = rig.rotation * s[i].coords;
+            let d = rs + rig.translation.vector - x[i].coords;
+            let r = d.norm();
+            let a = Vector2::new(-rs.y, rs.x);
+            wbuf[i] = fi / r.max(eps);
+            // h'(r) d / r, and the Hessian of h(|d|) in d.
+            let (gd, hd) = if r >= eps {
+                let u = d / r;
+                (u, (nalgebra::Matrix2::identity() - u * u.transpose()) / r)
+            } else {
+                (d / eps, nalgebra::Matrix2::identity() / eps)
+            };
+            let ha = hd * a;
+            g[0] += fi * gd.dot(&a);
+            g[1] += fi * gd.x;
+            g[2] += fi * gd.y;
+            h[0][0] += fi * (a.dot(&ha) - gd.dot(&rs));
+            h[0][1] += fi * ha.x;
+            h[0][2] += fi * ha.y;
+            h[1][1] += fi * hd[(0, 0)];
+            h[1][2] += fi * hd[(0, 1)];
+            h[2][2] += fi * hd[(1, 1)];
+        }
+        h[1][0] = h[0][1];
+        h[2][0] = h[0][2];
+        h[2][1] = h[1][2];
+        let hm = nalgebra::Matrix3::from_fn(|r, c| h[r][c]);
+        let newton = hm
+            .cholesky()
+            .map(|c| -c.solve(&nalgebra::Vector3::new(g[0], g[1], g[2])));
+        let step_to = |m: &Isometry2<f64>, d: &nalgebra::Vector3<f64>, alpha: f64| {
+            Isometry2::new(
+                m.translation.vector + alpha * Vector2::new(d[1], d[2]),
+                m.rotation.angle() + alpha * d[0],
+            )
+        };
+        let mut next = None;
+        if let Some(d) = newton {
+            let mut alpha = 1.0;
+            for _ in 0..30 {
+                let cand = step_to(&rig, &d, alpha);
+                let w = friction_work(s, x, f, eps, &cand);
+                if w <= work {
+                    next = Some((cand, w));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+        }
+        let (cand, w) = match next {
+            Some(c) => c,
+            None => {
+                // wbuf holds the weights of `rig`: one IRLS step.
+                let c = procrustes(s, x, Some(wbuf));
+                let w = friction_work(s, x, f, eps, &c);
+                if w > work {
+                    break;
+                }
+                (c, w)
+            }
+        };
+        let (t, t0) = (cand.translation.vector, rig.translation.vector);
+        let change = (t.x - t0.x)
+            .abs()
+            .max((t.y - t0.y).abs())
+            .max((cand.rotation.angle() - rig.rotation.angle()).abs() * rad);
+        rig = cand;
+        work = w;
         if change < tol {
             break;
         }

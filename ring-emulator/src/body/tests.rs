@@ -662,3 +662,56 @@ fn the_projection_of_a_long_chain_stops_at_its_rounding() {
         assert!(res < 1e-9, "{n}: closure residual {res}");
     }
 }
+
+/// The stiff Coulomb step's Newton solve reaches the minimum IRLS
+/// converges to (IRLS run to 1e-15 here), in a few iterations at every
+/// ring size, where IRLS needs more the larger the ring.
+#[test]
+fn coulomb_newton_agrees_with_irls_in_few_iterations() {
+    for n in [24usize, 300, 3000] {
+        let x: Vec<Point2<f64>> = (0..n)
+            .map(|i| {
+                let a = TAU * i as f64 / n as f64;
+                let r = n as f64 / TAU * (1.0 + 0.2 * (3.0 * a).cos());
+                Point2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let s: Vec<Point2<f64>> = x
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                // A shape change, then a small rigid motion the floor undoes.
+                let q = Point2::new(
+                    p.x + 0.01 * (i as f64).sin(),
+                    p.y + 0.01 * (2.0 * i as f64).cos(),
+                );
+                Isometry2::new(Vector2::new(0.02, -0.01), 1e-3) * q
+            })
+            .collect();
+        let oracle = friction::IrlsParams {
+            eps: 1e-9,
+            tol: 1e-15,
+            max_iter: 100_000,
+        };
+        let mut w = vec![0.0; n];
+        let (want, irls_it) = friction::coulomb_irls(&s, &x, None, oracle, &mut w, false);
+        let p = friction::IrlsParams {
+            tol: 1e-10,
+            max_iter: 100,
+            ..oracle
+        };
+        let (got, it) = friction::coulomb_newton(&s, &x, None, p, &mut w, false);
+        let dt = (got.translation.vector - want.translation.vector).amax();
+        let da = (got.rotation.angle() - want.rotation.angle()).abs();
+        let radius = n as f64 / TAU * 1.2;
+        assert!(dt < 1e-9 && da * radius < 1e-9, "{n}: {dt:e}, {da:e}");
+        assert!(
+            it <= 10,
+            "{n}: Newton took {it} iterations (IRLS {irls_it})"
+        );
+        // Warm from its own weights, the same problem is solved at once.
+        let (again, warm_it) = friction::coulomb_newton(&s, &x, None, p, &mut w, true);
+        assert!(warm_it <= 3, "{n}: {warm_it}");
+        assert!((again.translation.vector - got.translation.vector).amax() < 1e-9);
+    }
+}
