@@ -247,6 +247,8 @@ fn the_lobes_touch_a_wall_and_do_not_enter_it() {
     let a = loopy()
         .arg("analyze")
         .arg(out.join("trace.csv"))
+        .arg("--out")
+        .arg(d.join("analysis"))
         .output()
         .unwrap();
     assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
