@@ -207,18 +207,8 @@ pub(crate) fn coulomb_irls(
     warm: bool,
 ) -> (Isometry2<f64>, usize) {
     let n = s.len();
-    // Start from the weights of the previous call (`warm`: the motion changes
-    // little from step to step) or from the viscous (least-squares) solution.
-    let mut rig = if warm {
-        procrustes(s, x, Some(wbuf))
-    } else {
-        procrustes(s, x, f)
-    };
-    // Length scale for the rotation change.
-    let mut rad: f64 = 0.0;
-    for p in s {
-        rad = rad.max(p.x.abs() + p.y.abs());
-    }
+    let mut rig = first_motion(s, x, f, wbuf, warm);
+    let rad = radius(s);
     let IrlsParams { eps, tol, max_iter } = p;
     let mut it = 0;
     while it < max_iter {
@@ -229,17 +219,42 @@ pub(crate) fn coulomb_irls(
         }
         let next = procrustes(s, x, Some(wbuf));
         it += 1;
-        let (t, t0) = (next.translation.vector, rig.translation.vector);
-        let change = (t.x - t0.x)
-            .abs()
-            .max((t.y - t0.y).abs())
-            .max((next.rotation.angle() - rig.rotation.angle()).abs() * rad);
+        let change = motion_change(&rig, &next, rad);
         rig = next;
         if change < tol {
             break;
         }
     }
     (rig, it)
+}
+
+/// The start of a Coulomb solve: the Procrustes fit with the weights of the
+/// previous call (`warm`: the motion changes little from step to step), or
+/// the viscous (least-squares) one.
+fn first_motion(
+    s: &[Point2<f64>],
+    x: &[Point2<f64>],
+    f: Option<&[f64]>,
+    wbuf: &[f64],
+    warm: bool,
+) -> Isometry2<f64> {
+    procrustes(s, x, if warm { Some(wbuf) } else { f })
+}
+
+/// The length at which a Coulomb solve measures rotation: the largest
+/// |x| + |y| of the shape.
+fn radius(s: &[Point2<f64>]) -> f64 {
+    s.iter().fold(0.0, |r, p| r.max(p.x.abs() + p.y.abs()))
+}
+
+/// How far `b` moves from `a`: the larger of the translation's change and
+/// the rotation's at `rad`.
+fn motion_change(a: &Isometry2<f64>, b: &Isometry2<f64>, rad: f64) -> f64 {
+    let (t, t0) = (b.translation.vector, a.translation.vector);
+    (t.x - t0.x)
+        .abs()
+        .max((t.y - t0.y).abs())
+        .max((b.rotation.angle() - a.rotation.angle()).abs() * rad)
 }
 
 /// The smoothed friction work of [`coulomb_newton`]: `f h(r)` with `h(r) =
@@ -284,15 +299,8 @@ pub(crate) fn coulomb_newton(
     warm: bool,
 ) -> (Isometry2<f64>, usize) {
     let n = s.len();
-    let mut rig = if warm {
-        procrustes(s, x, Some(wbuf))
-    } else {
-        procrustes(s, x, f)
-    };
-    let mut rad: f64 = 0.0;
-    for q in s {
-        rad = rad.max(q.x.abs() + q.y.abs());
-    }
+    let mut rig = first_motion(s, x, f, wbuf, warm);
+    let rad = radius(s);
     let IrlsParams { eps, tol, max_iter } = p;
     let mut work = friction_work(s, x, f, eps, &rig);
     let mut it = 0;
@@ -365,11 +373,7 @@ pub(crate) fn coulomb_newton(
                 (c, w)
             }
         };
-        let (t, t0) = (cand.translation.vector, rig.translation.vector);
-        let change = (t.x - t0.x)
-            .abs()
-            .max((t.y - t0.y).abs())
-            .max((cand.rotation.angle() - rig.rotation.angle()).abs() * rad);
+        let change = motion_change(&rig, &cand, rad);
         rig = cand;
         work = w;
         if change < tol {
