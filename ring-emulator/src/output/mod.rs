@@ -41,6 +41,7 @@ pub mod animation;
 pub mod budget;
 mod dir;
 mod error;
+mod float_text;
 pub mod goals;
 pub mod paths;
 pub mod plot;

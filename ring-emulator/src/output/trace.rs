@@ -23,6 +23,7 @@ use super::budget::{
     TRACE_VALUE_BYTES,
 };
 use super::error::OutputError;
+use super::float_text;
 
 /// The file format of a run's trace (`--trace-format`).
 #[derive(
@@ -334,11 +335,14 @@ pub(super) fn check_values(columns: usize, values: &[f64]) -> io::Result<()> {
 }
 
 fn num(s: &mut String, v: f64, decimals: Option<usize>) {
-    // Writing to a String cannot fail.
-    let _ = match decimals {
-        Some(d) if v.is_finite() => write!(s, "{v:.d$}"),
-        _ => write!(s, "{v}"),
-    };
+    match decimals {
+        // Writing to a String cannot fail.
+        Some(d) if v.is_finite() => {
+            let _ = write!(s, "{v:.d$}");
+        }
+        // As `{v}` writes it, faster (most of a trace's time).
+        _ => float_text::push_f64(s, v),
+    }
 }
 
 /// The header line (with `\n`) for `cells` cells.
