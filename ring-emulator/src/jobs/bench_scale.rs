@@ -202,7 +202,7 @@ pub fn scale_text(rows: &[ScaleRow]) -> String {
             );
         }
     }
-    s += "iter: body solver iterations per body step, mean/most (projection or IRLS)\n";
+    s += "iter: body solver iterations per body step, mean/most (closure projection or Coulomb solve)\n";
     s
 }
 

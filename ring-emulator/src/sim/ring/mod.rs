@@ -241,7 +241,7 @@ pub struct Ring {
     fidelity_light: Option<Vec<f32>>,
 }
 
-/// Solver iterations of the body steps so far (projection or IRLS, the
+/// Solver iterations of the body steps so far (closure projection or Coulomb solve, the
 /// largest in a substep, as [`crate::body::StepReport`] counts them).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct BodyIterations {
