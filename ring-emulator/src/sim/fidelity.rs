@@ -325,6 +325,9 @@ pub struct Fidelity {
     pool: Option<rayon::ThreadPool>,
     /// Fewest cells a thread takes ([`MIN_CELLS_PER_THREAD`]).
     min_cells_per_thread: usize,
+    /// The cells computed in QEMU, in ring order (their input goes out
+    /// before the passes; a host ring has none and skips that loop).
+    qemu_cells: Vec<usize>,
     /// Cell-ticks with a neighbour mirrored.
     timeouts: u64,
     /// Cell-ticks on which the cell advanced.
@@ -377,11 +380,15 @@ impl Fidelity {
         } else {
             None
         };
+        let qemu_cells = (0..n)
+            .filter(|&i| matches!(nodes[i].brain, Brain::Qemu(_)))
+            .collect();
         Ok(Fidelity {
             outboxes: (0..n).map(|_| Outbox::default()).collect(),
             nodes,
             pool,
             min_cells_per_thread: MIN_CELLS_PER_THREAD,
+            qemu_cells,
             timeouts: 0,
             advances: 0,
         })
@@ -410,13 +417,13 @@ impl Fidelity {
         let mut error_first: Option<QemuCellError> = None;
         // QEMU cells get their input first so that they compute while the
         // host cells tick; what they send is collected in the first pass.
-        for (cell, node) in self.nodes.iter_mut().enumerate() {
-            let Node {
+        for &cell in &self.qemu_cells {
+            let Some(Node {
                 brain: Brain::Qemu(q),
                 from_left,
                 from_right,
                 ..
-            } = node
+            }) = self.nodes.get_mut(cell)
             else {
                 continue;
             };
