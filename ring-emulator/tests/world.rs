@@ -290,9 +290,58 @@ fn each_world_experiment_writes_its_figure() {
             &std::fs::read_to_string(out.join("world-experiment.json")).unwrap(),
         )
         .unwrap();
-        assert!(r.as_array().is_some_and(|c| c.len() >= 3), "{kind}: {r}");
+        let cases = r.as_array().map_or(0, |c| c.len());
+        assert!(cases >= 3, "{kind}: {r}");
+        // A built-in sweep: a run per case, the sweep's table, one row each.
+        let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        assert!(table.starts_with("run,case,friction,error,"), "{kind}");
+        assert_eq!(table.lines().count(), 1 + cases, "{kind}");
+        assert!(out.join("results.parquet").is_file());
         let _ = std::fs::remove_dir_all(&d);
     }
+}
+
+/// A world experiment stopped and started again keeps its finished cases:
+/// the second start runs none, and writes the same numbers and figure.
+#[test]
+fn a_world_experiment_resumes_from_its_finished_cases() {
+    let d = tmp("resume");
+    let out = d.join("out");
+    let experiment = || {
+        let o = loopy()
+            .args([
+                "experiment",
+                "terrain",
+                "--mode",
+                "fast",
+                "--step-seconds",
+                "5",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            std::fs::read(out.join("world-experiment.json")).unwrap(),
+            std::fs::read(out.join("terrain.png")).unwrap(),
+        )
+    };
+    let first = experiment();
+    let run = out.join("runs").join("case-1-carpet-for-x---0");
+    let summary = std::fs::metadata(run.join("summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    // As if stopped after its second case: the third is to run again.
+    std::fs::remove_dir_all(out.join("runs").join("case-2-carpet--mu-0-8-")).unwrap();
+    assert_eq!(experiment(), first);
+    let kept = std::fs::metadata(run.join("summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert_eq!(kept, summary, "a finished case ran again");
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 /// `loopy export body --world` carries the world in body.json: `replay

@@ -14,6 +14,7 @@ use crate::jobs::experiment::morphospace::{
 use crate::jobs::experiment::{
     run_experiment, ExperimentSpec, FailureOrder, Kind, MIN_STEP_SECONDS,
 };
+use crate::jobs::sweep::RunArgs;
 use crate::jobs::world_experiment::{run_world_experiment, WorldExperiment, WorldExperimentSpec};
 use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
@@ -117,18 +118,31 @@ fn cmd_world_experiment(
     a: &ExperimentArgs,
     stop: &Stop,
 ) -> Result<(), CliError> {
-    let mut ring = RingConfig::new(a.model.params(None)?);
-    ring.seed = a.seed;
-    ring.body = a.body.body((
+    // The parameters are checked here, as the paper experiments check them.
+    a.model.params(None)?;
+    let body = a.body.body((
         crate::body::Friction::Viscous,
         crate::body::ServoModel::Stiff,
     ));
+    let base = RunArgs {
+        cells: a.model.cells,
+        preset: a.model.preset.name().to_string(),
+        params: a
+            .model
+            .params
+            .iter()
+            .map(|p| (p.key.clone(), f64::from(p.value)))
+            .collect(),
+        mode: a.mode.name().to_string(),
+        servo: <&str>::from(body.servo).to_string(),
+        seed: a.seed,
+        ..RunArgs::default()
+    };
     let spec = WorldExperimentSpec {
         kind,
-        ring,
-        mode: a.mode,
-        preset: a.model.preset.name().to_string(),
+        base,
         seconds: a.step_seconds,
+        jobs: 0,
         guard: a.budget.guard(stop),
     };
     let results = run_world_experiment(&spec, &a.output.out)?;

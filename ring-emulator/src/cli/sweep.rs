@@ -76,7 +76,10 @@ pub fn cmd_sweep(a: SweepArgs, stop: &Stop) -> Result<(), CliError> {
         shard: a.shard,
         jobs: a.jobs,
         progress: true,
-        stop: stop.clone(),
+        guard: crate::jobs::guard::Guard {
+            stop: stop.clone(),
+            ..Default::default()
+        },
     };
     let r = run_sweep(&spec, &opt)?;
     println!(

@@ -39,6 +39,9 @@ pub enum JobError {
     /// A `body.json` could not be read or holds a value out of its bound.
     #[error(transparent)]
     BodyFile(#[from] BodyFileError),
+    /// A built-in sweep (a world experiment) failed: a run, or its table.
+    #[error(transparent)]
+    Sweep(Box<super::sweep::SweepError>),
     /// A goal schedule and a body file of different ring sizes.
     #[error(
         "the goal schedule has {goals} cells, the body file {body}; they must be the same ring"

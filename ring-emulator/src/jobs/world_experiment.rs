@@ -1,9 +1,11 @@
 //! The world experiments (docs/environment.md): `obstacle`, `push`,
-//! `terrain` and `slope`. Each is a set of runs of `loopy run` from the
-//! same start, one per case (a world file written out beside its results),
-//! summed up in `world-experiment.json` and drawn in `<kind>.png`: every
-//! case's world, the ring at the start (grey) and at the end (blue), the
-//! last contact forces (red arrows), with its numbers.
+//! `terrain` and `slope`. Each is a built-in sweep (`jobs::sweep`): one run
+//! of `loopy run` per case from the same start, its world written out
+//! beside the runs as `case-<i>.toml`, under `runs/case-<i>-<label>/`, with
+//! the sweep's `results.csv` and `results.parquet`, and resumed as a sweep
+//! is. From the runs' own files it writes `world-experiment.json` and
+//! `<kind>.png`: every case's world, the ring at the start (grey) and at the
+//! end (blue), the last contact forces (red arrows), with its numbers.
 
 use std::path::{Path, PathBuf};
 
@@ -11,12 +13,12 @@ use nalgebra::Vector2;
 use serde::Serialize;
 
 use super::guard::Guard;
-use super::run::{run, RunSpec, TRACE_DT};
-use super::sweep::parallel;
+use super::run::TRACE_DT;
+use super::sweep::{run_sweep, RunArgs, SweepError, SweepOptions, SweepRun, SweepSpec};
 use super::JobError;
-use crate::body::{Body, BodyConfig, Friction};
-use crate::sim::faults::FaultSchedule;
-use crate::sim::{Mode, RingConfig};
+use crate::body::{BodyConfig, Friction};
+use crate::jobs::experiment::morphospace::Shard;
+use crate::output::{read_trace, Summary, SUMMARY_FILE};
 use crate::world::draw::{world_png, Panel};
 use crate::world::{World, WorldSummary};
 
@@ -115,14 +117,13 @@ impl WorldExperiment {
 pub struct WorldExperimentSpec {
     /// Which experiment.
     pub kind: WorldExperiment,
-    /// The ring (its body's friction is each case's).
-    pub ring: RingConfig,
-    /// Fidelity or fast.
-    pub mode: Mode,
-    /// The preset's name.
-    pub preset: String,
+    /// Every case's run but its world, floor law and length: the ring,
+    /// the preset and its overrides, the mode, the servo model, the seed.
+    pub base: RunArgs,
     /// Robot seconds per case.
     pub seconds: f64,
+    /// Worker threads (0: one per core).
+    pub jobs: usize,
     /// The limits.
     pub guard: Guard,
 }
@@ -151,118 +152,172 @@ pub struct CaseResult {
     pub world: Option<WorldSummary>,
 }
 
-/// A case that ran: its figures, its world, and the ring at the start and
-/// at the end.
-type CaseRun = (CaseResult, std::sync::Arc<World>, (Body, Body));
-
-/// One case of `spec`, the `i`-th, run into its directory under `out`.
-fn run_case(
-    spec: &WorldExperimentSpec,
-    out: &Path,
-    i: usize,
-    case: &Case,
-) -> Result<CaseRun, JobError> {
-    let cells = spec.ring.params.cells as usize;
-    let slug: String = case
-        .label
+/// A case's run directory under `runs/`: its index and its label.
+fn case_id(i: usize, label: &str) -> String {
+    let slug: String = label
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
         .collect();
-    let dir: PathBuf = out.join(format!("case-{i}-{slug}"));
-    let world_file = out.join(format!("case-{i}.toml"));
-    std::fs::write(&world_file, &case.world).map_err(|e| super::run::dir_error("world.toml", e))?;
-    let world = World::parse(&world_file, &case.world)?;
-    let mut ring = spec.ring.clone();
-    ring.body = BodyConfig {
-        friction: case.friction,
-        ..ring.body
+    format!("case-{i}-{slug}")
+}
+
+/// The world file of case `i`, written beside the runs for the reader.
+fn world_file(i: usize) -> String {
+    format!("case-{i}.toml")
+}
+
+/// The experiment as a sweep: one run per case, varying its label and
+/// floor law.
+fn sweep_of(spec: &WorldExperimentSpec) -> SweepSpec {
+    let runs = spec
+        .kind
+        .cases()
+        .into_iter()
+        .enumerate()
+        .map(|(i, case)| {
+            let friction = <&str>::from(case.friction).to_string();
+            SweepRun {
+                index: i,
+                id: case_id(i, case.label),
+                varied: vec![
+                    ("case".into(), case.label.into()),
+                    ("friction".into(), friction.clone().into()),
+                ],
+                args: RunArgs {
+                    friction,
+                    seconds: spec.seconds,
+                    trace_every: TRACE_DT,
+                    world: Some(super::sweep::spec::WorldSource {
+                        file: world_file(i),
+                        text: case.world,
+                    }),
+                    ..spec.base.clone()
+                },
+            }
+        })
+        .collect();
+    SweepSpec {
+        file: PathBuf::from(format!("loopy experiment {}", spec.kind.name())),
+        runs,
+        varied: vec!["case".into(), "friction".into()],
+        slurm: Default::default(),
+    }
+}
+
+/// One finished case, from its run's files: its figures and its panel's
+/// world, poses, ring at the start and at the end, and last contacts.
+struct CaseRun {
+    result: CaseResult,
+    world: World,
+    poses: Vec<[f64; 3]>,
+    start: Vec<[f64; 2]>,
+    end: Vec<[f64; 2]>,
+    forces: Vec<crate::body::ContactForce>,
+}
+
+fn read_case(out: &Path, run: &SweepRun, label: &str) -> Result<CaseRun, JobError> {
+    let dir = out.join("runs").join(&run.id);
+    let s = Summary::read(dir.join(SUMMARY_FILE))?;
+    let trace = read_trace(dir.join("trace.csv"))?;
+    let source = run.args.world.as_ref();
+    let text = source.map_or("", |w| w.text.as_str());
+    let world = World::parse(Path::new(source.map_or("", |w| w.file.as_str())), text)?;
+    let row = |k: usize| -> Vec<[f64; 2]> { trace.positions.get(k).cloned().unwrap_or_default() };
+    let (start, end) = (row(0), row(trace.len().saturating_sub(1)));
+    let centroid = |p: &[[f64; 2]]| {
+        p.iter()
+            .fold(Vector2::zeros(), |a, q| a + Vector2::new(q[0], q[1]))
+            / p.len().max(1) as f64
     };
-    world.check_body(&ring.body)?;
-    world.check_clear_of(
-        Body::circle(cells, ring.body.clone())
-            .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?
-            .positions(),
-    )?;
-    let world = std::sync::Arc::new(world);
-    ring.world = Some(world.clone());
-    let run_spec = RunSpec {
-        ring: ring.clone(),
-        mode: spec.mode,
-        preset: spec.preset.clone(),
-        seconds: spec.seconds,
-        fail: Vec::new(),
-        progress: false,
-        trace_every: TRACE_DT,
-        trace_layout: Default::default(),
-        guard: spec.guard.clone(),
-        faults: FaultSchedule::new(Vec::new()),
-        goals: false,
+    let v = (centroid(&end) - centroid(&start)) / run.args.seconds;
+    // The obstacles' poses at the end: the trace's last row, after the
+    // sample columns that come first.
+    let first = crate::world::SAMPLE_COLUMNS.len();
+    let poses = trace
+        .sample_values
+        .last()
+        .map(|v| {
+            v[first.min(v.len())..]
+                .chunks_exact(3)
+                .map(|p| [p[0], p[1], p[2]])
+                .collect()
+        })
+        .unwrap_or_default();
+    let body = BodyConfig {
+        friction: run.args.friction.parse().unwrap_or(Friction::Viscous),
+        ..BodyConfig::default()
     };
-    let o = run(&run_spec, Some(&dir))?;
-    let s = &o.summary;
-    let start = Body::circle(cells, ring.body.clone())
-        .map_err(|e| JobError::Ring(crate::sim::RingError::Body(e)))?;
-    let centroid = |b: &Body| {
-        b.positions()
-            .iter()
-            .fold(Vector2::zeros(), |a, p| a + p.coords)
-            / cells as f64
-    };
-    let v = (centroid(&o.body) - centroid(&start)) / spec.seconds;
-    let closed_form_drift = match (world.slope, case.friction) {
+    let closed_form_drift = match (world.slope, body.friction) {
         (Some(sl), Friction::Viscous) => Some(
-            ring.body.mass_per_cell * ring.body.gravity * sl.angle.sin()
-                / (ring.body.viscous_coeff * ring.body.link_length),
+            body.mass_per_cell * body.gravity * sl.angle.sin()
+                / (body.viscous_coeff * body.link_length),
         ),
         _ => None,
     };
-    let result = CaseResult {
-        label: case.label.to_string(),
-        dir: dir
-            .file_name()
-            .map(|d| d.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        friction: <&str>::from(case.friction).to_string(),
-        omega_ce: s.omega_ce,
-        omega_mc: s.omega_mc,
-        lobes: s.lobes,
-        centroid_velocity: [v.x, v.y],
-        closed_form_drift,
-        world: s.world.clone(),
-    };
-    Ok((result, world, (start, o.body)))
+    let forces = s
+        .world
+        .as_ref()
+        .map(|w| w.last_contacts.iter().map(|c| c.force()).collect())
+        .unwrap_or_default();
+    Ok(CaseRun {
+        result: CaseResult {
+            label: label.to_string(),
+            dir: format!("runs/{}", run.id),
+            friction: run.args.friction.clone(),
+            omega_ce: s.omega_ce,
+            omega_mc: s.omega_mc,
+            lobes: s.lobes,
+            centroid_velocity: [v.x, v.y],
+            closed_form_drift,
+            world: s.world,
+        },
+        world,
+        poses,
+        start,
+        end,
+        forces,
+    })
 }
 
-/// Runs every case of `spec` into `out` (a directory per case), the cases
-/// in parallel on every core (the sweep engine's [`parallel`]; each case is
-/// its own run, so the results do not depend on the thread count).
+/// Runs every case of `spec` into `out` as a sweep (in parallel on every
+/// core, resumed after a stop: finished cases are kept), then writes
+/// `world-experiment.json` and the figure from the runs' files.
 pub fn run_world_experiment(
     spec: &WorldExperimentSpec,
     out: &Path,
 ) -> Result<Vec<CaseResult>, JobError> {
     std::fs::create_dir_all(out).map_err(|e| super::run::dir_error("world experiment", e))?;
-    let cases: Vec<(usize, Case)> = spec.kind.cases().into_iter().enumerate().collect();
-    let done = parallel(&cases, 0, |(i, case)| run_case(spec, out, *i, case))?;
-    let mut results = Vec::new();
-    let mut worlds = Vec::new();
-    let mut bodies = Vec::new();
-    let cells = spec.ring.params.cells as usize;
-    for d in done {
-        let (result, world, start_end) = d?;
-        results.push(result);
-        worlds.push(world);
-        bodies.push(start_end);
+    let cases = spec.kind.cases();
+    for (i, case) in cases.iter().enumerate() {
+        std::fs::write(out.join(world_file(i)), &case.world)
+            .map_err(|e| super::run::dir_error("world.toml", e))?;
     }
+    let sweep = sweep_of(spec);
+    let options = SweepOptions {
+        out: out.to_path_buf(),
+        shard: Shard::ALL,
+        jobs: spec.jobs,
+        progress: false,
+        guard: spec.guard.clone(),
+    };
+    run_sweep(&sweep, &options).map_err(|e| match e {
+        SweepError::Job(j) => j,
+        other => JobError::Sweep(Box::new(other)),
+    })?;
+    let done = sweep
+        .runs
+        .iter()
+        .zip(&cases)
+        .map(|(run, case)| read_case(out, run, case.label))
+        .collect::<Result<Vec<_>, _>>()?;
+    let results: Vec<CaseResult> = done.iter().map(|c| c.result.clone()).collect();
     let json = serde_json::to_string_pretty(&results).unwrap_or_default();
     std::fs::write(out.join("world-experiment.json"), json + "\n")
         .map_err(|e| super::run::dir_error("world-experiment.json", e))?;
-    let arrays = |b: &Body| b.positions().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
-    let panels: Vec<Panel<'_>> = results
+    let panels: Vec<Panel<'_>> = done
         .iter()
-        .zip(&worlds)
-        .zip(&bodies)
-        .map(|((r, w), (start, end))| {
-            let bw = end.world();
+        .map(|c| {
+            let r = &c.result;
             let mut notes = vec![format!(
                 "omega_ce {:+.4} rad/s, {} lobes",
                 r.omega_ce, r.lobes
@@ -283,11 +338,11 @@ pub fn run_world_experiment(
             }
             Panel {
                 label: r.label.clone(),
-                world: Some(w),
-                poses: bw.map(|b| b.poses().to_vec()).unwrap_or_default(),
-                ring_start: arrays(start),
-                ring_end: arrays(end),
-                forces: bw.map(|b| b.contact_forces().to_vec()).unwrap_or_default(),
+                world: Some(&c.world),
+                poses: c.poses.clone(),
+                ring_start: c.start.clone(),
+                ring_end: c.end.clone(),
+                forces: c.forces.clone(),
                 notes,
             }
         })
@@ -295,10 +350,10 @@ pub fn run_world_experiment(
     let title = format!(
         "loopy experiment {}: {} cells, preset {}, {} s per case, {} mode",
         spec.kind.name(),
-        cells,
-        spec.preset,
+        spec.base.cells,
+        spec.base.preset,
         spec.seconds,
-        spec.mode.name()
+        spec.base.mode
     );
     let caption = "stiff servos through the compliant model; grey: start, blue: end; red: contact force (0.05 m/N)";
     world_png(

@@ -20,7 +20,10 @@ use nalgebra::{Point2, Vector2};
 pub use file::{WorldFileError, MAX_WORLD_FILE_BYTES};
 pub use geometry::{ContactPoint, Geometry};
 pub use light::{Falloff, LightOrigin, LightSource};
-pub use record::{ObstacleContacts, WorldRecorder, WorldSummary, TURNING, WORLD_MODEL};
+pub use record::{
+    LastContact, ObstacleContacts, WorldRecorder, WorldSummary, SAMPLE_COLUMNS, TURNING,
+    WORLD_MODEL,
+};
 
 use crate::body::Friction;
 

@@ -7,7 +7,8 @@ use std::collections::BTreeSet;
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
+use crate::body::{Body, ContactForce};
+use crate::world::ContactPoint;
 
 /// How the body meets the world, as `physics.world` says it.
 pub const WORLD_MODEL: &str = "contacts, patches and slope in the compliant model \
@@ -93,6 +94,60 @@ pub struct WorldSummary {
     pub still_turns: bool,
     /// The most PGS sweeps one contact solve took.
     pub max_solver_sweeps: usize,
+    /// The contacts of the last body step, with their forces (contact as
+    /// data: what a figure of the end draws).
+    #[serde(default)]
+    pub last_contacts: Vec<LastContact>,
+}
+
+/// One contact of the last body step and its force.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct LastContact {
+    /// The link.
+    pub link: usize,
+    /// The obstacle.
+    pub obstacle: usize,
+    /// The point on the link, m.
+    pub point: [f64; 2],
+    /// Unit normal from the obstacle towards the link.
+    pub normal: [f64; 2],
+    /// Signed distance, m (< 0: penetration).
+    pub gap: f64,
+    /// Force along the normal, N (>= 0).
+    pub normal_n: f64,
+    /// Force along the tangent (the normal turned by +90 degrees), N.
+    pub tangent_n: f64,
+}
+
+impl LastContact {
+    /// The contact force `f` of a body step, if it is at a contact.
+    pub fn of(f: &ContactForce) -> Option<LastContact> {
+        let at = f.at?;
+        Some(LastContact {
+            link: at.link,
+            obstacle: at.obstacle,
+            point: [at.point.x, at.point.y],
+            normal: [at.normal.x, at.normal.y],
+            gap: at.gap,
+            normal_n: f.normal,
+            tangent_n: f.tangent,
+        })
+    }
+
+    /// Back as the body's [`ContactForce`].
+    pub fn force(&self) -> ContactForce {
+        ContactForce {
+            at: Some(ContactPoint {
+                link: self.link,
+                obstacle: self.obstacle,
+                point: Point2::new(self.point[0], self.point[1]),
+                normal: nalgebra::Vector2::new(self.normal[0], self.normal[1]),
+                gap: self.gap,
+            }),
+            normal: self.normal_n,
+            tangent: self.tangent_n,
+        }
+    }
 }
 
 /// Watches the world on a body during a run.
@@ -236,6 +291,11 @@ impl WorldRecorder {
                 .map(|(a, b)| b > a + 0.01),
             still_turns: omega_ce.abs() > TURNING,
             max_solver_sweeps: stats.max_iterations,
+            last_contacts: w
+                .contact_forces()
+                .iter()
+                .filter_map(LastContact::of)
+                .collect(),
         })
     }
 }

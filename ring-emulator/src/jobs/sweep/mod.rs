@@ -161,8 +161,9 @@ pub struct SweepOptions {
     pub jobs: usize,
     /// A progress bar on stderr (hidden when it is no terminal).
     pub progress: bool,
-    /// Ends the sweep early; finished runs stay.
-    pub stop: Stop,
+    /// Each run's output limit, and the stop that ends the sweep early
+    /// (finished runs stay).
+    pub guard: Guard,
 }
 
 /// What a sweep did.
@@ -178,8 +179,8 @@ pub struct SweepReport {
     pub rows: usize,
 }
 
-/// The `loopy run` job of `args`.
-pub fn run_spec(args: &RunArgs, stop: &Stop) -> Result<RunSpec, SweepError> {
+/// The `loopy run` job of `args`, under `guard`.
+pub fn run_spec(args: &RunArgs, guard: &Guard) -> Result<RunSpec, SweepError> {
     let spec_err = |m: String| {
         SweepError::Spec(SpecError {
             file: PathBuf::from(ARGS_FILE),
@@ -206,10 +207,7 @@ pub fn run_spec(args: &RunArgs, stop: &Stop) -> Result<RunSpec, SweepError> {
         progress: false,
         trace_every: args.trace_every,
         trace_layout: Default::default(),
-        guard: Guard {
-            stop: stop.clone(),
-            ..Guard::default()
-        },
+        guard: guard.clone(),
         faults: FaultSchedule::new(faults),
         goals: false,
     })
@@ -238,11 +236,11 @@ pub fn finished(out: &Path, run: &SweepRun) -> bool {
 }
 
 /// Runs one run into `runs/<id>.partial/` and renames it into place.
-fn run_one(out: &Path, r: &SweepRun, stop: &Stop) -> Result<(), SweepError> {
+fn run_one(out: &Path, r: &SweepRun, guard: &Guard) -> Result<(), SweepError> {
     let done = run_dir(out, &r.id);
     let staging = staging_dir(out, &r.id);
     let result = (|| {
-        let spec = run_spec(&r.args, stop)?;
+        let spec = run_spec(&r.args, guard)?;
         run(&spec, Some(&staging))?;
         let mut args =
             serde_json::to_string_pretty(&r.args).map_err(|source| OutputError::Json {
@@ -290,12 +288,12 @@ pub fn run_sweep(spec: &SweepSpec, opt: &SweepOptions) -> Result<SweepReport, Sw
     );
     bar.set_position(kept.len() as u64);
     let results = parallel(&todo, opt.jobs, |r| {
-        let res = run_one(&opt.out, r, &opt.stop);
+        let res = run_one(&opt.out, r, &opt.guard);
         bar.inc(1);
         res
     })?;
     bar.finish_and_clear();
-    opt.stop.check()?;
+    opt.guard.stop.check()?;
     let mut errors = BTreeMap::new();
     for (r, res) in todo.iter().zip(results) {
         if let Err(e) = res {
@@ -317,7 +315,7 @@ pub fn run_sweep(spec: &SweepSpec, opt: &SweepOptions) -> Result<SweepReport, Sw
         &opt.out,
         &record,
         &[(&record, opt.out.as_path())],
-        &opt.stop,
+        &opt.guard.stop,
     )?;
     if let Some((id, error)) = record.errors.iter().next() {
         return Err(SweepError::RunsFailed {
