@@ -138,8 +138,8 @@ struct RunResult {
     #[pyo3(get)]
     morphogen: Py<PyAny>,
     /// A world's trace columns after the cells, by name (contacts, forces,
-    /// penetration, obstacle poses), one value per row; empty without
-    /// obstacles.
+    /// penetration, obstacle poses), one value per row; empty without a
+    /// world that acts on the body.
     #[pyo3(get)]
     contacts: Py<PyAny>,
 }

@@ -48,8 +48,8 @@ class RunResult:
     """A world's columns of ``trace.csv`` after the cells, by name, each of
     shape ``(rows,)``: ``contacts``, ``normal_force_n``, ``tangent_force_n``,
     ``peak_force_n``, ``penetration_m``, then ``obstacleI_x``,
-    ``obstacleI_y``, ``obstacleI_turn`` per obstacle. Empty without
-    obstacles."""
+    ``obstacleI_y``, ``obstacleI_turn`` per obstacle. Empty without a
+    world that acts on the body (obstacles, patches or a slope)."""
 
 def run(
     cells: int = 36,

@@ -86,7 +86,7 @@ pub struct TraceColumns {
     /// The morphogens q_act, q_inh and q_pas of each cell, when asked for.
     pub morphogens: Option<[Vec<f64>; 3]>,
     /// The trace's sample columns after the cells (a world's contacts and
-    /// obstacle poses; none without obstacles).
+    /// obstacle poses; none without a world that acts on the body).
     pub sample_columns: Vec<String>,
     /// Their values, row by row (`rows x sample_columns.len()`).
     pub sample_values: Vec<f64>,

@@ -6,7 +6,7 @@
 //! index: `t,x0,y0,theta0,xK,yK,thetaK,...`. `t` is robot time in seconds; `xi`, `yi` are the world
 //! position of cell i in metres (x right, y up); `thetai` is the joint
 //! (exterior turning) angle of cell i in radians, counter-clockwise
-//! positive. A run in a world with obstacles appends its per-sample columns
+//! positive. A run in a world that acts on the body appends its columns
 //! after the cells (`contacts,normal_force_n,...`, docs/environment.md);
 //! other traces have none. Numbers use `.` as the decimal point, no thousands separator;
 //! by default each is printed in the shortest form that reads back to the
@@ -399,7 +399,7 @@ pub struct Trace {
     /// `thetas[row][cell]` = joint angle in radians, CCW positive.
     pub thetas: Vec<Vec<f64>>,
     /// The columns after the cells (a world's contacts and obstacle
-    /// poses), empty for a run without obstacles.
+    /// poses), empty for a run without a world that acts on the body.
     pub sample_columns: Vec<String>,
     /// `sample_values[row][k]` = the value of `sample_columns[k]`.
     pub sample_values: Vec<Vec<f64>>,

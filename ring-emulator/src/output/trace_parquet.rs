@@ -13,7 +13,7 @@
 //! | `y`     | double | m    | world position, y up                   |
 //! | `theta` | double | rad  | joint angle, counter-clockwise positive|
 //!
-//! A run in a world with obstacles adds its sample columns after these
+//! A run in a world that acts on the body adds its sample columns after these
 //! (`contacts`, `normal_force_n`, ..., docs/environment.md), doubles set on
 //! each sample's cell-0 row and null on the others.
 //!
