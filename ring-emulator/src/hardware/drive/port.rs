@@ -54,10 +54,9 @@ impl Port {
         self.base + usize::from(id)
     }
 
-    /// [`cell`](Self::cell) as the `u16` that lists of servos hold (a
-    /// hardware ring has at most `HARDWARE_CELLS_MAX` cells).
+    /// [`cell`](Self::cell) as the `u16` that lists of servos hold.
     pub(super) fn cell_u16(&self, id: u8) -> u16 {
-        u16::try_from(self.cell(id)).unwrap_or(u16::MAX)
+        cell_u16(self.base, id)
     }
 
     pub(super) fn open(name: &str, base: usize, cfg: &DriveConfig) -> Result<Port, DriveError> {
@@ -229,10 +228,7 @@ impl Port {
             let goal = goals.iter().find(|g| g.0 == id).map(|g| g.1);
             let torque = self.driven.contains(&id);
             if let Some(e) = k.tick(&mut self.bus, goal, torque, &mut |_| {}) {
-                pc.events.push((
-                    u16::try_from(self.base + usize::from(id)).unwrap_or(u16::MAX),
-                    e,
-                ));
+                pc.events.push((cell_u16(self.base, id), e));
             }
         }
     }
@@ -293,13 +289,18 @@ fn panicked_cycle(p: &Port, part: &mut [Option<i32>]) -> PortCycle {
 fn cycle_of_lost(base: usize, ids: &[u8], part: &mut [Option<i32>]) -> PortCycle {
     let mut pc = PortCycle::default();
     for &id in ids {
-        let cell = base + usize::from(id);
-        part[cell] = None;
+        part[base + usize::from(id)] = None;
         pc.errors.other += 1;
-        pc.failed_cells
-            .push(u16::try_from(cell).unwrap_or(u16::MAX));
+        pc.failed_cells.push(cell_u16(base, id));
     }
     pc
+}
+
+/// The cell of servo `id` on a port whose ID 0 is cell `base`, as the
+/// `u16` that lists of servos hold (a hardware ring has at most
+/// `HARDWARE_CELLS_MAX` cells, so it fits).
+fn cell_u16(base: usize, id: u8) -> u16 {
+    u16::try_from(base + usize::from(id)).unwrap_or(u16::MAX)
 }
 
 #[cfg(test)]
