@@ -178,7 +178,8 @@ pub fn procrustes(s: &[Point2<f64>], x: &[Point2<f64>], w: Option<&[f64]>) -> Is
     Isometry2::from_parts(Translation2::from(translation), rotation)
 }
 
-/// Stopping parameters of [`coulomb_irls`].
+/// Stopping parameters of the Coulomb solves: [`coulomb_newton`], and
+/// `coulomb_irls`, its test oracle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct IrlsParams {
     /// Displacement floor of the weights (length).
@@ -259,7 +260,7 @@ fn motion_change(a: &Isometry2<f64>, b: &Isometry2<f64>, rad: f64) -> f64 {
 
 /// The smoothed friction work of [`coulomb_newton`]: `f h(r)` with `h(r) =
 /// r` from `eps` up and `r^2 / (2 eps) + eps / 2` below (Huber), the
-/// objective whose minimiser [`coulomb_irls`] converges to.
+/// objective whose minimiser `coulomb_irls` converges to.
 fn huber(r: f64, eps: f64) -> f64 {
     if r >= eps {
         r
@@ -283,13 +284,13 @@ fn friction_work(
         .sum()
 }
 
-/// Coulomb step as [`coulomb_irls`] states it, by Newton's method on the
+/// Coulomb step as `coulomb_irls` states it, by Newton's method on the
 /// three unknowns (angle, translation) of the smoothed friction work, with
 /// a backtracking line search: quadratic near the minimum, so its
 /// iterations stay at a few at every ring size where IRLS, linear, needs
 /// more the larger the ring (rotation is measured at its radius). A step
 /// whose Hessian is not positive definite, or that finds no descent, is an
-/// IRLS step instead. Same arguments, `wbuf` and return as [`coulomb_irls`].
+/// IRLS step instead. Same arguments, `wbuf` and return as `coulomb_irls`.
 pub(crate) fn coulomb_newton(
     s: &[Point2<f64>],
     x: &[Point2<f64>],
