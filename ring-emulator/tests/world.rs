@@ -26,6 +26,14 @@ fn run(world: Option<&Path>, out: &Path, seconds: &str) -> Output {
     c.output().unwrap()
 }
 
+/// `d/wall.toml`: a fixed box 0.2 m wide and 1 m high centred at (x, 0).
+fn wall(d: &Path, x: f64) -> PathBuf {
+    let w = d.join("wall.toml");
+    let text = format!("[[obstacle]]\nshape = \"box\"\ncenter = [{x}, 0.0]\nsize = [0.2, 1.0]\n");
+    std::fs::write(&w, text).unwrap();
+    w
+}
+
 /// `text` as a world file is refused: exit 2, the line and `key` named on
 /// stderr, no output directory.
 fn refused(tag: &str, text: &str, line: usize, key: &str) {
@@ -192,12 +200,7 @@ fn a_world_light_reaches_the_cells_through_k_light_in_both_modes() {
 #[test]
 fn the_lobes_touch_a_wall_and_do_not_enter_it() {
     let d = tmp("wall");
-    let w = d.join("wall.toml");
-    std::fs::write(
-        &w,
-        "[[obstacle]]\nshape = \"box\"\ncenter = [0.68, 0.0]\nsize = [0.2, 1.0]\n",
-    )
-    .unwrap();
+    let w = wall(&d, 0.68);
     let out = d.join("out");
     let o = run(Some(&w), &out, "200");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -350,12 +353,7 @@ fn a_world_experiment_resumes_from_its_finished_cases() {
 #[test]
 fn a_body_file_carries_its_world_to_replay() {
     let d = tmp("body-world");
-    let w = d.join("wall.toml");
-    std::fs::write(
-        &w,
-        "[[obstacle]]\nshape = \"box\"\ncenter = [0.68, 0.0]\nsize = [0.2, 1.0]\n",
-    )
-    .unwrap();
+    let w = wall(&d, 0.68);
     let out = d.join("run");
     let mut c = loopy();
     c.args([
@@ -479,12 +477,7 @@ fn a_body_file_carries_its_world_to_replay() {
 #[test]
 fn parquet_carries_the_world_columns_of_the_csv() {
     let d = tmp("pq");
-    let w = d.join("wall.toml");
-    std::fs::write(
-        &w,
-        "[[obstacle]]\nshape = \"box\"\ncenter = [0.7, 0.0]\nsize = [0.2, 1.0]\n",
-    )
-    .unwrap();
+    let w = wall(&d, 0.7);
     let csv = d.join("csv");
     assert!(run(Some(&w), &csv, "2").status.success());
     let pq = d.join("pq");
