@@ -13,7 +13,11 @@ section() {
     section_started=$now
     echo "== $*"
 }
-trap 'echo "   ($(($(date +%s) - section_started)) s; $(($(date +%s) - started)) s in all)"' EXIT
+trap 'echo "   ($(($(date +%s) - section_started)) s; $(($(date +%s) - started)) s in all)"; df -h . | tail -n 1' EXIT
+
+# Every build here starts clean, so incremental state would only take disk
+# (about 1.6 GB over the workspaces); a full disk kills the linker.
+export CARGO_INCREMENTAL=0
 
 need_apt=()
 command -v qemu-system-arm >/dev/null 2>&1 || need_apt+=(qemu-system-arm)
