@@ -202,7 +202,7 @@ where
     T: Into<std::ffi::OsString> + Clone,
 {
     let cmd = ModelCommand::try_parse_from(args).map_err(usage)?;
-    let p = cmd.args.params(None).map_err(CliError::from)?;
+    let p = cmd.args.params().map_err(CliError::from)?;
     let r = dispersion_of(&p);
     Ok(Dispersion {
         params: p,

@@ -323,14 +323,9 @@ pub(crate) fn parse_shard(s: &str) -> Result<Shard, ArgError> {
 pub(crate) fn build_params(
     preset: Preset,
     cells: u32,
-    kind: Option<Kind>,
     overrides: &[ParamOverride],
 ) -> Result<Params, ArgError> {
-    let mut p = preset.params(cells);
-    if let Some(k) = kind {
-        k.prepare(&mut p);
-    }
-    apply_overrides(p, overrides)
+    apply_overrides(preset.params(cells), overrides)
 }
 
 /// `p` with `overrides` applied in order, then validated.
@@ -537,13 +532,8 @@ mod tests {
             bus.contains("from 3 to 4048") && bus.contains("--cells-per-bus"),
             "{bus}"
         );
-        let p = build_params(
-            Preset::Calibrated,
-            36,
-            None,
-            &[parse_param("cells=2").unwrap()],
-        )
-        .unwrap_err();
+        let p =
+            build_params(Preset::Calibrated, 36, &[parse_param("cells=2").unwrap()]).unwrap_err();
         let p = crate::chain::Chain(&p).to_string();
         // The same bound and reason after the flag's name.
         let tail = |m: &str| {

@@ -3,11 +3,10 @@
 
 use std::path::PathBuf;
 
-use cell_firmware::Preset;
 use ring_emulator::jobs::experiment::{
     run_experiment, ExperimentOutcome, ExperimentSpec, FailureOrder, Kind, StepResult,
 };
-use ring_emulator::sim::{Mode, RingConfig};
+use ring_emulator::jobs::sweep::RunArgs;
 
 /// Enough for the 3-lobe pattern to grow out of the (test-sized) noise.
 const WARMUP: f64 = 200.0;
@@ -19,17 +18,20 @@ fn tmp(tag: &str) -> PathBuf {
 }
 
 fn spec(kind: Kind, values: &[f64], step: f64) -> ExperimentSpec {
-    let mut p = Preset::Calibrated3Lobes.params(36);
-    kind.prepare(&mut p);
-    let mut ring = RingConfig::new(p);
-    ring.seed = 1;
-    // Larger initial noise than the cell's default, so that the pattern
-    // forms in a short warm-up.
-    ring.noise = 0.05;
     let (f, s) = kind.default_physics();
-    ring.body.friction = f;
-    ring.body.servo = s;
-    let mut sp = ExperimentSpec::new(kind, ring, Mode::Fast, "calibrated-3-lobes");
+    let base = RunArgs {
+        cells: 36,
+        preset: "calibrated-3-lobes".into(),
+        mode: "fast".into(),
+        friction: <&str>::from(f).into(),
+        servo: <&str>::from(s).into(),
+        seed: 1,
+        // Larger initial noise than the cell's default, so that the
+        // pattern forms in a short warm-up.
+        noise: Some(0.05),
+        ..RunArgs::default()
+    };
+    let mut sp = ExperimentSpec::new(kind, base);
     sp.values = Some(values.to_vec());
     sp.step_seconds = step;
     sp.warmup_seconds = WARMUP;
@@ -40,7 +42,7 @@ fn spec(kind: Kind, values: &[f64], step: f64) -> ExperimentSpec {
 fn run(sp: &ExperimentSpec, tag: &str) -> (ExperimentOutcome, PathBuf) {
     let dir = tmp(tag);
     let t = std::time::Instant::now();
-    let out = run_experiment(sp, Some(&dir)).expect("experiment");
+    let out = run_experiment(sp, &dir).expect("experiment");
     eprintln!("{tag}: {:.2} s wall", t.elapsed().as_secs_f64());
     for s in &out.steps {
         eprintln!(
@@ -229,19 +231,81 @@ fn failure_rotation_stops_and_the_shape_degrades() {
 
 #[test]
 fn bad_schedules_are_refused_before_running() {
+    let dir = tmp("refused");
     let mut sp = spec(Kind::Failure, &[0.0, 40.0], 30.0);
-    let e = run_experiment(&sp, None).unwrap_err().to_string();
+    let e = run_experiment(&sp, &dir).unwrap_err().to_string();
     assert!(e.contains("0..=36"), "{e}");
     sp.values = Some(vec![3.0, 1.0]);
-    assert!(run_experiment(&sp, None).is_err());
+    assert!(run_experiment(&sp, &dir).is_err());
     let mut sp = spec(Kind::LobeSize, &[1e6], 30.0);
-    let e = run_experiment(&sp, None).unwrap_err().to_string();
+    let e = run_experiment(&sp, &dir).unwrap_err().to_string();
     assert!(e.contains("beta"), "{e}");
     sp.values = Some(vec![225.0]);
     sp.step_seconds = 1.0;
-    assert!(run_experiment(&sp, None).is_err());
+    assert!(run_experiment(&sp, &dir).is_err());
+    sp.step_seconds = 30.0;
+    sp.base.noise = Some(1.5);
+    let e = run_experiment(&sp, &dir).unwrap_err().to_string();
+    assert!(e.contains("noise = 1.5 is outside [0, 1]"), "{e}");
+    assert!(!dir.exists(), "nothing is written before the checks pass");
     assert_eq!("wave-speed".parse(), Ok(Kind::WaveSpeed));
     assert!("nope".parse::<Kind>().is_err());
+}
+
+/// The experiment is a built-in sweep: a run per order under `runs/`, a
+/// table row per run with every step's numbers, and a restart runs only
+/// the runs that are not finished, to the same files.
+#[test]
+fn an_experiment_is_a_sweep_that_resumes() {
+    let mut sp = spec(Kind::Failure, &[0.0, 6.0], 5.0);
+    sp.base.cells = 12;
+    sp.warmup_seconds = 5.0;
+    let (out, dir) = run(&sp, "resume");
+    check_files(&dir, 4, &["omega_sequential.png", "failure_random.png"]);
+    let read = |f: &str| std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    let csv = String::from_utf8(read("results.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&head[..3], ["run", "order", "error"], "{csv}");
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    assert_eq!(rows[0][..2], ["run-0-sequential", "sequential"]);
+    assert_eq!(rows[1][..2], ["run-1-random", "random"]);
+    // The table holds each step's numbers as its run's summary.json does.
+    let col = |k: &str| {
+        head.iter()
+            .position(|h| *h == k)
+            .unwrap_or_else(|| panic!("{k}: {csv}"))
+    };
+    let steps: Vec<&StepResult> = out
+        .steps
+        .iter()
+        .filter(|s| s.mode.as_deref() == Some("random"))
+        .collect();
+    let ce: f64 = rows[1][col("steps.1.omega_ce")].parse().unwrap();
+    assert_eq!(ce, steps[1].omega_ce);
+    assert_eq!(rows[1][col("steps.1.value")], "6.0");
+
+    let before: Vec<Vec<u8>> = ["steps.json", "timeseries.csv", "results.csv"]
+        .iter()
+        .map(|f| read(f))
+        .collect();
+    let kept = dir.join("runs/run-0-sequential/summary.json");
+    let stamp = std::fs::metadata(&kept).unwrap().modified().unwrap();
+    std::fs::remove_dir_all(dir.join("runs/run-1-random")).unwrap();
+    run_experiment(&sp, &dir).expect("resumed");
+    for (f, b) in ["steps.json", "timeseries.csv", "results.csv"]
+        .iter()
+        .zip(&before)
+    {
+        assert!(read(f) == *b, "{f} changed on resume");
+    }
+    assert_eq!(
+        std::fs::metadata(&kept).unwrap().modified().unwrap(),
+        stamp,
+        "run 0 ran again"
+    );
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
@@ -292,11 +356,14 @@ fn morphospace_shards_merge_into_the_whole_sweep() {
     };
     assert_eq!(Shard::parse("1/4"), Ok(Shard { k: 1, n: 4 }));
     assert!(Shard::parse("4/4").is_err() && Shard::parse("x").is_err());
-    let mut ring = RingConfig::new(Preset::Calibrated.params(36));
-    ring.noise = 0.1;
     let mut sp = MorphospaceSpec {
-        ring,
-        preset: "calibrated".into(),
+        base: RunArgs {
+            cells: 36,
+            preset: "calibrated".into(),
+            seed: 0,
+            noise: Some(0.1),
+            ..RunArgs::default()
+        },
         betas: vec![100.0, 500.0],
         gamma_acts: vec![0.4, 1.3],
         seconds: 60.0,
@@ -304,14 +371,28 @@ fn morphospace_shards_merge_into_the_whole_sweep() {
         jobs: 2,
         stop: Default::default(),
     };
-    let whole = sweep(&sp).expect("sweep");
+    let whole_dir = tmp("morph-whole");
+    let whole = sweep(&sp, &whole_dir).expect("sweep");
     assert!(whole.complete());
+    // A built-in sweep: a run per point, and its table.
+    let csv = std::fs::read_to_string(whole_dir.join("results.csv")).expect("results.csv");
+    assert!(csv.starts_with("run,beta,gamma_act,error,"), "{csv}");
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    assert!(whole_dir.join("runs/point-3/summary.json").is_file());
+    // Resumed: a deleted point runs again, to the same map.
+    std::fs::remove_dir_all(whole_dir.join("runs/point-2")).unwrap();
+    let resumed = sweep(&sp, &whole_dir).expect("resumed");
+    let text = |m: &ring_emulator::jobs::experiment::morphospace::Morphospace| {
+        serde_json::to_string(m).unwrap()
+    };
+    assert_eq!(text(&resumed), text(&whole));
+    let _ = std::fs::remove_dir_all(&whole_dir);
     let mut parts = Vec::new();
     for k in 0..3 {
         sp.shard = Shard { k, n: 3 };
         sp.jobs = 1;
-        let part = sweep(&sp).expect("shard");
         let dir = tmp(&format!("shard{k}"));
+        let part = sweep(&sp, &dir).expect("shard");
         write(&dir, &part, "test").expect("write");
         parts.push(read(&dir).expect("read"));
         let _ = std::fs::remove_dir_all(dir);

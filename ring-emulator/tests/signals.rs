@@ -72,6 +72,20 @@ fn finish(mut child: Child) -> (Option<i32>, String) {
     )
 }
 
+/// Every file (not directory) under `dir`.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(files_under(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
 fn partials(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .map(|rd| {
@@ -139,13 +153,16 @@ fn a_stopped_run_keeps_the_results_of_an_earlier_one() {
 fn experiment_and_morphospace_stopped_leave_nothing() {
     let out = scratch("exp");
     let mut child = start(&["experiment", "wave-speed", "--mode", "fast"], &out);
-    // The directory exists from the start; the files come at the end.
+    // The directory exists from the start; the files come at the end. The
+    // experiment is a sweep: a stop keeps the runs that finished (none
+    // here, within a second) and no part of the others.
     wait_until(&mut child, "the output directory appeared", || out.exists());
     std::thread::sleep(Duration::from_millis(500));
     signal(&child, "INT");
     let (got, err) = finish(child);
     assert_eq!(got, Some(130), "{err}");
-    assert!(!out.exists(), "{:?}", partials(&out));
+    assert_eq!(files_under(&out), Vec::<PathBuf>::new());
+    let _ = std::fs::remove_dir_all(&out);
 
     let out = scratch("morph");
     let child = start(&["morphospace", "--seconds", "100000", "--jobs", "2"], &out);
@@ -153,7 +170,8 @@ fn experiment_and_morphospace_stopped_leave_nothing() {
     signal(&child, "TERM");
     let (got, err) = finish(child);
     assert_eq!(got, Some(143), "{err}");
-    assert!(!out.exists(), "{:?}", partials(&out));
+    assert_eq!(files_under(&out), Vec::<PathBuf>::new());
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]

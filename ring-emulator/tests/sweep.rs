@@ -257,6 +257,8 @@ fn a_value_out_of_range_is_refused_with_its_line_and_bound() {
         e.contains("fail.toml:6:") && e.contains("cell 20 does not exist"),
         "{e}"
     );
+    let e = refused("noise", "[base]\nnoise = 1.5\n");
+    assert!(e.contains("noise.toml:2: noise must be"), "{e}");
     let e = refused("slurm", "[slurm]\ncpus_per_task = 0\n");
     assert!(e.contains("slurm.toml:2: cpus_per_task must be"), "{e}");
 }

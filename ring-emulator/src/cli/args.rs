@@ -36,9 +36,24 @@ pub struct ModelArgs {
 }
 
 impl ModelArgs {
-    /// The parameters, prepared for experiment `kind` if given.
-    pub fn params(&self, kind: Option<Kind>) -> Result<Params, ArgError> {
-        build_params(self.preset, self.cells, kind, &self.params)
+    /// The parameters: the preset for the ring, then the overrides.
+    pub fn params(&self) -> Result<Params, ArgError> {
+        build_params(self.preset, self.cells, &self.params)
+    }
+
+    /// The parameters prepared for experiment `kind`: the preset, the
+    /// experiment's own values ([`Kind::base_params`]), then the overrides.
+    pub fn params_for(&self, kind: Option<Kind>) -> Result<Params, ArgError> {
+        let mut overrides: Vec<ParamOverride> = kind
+            .map_or(&[][..], Kind::base_params)
+            .iter()
+            .map(|&(key, value)| ParamOverride {
+                key: key.to_string(),
+                value: value as f32,
+            })
+            .collect();
+        overrides.extend(self.params.iter().cloned());
+        build_params(self.preset, self.cells, &overrides)
     }
 }
 
@@ -91,6 +106,19 @@ impl WorldArgs {
             world.check_body(body)?;
         }
         Ok(Some(std::sync::Arc::new(world)))
+    }
+
+    /// The text of `--world`, as a sweep run holds it.
+    pub fn source(
+        &self,
+    ) -> Result<Option<crate::jobs::sweep::WorldSource>, crate::world::WorldFileError> {
+        let Some(path) = &self.world else {
+            return Ok(None);
+        };
+        Ok(Some(crate::jobs::sweep::WorldSource {
+            file: path.display().to_string(),
+            text: crate::world::World::read_text(path)?,
+        }))
     }
 }
 

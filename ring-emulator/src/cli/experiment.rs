@@ -7,9 +7,9 @@ use clap::Args;
 use super::args::{choice, BodyArgs, BudgetArgs, ModelArgs, OutputArgs, WorldArgs};
 use super::signals::JOB_STOP_HELP;
 use super::CliError;
-use crate::body::BodyConfig;
+use crate::body::{BodyConfig, Friction, ServoModel};
 use crate::jobs::experiment::morphospace::{
-    merge, read, sweep, write_unless, Morphospace, MorphospaceSpec, Shard,
+    merge, read, sweep, write_unless, Morphospace, MorphospaceSpec, Shard, MORPHOSPACE_FILE,
 };
 use crate::jobs::experiment::{
     run_experiment, ExperimentSpec, FailureOrder, Kind, MIN_STEP_SECONDS,
@@ -20,7 +20,7 @@ use crate::jobs::Stop;
 use crate::measure::recorder::physics_info;
 use crate::output::paths::{check_outputs, Input, Output};
 use crate::parse::{duration, parse_kind, parse_shard, real, seconds, whole, SEED};
-use crate::sim::{Mode, RingConfig};
+use crate::sim::Mode;
 use cell_firmware::Bound;
 
 /// Which orders the failure experiment runs: one [`FailureOrder`], or both.
@@ -111,6 +111,33 @@ fn parse_experiment(s: &str) -> Result<ExperimentKind, crate::parse::ArgError> {
     }
 }
 
+/// The `--param` overrides, as a sweep run holds them.
+fn overrides(model: &ModelArgs) -> std::collections::BTreeMap<String, f64> {
+    model
+        .params
+        .iter()
+        .map(|p| (p.key.clone(), f64::from(p.value)))
+        .collect()
+}
+
+/// The run an experiment starts from: the ring, the preset and its
+/// overrides, the mode, the body (`physics` where no flag names one) and
+/// the seed. The parameters are checked here, naming the flags.
+fn base_run(a: &ExperimentArgs, physics: (Friction, ServoModel)) -> Result<RunArgs, CliError> {
+    a.model.params()?;
+    let body = a.body.body(physics);
+    Ok(RunArgs {
+        cells: a.model.cells,
+        preset: a.model.preset.name().to_string(),
+        params: overrides(&a.model),
+        mode: a.mode.name().to_string(),
+        friction: <&str>::from(body.friction).to_string(),
+        servo: <&str>::from(body.servo).to_string(),
+        seed: a.seed,
+        ..RunArgs::default()
+    })
+}
+
 /// `loopy experiment obstacle|push|terrain|slope`: one run per case of
 /// `--step-seconds` (default 600 s) each.
 fn cmd_world_experiment(
@@ -118,29 +145,9 @@ fn cmd_world_experiment(
     a: &ExperimentArgs,
     stop: &Stop,
 ) -> Result<(), CliError> {
-    // The parameters are checked here, as the paper experiments check them.
-    a.model.params(None)?;
-    let body = a.body.body((
-        crate::body::Friction::Viscous,
-        crate::body::ServoModel::Stiff,
-    ));
-    let base = RunArgs {
-        cells: a.model.cells,
-        preset: a.model.preset.name().to_string(),
-        params: a
-            .model
-            .params
-            .iter()
-            .map(|p| (p.key.clone(), f64::from(p.value)))
-            .collect(),
-        mode: a.mode.name().to_string(),
-        servo: <&str>::from(body.servo).to_string(),
-        seed: a.seed,
-        ..RunArgs::default()
-    };
     let spec = WorldExperimentSpec {
         kind,
-        base,
+        base: base_run(a, (Friction::Viscous, ServoModel::Stiff))?,
         seconds: a.step_seconds,
         jobs: 0,
         guard: a.budget.guard(stop),
@@ -191,11 +198,12 @@ pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
         &[Input::new("--world", a.world.world.as_deref())],
         &[Output::dir("--out", &a.output.out)],
     )?;
-    let mut ring = RingConfig::new(a.model.params(Some(kind))?);
-    ring.seed = a.seed;
-    ring.body = a.body.body(kind.default_physics());
-    ring.world = a.world.world(a.model.cells as usize, &ring.body)?;
-    let mut spec = ExperimentSpec::new(kind, ring, a.mode, a.model.preset.name());
+    let mut base = base_run(&a, kind.default_physics())?;
+    let body = a.body.body(kind.default_physics());
+    // Checked here against the ring and body, as `loopy run` checks it.
+    a.world.world(a.model.cells as usize, &body)?;
+    base.world = a.world.source()?;
+    let mut spec = ExperimentSpec::new(kind, base);
     spec.values = a.values;
     spec.step_seconds = a.step_seconds;
     spec.warmup_seconds = a.warmup_seconds;
@@ -211,7 +219,7 @@ pub fn cmd_experiment(a: ExperimentArgs, stop: &Stop) -> Result<(), CliError> {
     };
     spec.progress = true;
     spec.guard = a.budget.guard(stop);
-    let out = run_experiment(&spec, Some(&a.output.out))?;
+    let out = run_experiment(&spec, &a.output.out)?;
     let i = &out.info;
     println!(
         "{}: {} cells, preset {}, {} mode, {}, {} s steps after {} s warm-up",
@@ -346,11 +354,15 @@ fn morph_physics(body: &BodyConfig) -> String {
 /// `loopy morphospace`; `stop` ends it early, leaving no file behind.
 pub fn cmd_morphospace(a: MorphospaceArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
-    let mut ring = RingConfig::new(a.model.params(None)?);
-    ring.seed = a.seed;
+    a.model.params()?;
     let spec = MorphospaceSpec {
-        ring,
-        preset: a.model.preset.name().to_string(),
+        base: RunArgs {
+            cells: a.model.cells,
+            preset: a.model.preset.name().to_string(),
+            params: overrides(&a.model),
+            seed: a.seed,
+            ..RunArgs::default()
+        },
         betas: a.betas,
         gamma_acts: a.gamma_acts,
         seconds: a.seconds,
@@ -358,8 +370,8 @@ pub fn cmd_morphospace(a: MorphospaceArgs, stop: &Stop) -> Result<(), CliError> 
         jobs: a.jobs,
         stop: stop.clone(),
     };
-    let m = sweep(&spec)?;
-    write_unless(&a.out, &m, &morph_physics(&spec.ring.body), stop)?;
+    let m = sweep(&spec, &a.out)?;
+    write_unless(&a.out, &m, &morph_physics(&BodyConfig::default()), stop)?;
     print_morphospace(&m);
     println!(
         "shard {}/{}: {} of {} points; wrote {}",
@@ -380,8 +392,17 @@ pub fn cmd_merge(a: MergeArgs, stop: &Stop) -> Result<(), CliError> {
         .map(|p| Input::new("SHARDS", p.as_path()))
         .collect();
     check_outputs(&shards, &[Output::dir("--out", &a.output.out)])?;
-    if a.shards.iter().all(|p| crate::jobs::sweep::is_sweep_dir(p)) {
-        return super::sweep::merge(&a.shards, &a.output.out, stop);
+    let sweeps = a.shards.iter().all(|p| crate::jobs::sweep::is_sweep_dir(p));
+    let morphospaces = a
+        .shards
+        .iter()
+        .all(|p| p.is_file() || p.join(MORPHOSPACE_FILE).is_file());
+    if sweeps {
+        super::sweep::merge(&a.shards, &a.output.out, stop)?;
+        // A `loopy sweep`'s shards; a morphospace's go on to its map.
+        if !morphospaces {
+            return Ok(());
+        }
     }
     let parts = a
         .shards

@@ -277,7 +277,7 @@ fn rx_summary(rx: &RxStats) -> String {
 /// and the results.
 pub(crate) fn cmd_drive(a: DriveArgs, stop: &Stop) -> Result<(), CliError> {
     check_outputs(&[], &[Output::dir("--out", &a.out)])?;
-    let p = a.model.params(a.experiment)?;
+    let p = a.model.params_for(a.experiment)?;
     let one_id_space = a.cells_per_bus.is_none() && p.cells > DYNAMIXEL_IDS;
     let Some(bus_cells) = u16::try_from(p.cells)
         .ok()

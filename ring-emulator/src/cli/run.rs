@@ -154,7 +154,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     // Every check before QEMU starts or the firmware builds.
     check_ids("--fail", &a.fail.0, a.model.cells)?;
     check_ids("--qemu-cells", &a.qemu_cells.0, a.model.cells)?;
-    let mut ring = RingConfig::new(a.model.params(None)?);
+    let mut ring = RingConfig::new(a.model.params()?);
     ring.cells_per_bus = a.cells_per_bus;
     ring.check_bus(a.mode)?;
     ring.seed = a.seed;
@@ -274,7 +274,7 @@ pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
 
 /// `loopy dispersion`.
 pub(crate) fn cmd_dispersion(a: ModelArgs) -> Result<(), CliError> {
-    let p = a.params(None)?;
+    let p = a.params()?;
     let r = analyze(&p);
     println!(
         "preset {}, N = {}, gamma_act = {}, gamma_inh = {}, beta = {}, alpha = {}, s = {}",

@@ -16,7 +16,7 @@ use super::guard::Guard;
 use super::run::TRACE_DT;
 use super::sweep::{run_sweep, RunArgs, SweepError, SweepOptions, SweepRun, SweepSpec};
 use super::JobError;
-use crate::body::{BodyConfig, Friction};
+use crate::body::Friction;
 use crate::jobs::experiment::morphospace::Shard;
 use crate::output::{read_trace, Summary, SUMMARY_FILE};
 use crate::world::draw::{world_png, Panel};
@@ -243,10 +243,8 @@ fn read_case(out: &Path, run: &SweepRun, label: &str) -> Result<CaseRun, JobErro
                 .collect()
         })
         .unwrap_or_default();
-    let body = BodyConfig {
-        friction: run.args.friction.parse().unwrap_or(Friction::Viscous),
-        ..BodyConfig::default()
-    };
+    // The args are the sweep's own, so their body model parses.
+    let body = run.args.body().unwrap_or_default();
     let closed_form_drift = match (world.slope, body.friction) {
         (Some(sl), Friction::Viscous) => Some(
             body.mass_per_cell * body.gravity * sl.angle.sin()

@@ -500,12 +500,17 @@ impl World {
     /// Reads and checks the world file `path` (no check against a ring:
     /// see [`World::check_clear_of`]).
     pub fn read(path: &Path) -> Result<World, WorldFileError> {
-        let text = crate::bounded::read_to_string_within(path, MAX_WORLD_FILE_BYTES, "world file")
-            .map_err(|source| WorldFileError::Io {
+        World::parse(path, &World::read_text(path)?)
+    }
+
+    /// The text of the world file `path`, within [`MAX_WORLD_FILE_BYTES`].
+    pub fn read_text(path: &Path) -> Result<String, WorldFileError> {
+        crate::bounded::read_to_string_within(path, MAX_WORLD_FILE_BYTES, "world file").map_err(
+            |source| WorldFileError::Io {
                 path: path.to_path_buf(),
                 source,
-            })?;
-        World::parse(path, &text)
+            },
+        )
     }
 
     /// Parses and checks `text`, the content of `path`.

@@ -7,7 +7,7 @@
 //! the world file (`--world`) has a `[light]` of its own: then the ring
 //! reads that one (`Ring`'s world light) and the gradient is not used.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::jobs::error::JobError;
 use crate::output::plot::{colors, line_png, LinePlot, Series};
@@ -15,7 +15,7 @@ use crate::output::OutputDir;
 use crate::sim::{Ring, RingError};
 use nalgebra::Point2;
 
-use super::{ExperimentSpec, StepResult};
+use super::{Resolved, StepResult};
 
 /// Half the span of the gradient, m: the reading rises linearly from 0 at
 /// x = -L to full scale at x = +L, so the ring of 36 cells (radius 0.573 m)
@@ -50,17 +50,20 @@ pub(super) fn centroid(points: &[Point2<f64>]) -> [f64; 2] {
 }
 
 /// How the centroid moved over a step's settled half.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Drift {
     /// Centroid at the start of the settled half, m.
     pub from: [f64; 2],
     /// Centroid at its end, m.
     pub to: [f64; 2],
     /// Mean velocity along +x, up the gradient (towards the light), m/s.
+    #[serde(with = "crate::nullable")]
     pub toward_light: f64,
     /// Mean velocity along +y, across the gradient, m/s.
+    #[serde(with = "crate::nullable")]
     pub across: f64,
     /// Mean speed |displacement| / time, m/s.
+    #[serde(with = "crate::nullable")]
     pub speed: f64,
 }
 
@@ -82,7 +85,7 @@ impl Drift {
 /// `drift_vs_k_light.png`: the centroid's mean velocity per gain.
 pub(super) fn drift_figure(
     dir: &mut OutputDir,
-    spec: &ExperimentSpec,
+    spec: &Resolved<'_>,
     physics: &str,
     steps: &[StepResult],
 ) -> Result<(), JobError> {
@@ -108,7 +111,7 @@ pub(super) fn drift_figure(
     let plot = LinePlot {
         title: format!(
             "light: centroid drift per gain, {} cells, preset {}",
-            spec.ring.params.cells, spec.preset
+            spec.ring.params.cells, spec.base.preset
         ),
         caption: format!(
             "{} mode; {physics}; reading 0 at x = -{L} m to 1 at x = +{L} m; means over the settled half of {} s steps",
@@ -146,15 +149,20 @@ mod tests {
 
     #[test]
     fn every_step_reports_its_drift() {
-        use super::super::{run_experiment, Kind};
-        use crate::sim::{Mode, RingConfig};
-        use cell_firmware::Preset;
-        let ring = RingConfig::new(Preset::Calibrated3Lobes.params(12));
-        let mut spec = ExperimentSpec::new(Kind::Light, ring, Mode::Fast, "calibrated-3-lobes");
+        use super::super::{run_experiment, ExperimentSpec, Kind};
+        use crate::jobs::sweep::RunArgs;
+        let base = RunArgs {
+            cells: 12,
+            mode: "fast".into(),
+            ..RunArgs::default()
+        };
+        let mut spec = ExperimentSpec::new(Kind::Light, base);
         spec.values = Some(vec![0.0, 0.004]);
         spec.step_seconds = 5.0;
         spec.warmup_seconds = 0.0;
-        let out = run_experiment(&spec, None).unwrap();
+        let dir = std::env::temp_dir().join(format!("loopy-light-drift-{}", std::process::id()));
+        let out = run_experiment(&spec, &dir).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
         assert_eq!(out.steps.len(), 2);
         for s in &out.steps {
             let d = s.drift.unwrap();

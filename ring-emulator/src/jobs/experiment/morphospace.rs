@@ -2,15 +2,18 @@
 //! beta × gamma_act grid (nonlinear runs in fast mode, in parallel), beside
 //! the linear-theory prediction of `cell_firmware::dispersion::analyze`.
 //!
+//! It is a built-in sweep (`jobs::sweep`): a run per grid point
+//! ([`Job::MorphospacePoint`]) under `runs/point-<i>/`, its `summary.json`
+//! the point's [`Point`], run with `run_sweep` on every core, resumed after
+//! a stop, with the sweep's `results.csv` and `results.parquet`. Each point
+//! is an independent run with the same seed, so results do not depend on
+//! the thread count.
+//!
 //! A sweep can be split into shards (`--shard K/N` takes the grid points
 //! whose index `i` has `i % N == K`, 0 <= K < N), e.g. one per task of a
 //! batch-scheduler array job; [`merge`] joins the shard files.
-//!
-//! Parallelism: the sweep engine (`jobs::sweep::parallel`, rayon) over
-//! the grid points (one thread per core by default). Each point is an independent
-//! run with the same seed, so results do not depend on the thread count.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cell_firmware::dispersion::analyze;
 use cell_firmware::model::count_lobes;
@@ -19,17 +22,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::bounded::read_to_string_within;
 use crate::jobs::error::JobError;
-use crate::jobs::guard::{check_seconds, Stop};
-use crate::jobs::sweep::{grid, parallel};
+use crate::jobs::guard::{check_seconds, Guard, Stop};
+use crate::jobs::sweep::{
+    grid, read_record, run_spec, run_sweep, Job, RunArgs, SweepError, SweepOptions, SweepRun,
+    SweepSpec, MAX_RECORD_BYTES,
+};
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
 use crate::nullable;
 use crate::output::plot::{heatmap_png, Heatmap};
-use crate::output::{OutputDir, OutputError};
-use crate::sim::{Mode, Ring, RingConfig};
+use crate::output::{OutputDir, OutputError, SUMMARY_FILE};
+use crate::sim::{Mode, Ring};
 
 /// Most grid points a sweep takes (100 x 100): `morphospace.json` then
 /// stays below about 5 MB.
 pub const MAX_GRID_POINTS: usize = 10_000;
+
+/// The map's file.
+pub const MORPHOSPACE_FILE: &str = "morphospace.json";
 
 /// Version of `morphospace.json`.
 pub const MORPHOSPACE_SCHEMA: u32 = 1;
@@ -103,10 +112,10 @@ pub enum ShardError {
 /// What to sweep.
 #[derive(Clone, Debug)]
 pub struct MorphospaceSpec {
-    /// The ring at its base parameters (beta and gamma_act are replaced).
-    pub ring: RingConfig,
-    /// Name of the base preset.
-    pub preset: String,
+    /// The run at its base parameters (beta and gamma_act are replaced):
+    /// the ring, the preset and its overrides, the seed, the noise. Its
+    /// mode, length and job are the sweep's.
+    pub base: RunArgs,
     /// The beta values swept.
     pub betas: Vec<f64>,
     /// The gamma_act values swept.
@@ -197,17 +206,10 @@ fn point_params(base: &Params, beta: f64, gamma_act: f64) -> Params {
     }
 }
 
-/// Runs one point: `seconds` of fast mode from the seeded noise (cut short
-/// by `stop`).
-fn run_point(
-    ring: &RingConfig,
-    seconds: f64,
-    stop: &Stop,
-    (index, beta, gamma_act): (usize, f64, f64),
-) -> Point {
-    let p = point_params(&ring.params, beta, gamma_act);
-    let r = analyze(&p);
-    let mut pt = Point {
+/// A point before its run: where it is, and what linear theory says.
+fn point(base: &Params, (index, beta, gamma_act): (usize, f64, f64)) -> Point {
+    let r = analyze(&point_params(base, beta, gamma_act));
+    Point {
         index,
         beta,
         gamma_act,
@@ -219,41 +221,94 @@ fn run_point(
         theory_band: r.band,
         theory_growth: f64::from(r.fastest.1),
         error: None,
-    };
-    let mut cfg = ring.clone();
-    cfg.params = p;
-    let result = (|| -> Result<(), JobError> {
-        let mut ring = Ring::new(cfg, Mode::Fast)?;
-        let ticks = (seconds / f64::from(p.dt)).round() as u64;
-        for tick in 1..=ticks {
-            ring.tick()?;
-            if tick % 4096 == 0 {
-                stop.check()?;
-            }
-        }
-        let pts = ring.body().positions();
-        let mut theta = vec![0.0; pts.len()];
-        exterior_angles(pts, &mut theta);
-        pt.lobes = lobe_count_from_angles(&theta) as u32;
-        pt.amplitude = lobe_amplitude_from_angles(&theta);
-        let act: Vec<f32> = (0..ring.len()).map(|i| ring.morphogens(i).act).collect();
-        pt.lobes_chem = count_lobes(&act, 1e-3) as u32;
-        let (lo, hi) = act
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
-                (a.min(x), b.max(x))
-            });
-        pt.q_act_range = f64::from(hi - lo);
-        Ok(())
-    })();
-    if let Err(e) = result {
-        pt.error = Some(crate::chain::Chain(&e).to_string());
     }
-    pt
 }
 
-/// Runs the shard's points in parallel.
-pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, JobError> {
+/// Runs one point of a sweep (`args` at (index, beta, gamma_act)):
+/// `seconds` of fast mode from the seeded noise (cut short by the guard's
+/// stop), and writes its [`Point`] as `summary.json` into `dir`.
+pub fn run_point(
+    args: &RunArgs,
+    at: (usize, f64, f64),
+    guard: &Guard,
+    dir: &Path,
+) -> Result<(), JobError> {
+    let mut cfg = run_spec(args, guard).map_err(sweep_error)?.ring;
+    let mut pt = point(&cfg.params, at);
+    cfg.params = point_params(&cfg.params, pt.beta, pt.gamma_act);
+    let dt = cfg.params.dt;
+    let mut ring = Ring::new(cfg, Mode::Fast)?;
+    let ticks = (args.seconds / f64::from(dt)).round() as u64;
+    for tick in 1..=ticks {
+        ring.tick()?;
+        if tick % 4096 == 0 {
+            guard.stop.check()?;
+        }
+    }
+    let pts = ring.body().positions();
+    let mut theta = vec![0.0; pts.len()];
+    exterior_angles(pts, &mut theta);
+    pt.lobes = lobe_count_from_angles(&theta) as u32;
+    pt.amplitude = lobe_amplitude_from_angles(&theta);
+    let act: Vec<f32> = (0..ring.len()).map(|i| ring.morphogens(i).act).collect();
+    pt.lobes_chem = count_lobes(&act, 1e-3) as u32;
+    let (lo, hi) = act
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    pt.q_act_range = f64::from(hi - lo);
+    let mut out = OutputDir::create(dir)?;
+    out.write_json(SUMMARY_FILE, &pt)?;
+    guard.stop.check()?;
+    out.commit()?;
+    Ok(())
+}
+
+/// A sweep's error as a job's: a job's own error as it is.
+fn sweep_error(e: SweepError) -> JobError {
+    match e {
+        SweepError::Job(j) => j,
+        other => JobError::Sweep(Box::new(other)),
+    }
+}
+
+/// The grid as a sweep: a run per point, row-major (gamma_act the slow
+/// axis, beta the fast one), varying beta and gamma_act.
+fn sweep_of(spec: &MorphospaceSpec) -> SweepSpec {
+    let runs = grid(&[spec.gamma_acts.len(), spec.betas.len()])
+        .enumerate()
+        .map(|(index, at)| {
+            let (beta, gamma_act) = (spec.betas[at[1]], spec.gamma_acts[at[0]]);
+            SweepRun {
+                index,
+                id: format!("point-{index}"),
+                varied: vec![
+                    ("beta".to_string(), beta.into()),
+                    ("gamma_act".to_string(), gamma_act.into()),
+                ],
+                args: RunArgs {
+                    seconds: spec.seconds,
+                    mode: Mode::Fast.name().to_string(),
+                    job: Job::MorphospacePoint { beta, gamma_act },
+                    ..spec.base.clone()
+                },
+            }
+        })
+        .collect();
+    SweepSpec {
+        file: PathBuf::from("loopy morphospace"),
+        runs,
+        varied: vec!["beta".to_string(), "gamma_act".to_string()],
+        slurm: Default::default(),
+    }
+}
+
+/// Runs the shard's points into `out` as a sweep (in parallel, resumed
+/// after a stop: finished points are kept) and gathers them. A point whose
+/// run failed (e.g. dt beyond the stability bound) holds the error: it is
+/// part of the map.
+pub fn sweep(spec: &MorphospaceSpec, out: &Path) -> Result<Morphospace, JobError> {
     if spec.betas.is_empty() || spec.gamma_acts.is_empty() {
         return Err(JobError::EmptyGrid);
     }
@@ -282,31 +337,66 @@ pub fn sweep(spec: &MorphospaceSpec) -> Result<Morphospace, JobError> {
                 .map_err(|error| JobError::Grid { flag, error })?;
         }
     }
-    // A built-in grid on the sweep engine: gamma_act the slow axis, beta
-    // the fast one, so that a point's index is row-major.
-    let todo: Vec<(usize, f64, f64)> = grid(&[spec.gamma_acts.len(), spec.betas.len()])
-        .enumerate()
-        .filter(|&(i, _)| spec.shard.owns(i))
-        .map(|(i, at)| (i, spec.betas[at[1]], spec.gamma_acts[at[0]]))
-        .collect();
-    let mut points = parallel(&todo, spec.jobs, |&point| {
-        run_point(&spec.ring, spec.seconds, &spec.stop, point)
-    })?;
-    spec.stop.check()?;
-    points.sort_by_key(|p| p.index);
+    let guard = Guard {
+        stop: spec.stop.clone(),
+        ..Guard::default()
+    };
+    let ring = run_spec(&spec.base, &guard).map_err(sweep_error)?.ring;
+    let sweep = sweep_of(spec);
+    let options = SweepOptions {
+        out: out.to_path_buf(),
+        shard: spec.shard,
+        jobs: spec.jobs,
+        progress: false,
+        guard,
+    };
+    match run_sweep(&sweep, &options) {
+        Ok(_) | Err(SweepError::RunsFailed { .. }) => {}
+        Err(e) => return Err(sweep_error(e)),
+    }
+    let record = read_record(out).map_err(sweep_error)?;
+    let mut points = Vec::new();
+    for r in sweep.runs.iter().filter(|r| spec.shard.owns(r.index)) {
+        let Job::MorphospacePoint { beta, gamma_act } = r.args.job else {
+            continue;
+        };
+        let mut pt = point(&ring.params, (r.index, beta, gamma_act));
+        match record.errors.get(&r.id) {
+            Some(e) => pt.error = Some(e.clone()),
+            None => pt = read_point(&out.join("runs").join(&r.id).join(SUMMARY_FILE))?,
+        }
+        points.push(pt);
+    }
     Ok(Morphospace {
         schema_version: MORPHOSPACE_SCHEMA,
-        cells: spec.ring.params.cells as usize,
-        preset: spec.preset.clone(),
-        params: crate::measure::recorder::params_map(&spec.ring.params),
-        seed: spec.ring.seed,
-        noise: f64::from(spec.ring.noise),
+        cells: ring.params.cells as usize,
+        preset: spec.base.preset.clone(),
+        params: crate::measure::recorder::params_map(&ring.params),
+        seed: ring.seed,
+        noise: f64::from(ring.noise),
         seconds: spec.seconds,
         mode: Mode::Fast.name().to_string(),
         betas: spec.betas.clone(),
         gamma_acts: spec.gamma_acts.clone(),
         shards: vec![spec.shard],
         points,
+    })
+}
+
+fn read_point(path: &Path) -> Result<Point, JobError> {
+    let text =
+        read_to_string_within(path, MAX_RECORD_BYTES, "a point's summary").map_err(|source| {
+            JobError::Output(OutputError::Io {
+                action: "read",
+                path: path.to_path_buf(),
+                source,
+            })
+        })?;
+    serde_json::from_str(&text).map_err(|source| {
+        JobError::Output(OutputError::Json {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 
@@ -428,7 +518,7 @@ pub fn write_unless(
         ..map
     };
     heatmap_png(out.partial_path("morphospace_theory.png")?, &theory)?;
-    out.write_json("morphospace.json", m)?;
+    out.write_json(MORPHOSPACE_FILE, m)?;
     stop.check()?;
     out.commit()?;
     Ok(())
@@ -437,7 +527,7 @@ pub fn write_unless(
 /// Reads a `morphospace.json` (or the directory holding one).
 pub fn read(path: &Path) -> Result<Morphospace, JobError> {
     let file = if path.is_dir() {
-        path.join("morphospace.json")
+        path.join(MORPHOSPACE_FILE)
     } else {
         path.to_path_buf()
     };

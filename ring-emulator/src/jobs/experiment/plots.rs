@@ -9,7 +9,7 @@ use crate::output::plot::{
 };
 use crate::output::OutputDir;
 
-use super::{ExperimentOutcome, ExperimentSpec, Kind, Row, StepResult, BLOCK_DT};
+use super::{ExperimentOutcome, Kind, Resolved, Row, StepResult, BLOCK_DT};
 
 /// A label for a step value, e.g. `"v = -2"` or `"12 failed"`.
 fn step_label(kind: Kind, v: f64) -> String {
@@ -34,7 +34,7 @@ fn axis_label(kind: Kind) -> &'static str {
 
 /// What every figure of one run of an experiment shares.
 struct RunFigures<'a> {
-    spec: &'a ExperimentSpec,
+    spec: &'a Resolved<'a>,
     physics: String,
     /// failure: the order's name; `None` for the other experiments.
     order: Option<String>,
@@ -56,7 +56,7 @@ impl RunFigures<'_> {
                 .as_ref()
                 .map_or(String::new(), |o| format!(" ({o})")),
             self.spec.ring.params.cells,
-            self.spec.preset
+            self.spec.base.preset
         )
     }
 
@@ -235,7 +235,7 @@ impl RunFigures<'_> {
 /// `path.png`: one cell's path over a turn (wave-speed).
 fn path_figure(
     dir: &mut OutputDir,
-    spec: &ExperimentSpec,
+    spec: &Resolved<'_>,
     physics: &str,
     path: &super::CellPath,
 ) -> Result<(), JobError> {
@@ -272,7 +272,7 @@ fn path_figure(
 /// Writes every figure of the experiment into `dir`.
 pub(super) fn write_figures(
     dir: &mut OutputDir,
-    spec: &ExperimentSpec,
+    spec: &Resolved<'_>,
     out: &ExperimentOutcome,
 ) -> Result<(), JobError> {
     let physics = physics_info(&spec.ring.body).describe();

@@ -3,7 +3,7 @@
 
 use nalgebra::Point2;
 
-use super::{light, CellPath, ExperimentSpec, Kind, Row, BLOCK_DT, SAMPLE_DT};
+use super::{light, CellPath, Kind, Resolved, Row, BLOCK_DT, SAMPLE_DT};
 use crate::jobs::error::{metrics_at, JobError};
 use crate::jobs::guard::Stop;
 use crate::measure::recorder::RecorderConfig;
@@ -40,7 +40,6 @@ pub(super) struct Runner<'a> {
     pub(super) failed: usize,
     pub(super) rows: Vec<Row>,
     block: Block,
-    bar: &'a indicatif::ProgressBar,
     stop: &'a Stop,
     ticks_done: u64,
     until_sample: u64,
@@ -58,16 +57,12 @@ struct Block {
 }
 
 /// Whether the experiment's world has a light of its own.
-fn lit_world(spec: &ExperimentSpec) -> bool {
+fn lit_world(spec: &Resolved<'_>) -> bool {
     spec.ring.world.as_ref().is_some_and(|w| w.light.is_some())
 }
 
 impl<'a> Runner<'a> {
-    pub(super) fn new(
-        spec: &'a ExperimentSpec,
-        run: usize,
-        bar: &'a indicatif::ProgressBar,
-    ) -> Result<Self, JobError> {
+    pub(super) fn new(spec: &'a Resolved<'a>, run: usize) -> Result<Self, JobError> {
         let stop = &spec.guard.stop;
         let ring = Ring::new(spec.ring.clone(), spec.mode)?;
         let n = ring.len();
@@ -90,7 +85,6 @@ impl<'a> Runner<'a> {
             failed: 0,
             rows: Vec::new(),
             block: Block::default(),
-            bar,
             stop,
             ticks_done: 0,
             until_sample: sample_every,
@@ -118,12 +112,6 @@ impl<'a> Runner<'a> {
         self.ticks_done += 1;
         if self.ticks_done & 4095 == 0 {
             self.stop.check()?;
-            self.bar.inc(4096);
-            self.bar.set_message(format!(
-                "run {} robot time {:.0} s",
-                self.run,
-                self.ring.time_s()
-            ));
         }
         self.until_sample -= 1;
         if self.until_sample > 0 {

@@ -48,6 +48,44 @@ pub struct RunArgs {
     /// file runs again.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldSource>,
+    /// Amplitude of the initial noise on q_act and q_inh, 0 to 1 (absent:
+    /// the cell's default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<f64>,
+    /// What the run does with these arguments: `loopy run` unless a
+    /// built-in sweep says otherwise.
+    #[serde(default, skip_serializing_if = "Job::is_run")]
+    pub job: Job,
+}
+
+/// What a sweep run does.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Job {
+    /// `loopy run` of `seconds`: the trace, the figures and the summary.
+    #[default]
+    Run,
+    /// One continuous run of a paper experiment (`loopy experiment`): a
+    /// warm-up at the arguments, then parameter steps while the ring keeps
+    /// going.
+    Stepped(crate::jobs::experiment::StepSchedule),
+    /// A point of the morphology space (`loopy morphospace`): `seconds` of
+    /// fast mode at the arguments with beta and gamma_act set (unchecked
+    /// beyond their own bounds: an unstable point is the map's), measuring
+    /// only the final shape and chemistry.
+    MorphospacePoint {
+        /// The point's beta.
+        beta: f64,
+        /// The point's gamma_act.
+        gamma_act: f64,
+    },
+}
+
+impl Job {
+    /// Whether this is a plain `loopy run`.
+    pub fn is_run(&self) -> bool {
+        *self == Job::Run
+    }
 }
 
 /// A world file of a sweep: its name as the spec gives it, and its text.
@@ -79,6 +117,8 @@ impl Default for RunArgs {
             trace_every: crate::jobs::run::TRACE_DT,
             params: BTreeMap::new(),
             world: None,
+            noise: None,
+            job: Job::Run,
         }
     }
 }
@@ -124,6 +164,6 @@ impl RunArgs {
                 value: v as f32,
             })
             .collect();
-        build_params(preset, self.cells, None, &overrides)
+        build_params(preset, self.cells, &overrides)
     }
 }

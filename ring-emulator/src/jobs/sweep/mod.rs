@@ -35,7 +35,7 @@ use crate::jobs::JobError;
 use crate::output::{OutputDir, OutputError, PARTIAL_SUFFIX, SUMMARY_FILE};
 use crate::sim::faults::FaultSchedule;
 use crate::sim::RingConfig;
-pub use spec::{read_spec, RunArgs, SpecError, SweepRun, SweepSpec};
+pub use spec::{read_spec, Job, RunArgs, SpecError, SweepRun, SweepSpec, WorldSource};
 use table::{Record, Table};
 
 /// Version of `sweep.json`.
@@ -196,6 +196,12 @@ pub fn run_spec(args: &RunArgs, guard: &Guard) -> Result<RunSpec, SweepError> {
     ring.world = args.world().map_err(spec_err)?;
     ring.neighbour_line.bit_flip_rate = args.bit_flip_rate;
     ring.neighbour_line.drop_rate = args.drop_rate;
+    if let Some(noise) = args.noise {
+        if !crate::parse::PROBABILITY.contains(noise) {
+            return Err(spec_err(format!("noise = {noise} is outside [0, 1]")));
+        }
+        ring.noise = noise as f32;
+    }
     let faults = FaultSchedule::parse_lines(ARGS_FILE, &args.faults.join("\n"))
         .map_err(|e| spec_err(Chain(&e).to_string()))?;
     Ok(RunSpec {
@@ -240,8 +246,18 @@ fn run_one(out: &Path, r: &SweepRun, guard: &Guard) -> Result<(), SweepError> {
     let done = run_dir(out, &r.id);
     let staging = staging_dir(out, &r.id);
     let result = (|| {
-        let spec = run_spec(&r.args, guard)?;
-        run(&spec, Some(&staging))?;
+        match &r.args.job {
+            Job::Run => {
+                run(&run_spec(&r.args, guard)?, Some(&staging))?;
+            }
+            Job::Stepped(steps) => {
+                crate::jobs::experiment::run_stepped(&r.args, steps, r.index, guard, &staging)?
+            }
+            &Job::MorphospacePoint { beta, gamma_act } => {
+                let point = (r.index, beta, gamma_act);
+                crate::jobs::experiment::morphospace::run_point(&r.args, point, guard, &staging)?
+            }
+        }
         let mut args =
             serde_json::to_string_pretty(&r.args).map_err(|source| OutputError::Json {
                 path: staging.join(ARGS_FILE),

@@ -19,7 +19,7 @@ use crate::jobs::MAX_SECONDS;
 use crate::sim::faults::{Fault, FaultSchedule};
 use crate::sim::Mode;
 
-pub use super::args::{RunArgs, WorldSource};
+pub use super::args::{Job, RunArgs, WorldSource};
 
 /// Most runs a spec may expand to.
 pub const MAX_RUNS: usize = 100_000;
@@ -87,7 +87,7 @@ pub struct SweepSpec {
 }
 
 /// The run keys besides the parameters (which are `Params::KEYS`).
-const RUN_KEYS: [&str; 15] = [
+const RUN_KEYS: [&str; 16] = [
     "cells",
     "preset",
     "seconds",
@@ -103,6 +103,7 @@ const RUN_KEYS: [&str; 15] = [
     "drop_rate",
     "trace_every",
     "world",
+    "noise",
 ];
 
 #[derive(Deserialize)]
@@ -137,6 +138,7 @@ struct Keys {
     drop_rate: Option<Spanned<Value>>,
     trace_every: Option<Spanned<Value>>,
     world: Option<Spanned<Value>>,
+    noise: Option<Spanned<Value>>,
     params: Option<Spanned<BTreeMap<String, Spanned<Value>>>>,
 }
 
@@ -159,6 +161,7 @@ impl Keys {
             &self.drop_rate,
             &self.trace_every,
             &self.world,
+            &self.noise,
         ];
         let mut out: Vec<(&str, &Spanned<Value>)> = RUN_KEYS
             .iter()
@@ -475,6 +478,7 @@ fn apply(args: &mut RunArgs, key: &str, v: &Value, dir: &Path) -> Result<(), Str
         "seed" => args.seed = whole(key, v, Bound::whole(0, i128::from(i64::MAX)))? as u64,
         "bit_flip_rate" => args.bit_flip_rate = real(key, v, Bound::closed(0.0, 1.0))?,
         "drop_rate" => args.drop_rate = real(key, v, Bound::closed(0.0, 1.0))?,
+        "noise" => args.noise = Some(real(key, v, crate::parse::PROBABILITY)?),
         "fail" => {
             let ids = Bound::whole(0, i128::from(CELLS_MAX) - 1);
             let mut fail = Vec::new();
