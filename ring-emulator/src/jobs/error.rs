@@ -120,6 +120,12 @@ pub enum JobError {
     /// The worker threads could not start.
     #[error("cannot start the worker threads")]
     Threads(#[source] rayon::ThreadPoolBuildError),
+    /// The observer thread of a run could not start.
+    #[error("cannot start the run's observer thread")]
+    ObserverThread(#[source] std::io::Error),
+    /// The observer thread of a run ended without handing back its results.
+    #[error("the run's observer thread stopped unexpectedly")]
+    ObserverStopped,
     /// `merge` was given nothing.
     #[error("nothing to merge")]
     NothingToMerge,

@@ -13,6 +13,7 @@
 //! | [`error`] | the jobs' one error type |
 //! | [`guard`] | what keeps a job safe to leave running: its longest time, its output limit |
 //! | [`memory`] | what a fast run needs per cell, and the refusal of a ring larger than memory |
+//! | `observer` | a run's metrics and trace on a thread beside the ring |
 
 pub mod analyze;
 pub mod bench;
@@ -21,6 +22,7 @@ pub mod error;
 pub mod experiment;
 pub mod guard;
 pub mod memory;
+mod observer;
 pub mod replay;
 pub mod run;
 pub mod sweep;

@@ -18,6 +18,7 @@ use nalgebra::Point2;
 use super::error::{metrics_at, JobError};
 use super::guard::{check_seconds, Guard, Stop};
 use super::memory;
+use super::observer::{with_observer, Frame};
 use crate::measure::recorder::{Measured, RecorderConfig, RunAbout};
 use crate::measure::recovery::Recovery;
 use crate::measure::{kernel_width, smooth, Recorder, Sample, SAMPLE_DT};
@@ -275,7 +276,7 @@ pub fn run_into(
         Some(p) => Some(OutputDir::create(p)?),
         None => None,
     };
-    let mut trace = match &mut dir {
+    let trace = match &mut dir {
         Some(d) => Some(d.trace_file(&spec.trace_layout, n, &sample_columns, limit)?),
         None => None,
     };
@@ -313,85 +314,60 @@ pub fn run_into(
         "{spinner} robot time {msg} [{bar:30}] {percent}% eta {eta}",
     );
 
+    let traced = trace.is_some();
     let mut world = ring.body().world().map(|_| WorldRecorder::new(ring.body()));
     if let Some(c) = &mut columns {
         c.sample_columns.clone_from(&sample_columns);
     }
-    let mut pts = Vec::with_capacity(n);
-    let mut values = Vec::with_capacity(sample_columns.len());
     let started = Instant::now();
-    // The initial pose, as the first sample and the first trace row.
-    let body = ring.body();
-    let scene_now = || {
-        body.world()
-            .map(crate::world::draw::scene_frame)
-            .unwrap_or_default()
-    };
-    recorder
-        .sample_in_world(0.0, body.positions(), body.joint_angles(), scene_now)
-        .map_err(metrics_at(0.0))?;
-    if let Some(tr) = &mut trace {
-        as_arrays(body.positions(), &mut pts);
-        values.clear();
-        WorldRecorder::push_sample_values(body, &mut values);
-        tr.push(0.0, &pts, body.joint_angles(), &values)
-            .map_err(|e| dir_error(trace_name, e))?;
-    }
-    if let Some(c) = &mut columns {
-        c.push(&ring);
-    }
-    for tick in 1..=total_ticks {
-        for fault in injector.apply_due(&mut ring)? {
+    let observed = with_observer(recorder, trace, trace_name, |observer| {
+        // The initial pose, as the first sample and the first trace row.
+        observer.send(Frame::initial(&ring, traced));
+        if let Some(c) = &mut columns {
+            c.push(&ring);
+        }
+        for tick in 1..=total_ticks {
+            for fault in injector.apply_due(&mut ring)? {
+                if let Some(r) = &mut recovery {
+                    r.started(fault, &ring);
+                }
+            }
+            ring.tick()?;
             if let Some(r) = &mut recovery {
-                r.started(fault, &ring);
+                r.observe(&ring);
+            }
+            let sample = tick % sample_every == 0 || tick == total_ticks;
+            let row = tick % trace_every == 0;
+            if (sample || (row && traced))
+                && !observer.send(Frame::of(&ring, sample, row && traced))
+            {
+                // The observer met an error; it comes back below.
+                break;
+            }
+            if tick % physics_every == 0 {
+                if let Some(w) = &mut world {
+                    w.observe(ring.time_s(), physics_every as f64 * dt, ring.body());
+                }
+                if let Some(g) = &mut goals {
+                    let (goal, on) = ring.body_input();
+                    g.push(ring.time_s(), goal, on)
+                        .map_err(|e| dir_error(GOALS_FILE, e))?;
+                }
+            }
+            if row {
+                if let Some(c) = &mut columns {
+                    c.push(&ring);
+                }
+            }
+            if tick % 4096 == 0 {
+                spec.guard.stop.check()?;
+                bar.set_position(tick);
+                bar.set_message(format!("{:.0} s", ring.time_s()));
             }
         }
-        ring.tick()?;
-        if let Some(r) = &mut recovery {
-            r.observe(&ring);
-        }
-        if tick % sample_every == 0 || tick == total_ticks {
-            let t = ring.time_s();
-            let body = ring.body();
-            let scene_now = || {
-                body.world()
-                    .map(crate::world::draw::scene_frame)
-                    .unwrap_or_default()
-            };
-            recorder
-                .sample_in_world(t, body.positions(), body.joint_angles(), scene_now)
-                .map_err(metrics_at(t))?;
-            recorder.closure_offset(body.closure_offset());
-        }
-        if tick % physics_every == 0 {
-            if let Some(w) = &mut world {
-                w.observe(ring.time_s(), physics_every as f64 * dt, ring.body());
-            }
-            if let Some(g) = &mut goals {
-                let (goal, on) = ring.body_input();
-                g.push(ring.time_s(), goal, on)
-                    .map_err(|e| dir_error(GOALS_FILE, e))?;
-            }
-        }
-        if tick % trace_every == 0 {
-            if let Some(tr) = &mut trace {
-                let body = ring.body();
-                as_arrays(body.positions(), &mut pts);
-                values.clear();
-                WorldRecorder::push_sample_values(body, &mut values);
-                tr.push(ring.time_s(), &pts, body.joint_angles(), &values)
-                    .map_err(|e| dir_error(trace_name, e))?;
-            }
-            if let Some(c) = &mut columns {
-                c.push(&ring);
-            }
-        }
-        if tick % 4096 == 0 {
-            spec.guard.stop.check()?;
-            bar.set_position(tick);
-            bar.set_message(format!("{:.0} s", ring.time_s()));
-        }
-    }
+        Ok(())
+    });
+    let ((), recorder, trace) = observed?;
     let wall_s = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
