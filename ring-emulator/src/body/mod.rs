@@ -58,7 +58,7 @@
 //! step, stiff Coulomb about 7.5 us, torque-limited viscous about 13 us,
 //! torque-limited Coulomb about 26 us (these two measured with the dense
 //! solve, before the O(N) one). The stiff model is O(N) per iteration; the
-//! compliant model is O(N) per solve (`compliant/linear.rs`). The stiff step is quasi-static, so independent of dt
+//! compliant model is O(N) per solve (`compliant/articulated.rs`). The stiff step is quasi-static, so independent of dt
 //! (rotation per wave period changes by 0.3 % between 50 and 1000 steps per
 //! period); the compliant step is first order in dt (about 1.5 % lower
 //! rotation at 10 ms than at 1 ms, 8 % at 50 ms), stable at any dt.

@@ -10,11 +10,11 @@ use cell_firmware::CellConfig;
 use crate::body::BodyConfig;
 
 /// 8-byte words per cell in the body: `body/mod.rs` (8 `f64` and 2 points,
-/// 12), the closure's shape (4), the compliant model (10), its O(N) solve
-/// (`linear.rs`: 10 plus two blocks of rank 6, 22) and the semiseparable
-/// Cholesky (1 plus two blocks of 6, 13). Every body keeps the compliant
-/// solve, since a limp joint switches to it.
-const BODY_WORDS: u64 = 12 + 4 + 10 + 22 + 13;
+/// 12), the closure's shape (4), the compliant model (6) and its O(N) solve
+/// (`articulated.rs`: a link vector, a metric column, a pivot, a row of the
+/// four unknowns, a bias, four responses and a right-hand side, 16). Every
+/// body keeps the compliant solve, since a limp joint switches to it.
+const BODY_WORDS: u64 = 12 + 4 + 6 + 16;
 /// 8-byte words per friction point: its local and world positions (4), the
 /// compliant model's coefficient, speed and position (4) and the IRLS
 /// weight (1).

@@ -18,6 +18,13 @@ pub(super) struct Dense {
     yx: Vec<f64>,
     yy: Vec<f64>,
     q: Vec<f64>,
+    /// Suffix sums over the sample points of links `m' >= m` (a point on
+    /// link `m` moves with joints `0..=m`): `sum c`, `sum c x`, `sum c y`,
+    /// `sum c |x|^2`.
+    s0: Vec<f64>,
+    s1x: Vec<f64>,
+    s1y: Vec<f64>,
+    s2: Vec<f64>,
     /// The last assembled matrix (lower triangle) and right-hand side,
     /// before factoring: what a solution's residual is measured against.
     pub(super) matrix: Vec<f64>,
@@ -37,19 +44,26 @@ impl Dense {
             yx: vec![0.0; nz],
             yy: vec![0.0; nz],
             q: vec![0.0; nz],
+            s0: vec![0.0; n + 1],
+            s1x: vec![0.0; n + 1],
+            s1y: vec![0.0; n + 1],
+            s2: vec![0.0; n + 1],
             matrix: vec![0.0; nz * nz],
             rhs: vec![0.0; nz],
         }
     }
 
-    /// The residual of `x` in the last assembled system `A x = rhs`
-    /// (without the closure multipliers), relative to the largest `|A_rc x_c|`.
-    pub(super) fn relative_residual(&self, x: &[f64]) -> f64 {
+    /// The residual of `x` and the closure multipliers `mu` in the first
+    /// block row of the last assembled system, `A x - G^T mu = rhs`,
+    /// relative to the largest of its terms.
+    pub(super) fn relative_residual(&self, x: &[f64], mu: [f64; 2]) -> f64 {
         let nz = self.nz;
         let entry = |r: usize, c: usize| self.matrix[r.max(c) * nz + r.min(c)];
         let (mut worst, mut scale) = (0.0f64, 0.0f64);
         for r in 0..nz {
-            let mut s = -self.rhs[r];
+            let g = [-self.gx[r] * mu[0], -self.gy[r] * mu[1]];
+            let mut s = g[0] + g[1] - self.rhs[r];
+            scale = scale.max(g[0].abs()).max(g[1].abs());
             for (c, xc) in x.iter().enumerate() {
                 let t = entry(r, c) * xc;
                 s += t;
@@ -60,24 +74,48 @@ impl Dense {
         worst / scale
     }
 
+    /// The suffix sums of the friction moments of `sys`.
+    fn suffix_sums(&mut self, sys: &System) {
+        let n = self.nz - 2;
+        self.s0[n] = 0.0;
+        self.s1x[n] = 0.0;
+        self.s1y[n] = 0.0;
+        self.s2[n] = 0.0;
+        for m in (0..n).rev() {
+            let (mut a0, mut a1x, mut a1y, mut a2) = (0.0, 0.0, 0.0, 0.0);
+            for i in m * sys.kp..(m + 1) * sys.kp {
+                let (x, y, c) = (sys.sx[i], sys.sy[i], sys.c[i]);
+                a0 += c;
+                a1x += c * x;
+                a1y += c * y;
+                a2 += c * (x * x + y * y);
+            }
+            self.s0[m] = self.s0[m + 1] + a0;
+            self.s1x[m] = self.s1x[m + 1] + a1x;
+            self.s1y[m] = self.s1y[m + 1] + a1y;
+            self.s2[m] = self.s2[m + 1] + a2;
+        }
+    }
+
     /// Solves `sys` into `z` (length N + 2).
     pub(super) fn solve(&mut self, sys: &System, z: &mut [f64]) -> Result<(), BodyError> {
         let nz = self.nz;
         let n = nz - 2;
+        self.suffix_sums(sys);
         let a = &mut self.a;
         // Lower triangle of M + dt K (row-major, a[r*nz + col], col <= r).
-        a[0] = sys.s0[0];
+        a[0] = self.s0[0];
         a[nz] = 0.0;
-        a[nz + 1] = sys.s0[0];
+        a[nz + 1] = self.s0[0];
         for j in 0..n {
             let r = 2 + j;
             let (xj, yj) = (sys.px[j], sys.py[j]);
-            let s0 = sys.s0[j];
-            a[r * nz] = -(sys.s1y[j] - s0 * yj);
-            a[r * nz + 1] = sys.s1x[j] - s0 * xj;
+            let s0 = self.s0[j];
+            a[r * nz] = -(self.s1y[j] - s0 * yj);
+            a[r * nz + 1] = self.s1x[j] - s0 * xj;
             // columns l <= j: m = max(j, l) = j
-            let s2 = sys.s2[j];
-            let (s1x, s1y) = (sys.s1x[j], sys.s1y[j]);
+            let s2 = self.s2[j];
+            let (s1x, s1y) = (self.s1x[j], self.s1y[j]);
             for l in 0..=j {
                 let (xl, yl) = (sys.px[l], sys.py[l]);
                 a[r * nz + 2 + l] =
@@ -121,7 +159,7 @@ impl Dense {
         // Same solution, but makes the matrix positive definite: the rate of
         // the last joint only moves the chain end p_N (not a cell), so M alone
         // is singular there when that joint is limp or saturated.
-        let rho = sys.s0[0] / n as f64;
+        let rho = self.s0[0] / n as f64;
         for r in 0..nz {
             let (gxr, gyr) = (self.gx[r], self.gy[r]);
             for col in 0..=r {

@@ -21,11 +21,12 @@
 //! Coulomb friction (otherwise the quasi-static problem has no solution).
 //! `K` is the spring Hessian in these coordinates (`k_j delta_jl + k_0`, 0 for
 //! saturated or limp joints, plus the joint-limit spring). [`Compliant::solve`]
-//! reduces the system to O(N) numbers (a [`System`]: the chain and the suffix
-//! sums of the friction moments); `linear.rs` solves it in O(N) through the
-//! semiseparable structure of `M`. `dense.rs` (tests only) forms `M` in
-//! O(N^2) and solves by a dense Cholesky of size N + 2 and a 2x2 Schur
-//! complement: the oracle the linear solve is tested against, step by step. This is
+//! reduces the system to O(N) numbers (a [`System`]: the chain, the friction
+//! sample points and their coefficients); `articulated.rs` solves it in O(N)
+//! by an articulated-body recursion along the chain. `dense.rs` (tests only)
+//! forms `M` in O(N^2) and solves by a dense Cholesky of size N + 2 and a
+//! 2x2 Schur complement: the oracle the O(N) solve is tested against, step
+//! by step. This is
 //! equivalent to the maximal-coordinate pin-joint model of docs/physics.md
 //! (friction sampled at the cells), but far smaller.
 //!
@@ -41,10 +42,9 @@ use super::friction::Law;
 use super::world::PatchLaw;
 use super::{closure, sample_points, shape, Body, BodyError, StepReport};
 
+mod articulated;
 #[cfg(test)]
 mod dense;
-mod linear;
-mod semiseparable;
 
 impl Body {
     /// One compliant step of `dt` towards `goal_buf` under friction `law`,
@@ -173,12 +173,6 @@ pub(crate) struct Compliant {
     /// Joint positions `p_0..=p_N` of the last solve, centred.
     px: Vec<f64>,
     py: Vec<f64>,
-    /// Suffix sums over the sample points of links `m' >= m`: `sum c`,
-    /// `sum c x`, `sum c y`, `sum c |x|^2`.
-    s0: Vec<f64>,
-    s1x: Vec<f64>,
-    s1y: Vec<f64>,
-    s2: Vec<f64>,
     /// Effective stiffness and internal damping of each joint.
     kk: Vec<f64>,
     bb: Vec<f64>,
@@ -198,7 +192,7 @@ pub(crate) struct Compliant {
     /// Sample points of the last solve, centred.
     sx: Vec<f64>,
     sy: Vec<f64>,
-    linear: linear::Linear,
+    articulated: articulated::Articulated,
     /// Tests only: the dense oracle solves every system too.
     #[cfg(test)]
     oracle: Option<Oracle>,
@@ -221,11 +215,12 @@ pub(crate) struct System<'a> {
     /// Joint positions `p_0..=p_N`, centred.
     pub px: &'a [f64],
     pub py: &'a [f64],
-    /// Suffix sums of the friction moments (see [`Compliant`]).
-    pub s0: &'a [f64],
-    pub s1x: &'a [f64],
-    pub s1y: &'a [f64],
-    pub s2: &'a [f64],
+    /// The friction sample points, `kp` per link (those of link `m` move
+    /// with joints `0..=m`), centred, and their coefficients (N s/m).
+    pub sx: &'a [f64],
+    pub sy: &'a [f64],
+    pub c: &'a [f64],
+    pub kp: usize,
     /// Servo torque, effective stiffness and internal damping of each joint.
     pub tau: &'a [f64],
     pub kk: &'a [f64],
@@ -246,10 +241,6 @@ impl Compliant {
         let kp = frac.len();
         Compliant {
             n,
-            s0: vec![0.0; n + 1],
-            s1x: vec![0.0; n + 1],
-            s1y: vec![0.0; n + 1],
-            s2: vec![0.0; n + 1],
             px: vec![0.0; n + 1],
             py: vec![0.0; n + 1],
             kk: vec![0.0; n],
@@ -263,7 +254,7 @@ impl Compliant {
             frac: frac.to_vec(),
             sx: vec![0.0; n * kp],
             sy: vec![0.0; n * kp],
-            linear: linear::Linear::new(n),
+            articulated: articulated::Articulated::new(n),
             #[cfg(test)]
             oracle: None,
         }
@@ -315,40 +306,24 @@ impl Compliant {
             self.px[i] = pts[i][0] - cx;
             self.py[i] = pts[i][1] - cy;
         }
-        // Suffix sums over the sample points of links m' >= m (a point on
-        // link m moves with joints 0..=m).
-        self.s0[n] = 0.0;
-        self.s1x[n] = 0.0;
-        self.s1y[n] = 0.0;
-        self.s2[n] = 0.0;
+        // The sample points of each link.
         let kp = self.kp;
-        for m in (0..n).rev() {
-            let (mut a0, mut a1x, mut a1y, mut a2) = (0.0, 0.0, 0.0, 0.0);
+        for m in 0..n {
             let (dx, dy) = (self.px[m + 1] - self.px[m], self.py[m + 1] - self.py[m]);
             for q in 0..kp {
                 let i = m * kp + q;
                 let f = self.frac[q];
-                let (x, y) = (self.px[m] + f * dx, self.py[m] + f * dy);
-                self.sx[i] = x;
-                self.sy[i] = y;
-                let c = self.c[i];
-                a0 += c;
-                a1x += c * x;
-                a1y += c * y;
-                a2 += c * (x * x + y * y);
+                self.sx[i] = self.px[m] + f * dx;
+                self.sy[i] = self.py[m] + f * dy;
             }
-            self.s0[m] = self.s0[m + 1] + a0;
-            self.s1x[m] = self.s1x[m + 1] + a1x;
-            self.s1y[m] = self.s1y[m + 1] + a1y;
-            self.s2[m] = self.s2[m + 1] + a2;
         }
         let system = System {
             px: &self.px,
             py: &self.py,
-            s0: &self.s0,
-            s1x: &self.s1x,
-            s1y: &self.s1y,
-            s2: &self.s2,
+            sx: &self.sx,
+            sy: &self.sy,
+            c: &self.c,
+            kp,
             tau: &self.tau,
             kk: &self.kk,
             bb: &self.bb,
@@ -356,7 +331,7 @@ impl Compliant {
             dt,
             beta,
         };
-        self.linear.solve(&system, &mut self.z)?;
+        self.articulated.solve(&system, &mut self.z)?;
         #[cfg(test)]
         if let Some(oracle) = &mut self.oracle {
             let mut z = vec![0.0; self.z.len()];
@@ -367,7 +342,9 @@ impl Compliant {
             for (a, b) in z.iter().zip(&self.z) {
                 oracle.difference = oracle.difference.max((a - b).abs() / scale);
             }
-            let r = oracle.dense.relative_residual(&self.linear.y);
+            let r = oracle
+                .dense
+                .relative_residual(&self.z, self.articulated.closure_force);
             oracle.residual = oracle.residual.max(r);
         }
         Ok(())
@@ -376,7 +353,7 @@ impl Compliant {
     /// The last solved system's response to one more generalised force
     /// (in place), the closure rows homogeneous.
     pub(crate) fn solve_more(&mut self, r: &mut [f64]) -> Result<(), BodyError> {
-        self.linear.solve_more(r)
+        self.articulated.solve_more(r)
     }
 
     /// Measures the speeds |v| of the friction sample points in the last
@@ -401,14 +378,41 @@ impl Compliant {
     }
 }
 
-/// The dense solve beside the linear one, and the largest differences seen.
+#[cfg(test)]
+impl Compliant {
+    /// `|sum_p c_p v_p|` of the last measured solve's sample points, and
+    /// `sum_p c_p |v_p|`: the net friction force and the scale it is zero
+    /// against (without a world, the `V` rows say it is zero).
+    pub(crate) fn net_friction_force(&mut self) -> (f64, f64) {
+        self.measure_speeds();
+        let z = &self.z;
+        // Velocities along the chain, joint to joint (no sums about a far
+        // origin): v_{m+1} = v_m + w_m R90 (p_{m+1} - p_m).
+        let (mut vx, mut vy, mut w) = (z[0], z[1], 0.0);
+        let (mut fx, mut fy, mut scale) = (0.0, 0.0, 0.0);
+        for m in 0..self.n {
+            w += z[2 + m];
+            for i in m * self.kp..(m + 1) * self.kp {
+                let (rx, ry) = (self.sx[i] - self.px[m], self.sy[i] - self.py[m]);
+                fx += self.c[i] * (vx - w * ry);
+                fy += self.c[i] * (vy + w * rx);
+                scale += self.c[i] * self.speeds[i];
+            }
+            vx -= w * (self.py[m + 1] - self.py[m]);
+            vy += w * (self.px[m + 1] - self.px[m]);
+        }
+        (fx.hypot(fy), scale)
+    }
+}
+
+/// The dense solve beside the O(N) one, and the largest differences seen.
 #[cfg(test)]
 #[derive(Debug, Clone)]
 struct Oracle {
     dense: dense::Dense,
     /// Largest `max |z_dense - z_linear| / max(|z_dense|, 1e-6)` of any solve.
     difference: f64,
-    /// Largest relative residual of the linear solve in the dense matrix.
+    /// Largest relative residual of the O(N) solve in the dense matrix.
     residual: f64,
 }
 

@@ -17,23 +17,10 @@ use proptest::prelude::*;
 
 use crate::body::{Body, BodyConfig, Friction, ServoModel};
 
-/// Steps a ring of `n` cells under a travelling wave of goals, with the
-/// joints in `limp` disabled, and returns the oracle's largest forward
-/// difference and backward error over every substep.
-fn differences(
-    n: usize,
-    friction: Friction,
-    servo: ServoModel,
-    limp: &[usize],
-    steps: usize,
-) -> (f64, f64) {
-    let cfg = BodyConfig {
-        friction,
-        servo,
-        ..BodyConfig::default()
-    };
-    let mut body = Body::circle(n, cfg).unwrap();
-    body.check_against_dense_oracle();
+/// Steps `body` under a travelling wave of goals, with the joints in
+/// `limp` disabled.
+fn wave(body: &mut Body, limp: &[usize], steps: usize) {
+    let n = body.n;
     let mut enabled = vec![true; n];
     for &i in limp {
         enabled[i % n] = false;
@@ -47,7 +34,32 @@ fn differences(
         }
         body.step(&goals, &enabled, 0.1).unwrap();
     }
+}
+
+/// Steps a ring of `n` cells of `cfg` under [`wave`] and returns the
+/// oracle's largest forward difference and backward error over every
+/// substep.
+fn differences_of(n: usize, cfg: BodyConfig, limp: &[usize], steps: usize) -> (f64, f64) {
+    let mut body = Body::circle(n, cfg).unwrap();
+    body.check_against_dense_oracle();
+    wave(&mut body, limp, steps);
     body.oracle_differences()
+}
+
+/// [`differences_of`] a default ring under `friction` and `servo`.
+fn differences(
+    n: usize,
+    friction: Friction,
+    servo: ServoModel,
+    limp: &[usize],
+    steps: usize,
+) -> (f64, f64) {
+    let cfg = BodyConfig {
+        friction,
+        servo,
+        ..BodyConfig::default()
+    };
+    differences_of(n, cfg, limp, steps)
 }
 
 /// The backward error every linear solve must meet (measured: 3e-16 to
@@ -68,6 +80,58 @@ fn linear_equals_dense_on_the_lab_ring() {
                 d < 1e-9 && r < RESIDUAL,
                 "{friction:?} {servo:?} {limp:?}: {d:e} {r:e}"
             );
+        }
+    }
+}
+
+/// With friction at the cells only, link N-1 has none about joint N-1, and
+/// a limp joint N-1 is moved by the closure alone (the O(N) solve keeps
+/// its rate as an unknown for this).
+#[test]
+fn a_limp_last_joint_without_friction_about_it_solves() {
+    for friction in [Friction::Viscous, Friction::Coulomb] {
+        let cfg = BodyConfig {
+            friction,
+            servo: ServoModel::TorqueLimited,
+            friction_points_per_link: 0,
+            ..BodyConfig::default()
+        };
+        for n in [3, 4, 36] {
+            let (d, r) = differences_of(n, cfg.clone(), &[n - 1, n - 2, 0], 20);
+            let forward = if friction == Friction::Coulomb {
+                1e-5
+            } else {
+                1e-9
+            };
+            assert!(
+                d < forward && r < RESIDUAL,
+                "{friction:?} n {n}: {d:e} {r:e}"
+            );
+        }
+    }
+}
+
+/// A ring of 100,000 cells with a failed actuator (the compliant solve at
+/// a ring radius of 1,600 links; the semiseparable solve this replaced
+/// found its matrix indefinite there): the cells' friction forces sum to
+/// zero, as the system's translation rows say. Not to rounding: in these
+/// coordinates a joint rate moves every cell beyond it, so the rounding of
+/// each rate moves far cells by up to a ring radius times it, and the
+/// stiff Coulomb weights (a cell at rest weighs f / eps_speed) turn that
+/// into force. Measured: 3e-10 to 4e-8 of `sum c |v|`.
+#[test]
+fn a_ring_of_100000_cells_with_a_failed_actuator_balances_its_friction() {
+    let n = 100_000;
+    for friction in [Friction::Viscous, Friction::Coulomb] {
+        let cfg = BodyConfig {
+            friction,
+            ..BodyConfig::default()
+        };
+        let mut body = Body::circle(n, cfg).unwrap();
+        for _ in 0..3 {
+            wave(&mut body, &[17], 1);
+            let (net, scale) = body.comp.net_friction_force();
+            assert!(net < 1e-6 * scale, "{friction:?}: net {net:e} of {scale:e}");
         }
     }
 }
