@@ -321,6 +321,13 @@ fn every_example_spec_reads() {
     assert_eq!(grid.runs.len(), 6);
     assert_eq!(grid.slurm.shards, Some(3));
     assert_eq!(grid.runs[5].args.params["v"], 1.0);
+    let study = ring_emulator::jobs::sweep::read_spec(&dir.join("scale-study.toml")).unwrap();
+    assert_eq!(study.runs.len(), 7);
+    assert_eq!(study.runs[6].args.fail.len(), 334);
+    let long = ring_emulator::jobs::sweep::read_spec(&dir.join("scale-study-long.toml")).unwrap();
+    assert_eq!(long.runs.len(), 8);
+    assert_eq!(long.runs[7].args.servo, "torque-limited");
+    assert_eq!(long.runs[7].args.seconds, 1200.0);
 }
 
 const WALL: &str = "[[obstacle]]\nshape = \"box\"\ncenter = [0.7, 0.0]\nsize = [0.2, 1.0]\n";
