@@ -17,6 +17,11 @@
 
 use core::f64::consts::TAU;
 
+/// How far above eps times the joints' summed distances the projection
+/// stops (see [`Projector::project`]): `1 + 2 pi` is the bound's factor,
+/// and the measured rounding exceeded it at 100,000 links.
+const ROUNDING_MARGIN: f64 = 16.0;
+
 /// Forward kinematics: fills `pts[0..=N]` (length N + 1) with the joint
 /// positions of the open chain starting at `(x0, y0)` with link-0 heading
 /// `phi0`. `pts[N]` is the chain end; it equals `pts[0]` when the shape closes.
@@ -163,10 +168,12 @@ impl Projector {
             a[2][0] = a[0][2];
             a[2][1] = a[1][2];
             // The rounding of the end point, a sum of N unit links whose
-            // headings are running sums: about eps times the joints'
-            // summed distances from joint 0 (measured: 1.4x it at 8,000
-            // links, 0.6x at 1,000).
-            tol_here = tol.max(f64::EPSILON * spread);
+            // headings are running sums: each heading (up to 2 pi) rounds
+            // by eps times itself and moves the end by its lever arm, so
+            // up to (1 + 2 pi) eps times the joints' summed distances from
+            // joint 0 (measured: 0.6x that sum at 1,000 links, 1.4x at
+            // 8,000, up to 9x at 100,000).
+            tol_here = tol.max(ROUNDING_MARGIN * f64::EPSILON * spread);
             let b = [res[0] - jr[0], res[1] - jr[1], res[2] - jr[2]];
             let lam = match solve3(&a, b) {
                 Some(x) => x,

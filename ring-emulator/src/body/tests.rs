@@ -642,7 +642,7 @@ fn models_keep_their_names() {
 /// running to the cap, in a few iterations at every N.
 #[test]
 fn the_projection_of_a_long_chain_stops_at_its_rounding() {
-    for n in [1000usize, 8000] {
+    for n in [1000usize, 8000, 100_000] {
         let mut proj = shape::Projector::new(n);
         let inv_w = vec![1.0; n];
         let mut goal = vec![0.0; n];
@@ -659,7 +659,11 @@ fn the_projection_of_a_long_chain_stops_at_its_rounding() {
         }
         let (it, res) = proj.project(&mut th, &goal, &inv_w, 0.1, 1e-13, 30);
         assert!(it <= 12, "{n}: {it} iterations");
-        assert!(res < 1e-9, "{n}: closure residual {res}");
+        // Within the margin of the end point's rounding: eps times the
+        // joints' summed distances from joint 0 (about 2 N^2 / pi^2 links
+        // of 0.1 m on a circle).
+        let rounding = 16.0 * f64::EPSILON * 2.0 * (n * n) as f64 / (PI * PI) * 0.1;
+        assert!(res < rounding.max(1e-9), "{n}: closure residual {res}");
     }
 }
 
