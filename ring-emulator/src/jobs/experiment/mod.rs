@@ -39,12 +39,12 @@
 pub mod light;
 pub mod morphospace;
 mod plots;
+mod results;
 mod runner;
+mod stepped;
 mod timeseries;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
@@ -52,16 +52,16 @@ use super::error::JobError;
 use super::guard::{check_seconds, Guard};
 use super::sweep::{
     run_spec, run_sweep, Job, RunArgs, SweepError, SweepOptions, SweepRun, SweepSpec,
-    MAX_RECORD_BYTES,
 };
 use crate::body::{Friction, ServoModel};
-use crate::measure::recorder::{mean_or_nan, params_map, physics_info};
-use crate::measure::{mean_std, omega_mc_analytic};
+use crate::measure::recorder::{params_map, physics_info};
 use crate::output::budget::{check_rows, Remedy, TIMESERIES_ROW_BYTES};
-use crate::output::{OutputDir, PhysicsInfo, SUMMARY_FILE};
+use crate::output::OutputDir;
 use crate::sim::{Mode, RingConfig};
 use morphospace::Shard;
-use runner::{Runner, StepAcc};
+pub use results::{CellPath, ExperimentInfo, ExperimentOutcome, Row, StepResult};
+use stepped::read_run;
+pub use stepped::{run_stepped, RunSummary};
 
 /// Robot seconds between tracker samples (the same as a run's).
 pub use crate::measure::SAMPLE_DT;
@@ -356,175 +356,6 @@ fn sweep_error(e: SweepError) -> JobError {
     }
 }
 
-/// One step of `steps.json`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StepResult {
-    /// Index of the step within its run (0-based).
-    pub step: usize,
-    /// The stepped quantity (`v`, `beta`, `gamma_act` or `failed`).
-    pub param: String,
-    /// Its value during the step.
-    pub value: f64,
-    /// failure: `"sequential"` or `"random"`; `null` otherwise.
-    pub mode: Option<String>,
-    /// Start of the step, s of robot time since its run began.
-    #[serde(with = "crate::nullable")]
-    pub t0: f64,
-    /// End of the step, s of robot time since its run began.
-    #[serde(with = "crate::nullable")]
-    pub t1: f64,
-    /// Mean pattern travel rate along the chain, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_mc: f64,
-    /// Std over time of its 0.5 s block means, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_mc_std: f64,
-    /// Mean pattern rotation rate in the environment, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_me: f64,
-    /// Std over time of its 0.5 s block means, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_me_std: f64,
-    /// Mean cell rotation rate in the environment, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_ce: f64,
-    /// Std across cells of each cell's mean rotation rate, rad/s.
-    #[serde(with = "crate::nullable")]
-    pub omega_ce_std: f64,
-    /// The paper's continuum omega_mc, -2 pi v / (N s) in our sign.
-    #[serde(with = "crate::nullable")]
-    pub omega_mc_analytic: f64,
-    /// Most common lobe count of the step's samples.
-    pub lobes: u32,
-    /// Mean RMS exterior-angle deviation (rad).
-    #[serde(with = "crate::nullable")]
-    pub amplitude: f64,
-    /// Mean turning distance to the regular N-gon (rad).
-    #[serde(with = "crate::nullable")]
-    pub turning_distance: f64,
-    /// light: how the centroid moved over the settled half.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drift: Option<light::Drift>,
-}
-
-/// One row of `timeseries.csv`: means over a block of [`BLOCK_DT`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct Row {
-    /// Index of the run (failure: one per order).
-    pub run: usize,
-    /// `warmup` or `step` (the wave-speed path run adds no rows).
-    pub phase: &'static str,
-    /// Step index (-1 outside the steps).
-    pub step: i64,
-    /// End of the block, s of robot time since the run began.
-    pub t: f64,
-    /// The stepped quantity's value in the block.
-    pub value: f64,
-    /// Pattern travel rate along the chain, rad/s.
-    pub omega_mc: f64,
-    /// Pattern rotation rate in the environment, rad/s.
-    pub omega_me: f64,
-    /// Cell rotation rate in the environment, rad/s.
-    pub omega_ce: f64,
-    /// Std across cells of the cell rotation rate, rad/s.
-    pub omega_ce_std: f64,
-    /// Lobe count at the end of the block.
-    pub lobes: usize,
-    /// RMS exterior-angle deviation at the end of the block, rad.
-    pub amplitude: f64,
-    /// Turning distance to the regular N-gon at the end of the block, rad.
-    pub turning_distance: f64,
-    /// Servos failed (torque off).
-    pub failed: usize,
-}
-
-/// The path of one cell over one turn (wave-speed).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct CellPath {
-    /// The cell followed.
-    pub cell: usize,
-    /// Parameter value during the path run.
-    #[serde(with = "crate::nullable")]
-    pub value: f64,
-    /// Robot seconds the path run took.
-    #[serde(with = "crate::nullable")]
-    pub seconds: f64,
-    /// Net turn of the cell about the centroid (rad, CCW positive).
-    #[serde(with = "crate::nullable")]
-    pub turned_rad: f64,
-    /// Whether the cell completed a full turn within the cap.
-    pub full_turn: bool,
-    /// x of each point of the path, m.
-    #[serde(skip)]
-    pub xs: Vec<f64>,
-    /// y of each point of the path, m.
-    #[serde(skip)]
-    pub ys: Vec<f64>,
-    /// Tangential speed per point (m/s, CCW positive).
-    #[serde(skip)]
-    pub speeds: Vec<f64>,
-    /// All cells at the end of the path, for context.
-    #[serde(skip)]
-    pub ring: Vec<[f64; 2]>,
-    /// Mean |tangential speed| of the cell where its exterior angle is in
-    /// the top quarter of the ring's (lobe tips).
-    #[serde(with = "crate::nullable")]
-    pub mean_speed_tips: f64,
-    /// The same in the bottom quarter (valleys).
-    #[serde(with = "crate::nullable")]
-    pub mean_speed_valleys: f64,
-}
-
-/// `experiment.json`: what was run.
-#[derive(Clone, Debug, Serialize)]
-pub struct ExperimentInfo {
-    /// The experiment's name (`wave-speed`, `lobe-size`, `lobe-count`, `failure`).
-    pub experiment: String,
-    /// Cells in the ring.
-    pub cells: usize,
-    /// Name of the base preset.
-    pub preset: String,
-    /// The base parameters by name.
-    pub params: std::collections::BTreeMap<String, f64>,
-    /// Simulation mode's name.
-    pub mode: String,
-    /// The body model and its settings.
-    pub physics: PhysicsInfo,
-    /// Seed of the initial noise.
-    pub seed: u64,
-    /// The stepped quantity.
-    pub param: String,
-    /// Its value per step (failure: failed count).
-    pub values: Vec<f64>,
-    /// Robot seconds per step.
-    pub step_seconds: f64,
-    /// Robot seconds of warm-up before the first step.
-    pub warmup_seconds: f64,
-    /// failure: the order in which cells failed, per run.
-    pub failure_orders: Vec<(String, Vec<u32>)>,
-    /// The wave-speed path, if run.
-    pub path: Option<CellPath>,
-    /// Robot seconds simulated per wall second of the runs (side-by-side
-    /// runs each count their own wall time).
-    pub real_time_factor: f64,
-    /// What a reader of the results must know (sign, windows, stds).
-    pub notes: Vec<String>,
-}
-
-/// A finished experiment.
-#[derive(Clone, Debug)]
-pub struct ExperimentOutcome {
-    /// What was run (`experiment.json`).
-    pub info: ExperimentInfo,
-    /// One result per step (`steps.json`).
-    pub steps: Vec<StepResult>,
-    /// The block means (`timeseries.csv`).
-    pub rows: Vec<Row>,
-    /// The wave-speed path, if run.
-    pub path: Option<CellPath>,
-}
-
 /// Checks the spec and returns the per-step parameters (or failed counts).
 fn check(spec: &Resolved<'_>) -> Result<Vec<f64>, JobError> {
     for (what, value) in [
@@ -665,10 +496,7 @@ pub fn run_experiment(spec: &ExperimentSpec, out: &Path) -> Result<ExperimentOut
         }
         steps.extend(s.steps.into_values());
         rows.append(&mut part.rows);
-        path = path.or(s.path.map(|mut p| {
-            part.points.fill(&mut p);
-            p
-        }));
+        path = path.or(s.path);
         simulated += s.seconds;
         wall += s.seconds / s.real_time_factor.max(1e-9);
     }
@@ -724,268 +552,4 @@ pub fn run_experiment(spec: &ExperimentSpec, out: &Path) -> Result<ExperimentOut
     spec.guard.stop.check()?;
     dir.commit()?;
     Ok(outcome)
-}
-
-/// The `summary.json` of one run of an experiment: what it ran, its steps
-/// (keyed by their index, zero-padded, so that the sweep's table has a
-/// column per step and figure, e.g. `steps.2.omega_mc`) and the path.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunSummary {
-    /// The experiment.
-    pub experiment: Kind,
-    /// The stepped quantity.
-    pub param: String,
-    /// failure: the order.
-    pub order: Option<FailureOrder>,
-    /// failure: the cells in the order they failed.
-    pub failure_order: Option<Vec<u32>>,
-    /// Cells in the ring.
-    pub cells: usize,
-    /// The preset's name.
-    pub preset: String,
-    /// Simulation mode's name.
-    pub mode: String,
-    /// The body model and its settings.
-    pub physics: PhysicsInfo,
-    /// Seed of the initial noise.
-    pub seed: u64,
-    /// Robot seconds simulated, the path run included.
-    pub seconds: f64,
-    /// Robot seconds simulated per wall second.
-    pub real_time_factor: f64,
-    /// The steps by index.
-    pub steps: BTreeMap<String, StepResult>,
-    /// wave-speed: the path, its points in `path.json`.
-    pub path: Option<CellPath>,
-}
-
-/// `path.json`: the points of the wave-speed path.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PathPoints {
-    xs: Vec<f64>,
-    ys: Vec<f64>,
-    speeds: Vec<f64>,
-    ring: Vec<[f64; 2]>,
-}
-
-impl PathPoints {
-    fn of(p: &CellPath) -> Self {
-        PathPoints {
-            xs: p.xs.clone(),
-            ys: p.ys.clone(),
-            speeds: p.speeds.clone(),
-            ring: p.ring.clone(),
-        }
-    }
-
-    fn fill(&mut self, p: &mut CellPath) {
-        p.xs = std::mem::take(&mut self.xs);
-        p.ys = std::mem::take(&mut self.ys);
-        p.speeds = std::mem::take(&mut self.speeds);
-        p.ring = std::mem::take(&mut self.ring);
-    }
-}
-
-/// One finished run, read back from its directory.
-struct RunFiles {
-    summary: RunSummary,
-    rows: Vec<Row>,
-    points: PathPoints,
-}
-
-fn read_run(dir: &Path) -> Result<RunFiles, JobError> {
-    use crate::output::OutputError;
-    let read = |name: &str| -> Result<String, JobError> {
-        let path = dir.join(name);
-        crate::bounded::read_to_string_within(&path, MAX_RECORD_BYTES, "an experiment run's file")
-            .map_err(|source| {
-                JobError::Output(OutputError::Io {
-                    action: "read",
-                    path,
-                    source,
-                })
-            })
-    };
-    let json = |name: &str| {
-        let path = dir.join(name);
-        move |source| JobError::Output(OutputError::Json { path, source })
-    };
-    let summary: RunSummary =
-        serde_json::from_str(&read(SUMMARY_FILE)?).map_err(json(SUMMARY_FILE))?;
-    let points = if summary.path.is_some() {
-        serde_json::from_str(&read(PATH_FILE)?).map_err(json(PATH_FILE))?
-    } else {
-        PathPoints::default()
-    };
-    let rows = timeseries::read_timeseries(&dir.join(TIMESERIES_FILE), &read(TIMESERIES_FILE)?)?;
-    Ok(RunFiles {
-        summary,
-        rows,
-        points,
-    })
-}
-
-/// A run's `path.json`.
-const PATH_FILE: &str = "path.json";
-/// The rows of `timeseries.csv`.
-const TIMESERIES_FILE: &str = "timeseries.csv";
-
-/// What one continuous run of an experiment gives.
-struct RunPart {
-    /// failure: the order in which its cells failed.
-    cells: Option<Vec<u32>>,
-    steps: Vec<StepResult>,
-    rows: Vec<Row>,
-    path: Option<CellPath>,
-    /// Robot seconds it simulated.
-    simulated: f64,
-}
-
-/// Runs one stepped run of a sweep (`args` with its `steps`), the `index`-th
-/// of its experiment, writing its `summary.json`, `timeseries.csv` and,
-/// for wave-speed, `path.json` into `dir` (a sweep's staging directory).
-pub fn run_stepped(
-    args: &RunArgs,
-    steps: &StepSchedule,
-    index: usize,
-    guard: &Guard,
-    dir: &Path,
-) -> Result<(), JobError> {
-    let spec = steps.spec(args, guard);
-    let resolved = Resolved::new(&spec)?;
-    let values = check(&resolved)?;
-    let started = Instant::now();
-    let part = run_one(&resolved, &values, index, steps.order)?;
-    let wall = started.elapsed().as_secs_f64();
-    let width = values.len().saturating_sub(1).to_string().len();
-    let summary = RunSummary {
-        experiment: spec.kind,
-        param: spec.kind.param().to_string(),
-        order: steps.order,
-        failure_order: part.cells,
-        cells: resolved.ring.params.cells as usize,
-        preset: spec.base.preset.clone(),
-        mode: resolved.mode.name().to_string(),
-        physics: physics_info(&resolved.ring.body),
-        seed: resolved.ring.seed,
-        seconds: part.simulated,
-        real_time_factor: part.simulated / wall.max(1e-9),
-        steps: part
-            .steps
-            .into_iter()
-            .map(|s| (format!("{:0width$}", s.step), s))
-            .collect(),
-        path: part.path.clone(),
-    };
-    let mut out = OutputDir::create(dir)?;
-    timeseries::write_timeseries(&mut out, &part.rows)?;
-    if let Some(p) = &part.path {
-        out.write_json(PATH_FILE, &PathPoints::of(p))?;
-    }
-    out.write_json(SUMMARY_FILE, &summary)?;
-    guard.stop.check()?;
-    out.commit()?;
-    Ok(())
-}
-
-/// Run `run_idx` of `spec` (failure: in `order`): the warm-up, the steps
-/// and, for wave-speed, the path.
-fn run_one(
-    spec: &Resolved<'_>,
-    values: &[f64],
-    run_idx: usize,
-    order: Option<FailureOrder>,
-) -> Result<RunPart, JobError> {
-    let n = spec.ring.params.cells as usize;
-    let cells = order.map(|o| o.cells(n, spec.ring.seed));
-    let mut r = Runner::new(spec, run_idx)?;
-    r.advance(spec.warmup_seconds, "warmup", -1, f64::NAN, None)?;
-    let mut steps = Vec::with_capacity(values.len());
-    for (i, &v) in values.iter().enumerate() {
-        steps.push(run_step(&mut r, spec, i, v, order, cells.as_deref())?);
-    }
-    let mut path = None;
-    if spec.kind == Kind::WaveSpeed && spec.path_max_seconds > 0.0 {
-        path = Some(r.follow_cell(0, spec.path_max_seconds, values[values.len() - 1])?);
-    }
-    Ok(RunPart {
-        cells,
-        steps,
-        rows: std::mem::take(&mut r.rows),
-        path,
-        simulated: r.ring.time_s(),
-    })
-}
-
-/// One step of a run: the change, the settled half measured.
-fn run_step(
-    r: &mut Runner<'_>,
-    spec: &Resolved<'_>,
-    i: usize,
-    v: f64,
-    order: Option<FailureOrder>,
-    cells: Option<&[u32]>,
-) -> Result<StepResult, JobError> {
-    let dt = f64::from(spec.ring.params.dt);
-    let n = spec.ring.params.cells as usize;
-    let mut p = spec.ring.params;
-    match cells {
-        Some(c) => {
-            for &id in &c[..v as usize] {
-                r.ring.set_torque(id as usize, false);
-            }
-            r.failed = v as usize;
-        }
-        None => {
-            p.set(spec.kind.param(), v as f32)
-                .map_err(|error| JobError::StepParam {
-                    param: spec.kind.param(),
-                    value: v,
-                    error,
-                })?;
-            r.ring.set_params(p)?;
-        }
-    }
-    let t0 = r.ring.time_s();
-    let half = (spec.step_seconds / 2.0 / dt).round() * dt;
-    r.advance(half, "step", i as i64, v, None)?;
-    r.recorder.start_window();
-    let (settled_from, centroid_from) =
-        (r.ring.time_s(), light::centroid(r.ring.body().positions()));
-    let mut acc = StepAcc::default();
-    r.advance(
-        spec.step_seconds - half,
-        "step",
-        i as i64,
-        v,
-        Some(&mut acc),
-    )?;
-    let w = r.recorder.window_summary();
-    let drift = (spec.kind == Kind::Light).then(|| {
-        let to = light::centroid(r.ring.body().positions());
-        light::Drift::new(centroid_from, to, r.ring.time_s() - settled_from)
-    });
-    let pv = f64::from(r.ring.config().params.v);
-    let ps = f64::from(r.ring.config().params.s);
-    Ok(StepResult {
-        step: i,
-        param: spec.kind.param().to_string(),
-        value: v,
-        mode: order.map(|o| o.name().to_string()),
-        t0,
-        t1: r.ring.time_s(),
-        omega_mc: w.map_or(f64::NAN, |w| w.omega_mc),
-        omega_mc_std: mean_std(&acc.mc).1,
-        omega_me: w.map_or(f64::NAN, |w| w.omega_me),
-        omega_me_std: mean_std(&acc.me).1,
-        omega_ce: w.map_or(f64::NAN, |w| w.omega_ce),
-        omega_ce_std: w.map_or(f64::NAN, |w| w.omega_ce_std),
-        omega_mc_analytic: omega_mc_analytic(pv, n, ps),
-        lobes: acc.lobes() as u32,
-        amplitude: mean_or_nan(&acc.amplitude),
-        turning_distance: mean_or_nan(&acc.turning),
-        drift,
-    })
 }
