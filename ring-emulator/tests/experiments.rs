@@ -246,7 +246,10 @@ fn bad_schedules_are_refused_before_running() {
     sp.step_seconds = 30.0;
     sp.base.noise = Some(1.5);
     let e = run_experiment(&sp, &dir).unwrap_err().to_string();
-    assert!(e.contains("noise = 1.5 is outside [0, 1]"), "{e}");
+    assert!(
+        e.contains("noise must be a number from 0 to 1, got 1.5"),
+        "{e}"
+    );
     assert!(!dir.exists(), "nothing is written before the checks pass");
     assert_eq!("wave-speed".parse(), Ok(Kind::WaveSpeed));
     assert!("nope".parse::<Kind>().is_err());

@@ -198,7 +198,8 @@ pub fn run_spec(args: &RunArgs, guard: &Guard) -> Result<RunSpec, SweepError> {
     ring.neighbour_line.drop_rate = args.drop_rate;
     if let Some(noise) = args.noise {
         if !crate::parse::PROBABILITY.contains(noise) {
-            return Err(spec_err(format!("noise = {noise} is outside [0, 1]")));
+            let bound = crate::parse::PROBABILITY;
+            return Err(spec_err(format!("noise must be {bound}, got {noise}")));
         }
         ring.noise = noise as f32;
     }
