@@ -20,6 +20,7 @@ use cell_firmware::model::count_lobes;
 use cell_firmware::Params;
 use serde::{Deserialize, Serialize};
 
+use super::sweep_error;
 use crate::bounded::read_to_string_within;
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Guard, Stop};
@@ -263,14 +264,6 @@ pub fn run_point(
     guard.stop.check()?;
     out.commit()?;
     Ok(())
-}
-
-/// A sweep's error as a job's: a job's own error as it is.
-fn sweep_error(e: SweepError) -> JobError {
-    match e {
-        SweepError::Job(j) => j,
-        other => JobError::Sweep(Box::new(other)),
-    }
 }
 
 /// The grid as a sweep: a run per point, row-major (gamma_act the slow
