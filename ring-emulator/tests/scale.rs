@@ -149,20 +149,13 @@ fn trace_of(tag: &str, args: &[&str]) -> Vec<u8> {
 }
 
 #[test]
-fn a_two_bus_fidelity_ring_is_fast_mode_with_the_goals_a_tick_late() {
+fn a_two_bus_fidelity_ring_is_fast_mode() {
     // 506 cells on two buses: the trace is the same bytes at 1 and 2
-    // threads, and the same as fast mode's with --goal-lag.
+    // threads, and the same as fast mode's.
     let ring = ["--cells", "506", "--seconds", "0.5"];
     let fid1 = trace_of("fid1", &[&ring[..], &["--threads", "1"]].concat());
     let fid2 = trace_of("fid2", &[&ring[..], &["--threads", "2"]].concat());
-    let lag = trace_of(
-        "lag",
-        &[&ring[..], &["--mode", "fast", "--goal-lag"]].concat(),
-    );
+    let fast = trace_of("fast", &[&ring[..], &["--mode", "fast"]].concat());
     assert!(fid1 == fid2, "--threads 1 and 2 differ");
-    assert!(fid1 == lag, "fast --goal-lag differs from fidelity");
-    refused(
-        &["--cells", "36", "--goal-lag"],
-        "--goal-lag needs --mode fast",
-    );
+    assert!(fid1 == fast, "fast mode differs from fidelity");
 }

@@ -173,17 +173,8 @@ fn a_world_light_reaches_the_cells_through_k_light_in_both_modes() {
         ],
     );
     assert!(lit != dark, "the light changed nothing");
-    // Fidelity's cells read the same light: with the goals a tick late,
-    // fast mode gives fidelity's trace.
-    let lag = [
-        "--mode",
-        "fast",
-        "--goal-lag",
-        "--param",
-        "k_light=0.004",
-        "--world",
-        lamp,
-    ];
+    // Fidelity's cells read the same light: fast mode gives fidelity's
+    // trace.
     let fid = [
         "--mode",
         "fidelity",
@@ -192,7 +183,7 @@ fn a_world_light_reaches_the_cells_through_k_light_in_both_modes() {
         "--world",
         lamp,
     ];
-    assert!(trace("lag", &lag) == trace("fid", &fid), "fidelity differs");
+    assert!(lit == trace("fid", &fid), "fidelity differs");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -99,9 +99,6 @@ pub enum CliError {
     /// `--qemu-cells` in fast mode.
     #[error("--qemu-cells needs --mode fidelity: QEMU cells talk over the links")]
     QemuNeedsFidelity,
-    /// `--goal-lag` in fidelity mode.
-    #[error("--goal-lag needs --mode fast: fidelity's servos already take the goals a tick late")]
-    GoalLagNeedsFast,
     /// A file named on the command line that does not exist.
     #[error("{} does not exist", .0.display())]
     NoFile(PathBuf),

@@ -97,11 +97,6 @@ pub(crate) struct RunArgs {
     /// results are the same for any count.
     #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = whole::<usize>("--threads", THREADS))]
     threads: Option<usize>,
-    /// Fast mode: each body step takes the goals of the tick before, as the
-    /// servos of fidelity mode hold them after a tick on the bus. The body
-    /// then moves as in the fidelity run, bit for bit (docs/scaling.md).
-    #[arg(long)]
-    goal_lag: bool,
 }
 
 /// All cores the machine offers (1 if it does not say).
@@ -164,10 +159,6 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     ring.qemu = qemu_setup(a)?;
     ring.neighbour_line.bit_flip_rate = a.bit_flip_rate;
     ring.neighbour_line.drop_rate = a.drop_rate;
-    if a.goal_lag && a.mode != Mode::Fast {
-        return Err(CliError::GoalLagNeedsFast);
-    }
-    ring.goal_lag = a.goal_lag;
     ring.threads = a
         .threads
         .unwrap_or_else(all_cores)

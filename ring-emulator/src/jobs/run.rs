@@ -205,13 +205,6 @@ pub(crate) fn notes(spec: &RunSpec, ring: &Ring, trace_stopped: Option<f64>) -> 
     if !spec.fail.is_empty() {
         notes.push(format!("servo torque off from the start: {:?}", spec.fail));
     }
-    if spec.ring.goal_lag {
-        notes.push(
-            "--goal-lag: each body step took the goals of the tick before, as fidelity's \
-             servos do"
-                .into(),
-        );
-    }
     if let Some(t) = trace_stopped {
         let file = spec.trace_layout.format.file_name();
         notes.push(trace_file_stopped_note(

@@ -66,7 +66,7 @@ impl FaultInjector {
     /// Applies every fault due before the ring's next tick; returns those
     /// that started now.
     pub fn apply_due(&mut self, ring: &mut Ring) -> Result<Vec<Fault>, FaultError> {
-        let now = ring.now_ns();
+        let now = ring.cell_clock_ns();
         self.wake_servos(ring, now);
         let mut started = Vec::new();
         while let Some(&fault) = self.schedule.faults().get(self.next) {
@@ -93,16 +93,17 @@ impl FaultInjector {
                 .map_err(|_| FaultError::NeedsFidelity);
         }
         let step = ring.step_number(i);
+        let end = ring.cell_clock_at(end_ns(&fault));
         let f = ring.fidelity_mut().ok_or(FaultError::NeedsFidelity)?;
         let Some(node) = f.node_mut(i) else {
             return Ok(());
         };
         match fault.kind {
-            FaultKind::Silent => node.mute_until(end_ns(&fault)),
+            FaultKind::Silent => node.mute_until(end),
             FaultKind::Dead => node.mute_until(Nanos::MAX),
             FaultKind::ServoSilent => {
                 node.servo_mut().set_silent(true);
-                self.servo_wakes.push((end_ns(&fault), i));
+                self.servo_wakes.push((end, i));
             }
             FaultKind::ServoAlert => node.servo_mut().raise_alert(HardwareErrors::OVERLOAD),
             FaultKind::Poison => {

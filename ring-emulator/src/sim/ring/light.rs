@@ -63,14 +63,8 @@ impl Ring {
         for (cell, &r) in readings.iter().enumerate() {
             cell_firmware::light::check(r).map_err(|error| LightError::Reading { cell, error })?;
         }
-        // Fidelity's cells step a tick behind fast mode's kernel, so they
-        // take each new reading a tick later (`Ring::tick`); the
-        // first set reaches them at once.
-        if self.fidelity_light.is_none() {
-            if let Engine::Fidelity(f) = &mut self.engine {
-                give_light(f, readings)?;
-                self.fidelity_light = Some(readings.to_vec());
-            }
+        if let Engine::Fidelity(f) = &mut self.engine {
+            give_light(f, readings)?;
         }
         self.light.copy_from_slice(readings);
         Ok(())
@@ -103,7 +97,7 @@ impl Ring {
 }
 
 /// Gives each fidelity cell its reading, cell i `readings[i]`.
-pub(super) fn give_light(f: &mut Fidelity, readings: &[f32]) -> Result<(), RingError> {
+fn give_light(f: &mut Fidelity, readings: &[f32]) -> Result<(), RingError> {
     for (cell, (node, &r)) in f.nodes_mut().iter_mut().zip(readings).enumerate() {
         node.set_light(r)
             .map_err(|error| LightError::Reading { cell, error })?;

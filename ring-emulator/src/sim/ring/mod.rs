@@ -9,8 +9,11 @@
 //!
 //! Both start from the same per-cell initial state, so in lockstep over clean
 //! links the morphogen traces are bit-identical step for step (a test checks
-//! it). Fidelity lags one tick: a cell needs its neighbours' frames of step t,
-//! which arrive during the tick after they were sent.
+//! it). A fidelity cell needs its neighbours' frames of step t, which
+//! arrive during the tick after they were sent, so its cells boot in one
+//! tick before robot time 0 ([`BOOT_TICKS`]). From then on a cell takes
+//! step k at robot tick k in both modes, the body takes the same goals, and
+//! the two modes move the body with the same bits too.
 //!
 //! Robot time advances `dt` (the chemistry's time step, in seconds) per tick;
 //! the body moves every `physics_every` ticks.
@@ -94,10 +97,6 @@ pub struct RingConfig {
     pub qemu: Option<QemuSetup>,
     /// The world around the ring (`--world`), if any.
     pub world: Option<std::sync::Arc<crate::world::World>>,
-    /// Fast mode: each body step takes the goals of the tick before, as
-    /// fidelity's servos hold them after a tick on the bus (`--goal-lag`).
-    /// The body then moves as in the fidelity run, bit for bit.
-    pub goal_lag: bool,
 }
 
 /// Which cells run in QEMU, and on what image.
@@ -138,7 +137,6 @@ impl RingConfig {
             overload_after_s: 1.0,
             qemu: None,
             world: None,
-            goal_lag: false,
         }
     }
 
@@ -204,6 +202,11 @@ impl RingConfig {
     }
 }
 
+/// Ticks fidelity's cells run before robot time 0: in the first one each
+/// cell has heard no neighbour yet, so it only sends its first state. Fast
+/// mode's kernel has every cell's first state at once.
+pub const BOOT_TICKS: u64 = 1;
+
 /// The bound of [`RingConfig::threads`] (`--threads`).
 pub const THREADS: cell_firmware::Bound<i128> = cell_firmware::Bound::whole(1, 1024);
 
@@ -237,8 +240,6 @@ pub struct Ring {
     iterations: BodyIterations,
     /// Every cell's light reading ([`Ring::set_light`]).
     light: Vec<f32>,
-    /// Fidelity, once lit: the readings its cells take next tick.
-    fidelity_light: Option<Vec<f32>>,
 }
 
 /// Solver iterations of the body steps so far (closure projection or Coulomb solve, the
@@ -341,9 +342,11 @@ impl Ring {
             enabled: vec![true; n],
             iterations: BodyIterations::default(),
             light: vec![0.0; n],
-            fidelity_light: None,
         };
         ring.read_world_light()?;
+        if let Engine::Fidelity(f) = &mut ring.engine {
+            f.tick(0, &ring.torque_on).map_err(RingError::Qemu)?;
+        }
         Ok(ring)
     }
 
@@ -460,6 +463,10 @@ impl Ring {
     /// Cuts both directions of the link between cell `i` and cell `i+1`
     /// from `t0` to `t1` seconds of robot time (fidelity mode).
     pub fn cut_link(&mut self, i: usize, t0: f64, t1: f64) -> Result<(), RingError> {
+        let cut = Some((
+            self.cell_clock_at((t0 * 1e9) as Nanos),
+            self.cell_clock_at((t1 * 1e9) as Nanos),
+        ));
         let Engine::Fidelity(f) = &mut self.engine else {
             return Err(RingError::NoLinks);
         };
@@ -471,7 +478,6 @@ impl Ring {
                 cells: n,
             });
         }
-        let cut = Some(((t0 * 1e9) as Nanos, (t1 * 1e9) as Nanos));
         let set = |uart: &mut Uart| {
             let c = *uart.config();
             uart.set_faults(c.bit_flip_rate, c.drop_rate, cut)
@@ -486,28 +492,12 @@ impl Ring {
     /// Advances one tick: the chemistry one step (fidelity: every cell's
     /// tick), and the body when its step is due.
     pub fn tick(&mut self) -> Result<(), RingError> {
-        let now = self.tick * self.tick_ns;
+        let now = self.cell_clock_ns();
         match &mut self.engine {
-            Engine::Fidelity(f) => {
-                // Lit, the cells take the readings fast mode's kernel took a
-                // tick before (they step a tick behind it), so that step k
-                // reads the same light in both modes.
-                if let Some(lagged) = &mut self.fidelity_light {
-                    light::give_light(f, lagged)?;
-                }
-                f.tick(now, &self.torque_on).map_err(RingError::Qemu)?;
-                if let Some(lagged) = &mut self.fidelity_light {
-                    lagged.copy_from_slice(&self.light);
-                }
-            }
-            Engine::Fast(r) => {
-                if self.cfg.goal_lag && (self.tick + 1).is_multiple_of(self.physics_every) {
-                    // The goals before this tick's step: the tick before.
-                    r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
-                }
-                r.step(&self.cfg.params, &self.light)
-                    .map_err(RingError::Chemistry)?
-            }
+            Engine::Fidelity(f) => f.tick(now, &self.torque_on).map_err(RingError::Qemu)?,
+            Engine::Fast(r) => r
+                .step(&self.cfg.params, &self.light)
+                .map_err(RingError::Chemistry)?,
         }
         self.tick += 1;
         if self.tick.is_multiple_of(self.physics_every) {
@@ -526,9 +516,7 @@ impl Ring {
                 }
             }
             Engine::Fast(r) => {
-                if !self.cfg.goal_lag {
-                    r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
-                }
+                r.goal_ticks(&self.cfg.limits, &mut self.goal_ticks);
                 for i in 0..self.n {
                     self.goals[i] = ticks_to_rad_f64(self.goal_ticks[i] as i32);
                     self.enabled[i] = self.torque_on[i];
@@ -582,7 +570,7 @@ impl Ring {
     }
 
     /// Cell-steps taken so far (a clean lockstep ring: every cell every
-    /// tick but the first).
+    /// tick).
     pub fn advances(&self) -> u64 {
         match &self.engine {
             Engine::Fidelity(f) => f.advances(),
@@ -681,6 +669,20 @@ impl Ring {
     /// Robot time of the next tick, ns.
     pub fn now_ns(&self) -> Nanos {
         self.tick * self.tick_ns
+    }
+
+    /// The cells' and links' clock at the next tick, ns.
+    pub fn cell_clock_ns(&self) -> Nanos {
+        self.cell_clock_at(self.now_ns())
+    }
+
+    /// The cells' and links' clock at robot time `robot_ns`: in fidelity
+    /// mode, robot time plus the boot tick ([`BOOT_TICKS`]).
+    pub fn cell_clock_at(&self, robot_ns: Nanos) -> Nanos {
+        match self.engine {
+            Engine::Fidelity(_) => robot_ns.saturating_add(BOOT_TICKS * self.tick_ns),
+            Engine::Fast(_) => robot_ns,
+        }
     }
 }
 

@@ -36,9 +36,9 @@ fn assert_fidelity_matches_fast(cfg: RingConfig) {
         }
         compared += 1;
     }
-    // Clean links: every tick but the first advances every cell.
-    assert!(fid.step_number(0) >= 2990, "{}", fid.step_number(0));
-    assert!(compared >= 2990);
+    // Clean links: every tick advances every cell, as fast mode's kernel.
+    assert_eq!(fid.step_number(0), 3000);
+    assert_eq!(compared, 3000);
     assert_eq!(fid.link_errors(), LinkErrors::default());
 }
 
@@ -81,25 +81,24 @@ fn each_bus_has_its_own_servo_ids_and_packet_stream() {
 }
 
 #[test]
-fn with_the_servos_over_several_buses_the_goals_lag_fast_mode_by_one_tick() {
+fn with_the_servos_over_several_buses_the_goals_are_fast_modes() {
     let mut cfg = config(36);
     cfg.cells_per_bus = 12;
     let limits = cfg.limits;
     let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
     let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
     let every = fid.config().physics_every();
-    // The cells advance from their second tick on, so after tick t (a body
-    // step) the servos hold the goals of fast mode's step t - 1.
+    // The cells booted before robot time 0, so after tick t (a body step)
+    // the servos hold the goals of fast mode's step t.
     let mut steps = 0;
     for t in 1..=1000u64 {
         fid.tick().unwrap();
+        fast.tick().unwrap();
         if t % every != 0 {
             continue;
         }
-        while fast.ticks() < t - 1 {
-            fast.tick().unwrap();
-        }
         assert_eq!(fid.step_number(0), fast.step_number(0));
+        assert_eq!(u64::from(fid.step_number(0)), t);
         let (goals, enabled) = fid.body_input();
         for i in 0..36 {
             let want = command(joint_angle(fast.morphogens(i)), &limits).ticks;
@@ -184,8 +183,8 @@ fn goals_reach_the_servos_and_the_body_moves() {
     }
     let s = ring.servo(3).unwrap().device();
     let expected = command(joint_angle(ring.morphogens(3)), &ring.config().limits).ticks;
-    // The goal on the servo is at most a tick behind the cell's state.
-    assert!((s.goal_position() - expected as i32).abs() <= 1);
+    // The servo holds the goal of the cell's state.
+    assert_eq!(s.goal_position(), expected as i32);
     assert!(s.torque_enabled());
     let moved = ring
         .body()
@@ -249,11 +248,10 @@ fn bad_settings_are_refused_with_a_reason() {
 }
 
 #[test]
-fn with_goal_lag_fast_mode_moves_the_body_as_fidelity_over_two_buses() {
+fn fast_mode_moves_the_body_as_fidelity_over_two_buses() {
     // 506 cells on two buses of 253: the body input and the joint angles
     // of every body step are the same bits in both engines.
-    let mut cfg = config(506);
-    cfg.goal_lag = true;
+    let cfg = config(506);
     let mut fid = Ring::new(cfg.clone(), Mode::Fidelity).unwrap();
     let mut fast = Ring::new(cfg, Mode::Fast).unwrap();
     let every = fid.config().physics_every();
