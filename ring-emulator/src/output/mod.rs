@@ -45,6 +45,7 @@ mod float_text;
 pub mod goals;
 pub mod paths;
 pub mod plot;
+pub(crate) mod read;
 pub mod scene;
 pub mod summary;
 pub mod trace;

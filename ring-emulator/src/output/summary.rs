@@ -258,6 +258,7 @@ impl Summary {
     }
 
     /// Parses `summary.json` text.
+    #[cfg(test)]
     pub(crate) fn from_json(text: &str) -> Result<Summary, serde_json::Error> {
         serde_json::from_str(text)
     }
@@ -265,12 +266,7 @@ impl Summary {
     /// Reads a `summary.json` file of at most [`MAX_SUMMARY_BYTES`].
     pub fn read(path: impl AsRef<Path>) -> Result<Summary, OutputError> {
         let path = path.as_ref();
-        let text = crate::bounded::read_to_string_within(path, MAX_SUMMARY_BYTES, "a summary.json")
-            .map_err(|e| OutputError::io("read", path, e))?;
-        Summary::from_json(&text).map_err(|source| OutputError::Json {
-            path: path.to_path_buf(),
-            source,
-        })
+        super::read::read_json(path, MAX_SUMMARY_BYTES, "a summary.json")
     }
 
     /// Writes `summary.json` text to `path` (not atomically; use

@@ -21,7 +21,6 @@ use cell_firmware::Params;
 use serde::{Deserialize, Serialize};
 
 use super::sweep_error;
-use crate::bounded::read_to_string_within;
 use crate::jobs::error::JobError;
 use crate::jobs::guard::{check_seconds, Guard, Stop};
 use crate::jobs::sweep::{
@@ -31,7 +30,8 @@ use crate::jobs::sweep::{
 use crate::measure::{exterior_angles, lobe_amplitude_from_angles, lobe_count_from_angles};
 use crate::nullable;
 use crate::output::plot::{heatmap_png, Heatmap};
-use crate::output::{OutputDir, OutputError, SUMMARY_FILE};
+use crate::output::read::read_json;
+use crate::output::{OutputDir, SUMMARY_FILE};
 use crate::sim::{Mode, Ring};
 
 /// Most grid points a sweep takes (100 x 100): `morphospace.json` then
@@ -377,20 +377,7 @@ pub fn sweep(spec: &MorphospaceSpec, out: &Path) -> Result<Morphospace, JobError
 }
 
 fn read_point(path: &Path) -> Result<Point, JobError> {
-    let text =
-        read_to_string_within(path, MAX_RECORD_BYTES, "a point's summary").map_err(|source| {
-            JobError::Output(OutputError::Io {
-                action: "read",
-                path: path.to_path_buf(),
-                source,
-            })
-        })?;
-    serde_json::from_str(&text).map_err(|source| {
-        JobError::Output(OutputError::Json {
-            path: path.to_path_buf(),
-            source,
-        })
-    })
+    Ok(read_json(path, MAX_RECORD_BYTES, "a point's summary")?)
 }
 
 /// Joins shard results of the same sweep. Refuses files of different
@@ -524,13 +511,5 @@ pub fn read(path: &Path) -> Result<Morphospace, JobError> {
     } else {
         path.to_path_buf()
     };
-    let text = read_to_string_within(&file, MAX_SHARD_BYTES, "a shard file").map_err(|source| {
-        JobError::Output(OutputError::Io {
-            action: "read",
-            path: file.clone(),
-            source,
-        })
-    })?;
-    serde_json::from_str(&text)
-        .map_err(|source| JobError::Output(OutputError::Json { path: file, source }))
+    Ok(read_json(&file, MAX_SHARD_BYTES, "a shard file")?)
 }

@@ -89,30 +89,15 @@ pub(super) struct RunFiles {
 }
 
 pub(super) fn read_run(dir: &Path) -> Result<RunFiles, JobError> {
-    use crate::output::OutputError;
-    let read = |name: &str| -> Result<String, JobError> {
-        let path = dir.join(name);
-        crate::bounded::read_to_string_within(&path, MAX_RECORD_BYTES, "an experiment run's file")
-            .map_err(|source| {
-                JobError::Output(OutputError::Io {
-                    action: "read",
-                    path,
-                    source,
-                })
-            })
-    };
-    let json = |name: &str| {
-        let path = dir.join(name);
-        move |source| JobError::Output(OutputError::Json { path, source })
-    };
-    let mut summary: RunSummary =
-        serde_json::from_str(&read(SUMMARY_FILE)?).map_err(json(SUMMARY_FILE))?;
+    use crate::output::read::{read_json, read_text};
+    const WHAT: &str = "an experiment run's file";
+    let mut summary: RunSummary = read_json(&dir.join(SUMMARY_FILE), MAX_RECORD_BYTES, WHAT)?;
     if let Some(path) = &mut summary.path {
-        let mut points: PathPoints =
-            serde_json::from_str(&read(PATH_FILE)?).map_err(json(PATH_FILE))?;
+        let mut points: PathPoints = read_json(&dir.join(PATH_FILE), MAX_RECORD_BYTES, WHAT)?;
         points.fill(path);
     }
-    let rows = timeseries::read_timeseries(&dir.join(TIMESERIES_FILE), &read(TIMESERIES_FILE)?)?;
+    let file = dir.join(TIMESERIES_FILE);
+    let rows = timeseries::read_timeseries(&file, &read_text(&file, MAX_RECORD_BYTES, WHAT)?)?;
     Ok(RunFiles { summary, rows })
 }
 

@@ -386,23 +386,20 @@ fn write_sweep(
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value, SweepError> {
-    let text = crate::bounded::read_to_string_within(path, MAX_RECORD_BYTES, "a sweep file")
-        .map_err(io("read", path))?;
-    serde_json::from_str(&text).map_err(|source| {
-        SweepError::Output(OutputError::Json {
-            path: path.to_path_buf(),
-            source,
-        })
-    })
+    Ok(crate::output::read::read_json(
+        path,
+        MAX_RECORD_BYTES,
+        "a sweep file",
+    )?)
 }
 
 /// Reads `dir/sweep.json`.
 pub fn read_record(dir: &Path) -> Result<SweepRecord, SweepError> {
-    let path = dir.join(SWEEP_FILE);
-    let text = crate::bounded::read_to_string_within(&path, MAX_RECORD_BYTES, "a sweep file")
-        .map_err(io("read", &path))?;
-    serde_json::from_str(&text)
-        .map_err(|source| SweepError::Output(OutputError::Json { path, source }))
+    Ok(crate::output::read::read_json(
+        &dir.join(SWEEP_FILE),
+        MAX_RECORD_BYTES,
+        "a sweep file",
+    )?)
 }
 
 /// Whether `path` is a sweep directory (it holds `sweep.json`).
