@@ -256,7 +256,7 @@ impl Stepper {
     /// The ring of `spec`; its faults may act up to the longest run.
     pub fn new(mut spec: RunSpec) -> Result<Stepper, ApiError> {
         spec.seconds = crate::limits::MAX_SECONDS;
-        let mut ring = build_ring(&spec).map_err(CliError::from)?;
+        let mut ring = build_ring(&spec, false).map_err(CliError::from)?;
         let faults = spec.faults.clone();
         let injector = FaultInjector::new(faults, &mut ring, spec.seconds)
             .map_err(|e| CliError::from(JobError::from(e)))?;

@@ -1,13 +1,14 @@
 //! Rings beyond one Dynamixel bus: fast mode takes them, a bus refuses
 //! them naming its bound, a ring larger than memory is refused naming the
-//! bytes, and a fast run's memory grows about linearly in N (a bounded
-//! number of bytes per cell). No timing is asserted.
+//! bytes, and a run's memory, fast or fidelity, grows about linearly in N
+//! (a bounded number of bytes per cell). No timing is asserted.
 
 use std::process::Command;
 
 use ring_emulator::body::BodyConfig;
 use ring_emulator::jobs::bench_scale::{scale_row, BodyModel};
-use ring_emulator::jobs::memory::{available_bytes, fast_run_bytes, fast_run_bytes_per_cell};
+use ring_emulator::jobs::memory::{available_bytes, run_bytes, run_bytes_per_cell};
+use ring_emulator::sim::Mode;
 
 fn loopy() -> Command {
     Command::new(env!("CARGO_BIN_EXE_loopy"))
@@ -98,34 +99,39 @@ fn cells_outside_the_ring_bound_are_refused_naming_it() {
 
 #[test]
 fn a_ring_larger_than_memory_is_refused_naming_the_bytes() {
-    let n: u64 = 16_777_215;
-    let need = fast_run_bytes(n, &BodyConfig::default(), true);
-    match available_bytes() {
-        Some(available) if need > available => refused(
-            &["--mode", "fast", "--cells", "16777215"],
-            &format!("a fast run of 16777215 cells needs about {need} bytes"),
-        ),
-        // A machine that holds it: nothing to refuse (the unit test of
-        // jobs::memory covers the message).
-        _ => eprintln!("{need} bytes fit here; not refused"),
+    for (mode, cells) in [(Mode::Fast, 16_777_215u32), (Mode::Fidelity, 4_000_000)] {
+        let need = run_bytes(u64::from(cells), mode, &BodyConfig::default(), true);
+        let mode: &str = mode.into();
+        match available_bytes() {
+            Some(available) if need > available => refused(
+                &["--mode", mode, "--cells", &cells.to_string()],
+                &format!("a {mode} run of {cells} cells needs about {need} bytes"),
+            ),
+            // A machine that holds it: nothing to refuse (the unit test of
+            // jobs::memory covers the message).
+            _ => eprintln!("{mode}: {need} bytes fit here; not refused"),
+        }
     }
 }
 
 #[test]
-fn a_fast_runs_memory_grows_by_a_bounded_amount_per_cell() {
-    let model = BodyModel::ALL[3];
-    let cells = 20_000;
-    let row = scale_row(model, cells, 0.05).unwrap();
-    let (Some(before), Some(peak)) = (row.rss_before, row.peak_rss) else {
-        eprintln!("no peak-RSS reset here; not measured");
-        return;
-    };
-    let per_cell = peak.saturating_sub(before) / u64::from(cells);
-    let estimate = fast_run_bytes_per_cell(&BodyConfig::default(), false);
-    assert!(
-        per_cell <= estimate,
-        "{per_cell} bytes per cell measured, estimate {estimate}"
-    );
+fn a_runs_memory_grows_by_a_bounded_amount_per_cell() {
+    // Fast mode's compliant Coulomb model, and fidelity (about 18 kB a
+    // cell, most of it the virtual servos).
+    for (model, cells) in [(BodyModel::ALL[3], 20_000), (BodyModel::FIDELITY, 4_000)] {
+        let row = scale_row(model, cells, 0.02).unwrap();
+        let (Some(before), Some(peak)) = (row.rss_before, row.peak_rss) else {
+            eprintln!("no peak-RSS reset here; not measured");
+            return;
+        };
+        let per_cell = peak.saturating_sub(before) / u64::from(cells);
+        let estimate = run_bytes_per_cell(model.mode, &BodyConfig::default(), false);
+        assert!(
+            per_cell <= estimate,
+            "{}: {per_cell} bytes per cell measured, estimate {estimate}",
+            model.mode_label()
+        );
+    }
 }
 
 /// `loopy run ARGS --out DIR` that must succeed; returns its trace.csv.

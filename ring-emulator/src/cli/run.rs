@@ -230,6 +230,10 @@ pub(crate) struct BenchArgs {
     /// The ring sizes of --scale, e.g. 36,1000,100000.
     #[arg(long, value_name = "N,...", value_delimiter = ',', default_value = "36,253,1000,2000,8000", value_parser = parse_cells)]
     cells: Vec<u32>,
+    /// With --scale: also time fidelity mode (default body, every core) at
+    /// these ring sizes, e.g. 36,506,2024 [default: none].
+    #[arg(long, value_name = "N,...", value_delimiter = ',', requires = "scale", value_parser = parse_cells)]
+    fidelity_cells: Vec<u32>,
     /// With --scale: also draw the table as a log-log PNG here (wall time
     /// per robot second against N, the fitted slope per body model).
     #[arg(long, value_name = "FILE.png", requires = "scale")]
@@ -242,7 +246,11 @@ pub(crate) fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
         if let Some(p) = &a.plot {
             check_outputs(&[], &[Output::file("--plot", p)])?;
         }
-        let rows = crate::jobs::bench_scale::scale_table(&a.cells, a.seconds.unwrap_or(2.0))?;
+        let rows = crate::jobs::bench_scale::scale_table(
+            &a.cells,
+            &a.fidelity_cells,
+            a.seconds.unwrap_or(2.0),
+        )?;
         if let Some(p) = &a.plot {
             crate::jobs::bench_scale::scale_png(&rows, p)?;
             eprintln!("wrote {}", p.display());

@@ -1,7 +1,8 @@
 //! `loopy bench --scale`: wall time per robot second, peak memory and body
 //! solver iterations against the ring size N, for every body model in fast
-//! mode, with the metrics a run takes (the recorder's samples). Wall-clock
-//! figures: run on a quiet machine; no test asserts a time.
+//! mode and, at the sizes asked for, fidelity mode, with the metrics a run
+//! takes (the recorder's samples). Wall-clock figures: run on a quiet
+//! machine; no test asserts a time.
 
 use std::time::Instant;
 
@@ -13,11 +14,13 @@ use crate::body::{Friction, ServoModel};
 use crate::measure::recorder::RecorderConfig;
 use crate::measure::{Recorder, SAMPLE_DT};
 use crate::output::plot::{colors, line_png, LinePlot, Series};
-use crate::sim::{Mode, Ring, RingConfig};
+use crate::sim::{Mode, RingConfig};
 
-/// One body model of the table.
+/// One body model of the table, and the engine that runs it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BodyModel {
+    /// Fast or fidelity mode.
+    pub mode: Mode,
     /// Servo model.
     pub servo: ServoModel,
     /// Ground friction.
@@ -27,7 +30,7 @@ pub struct BodyModel {
 }
 
 impl BodyModel {
-    /// Every model the table covers.
+    /// Every model the table covers in fast mode.
     pub const ALL: [BodyModel; 5] = [
         BodyModel::new(ServoModel::Stiff, Friction::Viscous, false),
         BodyModel::new(ServoModel::Stiff, Friction::Coulomb, false),
@@ -36,20 +39,34 @@ impl BodyModel {
         BodyModel::new(ServoModel::Stiff, Friction::Coulomb, true),
     ];
 
+    /// Fidelity mode on the default body, on every core
+    /// (`loopy bench --scale --fidelity-cells`).
+    pub const FIDELITY: BodyModel = BodyModel {
+        mode: Mode::Fidelity,
+        ..BodyModel::new(ServoModel::Stiff, Friction::Viscous, false)
+    };
+
     const fn new(servo: ServoModel, friction: Friction, failed: bool) -> Self {
         BodyModel {
+            mode: Mode::Fast,
             servo,
             friction,
             failed,
         }
     }
 
-    /// E.g. "stiff/coulomb, 1 failed".
+    /// The body, e.g. "stiff/coulomb, 1 failed".
     pub fn label(&self) -> String {
         let servo: &str = self.servo.into();
         let friction: &str = self.friction.into();
         let failed = if self.failed { ", 1 failed" } else { "" };
         format!("{servo}/{friction}{failed}")
+    }
+
+    /// The mode and the body, e.g. "fidelity, stiff/viscous".
+    pub fn mode_label(&self) -> String {
+        let mode: &str = self.mode.into();
+        format!("{mode}, {}", self.label())
     }
 }
 
@@ -82,21 +99,17 @@ fn reset_peak_rss() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
-/// Runs `model` on `cells` cells for `seconds` robot seconds in fast mode.
+/// Runs `model` on `cells` cells for `seconds` robot seconds (fidelity on
+/// every core).
 pub fn scale_row(model: BodyModel, cells: u32, seconds: f64) -> Result<ScaleRow, JobError> {
     let mut cfg = RingConfig::new(Preset::Calibrated3Lobes.params(cells));
     cfg.body.servo = model.servo;
     cfg.body.friction = model.friction;
-    let estimate = memory::fast_run_bytes(u64::from(cells), &cfg.body, false);
-    memory::check_fits(
-        u64::from(cells),
-        &cfg.body,
-        false,
-        memory::available_bytes(),
-    )?;
+    cfg.threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let estimate = memory::run_bytes(u64::from(cells), model.mode, &cfg.body, false);
     let reset = reset_peak_rss();
     let before = memory::peak_rss_bytes();
-    let mut ring = Ring::new(cfg, Mode::Fast)?;
+    let mut ring = memory::new_ring(cfg, model.mode, false)?;
     if model.failed {
         ring.set_torque(0, false);
     }
@@ -141,15 +154,32 @@ pub fn scale_row(model: BodyModel, cells: u32, seconds: f64) -> Result<ScaleRow,
     })
 }
 
-/// The whole table: every model at every N of `cells`.
-pub fn scale_table(cells: &[u32], seconds: f64) -> Result<Vec<ScaleRow>, JobError> {
+/// The whole table: every fast model at every N of `cells`, then
+/// fidelity at every N of `fidelity_cells`.
+pub fn scale_table(
+    cells: &[u32],
+    fidelity_cells: &[u32],
+    seconds: f64,
+) -> Result<Vec<ScaleRow>, JobError> {
     let mut rows = Vec::new();
     for model in BodyModel::ALL {
         for &n in cells {
             rows.push(scale_row(model, n, seconds)?);
         }
     }
+    for &n in fidelity_cells {
+        rows.push(scale_row(BodyModel::FIDELITY, n, seconds)?);
+    }
     Ok(rows)
+}
+
+/// The models of `rows`, fast ones first, each once.
+fn models(rows: &[ScaleRow]) -> Vec<BodyModel> {
+    BodyModel::ALL
+        .into_iter()
+        .chain([BodyModel::FIDELITY])
+        .filter(|m| rows.iter().any(|r| r.model == *m))
+        .collect()
 }
 
 /// Least-squares slope of log(wall time) against log(N) for `model`.
@@ -177,12 +207,21 @@ pub fn scale_text(rows: &[ScaleRow]) -> String {
     let mib =
         |b: Option<u64>| b.map_or("-".to_string(), |b| format!("{:.1}", b as f64 / 1048576.0));
     let mut s = format!(
-        "{:<28} {:>9} {:>12} {:>10} {:>12} {:>9} {:>6} {:>6}\n",
-        "body model", "N", "wall/robot s", "x real", "peak RSS MiB", "est. MiB", "iter", "lobes"
+        "{:<8} {:<28} {:>9} {:>12} {:>10} {:>12} {:>9} {:>6} {:>6}\n",
+        "mode",
+        "body model",
+        "N",
+        "wall/robot s",
+        "x real",
+        "peak RSS MiB",
+        "est. MiB",
+        "iter",
+        "lobes"
     );
     for r in rows {
         s += &format!(
-            "{:<28} {:>9} {:>12.4} {:>10.1} {:>12} {:>9.1} {:>3.2}/{:<2} {:>6}\n",
+            "{:<8} {:<28} {:>9} {:>12.4} {:>10.1} {:>12} {:>9.1} {:>3.2}/{:<2} {:>6}\n",
+            <&str>::from(r.model.mode),
             r.model.label(),
             r.cells,
             r.wall_per_robot_s,
@@ -194,11 +233,11 @@ pub fn scale_text(rows: &[ScaleRow]) -> String {
             r.lobes
         );
     }
-    for model in BodyModel::ALL {
+    for model in models(rows) {
         if let Some(k) = slope(rows, model) {
             s += &format!(
                 "slope of log wall time against log N, {}: {k:.2}\n",
-                model.label()
+                model.mode_label()
             );
         }
     }
@@ -212,6 +251,7 @@ pub fn scale_json(rows: &[ScaleRow]) -> String {
         .iter()
         .map(|r| {
             serde_json::json!({
+                "mode": <&str>::from(r.model.mode),
                 "body_model": r.model.label(),
                 "cells": r.cells,
                 "wall_per_robot_s": r.wall_per_robot_s,
@@ -227,10 +267,10 @@ pub fn scale_json(rows: &[ScaleRow]) -> String {
 }
 
 /// The table as a log-log figure: log10 of the wall time per robot second
-/// against log10 N, one line per body model with its least-squares slope
-/// in the legend (an extra series, e.g. fidelity, may be added).
-pub fn scale_plot(rows: &[ScaleRow], extra: Vec<Series>) -> LinePlot {
-    let mut series: Vec<Series> = BodyModel::ALL
+/// against log10 N, one line per body model (and fidelity, where measured)
+/// with its least-squares slope in the legend.
+pub fn scale_plot(rows: &[ScaleRow]) -> LinePlot {
+    let series: Vec<Series> = models(rows)
         .iter()
         .zip(colors::PALETTE)
         .filter_map(|(&model, color)| {
@@ -241,15 +281,14 @@ pub fn scale_plot(rows: &[ScaleRow], extra: Vec<Series>) -> LinePlot {
                 .unzip();
             (!xs.is_empty()).then(|| Series {
                 fit: xs.len() >= 2,
-                ..Series::new(format!("fast, {}", model.label()), xs, ys, color)
+                ..Series::new(model.mode_label(), xs, ys, color)
             })
         })
         .collect();
-    series.extend(extra);
     LinePlot {
         title: "Wall time per robot second against ring size".into(),
-        caption: "loopy bench --scale, fast mode, one core; stiff: nearest closed shape, \
-                  torque-limited: compliant; 0 = real time"
+        caption: "loopy bench --scale: fast mode on one core, fidelity on every core; \
+                  stiff: nearest closed shape, torque-limited: compliant; 0 = real time"
             .into(),
         x_label: "log10 N (cells)".into(),
         y_label: "log10 wall s per robot s".into(),
@@ -261,7 +300,7 @@ pub fn scale_plot(rows: &[ScaleRow], extra: Vec<Series>) -> LinePlot {
 
 /// Writes [`scale_plot`] of `rows` to `path` (PNG).
 pub fn scale_png(rows: &[ScaleRow], path: &std::path::Path) -> Result<(), JobError> {
-    line_png(path, &scale_plot(rows, Vec::new()))?;
+    line_png(path, &scale_plot(rows))?;
     Ok(())
 }
 
@@ -271,8 +310,8 @@ mod tests {
 
     #[test]
     fn a_small_table_has_every_model_and_a_bounded_memory_growth() {
-        let rows = scale_table(&[40, 400], 0.2).unwrap();
-        assert_eq!(rows.len(), 2 * BodyModel::ALL.len());
+        let rows = scale_table(&[40, 400], &[40, 300], 0.2).unwrap();
+        assert_eq!(rows.len(), 2 * BodyModel::ALL.len() + 2);
         for r in &rows {
             assert!(r.wall_per_robot_s > 0.0 && r.iterations_max >= 1, "{r:?}");
         }
@@ -283,8 +322,10 @@ mod tests {
         );
         let json: serde_json::Value = serde_json::from_str(&scale_json(&rows)).unwrap();
         assert_eq!(json.as_array().map(Vec::len), Some(rows.len()));
-        let plot = scale_plot(&rows, Vec::new());
-        assert_eq!(plot.series.len(), BodyModel::ALL.len());
+        assert!(text.contains("slope of log wall time against log N, fidelity, stiff/viscous"));
+        let plot = scale_plot(&rows);
+        assert_eq!(plot.series.len(), BodyModel::ALL.len() + 1);
+        assert_eq!(plot.series[5].label, "fidelity, stiff/viscous");
         assert!(plot.series.iter().all(|s| s.fit && s.xs.len() == 2));
         assert!((plot.series[0].xs[1] - 400f64.log10()).abs() < 1e-12);
     }

@@ -1,5 +1,5 @@
-//! What a fast run holds per cell, so that a ring too large for the
-//! machine is refused before it starts (naming the bytes it would need).
+//! What a run holds per cell, so that a ring too large for the machine is
+//! refused before it starts (naming the bytes it would need).
 //!
 //! The figures count the per-cell vectors of the data structures a run
 //! allocates, in 8-byte words; `loopy bench --scale` prints the peak RSS
@@ -8,6 +8,7 @@
 use cell_firmware::CellConfig;
 
 use crate::body::BodyConfig;
+use crate::sim::Mode;
 
 /// 8-byte words per cell in the body: `body/mod.rs` (8 `f64` and 2 points,
 /// 12), the closure's shape (4), the compliant model (6) and its O(N) solve
@@ -54,9 +55,19 @@ pub fn fast_run_bytes_per_cell(body: &BodyConfig, animation: bool) -> u64 {
         }
 }
 
-/// Bytes a fast run of `cells` cells of `body` needs, about.
-pub fn fast_run_bytes(cells: u64, body: &BodyConfig, animation: bool) -> u64 {
-    BASE_BYTES.saturating_add(cells.saturating_mul(fast_run_bytes_per_cell(body, animation)))
+/// Bytes per cell of a run in `mode`: a fast run's, and in fidelity mode
+/// each cell's node besides (`sim::fidelity::node_bytes`, about 17.5 kB).
+pub fn run_bytes_per_cell(mode: Mode, body: &BodyConfig, animation: bool) -> u64 {
+    fast_run_bytes_per_cell(body, animation)
+        + match mode {
+            Mode::Fidelity => crate::sim::fidelity::node_bytes(),
+            Mode::Fast => 0,
+        }
+}
+
+/// Bytes a run in `mode` of `cells` cells of `body` needs, about.
+pub fn run_bytes(cells: u64, mode: Mode, body: &BodyConfig, animation: bool) -> u64 {
+    BASE_BYTES.saturating_add(cells.saturating_mul(run_bytes_per_cell(mode, body, animation)))
 }
 
 /// The memory available to a new run (`MemAvailable` in `/proc/meminfo`),
@@ -76,12 +87,14 @@ fn mem_available(meminfo: &str) -> Option<u64> {
 /// A run too large for the memory there is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "--cells {cells}: a fast run of {cells} cells needs about {need} bytes ({per_cell} per cell), \
+    "--cells {cells}: a {mode} run of {cells} cells needs about {need} bytes ({per_cell} per cell), \
      more than the {available} bytes of memory available (MemAvailable)"
 )]
 pub struct TooLittleMemory {
     /// Cells asked for.
     pub cells: u64,
+    /// The run's mode, `fast` or `fidelity`.
+    pub mode: &'static str,
     /// Bytes the run would need.
     pub need: u64,
     /// Bytes per cell in that.
@@ -90,24 +103,44 @@ pub struct TooLittleMemory {
     pub available: u64,
 }
 
-/// Refuses a fast run of `cells` cells that would need more than
+/// Refuses a run in `mode` of `cells` cells that would need more than
 /// `available` bytes (`None`: unknown, not refused).
 pub fn check_fits(
     cells: u64,
+    mode: Mode,
     body: &BodyConfig,
     animation: bool,
     available: Option<u64>,
 ) -> Result<(), TooLittleMemory> {
-    let need = fast_run_bytes(cells, body, animation);
+    let need = run_bytes(cells, mode, body, animation);
     match available {
         Some(available) if need > available => Err(TooLittleMemory {
             cells,
+            mode: mode.into(),
             need,
-            per_cell: fast_run_bytes_per_cell(body, animation),
+            per_cell: run_bytes_per_cell(mode, body, animation),
             available,
         }),
         _ => Ok(()),
     }
+}
+
+/// A new ring of `cfg` in `mode`, refused first when it would need more
+/// memory than is available ([`check_fits`]; `animation`: the run keeps
+/// `ring.html`'s frames).
+pub fn new_ring(
+    cfg: crate::sim::RingConfig,
+    mode: Mode,
+    animation: bool,
+) -> Result<crate::sim::Ring, super::JobError> {
+    check_fits(
+        u64::from(cfg.params.cells),
+        mode,
+        &cfg.body,
+        animation,
+        available_bytes(),
+    )?;
+    Ok(crate::sim::Ring::new(cfg, mode)?)
 }
 
 /// Peak resident memory of this process so far (`VmHWM` in
@@ -130,22 +163,33 @@ mod tests {
         assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
         let body = BodyConfig::default();
         let per_cell = fast_run_bytes_per_cell(&body, true);
-        let e = check_fits(1_000_000, &body, true, Some(1 << 30)).unwrap_err();
+        let e = check_fits(1_000_000, Mode::Fast, &body, true, Some(1 << 30)).unwrap_err();
         assert_eq!(e.need, BASE_BYTES + 1_000_000 * per_cell);
         let msg = e.to_string();
         assert!(
-            msg.contains(&format!("needs about {} bytes", e.need)),
+            msg.contains(&format!(
+                "a fast run of 1000000 cells needs about {} bytes",
+                e.need
+            )),
             "{msg}"
         );
         assert!(
             msg.contains("1073741824 bytes of memory available"),
             "{msg}"
         );
-        assert!(check_fits(1_000, &body, true, Some(1 << 30)).is_ok());
-        assert!(check_fits(u64::MAX, &body, true, None).is_ok());
+        assert!(check_fits(1_000, Mode::Fast, &body, true, Some(1 << 30)).is_ok());
+        assert!(check_fits(u64::MAX, Mode::Fast, &body, true, None).is_ok());
         // A fast run stays about 1 kB per cell without the animation.
         let state = fast_run_bytes_per_cell(&body, false);
         assert!((500..4_000).contains(&state), "{state}");
         assert!(per_cell > state);
+        // A fidelity cell adds its node, about 17.5 kB.
+        let fidelity = run_bytes_per_cell(Mode::Fidelity, &body, false);
+        assert!((15_000..25_000).contains(&(fidelity - state)), "{fidelity}");
+        let e = check_fits(100_000, Mode::Fidelity, &body, false, Some(1 << 30)).unwrap_err();
+        assert!(
+            e.to_string().contains("a fidelity run of 100000 cells"),
+            "{e}"
+        );
     }
 }

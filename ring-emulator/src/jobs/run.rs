@@ -160,11 +160,12 @@ pub(crate) fn as_arrays(pts: &[Point2<f64>], out: &mut Vec<[f64; 2]>) {
     out.extend(pts.iter().map(|p| [p.x, p.y]));
 }
 
-/// The ring of `spec`, its failed servos off.
-pub fn build_ring(spec: &RunSpec) -> Result<Ring, JobError> {
+/// The ring of `spec`, its failed servos off; refused first when it would
+/// not fit in memory (`animation`: with `ring.html`'s frames).
+pub fn build_ring(spec: &RunSpec, animation: bool) -> Result<Ring, JobError> {
     check_seconds("--seconds", spec.seconds, false)?;
     check_seconds("--trace-every", spec.trace_every, false)?;
-    let mut ring = Ring::new(spec.ring.clone(), spec.mode)?;
+    let mut ring = memory::new_ring(spec.ring.clone(), spec.mode, animation)?;
     let n = ring.len();
     for &id in &spec.fail {
         if id as usize >= n {
@@ -228,16 +229,7 @@ pub fn run_into(
     out: Option<&Path>,
     mut columns: Option<&mut TraceColumns>,
 ) -> Result<RunOutcome, JobError> {
-    if spec.mode == Mode::Fast {
-        let cells = u64::from(spec.ring.params.cells);
-        memory::check_fits(
-            cells,
-            &spec.ring.body,
-            out.is_some(),
-            memory::available_bytes(),
-        )?;
-    }
-    let mut ring = build_ring(spec)?;
+    let mut ring = build_ring(spec, out.is_some())?;
     let mut injector = FaultInjector::new(spec.faults.clone(), &mut ring, spec.seconds)?;
     let mut recovery = (!spec.faults.is_empty()).then(|| Recovery::new(&ring));
     let n = ring.len();

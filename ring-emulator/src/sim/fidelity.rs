@@ -74,8 +74,10 @@ impl QemuBrain {
 pub(crate) struct Node {
     /// The cell.
     brain: Brain,
-    /// Its virtual servo.
-    servo: VirtualServo,
+    /// Its virtual servo, boxed: about 16 kB (its bus buffers and control
+    /// table), so that moving it from the caller's list into the node
+    /// does not hold a ring's servos twice.
+    servo: Box<VirtualServo>,
     /// Bytes from cell i-1 to this cell.
     from_left: Uart,
     /// Bytes from cell i+1 to this cell.
@@ -283,6 +285,20 @@ enum Inbox {
     FromRight,
 }
 
+/// Heap bytes per cell beyond the sizes [`node_bytes`] counts: the UART
+/// queues, the outboxes' bytes and the servo's event list (measured at
+/// 20,000 and 40,000 cells: about 600).
+const NODE_HEAP_BYTES: u64 = 1024;
+
+/// Bytes one cell of a host fidelity ring holds: its node, its boxed servo
+/// (bus buffers and control table, about 16 kB) and boxed cell, its outbox,
+/// and [`NODE_HEAP_BYTES`].
+pub fn node_bytes() -> u64 {
+    use std::mem::size_of;
+    (size_of::<Node>() + size_of::<VirtualServo>() + size_of::<Cell>() + size_of::<Outbox>()) as u64
+        + NODE_HEAP_BYTES
+}
+
 /// Fewest cells a thread takes in a pass: below twice this the ring ticks
 /// on the calling thread (a fork and join costs about what 50 cells do).
 pub const MIN_CELLS_PER_THREAD: usize = 128;
@@ -351,7 +367,7 @@ impl Fidelity {
     /// (the results do not depend on it).
     pub fn new(
         cells: Vec<Brain>,
-        servos: Vec<VirtualServo>,
+        servos: Vec<Box<VirtualServo>>,
         line: LineConfig,
         seed: u64,
         threads: usize,

@@ -32,7 +32,7 @@ use crate::nullable;
 use crate::output::plot::{heatmap_png, Heatmap};
 use crate::output::read::read_json;
 use crate::output::{OutputDir, SUMMARY_FILE};
-use crate::sim::{Mode, Ring};
+use crate::sim::Mode;
 
 /// Most grid points a sweep takes (100 x 100): `morphospace.json` then
 /// stays below about 5 MB.
@@ -238,7 +238,7 @@ pub fn run_point(
     let mut pt = point(&cfg.params, at);
     cfg.params = point_params(&cfg.params, pt.beta, pt.gamma_act);
     let dt = cfg.params.dt;
-    let mut ring = Ring::new(cfg, Mode::Fast)?;
+    let mut ring = crate::jobs::memory::new_ring(cfg, Mode::Fast, false)?;
     let ticks = (args.seconds / f64::from(dt)).round() as u64;
     for tick in 1..=ticks {
         ring.tick()?;

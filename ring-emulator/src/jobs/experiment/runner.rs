@@ -64,7 +64,7 @@ fn lit_world(spec: &Resolved<'_>) -> bool {
 impl<'a> Runner<'a> {
     pub(super) fn new(spec: &'a Resolved<'a>, run: usize) -> Result<Self, JobError> {
         let stop = &spec.guard.stop;
-        let ring = Ring::new(spec.ring.clone(), spec.mode)?;
+        let ring = crate::jobs::memory::new_ring(spec.ring.clone(), spec.mode, false)?;
         let n = ring.len();
         let dt = f64::from(spec.ring.params.dt);
         // Windows are started by the steps, not at a set time.

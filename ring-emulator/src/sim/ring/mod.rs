@@ -311,6 +311,7 @@ impl Ring {
                     .map(|i| {
                         let (bus, id) = buses.place(i);
                         VirtualServo::new(id, cfg.servo_baud, cfg.overload_after_s)
+                            .map(Box::new)
                             .map_err(|error| RingError::Servo { bus, id, error })
                     })
                     .collect::<Result<Vec<_>, _>>()?;
