@@ -125,7 +125,7 @@ fn a_runs_memory_grows_by_a_bounded_amount_per_cell() {
             return;
         };
         let per_cell = peak.saturating_sub(before) / u64::from(cells);
-        let estimate = run_bytes_per_cell(model.mode, &BodyConfig::default(), false);
+        let estimate = run_bytes_per_cell(model.mode, &BodyConfig::default());
         assert!(
             per_cell <= estimate,
             "{}: {per_cell} bytes per cell measured, estimate {estimate}",

@@ -31,43 +31,45 @@ const RING_BYTES: u64 = 6 * 4 + 1 + 1 + 4 + 8;
 /// and the output buffers.
 const BASE_BYTES: u64 = 64 << 20;
 
-/// Bytes of one animation frame per cell: a position and a value, kept for
-/// up to twice the page's frame count before every other one is dropped.
-fn animation_bytes_per_cell() -> u64 {
-    let frames = 2 * crate::output::animation::Animation::new("", "").max_frames as u64;
-    frames * (16 + 8)
+/// Bytes `ring.html`'s frames hold for a ring of `cells` cells: a position
+/// and a value per drawn cell and frame, for up to twice the page's frame
+/// count before every other frame is dropped. The page draws at most
+/// `MAX_DRAWN_POINTS` points, so a ring beyond a thousand cells holds about
+/// 28.8 MB whatever its size.
+pub fn animation_bytes(cells: u64) -> u64 {
+    use crate::output::animation::{Animation, MAX_DRAWN_POINTS};
+    let frames = Animation::new("", "").max_frames as u64;
+    let points = cells.saturating_mul(frames).min(MAX_DRAWN_POINTS as u64);
+    2 * points * (16 + 8)
 }
 
-/// Bytes per cell of a fast run of `body`; `animation`: with an output
-/// directory (`ring.html` keeps its frames in memory until the end).
-pub fn fast_run_bytes_per_cell(body: &BodyConfig, animation: bool) -> u64 {
+/// Bytes per cell of a fast run of `body`, without `ring.html`'s frames.
+pub fn fast_run_bytes_per_cell(body: &BodyConfig) -> u64 {
     // The joint itself is a friction point besides the link's own.
     let points = body.friction_points_per_link as u64 + 1;
     let state = 8 * (BODY_WORDS + points * POINT_WORDS + METRIC_WORDS) + RING_BYTES;
     // The cells' configurations, built once at the start.
-    let configs = std::mem::size_of::<CellConfig>() as u64;
-    state
-        + configs
-        + if animation {
-            animation_bytes_per_cell()
-        } else {
-            0
-        }
+    state + std::mem::size_of::<CellConfig>() as u64
 }
 
 /// Bytes per cell of a run in `mode`: a fast run's, and in fidelity mode
 /// each cell's node besides (`sim::fidelity::node_bytes`, about 17.5 kB).
-pub fn run_bytes_per_cell(mode: Mode, body: &BodyConfig, animation: bool) -> u64 {
-    fast_run_bytes_per_cell(body, animation)
+pub fn run_bytes_per_cell(mode: Mode, body: &BodyConfig) -> u64 {
+    fast_run_bytes_per_cell(body)
         + match mode {
             Mode::Fidelity => crate::sim::fidelity::node_bytes(),
             Mode::Fast => 0,
         }
 }
 
-/// Bytes a run in `mode` of `cells` cells of `body` needs, about.
+/// Bytes a run in `mode` of `cells` cells of `body` needs, about;
+/// `animation`: with an output directory (`ring.html` keeps its frames in
+/// memory until the end).
 pub fn run_bytes(cells: u64, mode: Mode, body: &BodyConfig, animation: bool) -> u64 {
-    BASE_BYTES.saturating_add(cells.saturating_mul(run_bytes_per_cell(mode, body, animation)))
+    let frames = if animation { animation_bytes(cells) } else { 0 };
+    BASE_BYTES
+        .saturating_add(cells.saturating_mul(run_bytes_per_cell(mode, body)))
+        .saturating_add(frames)
 }
 
 /// The memory available to a new run (`MemAvailable` in `/proc/meminfo`),
@@ -87,8 +89,9 @@ fn mem_available(meminfo: &str) -> Option<u64> {
 /// A run too large for the memory there is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "--cells {cells}: a {mode} run of {cells} cells needs about {need} bytes ({per_cell} per cell), \
-     more than the {available} bytes of memory available (MemAvailable)"
+    "--cells {cells}: a {mode} run of {cells} cells needs about {need} bytes ({per_cell} per cell, \
+     {frames} for ring.html's frames), more than the {available} bytes of memory available \
+     (MemAvailable)"
 )]
 pub struct TooLittleMemory {
     /// Cells asked for.
@@ -99,6 +102,8 @@ pub struct TooLittleMemory {
     pub need: u64,
     /// Bytes per cell in that.
     pub per_cell: u64,
+    /// Bytes in that for `ring.html`'s frames (0 without outputs).
+    pub frames: u64,
     /// Bytes available.
     pub available: u64,
 }
@@ -118,7 +123,8 @@ pub fn check_fits(
             cells,
             mode: mode.into(),
             need,
-            per_cell: run_bytes_per_cell(mode, body, animation),
+            per_cell: run_bytes_per_cell(mode, body),
+            frames: if animation { animation_bytes(cells) } else { 0 },
             available,
         }),
         _ => Ok(()),
@@ -162,13 +168,15 @@ mod tests {
         assert_eq!(mem_available(meminfo), Some(2 << 20));
         assert_eq!(mem_available("MemTotal: 5 kB\n"), None);
         let body = BodyConfig::default();
-        let per_cell = fast_run_bytes_per_cell(&body, true);
-        let e = check_fits(1_000_000, Mode::Fast, &body, true, Some(1 << 30)).unwrap_err();
-        assert_eq!(e.need, BASE_BYTES + 1_000_000 * per_cell);
+        let per_cell = fast_run_bytes_per_cell(&body);
+        let e = check_fits(50_000_000, Mode::Fast, &body, true, Some(1 << 30)).unwrap_err();
+        let frames = animation_bytes(50_000_000);
+        assert_eq!(e.need, BASE_BYTES + 50_000_000 * per_cell + frames);
         let msg = e.to_string();
         assert!(
             msg.contains(&format!(
-                "a fast run of 1000000 cells needs about {} bytes",
+                "a fast run of 50000000 cells needs about {} bytes ({per_cell} per cell, {frames} \
+                 for ring.html's frames)",
                 e.need
             )),
             "{msg}"
@@ -179,13 +187,20 @@ mod tests {
         );
         assert!(check_fits(1_000, Mode::Fast, &body, true, Some(1 << 30)).is_ok());
         assert!(check_fits(u64::MAX, Mode::Fast, &body, true, None).is_ok());
-        // A fast run stays about 1 kB per cell without the animation.
-        let state = fast_run_bytes_per_cell(&body, false);
-        assert!((500..4_000).contains(&state), "{state}");
-        assert!(per_cell > state);
+        // A fast run stays about 1 kB per cell.
+        assert!((500..4_000).contains(&per_cell), "{per_cell}");
+        // The frames: 28.8 kB a cell up to a thousand cells, then bounded.
+        assert_eq!(animation_bytes(36), 36 * 28_800);
+        assert_eq!(animation_bytes(1_000), 28_800_000);
+        assert_eq!(animation_bytes(1_000_000), 28_800_000);
+        // A million-cell fast run with its outputs fits in 2 GB.
+        assert!(check_fits(1_000_000, Mode::Fast, &body, true, Some(2 << 30)).is_ok());
         // A fidelity cell adds its node, about 17.5 kB.
-        let fidelity = run_bytes_per_cell(Mode::Fidelity, &body, false);
-        assert!((15_000..25_000).contains(&(fidelity - state)), "{fidelity}");
+        let fidelity = run_bytes_per_cell(Mode::Fidelity, &body);
+        assert!(
+            (15_000..25_000).contains(&(fidelity - per_cell)),
+            "{fidelity}"
+        );
         let e = check_fits(100_000, Mode::Fidelity, &body, false, Some(1 << 30)).unwrap_err();
         assert!(
             e.to_string().contains("a fidelity run of 100000 cells"),
