@@ -346,7 +346,10 @@ impl Ring {
         };
         ring.read_world_light()?;
         if let Engine::Fidelity(f) = &mut ring.engine {
-            f.tick(0, &ring.torque_on).map_err(RingError::Qemu)?;
+            for boot in 0..BOOT_TICKS {
+                f.tick(boot * ring.tick_ns, &ring.torque_on)
+                    .map_err(RingError::Qemu)?;
+            }
         }
         Ok(ring)
     }
