@@ -49,7 +49,7 @@ mod board;
 use board::Line;
 pub use board::{build_firmware, qemu_version, QemuBoard};
 use cell_firmware::config::{Block, Board};
-use cell_firmware::{CellConfig, MAX_WIRE_LEN};
+use cell_firmware::{frames_per_tick, CellConfig, FrameDecoder, MAX_WIRE_LEN, UNPLACED_STEP};
 use hal_dynamixel::decoder::{decode, Scan};
 use hal_dynamixel::instruction::Instruction;
 use hal_dynamixel::packet::decode_in_place;
@@ -118,8 +118,35 @@ pub struct QemuCell {
     servo_rx: Vec<u8>,
     /// Packets seen on the servo line before the current tick's goal.
     pending_packets: Vec<Vec<u8>>,
+    /// Frames each way that make a tick's output whole ([`tick_frames`]).
+    tick_frames: usize,
     timeout: Duration,
     id: u32,
+}
+
+/// Frames a tick of a cell whose link takes `per_tick` frames sends each
+/// way, joining aside: a catch-up frame or none, the current frame, and its
+/// copy while fewer than `per_tick` have gone. With `per_tick` 2 (1 Mbaud)
+/// that is always 2; counted at most 2, as the first two frames cannot say
+/// whether a third follows.
+fn tick_frames(per_tick: u8) -> usize {
+    usize::from(per_tick).clamp(1, 2)
+}
+
+/// Whether `bytes`, whole frames, are a whole tick's output on one side:
+/// `frames` frames, or the one unplaced frame of a joining cell. The goal
+/// is the last thing a tick sends, but each UART is its own stream, and a
+/// frame's bytes have reached the host after the goal (once in about 2,000
+/// ticks of a loaded machine), so the count says when they are all in.
+fn whole_tick(bytes: &[u8], frames: usize) -> bool {
+    if bytes.is_empty() || !bytes.len().is_multiple_of(MAX_WIRE_LEN) {
+        return false;
+    }
+    let mut joining = false;
+    FrameDecoder::new().feed(&bytes[..MAX_WIRE_LEN], |f| {
+        joining = f.step == UNPLACED_STEP;
+    });
+    joining || bytes.len() / MAX_WIRE_LEN >= frames
 }
 
 impl fmt::Debug for QemuCell {
@@ -301,6 +328,8 @@ impl QemuCell {
             host_clock: settings.host_clock,
             servo_rx: Vec::new(),
             pending_packets: Vec::new(),
+            // As the image derives it from its board (`cell_firmware::config`).
+            tick_frames: tick_frames(frames_per_tick(settings.neighbour_baud, cell.params.dt)),
             timeout,
             id: cell.id,
         })
@@ -348,7 +377,8 @@ impl QemuCell {
     }
 
     /// Waits for the next tick's output: a GOAL_POSITION write on UART2 (the
-    /// last thing a tick sends), then whole frames on UART0 and UART1.
+    /// last thing a tick sends), then a whole tick's frames on UART0 and
+    /// UART1 ([`whole_tick`]).
     pub fn collect(&mut self) -> Result<QemuTick, QemuError> {
         let deadline = Instant::now() + self.timeout;
         let mut t = QemuTick::default();
@@ -362,15 +392,11 @@ impl QemuCell {
                 self.servo_rx = rx;
                 goal = self.take_packets(&mut t.servo_packets)?;
             }
-            // After the servo line: QEMU writes each UART's bytes to its
-            // socket as the firmware sends them, so once the goal is in,
-            // every frame of the tick (sent before it) is in too.
             idle &= !drain(&mut self.left, &mut t.to_left, &mut buf)?;
             idle &= !drain(&mut self.right, &mut t.to_right, &mut buf)?;
-            // Frames are fixed-length: whole ones fill a multiple of it.
-            let whole = |v: &[u8]| !v.is_empty() && v.len().is_multiple_of(MAX_WIRE_LEN);
             if let Some(g) = goal {
-                if whole(&t.to_left) && whole(&t.to_right) {
+                let frames = self.tick_frames;
+                if whole_tick(&t.to_left, frames) && whole_tick(&t.to_right, frames) {
                     t.goal = g;
                     return Ok(t);
                 }
@@ -538,6 +564,34 @@ fn write_all(s: &mut TcpStream, mut bytes: &[u8], timeout: Duration) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tick_is_whole_with_its_frames_or_one_unplaced_frame() {
+        use cell_firmware::{Flags, Frame, Morphogens};
+        let wire = |step| {
+            Frame {
+                step,
+                state: Morphogens::default(),
+                flags: Flags::default(),
+            }
+            .to_wire()
+            .to_vec()
+        };
+        let one = wire(7);
+        assert_eq!(one.len(), MAX_WIRE_LEN);
+        let two = [one.clone(), one.clone()].concat();
+        // At 1 Mbaud a tick sends two frames each way: one is not all.
+        assert_eq!(tick_frames(frames_per_tick(1_000_000, 0.001)), 2);
+        assert!(!whole_tick(&one, 2));
+        assert!(!whole_tick(&two[..50], 2));
+        assert!(whole_tick(&two, 2));
+        assert!(whole_tick(&one, 1));
+        assert!(!whole_tick(&[], 1));
+        // A joining cell sends one unplaced frame.
+        assert!(whole_tick(&wire(UNPLACED_STEP), 2));
+        assert_eq!(tick_frames(0), 1);
+        assert_eq!(tick_frames(5), 2);
+    }
 
     #[test]
     fn goal_writes_are_recognised() {
