@@ -99,11 +99,6 @@ pub(crate) struct RunArgs {
     threads: Option<usize>,
 }
 
-/// All cores the machine offers (1 if it does not say).
-fn all_cores() -> usize {
-    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
-}
-
 fn parse_fault(text: &str) -> Result<Fault, String> {
     text.parse()
         .map_err(|e: FaultError| crate::chain::Chain(&e).to_string())
@@ -161,7 +156,7 @@ fn ring_config(a: &RunArgs) -> Result<RingConfig, CliError> {
     ring.neighbour_line.drop_rate = a.drop_rate;
     ring.threads = a
         .threads
-        .unwrap_or_else(all_cores)
+        .unwrap_or_else(crate::sim::ring::all_cores)
         .min(THREADS.max as usize);
     Ok(ring)
 }

@@ -105,7 +105,7 @@ pub fn scale_row(model: BodyModel, cells: u32, seconds: f64) -> Result<ScaleRow,
     let mut cfg = RingConfig::new(Preset::Calibrated3Lobes.params(cells));
     cfg.body.servo = model.servo;
     cfg.body.friction = model.friction;
-    cfg.threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    cfg.threads = crate::sim::ring::all_cores();
     let estimate = memory::run_bytes(u64::from(cells), model.mode, &cfg.body, false);
     let reset = reset_peak_rss();
     let before = memory::peak_rss_bytes();

@@ -134,6 +134,7 @@ pub fn run_stepped(
     let part = run_one(&resolved, &values, index, steps.order)?;
     let wall = started.elapsed().as_secs_f64();
     let width = values.len().saturating_sub(1).to_string().len();
+    let points = part.path.as_ref().map(PathPoints::of);
     let summary = RunSummary {
         experiment: spec.kind,
         param: spec.kind.param().to_string(),
@@ -151,12 +152,12 @@ pub fn run_stepped(
             .into_iter()
             .map(|s| (format!("{:0width$}", s.step), s))
             .collect(),
-        path: part.path.clone(),
+        path: part.path,
     };
     let mut out = OutputDir::create(dir)?;
     timeseries::write_timeseries(&mut out, &part.rows)?;
-    if let Some(p) = &part.path {
-        out.write_json(PATH_FILE, &PathPoints::of(p))?;
+    if let Some(points) = &points {
+        out.write_json(PATH_FILE, points)?;
     }
     out.write_json(SUMMARY_FILE, &summary)?;
     guard.stop.check()?;

@@ -210,6 +210,12 @@ pub const BOOT_TICKS: u64 = 1;
 /// The bound of [`RingConfig::threads`] (`--threads`).
 pub const THREADS: cell_firmware::Bound<i128> = cell_firmware::Bound::whole(1, 1024);
 
+/// All cores the machine offers (1 if it does not say): the default of
+/// [`RingConfig::threads`] where a run uses every core.
+pub fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+}
+
 impl RingConfig {
     /// Where each cell's servo sits: the one check of what a servo bus
     /// holds (fidelity and QEMU rings; a fast ring has no bus).
